@@ -1,0 +1,76 @@
+"""DEM broad phase (device code): candidate pairs from a ``wp.HashGrid`` on body centroids.
+
+Body i keeps, in its row of ``max_pairs`` slots, the partners j > i whose bounding circles come
+within ``skin`` of each other, sorted by j (so the list, and the force summation order on the CPU,
+does not depend on the hash grid's cell order). The tangential history of a pair that stays a
+candidate is carried from the old row to the new one by a merge of the two sorted rows; a pair
+that left the list loses its history. Pairs of two bodies that cannot move (fixed, prescribed)
+are never listed.
+"""
+
+import warp as wp
+
+
+@wp.kernel
+def dem_find_pairs(
+    n_bodies: int,
+    chunk: int,
+    max_pairs: int,
+    grid: wp.uint64,
+    r_max: wp.float64,
+    skin: wp.float64,
+    # Model:
+    bound_radius: wp.array(dtype=wp.float64),
+    inv_mass: wp.array(dtype=wp.float64),
+    # State in:
+    x: wp.array(dtype=wp.vec2d),
+    count_old: wp.array(dtype=wp.int32),
+    pair_old: wp.array(dtype=wp.int32),
+    ft_old: wp.array(dtype=wp.float64),
+    # Out:
+    count_new: wp.array(dtype=wp.int32),
+    pair_new: wp.array(dtype=wp.int32),
+    ft_new: wp.array(dtype=wp.float64),
+    x_build: wp.array(dtype=wp.vec2d),
+    flags: wp.array(dtype=wp.int32),
+):
+    tid = wp.tid()
+    i0 = tid * chunk
+    i1 = wp.min(i0 + chunk, n_bodies)
+    for i in range(i0, i1):
+        xi = x[i]
+        ri = bound_radius[i]
+        base = i * max_pairs
+        static_i = inv_mass[i] == wp.float64(0.0)
+        q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)), ri + r_max + skin)
+        cnt = int(0)
+        j = int(0)
+        while wp.hash_grid_query_next(q, j):
+            if j > i:
+                if not (static_i and inv_mass[j] == wp.float64(0.0)):
+                    dd = x[j] - xi
+                    reach = ri + bound_radius[j] + skin
+                    if wp.dot(dd, dd) < reach * reach:
+                        if cnt < max_pairs:
+                            pos = cnt
+                            while pos > 0 and pair_new[base + pos - 1] > j:
+                                pair_new[base + pos] = pair_new[base + pos - 1]
+                                pos -= 1
+                            pair_new[base + pos] = j
+                        cnt += 1
+        if cnt > max_pairs:
+            wp.atomic_max(flags, 0, cnt)
+            cnt = max_pairs
+        count_new[i] = cnt
+        o = int(0)
+        co = count_old[i]
+        for k in range(cnt):
+            jn = pair_new[base + k]
+            while o < co and pair_old[base + o] < jn:
+                o += 1
+            f = wp.float64(0.0)
+            if o < co:
+                if pair_old[base + o] == jn:
+                    f = ft_old[base + o]
+            ft_new[base + k] = f
+        x_build[i] = xi

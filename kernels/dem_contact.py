@@ -1,0 +1,469 @@
+"""DEM contact laws and the body-body narrow phase (device code).
+
+Conventions for a contact between body i and body j (j may be a wall):
+  ``n``   unit normal pointing from i to j (the direction of the normal force on j);
+  ``t``   = perp(n), the tangent; tangential forces are stored as the scalar component along t,
+          which *is* the previous tangential force rotated into the current contact frame (2D);
+  ``xc``  contact point, relative to the centroid of i;
+  forces are returned as the force on j (i gets the opposite); torques about each centroid.
+
+Normal laws:
+  disks (disk-disk, disk-polygon, disk-wall): linear spring-dashpot ``kn delta + cn d(delta)/dt`` with
+    ``cn = 2 zeta sqrt(kn m_eff)``, or Hertz ``kn delta^1.5`` with ``cn = alpha sqrt(m_eff kn) delta^0.25``
+    (both written ``cn = 2 zeta sqrt(k_eff m_eff)``, ``k_eff = kn`` or ``kn sqrt(delta)``, ``zeta = alpha/2``);
+  polygons (polygon-polygon, polygon-wall): Munjiza's potential ``F_i = kp integral of (grad phi_i - grad phi_j) dA``
+    over the overlap (equal to ``kp`` times the boundary integral of ``n (phi_i - phi_j)``, divergence theorem),
+    with the exact distributed torque; a wall has phi = 0. Its elastic energy is
+    ``kp integral of (phi_i + phi_j) dA`` (the force is its exact gradient). A normal dashpot
+    ``cn = 2 zeta sqrt(k_eff m_eff)`` uses ``k_eff = |F|^2 / (2 E)`` (exactly the spring constant for a
+    face-to-face contact, where F is linear in the depth).
+Tangential law (the paper's incremental law): ``ft = ft_prev - kt v_t dt`` (+ optional dashpot
+``-ct v_t``), capped by ``mu * max(F_n, 0)`` with ``mu = tan(friction angle)``; when capped the spring
+is reset to the capped force.
+"""
+
+import warp as wp
+
+from .dem_geometry import (
+    clip_by_triangle,
+    clip_halfplane,
+    cross2,
+    perp,
+    poly_moments,
+    poly_second_moments,
+    potential_integrals,
+    rotate,
+    rotate_t,
+    triangle_poly,
+)
+
+SHAPE_DISK = wp.constant(0)
+SHAPE_POLYGON = wp.constant(1)
+LAW_LINEAR = wp.constant(0)
+LAW_HERTZ = wp.constant(1)
+
+
+@wp.struct
+class ShapeTable:
+    """Shapes in the body frame (origin at the centroid). Per shape s: kind, radius (disk radius or
+    bounding radius), contact triangles [tri_start, tri_start + tri_count) whose vertex a is the
+    centroid of the convex part, outline vertices [vert_start, vert_start + vert_count)."""
+
+    kind: wp.array(dtype=wp.int32)
+    radius: wp.array(dtype=wp.float64)
+    tri_start: wp.array(dtype=wp.int32)
+    tri_count: wp.array(dtype=wp.int32)
+    tri_a: wp.array(dtype=wp.vec2d)
+    tri_b: wp.array(dtype=wp.vec2d)
+    tri_c: wp.array(dtype=wp.vec2d)
+    tri_center: wp.array(dtype=wp.vec2d)
+    tri_radius: wp.array(dtype=wp.float64)
+    vert_start: wp.array(dtype=wp.int32)
+    vert_count: wp.array(dtype=wp.int32)
+    verts: wp.array(dtype=wp.vec2d)
+
+
+@wp.struct
+class ContactParams:
+    """Device copy of rcfdem_warp.dem.materials.ContactParams (SI units)."""
+
+    law: int
+    kn: wp.float64  # disk normal stiffness (Pa, i.e. N/m per m of span; Hertz: N m^-1.5 per m)
+    kp: wp.float64  # Munjiza penalty for polygons (Pa)
+    kt: wp.float64  # tangential stiffness (Pa)
+    mu: wp.float64  # tan(friction angle)
+    zeta_disk: wp.float64  # normal damping ratio of the disk law (Hertz: alpha/2)
+    zeta_poly: wp.float64  # normal damping ratio of the polygon law
+    zeta_t: wp.float64  # tangential damping ratio
+
+
+@wp.struct
+class ContactGeom:
+    active: int
+    n: wp.vec2d  # unit normal from i to j
+    xc: wp.vec2d  # contact point relative to the centroid of i
+    f_el: wp.vec2d  # elastic normal force on j
+    t_el_i: wp.float64  # elastic torque on i about its centroid
+    t_el_j: wp.float64  # elastic torque on j about its centroid
+    energy: wp.float64  # elastic (normal) energy
+    k_eff: wp.float64  # effective normal stiffness for the dashpot
+    zeta: wp.float64  # normal damping ratio
+    overlap: wp.float64  # penetration depth (polygons: sqrt(12 I_min / A) of the overlap region)
+
+
+@wp.func
+def normal_law(delta: wp.float64, law: int, kn: wp.float64) -> wp.vec3d:
+    """(force, energy, effective stiffness) of the disk law at overlap delta > 0."""
+    if law == LAW_HERTZ:
+        sq = wp.sqrt(delta)
+        return wp.vec3d(kn * delta * sq, wp.float64(0.4) * kn * delta * delta * sq, kn * sq)
+    return wp.vec3d(kn * delta, wp.float64(0.5) * kn * delta * delta, kn)
+
+
+@wp.func
+def disk_disk(d: wp.vec2d, ri: wp.float64, rj: wp.float64, p: ContactParams) -> ContactGeom:
+    g = ContactGeom()
+    g.active = 0
+    rs = ri + rj
+    dist2 = wp.dot(d, d)
+    if dist2 < rs * rs:
+        dist = wp.sqrt(dist2)
+        n = wp.vec2d(wp.float64(1.0), wp.float64(0.0))
+        if dist > wp.float64(0.0):
+            n = d / dist
+        delta = rs - dist
+        law = normal_law(delta, p.law, p.kn)
+        g.active = 1
+        g.n = n
+        g.xc = n * (ri - wp.float64(0.5) * delta)
+        g.f_el = n * law[0]
+        g.energy = law[1]
+        g.k_eff = law[2]
+        g.zeta = p.zeta_disk
+        g.overlap = delta
+    return g
+
+
+@wp.func
+def polygon_disk(
+    shapes: ShapeTable, sp: int, cp: wp.float64, snp: wp.float64, d: wp.vec2d, r: wp.float64, p: ContactParams
+) -> ContactGeom:
+    """Polygon i (shape sp, rotation (cp, snp)) against a disk j of radius r at d = x_j - x_i.
+
+    Penetration depth of the disk into the polygon: ``r - dist`` outside, ``r + dist`` inside, with
+    dist the distance from the disk centre to the outline; the normal is along the nearest outline point.
+    """
+    g = ContactGeom()
+    g.active = 0
+    q = rotate_t(cp, snp, d)
+    v0 = shapes.vert_start[sp]
+    nv = shapes.vert_count[sp]
+    best = wp.float64(1.0e300)
+    closest = wp.vec2d()
+    edge_n = wp.vec2d()
+    inside = bool(False)
+    for k in range(nv):
+        a = shapes.verts[v0 + k]
+        b = shapes.verts[v0 + (k + 1) % nv]
+        e = b - a
+        t = wp.clamp(wp.dot(q - a, e) / wp.dot(e, e), wp.float64(0.0), wp.float64(1.0))
+        c = a + t * e
+        dc = q - c
+        d2 = wp.dot(dc, dc)
+        if d2 < best:
+            best = d2
+            closest = c
+            edge_n = wp.normalize(wp.vec2d(e[1], -e[0]))
+        if (a[1] > q[1]) != (b[1] > q[1]):
+            xint = a[0] + (q[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
+            if q[0] < xint:
+                inside = not inside
+    dist = wp.sqrt(best)
+    delta = r - dist
+    n_body = edge_n
+    if inside:
+        delta = r + dist
+        if dist > wp.float64(1.0e-300):
+            n_body = (closest - q) / dist
+    elif dist > wp.float64(1.0e-300):
+        n_body = (q - closest) / dist
+    if delta > wp.float64(0.0):
+        n = rotate(cp, snp, n_body)
+        law = normal_law(delta, p.law, p.kn)
+        xc = d - n * (r - wp.float64(0.5) * delta)
+        g.active = 1
+        g.n = n
+        g.xc = xc
+        g.f_el = n * law[0]
+        g.t_el_i = -cross2(xc, g.f_el)
+        g.t_el_j = wp.float64(0.0)  # the normal force passes through the disk centre
+        g.energy = law[1]
+        g.k_eff = law[2]
+        g.zeta = p.zeta_disk
+        g.overlap = delta
+    return g
+
+
+@wp.func
+def overlap_thickness(area: wp.float64, s: wp.vec2d, sec: wp.vec3d) -> wp.float64:
+    """sqrt(12 I_min / A): the thickness of a thin strip, from the overlap's central second moments."""
+    cx = s[0] / area
+    cy = s[1] / area
+    cxx = sec[0] / area - cx * cx
+    cxy = sec[1] / area - cx * cy
+    cyy = sec[2] / area - cy * cy
+    half = wp.float64(0.5) * (cxx - cyy)
+    lmin = wp.float64(0.5) * (cxx + cyy) - wp.sqrt(half * half + cxy * cxy)
+    return wp.sqrt(wp.float64(12.0) * wp.max(lmin, wp.float64(0.0)))
+
+
+@wp.func
+def finish_potential(
+    kp: wp.float64, gsum: wp.vec2d, msum: wp.float64, esum: wp.float64, area: wp.float64, s: wp.vec2d,
+    sec: wp.vec3d, d: wp.vec2d, zeta: wp.float64
+) -> ContactGeom:
+    """Turn overlap integrals into a contact: F_i = kp gsum, torque on i = kp msum (about x_i)."""
+    g = ContactGeom()
+    g.active = 0
+    fi = kp * gsum
+    fmag = wp.length(fi)
+    energy = kp * esum
+    if area > wp.float64(0.0) and fmag > wp.float64(0.0) and energy > wp.float64(0.0):
+        g.active = 1
+        g.n = -fi / fmag
+        g.xc = s / area
+        g.f_el = -fi
+        g.t_el_i = kp * msum
+        g.t_el_j = -kp * msum + cross2(d, fi)
+        g.energy = energy
+        g.k_eff = fmag * fmag / (wp.float64(2.0) * energy)
+        g.zeta = zeta
+        g.overlap = overlap_thickness(area, s, sec)
+    return g
+
+
+@wp.func
+def polygon_polygon(
+    shapes: ShapeTable,
+    si: int,
+    ci: wp.float64,
+    sni: wp.float64,
+    sj: int,
+    cj: wp.float64,
+    snj: wp.float64,
+    d: wp.vec2d,
+    rj: wp.float64,
+    p: ContactParams,
+) -> ContactGeom:
+    """Munjiza contact of two triangulated bodies (frame centred on x_i, x_j = d): sums over the
+    overlaps of every pair of contact triangles, culled by bounding circles."""
+    gsum = wp.vec2d()
+    msum = wp.float64(0.0)
+    esum = wp.float64(0.0)
+    area = wp.float64(0.0)
+    s = wp.vec2d()
+    sec = wp.vec3d()
+    ti0 = shapes.tri_start[si]
+    tj0 = shapes.tri_start[sj]
+    ntj = shapes.tri_count[sj]
+    for ti in range(ti0, ti0 + shapes.tri_count[si]):
+        ctr_i = rotate(ci, sni, shapes.tri_center[ti])
+        ri = shapes.tri_radius[ti]
+        if wp.length(ctr_i - d) <= ri + rj:
+            a = rotate(ci, sni, shapes.tri_a[ti])
+            b = rotate(ci, sni, shapes.tri_b[ti])
+            c = rotate(ci, sni, shapes.tri_c[ti])
+            for tj in range(tj0, tj0 + ntj):
+                ctr_j = d + rotate(cj, snj, shapes.tri_center[tj])
+                if wp.length(ctr_i - ctr_j) <= ri + shapes.tri_radius[tj]:
+                    aj = d + rotate(cj, snj, shapes.tri_a[tj])
+                    bj = d + rotate(cj, snj, shapes.tri_b[tj])
+                    cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
+                    px, py, n = triangle_poly(a, b, c)
+                    px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
+                    if n >= 3:
+                        mo = poly_moments(px, py, n)
+                        if mo[0] > wp.float64(0.0):
+                            area += mo[0]
+                            s += wp.vec2d(mo[1], mo[2])
+                            sec += poly_second_moments(px, py, n)
+                            pi = potential_integrals(px, py, n, a, b, c)
+                            pj = potential_integrals(px, py, n, aj, bj, cj_)
+                            gsum += wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
+                            msum += pi[2] - pj[2]
+                            esum += pi[3] + pj[3]
+    return finish_potential(p.kp, gsum, msum, esum, area, s, sec, d, p.zeta_poly)
+
+
+@wp.func
+def polygon_wall(
+    shapes: ShapeTable, si: int, ci: wp.float64, sni: wp.float64, h: wp.float64, nw: wp.vec2d, p: ContactParams
+) -> ContactGeom:
+    """Polygon i against the wall whose free side is ``(x - x_i) . nw >= -h`` (h = signed distance of
+    x_i from the wall line, nw the unit normal into the domain); the wall's potential is zero."""
+    gsum = wp.vec2d()
+    msum = wp.float64(0.0)
+    esum = wp.float64(0.0)
+    area = wp.float64(0.0)
+    s = wp.vec2d()
+    sec = wp.vec3d()
+    ti0 = shapes.tri_start[si]
+    for ti in range(ti0, ti0 + shapes.tri_count[si]):
+        ctr = rotate(ci, sni, shapes.tri_center[ti])
+        if wp.dot(ctr, nw) + h < shapes.tri_radius[ti]:
+            a = rotate(ci, sni, shapes.tri_a[ti])
+            b = rotate(ci, sni, shapes.tri_b[ti])
+            c = rotate(ci, sni, shapes.tri_c[ti])
+            px, py, n = triangle_poly(a, b, c)
+            # keep the part beyond the wall: -nw . r - h >= 0
+            px, py, n = clip_halfplane(px, py, n, -nw[0], -nw[1], -h)
+            if n >= 3:
+                mo = poly_moments(px, py, n)
+                if mo[0] > wp.float64(0.0):
+                    area += mo[0]
+                    s += wp.vec2d(mo[1], mo[2])
+                    sec += poly_second_moments(px, py, n)
+                    pi = potential_integrals(px, py, n, a, b, c)
+                    gsum += wp.vec2d(pi[0], pi[1])
+                    msum += pi[2]
+                    esum += pi[3]
+    return finish_potential(p.kp, gsum, msum, esum, area, s, sec, wp.vec2d(), p.zeta_poly)
+
+
+@wp.func
+def disk_wall(r: wp.float64, h: wp.float64, nw: wp.vec2d, p: ContactParams) -> ContactGeom:
+    g = ContactGeom()
+    g.active = 0
+    delta = r - h
+    if delta > wp.float64(0.0):
+        law = normal_law(delta, p.law, p.kn)
+        g.active = 1
+        g.n = -nw
+        g.xc = -nw * (r - wp.float64(0.5) * delta)
+        g.f_el = -nw * law[0]
+        g.energy = law[1]
+        g.k_eff = law[2]
+        g.zeta = p.zeta_disk
+        g.overlap = delta
+    return g
+
+
+@wp.func
+def flip_geom(g: ContactGeom, d: wp.vec2d) -> ContactGeom:
+    """A contact computed with the roles of i and j swapped (d = x_j - x_i of the wanted order)."""
+    h = g
+    h.n = -g.n
+    h.xc = g.xc + d
+    h.f_el = -g.f_el
+    h.t_el_i = g.t_el_j
+    h.t_el_j = g.t_el_i
+    return h
+
+
+@wp.func
+def pair_geometry(
+    shapes: ShapeTable,
+    si: int,
+    sj: int,
+    d: wp.vec2d,
+    thi: wp.float64,
+    thj: wp.float64,
+    p: ContactParams,
+) -> ContactGeom:
+    ki = shapes.kind[si]
+    kj = shapes.kind[sj]
+    g = ContactGeom()
+    if ki == SHAPE_DISK and kj == SHAPE_DISK:
+        g = disk_disk(d, shapes.radius[si], shapes.radius[sj], p)
+    elif ki == SHAPE_DISK:
+        g = flip_geom(polygon_disk(shapes, sj, wp.cos(thj), wp.sin(thj), -d, shapes.radius[si], p), d)
+    elif kj == SHAPE_DISK:
+        g = polygon_disk(shapes, si, wp.cos(thi), wp.sin(thi), d, shapes.radius[sj], p)
+    else:
+        g = polygon_polygon(
+            shapes, si, wp.cos(thi), wp.sin(thi), sj, wp.cos(thj), wp.sin(thj), d, shapes.radius[sj], p
+        )
+    return g
+
+
+@wp.func
+def contact_response(
+    g: ContactGeom,
+    d: wp.vec2d,
+    vi: wp.vec2d,
+    wi: wp.float64,
+    vj: wp.vec2d,
+    wj: wp.float64,
+    inv_mi: wp.float64,
+    inv_mj: wp.float64,
+    p: ContactParams,
+    ft_old: wp.float64,
+    dt: wp.float64,
+):
+    """Total contact force on j, torques on i and j, the new tangential spring force and its energy."""
+    rci = g.xc
+    rcj = g.xc - d
+    vrel = (vj + wj * perp(rcj)) - (vi + wi * perp(rci))
+    n = g.n
+    t = perp(n)
+    vn = wp.dot(vrel, n)
+    vt = wp.dot(vrel, t)
+    m_eff = wp.float64(1.0) / (inv_mi + inv_mj)
+    fd = -wp.float64(2.0) * g.zeta * wp.sqrt(g.k_eff * m_eff) * vn
+    fn_total = wp.dot(g.f_el, n) + fd
+    ft_spring = ft_old - p.kt * vt * dt
+    ft = ft_spring - wp.float64(2.0) * p.zeta_t * wp.sqrt(p.kt * m_eff) * vt
+    cap = p.mu * wp.max(fn_total, wp.float64(0.0))
+    if wp.abs(ft) > cap:
+        ft = wp.sign(ft) * cap
+        ft_spring = ft
+    f_extra = fd * n + ft * t
+    fj = g.f_el + f_extra
+    ti = g.t_el_i - cross2(rci, f_extra)
+    tj = g.t_el_j + cross2(rcj, f_extra)
+    e_t = wp.float64(0.0)
+    if p.kt > wp.float64(0.0):
+        e_t = ft_spring * ft_spring / (wp.float64(2.0) * p.kt)
+    return fj, ti, tj, ft_spring, e_t
+
+
+@wp.kernel
+def dem_pair_forces(
+    n_bodies: int,
+    chunk: int,
+    max_pairs: int,
+    # Model:
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    inv_mass: wp.array(dtype=wp.float64),
+    params: ContactParams,
+    dt: wp.array(dtype=wp.float64),
+    # State in:
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    count_in: wp.array(dtype=wp.int32),
+    pair_in: wp.array(dtype=wp.int32),
+    ft_in: wp.array(dtype=wp.float64),
+    # State out:
+    count_out: wp.array(dtype=wp.int32),
+    pair_out: wp.array(dtype=wp.int32),
+    ft_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+    overlap_out: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+):
+    """Every candidate pair (i, j > i) in body i's row of slots: narrow phase, force, history."""
+    tid = wp.tid()
+    i0 = tid * chunk
+    i1 = wp.min(i0 + chunk, n_bodies)
+    h = dt[0]
+    for i in range(i0, i1):
+        cnt = count_in[i]
+        count_out[i] = cnt
+        xi = x[i]
+        for k in range(cnt):
+            slot = i * max_pairs + k
+            j = pair_in[slot]
+            pair_out[slot] = j
+            d = x[j] - xi
+            g = pair_geometry(shapes, shape_id[i], shape_id[j], d, theta[i], theta[j], params)
+            ft_new = wp.float64(0.0)
+            e = wp.float64(0.0)
+            ov = wp.float64(0.0)
+            if g.active != 0:
+                fj, ti, tj, fts, et = contact_response(
+                    g, d, v[i], omega[i], v[j], omega[j], inv_mass[i], inv_mass[j], params, ft_in[slot], h
+                )
+                wp.atomic_add(contact_force, j, fj)
+                wp.atomic_add(contact_force, i, -fj)
+                wp.atomic_add(contact_torque, i, ti)
+                wp.atomic_add(contact_torque, j, tj)
+                ft_new = fts
+                e = g.energy + et
+                ov = g.overlap
+            ft_out[slot] = ft_new
+            energy_out[slot] = e
+            overlap_out[slot] = ov

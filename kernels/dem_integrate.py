@@ -1,0 +1,226 @@
+"""DEM time integration (device code): velocity Verlet for translation and rotation.
+
+One DEM step of size h (``dt[0]``), body forces F(t) known from the previous step:
+  1. ``dem_drift`` over moving bodies: free/mounted ``v += h/2 F/m, x += h v`` (same for omega, theta);
+     prescribed bodies get their exact pose and velocity at t + h;
+  2. broad phase (``dem_find_pairs``) and ``dem_pair_forces`` accumulate contact forces;
+  3. ``dem_kick`` over free/mounted bodies: wall contacts, gravity, fluid and external forces,
+     damping ``-c v``, the elastic mount ``-k (x - anchor) - c_m v``; ``v += h/2 F/m``; stores F(t + h);
+     thread 0 advances the clock ``time[0] += h``.
+Velocity-dependent forces use the half-step velocity (the usual DEM velocity Verlet).
+"""
+
+import warp as wp
+
+from .dem_contact import ContactGeom, ContactParams, ShapeTable, SHAPE_DISK, contact_response, disk_wall, polygon_wall
+
+MOTION_FREE = wp.constant(0)
+MOTION_FIXED = wp.constant(1)
+MOTION_PRESCRIBED = wp.constant(2)
+MOTION_MOUNTED = wp.constant(3)
+
+
+@wp.struct
+class Prescribed:
+    """Prescribed motion of one body: v(t) = v0 + amp sin(freq (t - t0) + phase), likewise omega."""
+
+    x0: wp.vec2d
+    v0: wp.vec2d
+    amp: wp.vec2d
+    freq: wp.float64
+    phase: wp.float64
+    t0: wp.float64
+    theta0: wp.float64
+    w0: wp.float64
+    wamp: wp.float64
+    wfreq: wp.float64
+    wphase: wp.float64
+
+
+@wp.func
+def harmonic(tau: wp.float64, v0: wp.float64, amp: wp.float64, freq: wp.float64, phase: wp.float64) -> wp.vec2d:
+    """(displacement, velocity) of v(tau) = v0 + amp sin(freq tau + phase), exactly integrated."""
+    if freq == wp.float64(0.0):
+        vel = v0 + amp * wp.sin(phase)
+        return wp.vec2d(vel * tau, vel)
+    return wp.vec2d(
+        v0 * tau + amp / freq * (wp.cos(phase) - wp.cos(freq * tau + phase)),
+        v0 + amp * wp.sin(freq * tau + phase),
+    )
+
+
+@wp.kernel
+def dem_set_scalar(a: wp.array(dtype=wp.float64), value: wp.float64):
+    a[0] = value
+
+
+@wp.kernel
+def dem_drift(
+    n_ids: int,
+    chunk: int,
+    ids: wp.array(dtype=wp.int32),
+    # Model:
+    motion: wp.array(dtype=wp.int32),
+    inv_mass: wp.array(dtype=wp.float64),
+    inv_inertia: wp.array(dtype=wp.float64),
+    presc_index: wp.array(dtype=wp.int32),
+    presc: wp.array(dtype=Prescribed),
+    dt: wp.array(dtype=wp.float64),
+    time: wp.array(dtype=wp.float64),
+    stale_r2: wp.float64,
+    # State in:
+    force: wp.array(dtype=wp.vec2d),
+    torque: wp.array(dtype=wp.float64),
+    x_build: wp.array(dtype=wp.vec2d),
+    # State in/out:
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    # Out:
+    points: wp.array(dtype=wp.vec3d),
+    flags: wp.array(dtype=wp.int32),
+):
+    tid = wp.tid()
+    k0 = tid * chunk
+    k1 = wp.min(k0 + chunk, n_ids)
+    h = dt[0]
+    half = wp.float64(0.5) * h
+    for k in range(k0, k1):
+        b = ids[k]
+        xb = x[b]
+        if motion[b] == MOTION_PRESCRIBED:
+            p = presc[presc_index[b]]
+            tau = time[0] + h - p.t0
+            hx = harmonic(tau, p.v0[0], p.amp[0], p.freq, p.phase)
+            hy = harmonic(tau, p.v0[1], p.amp[1], p.freq, p.phase)
+            hw = harmonic(tau, p.w0, p.wamp, p.wfreq, p.wphase)
+            xb = p.x0 + wp.vec2d(hx[0], hy[0])
+            v[b] = wp.vec2d(hx[1], hy[1])
+            theta[b] = p.theta0 + hw[0]
+            omega[b] = hw[1]
+        else:
+            vb = v[b] + half * inv_mass[b] * force[b]
+            wb = omega[b] + half * inv_inertia[b] * torque[b]
+            xb = xb + h * vb
+            v[b] = vb
+            omega[b] = wb
+            theta[b] = theta[b] + h * wb
+        x[b] = xb
+        points[b] = wp.vec3d(xb[0], xb[1], wp.float64(0.0))
+        if stale_r2 >= wp.float64(0.0):
+            dx = xb - x_build[b]
+            if wp.dot(dx, dx) > stale_r2:
+                flags[1] = 1
+
+
+@wp.kernel
+def dem_kick(
+    n_ids: int,
+    chunk: int,
+    ids: wp.array(dtype=wp.int32),
+    kick: wp.float64,
+    advance_clock: int,
+    # Model:
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    mass: wp.array(dtype=wp.float64),
+    inv_mass: wp.array(dtype=wp.float64),
+    inv_inertia: wp.array(dtype=wp.float64),
+    damping: wp.array(dtype=wp.float64),
+    angular_damping: wp.array(dtype=wp.float64),
+    mount_anchor: wp.array(dtype=wp.vec2d),
+    mount_k: wp.array(dtype=wp.vec2d),
+    mount_c: wp.array(dtype=wp.vec2d),
+    gravity: wp.vec2d,
+    wall_params: ContactParams,
+    n_walls: int,
+    wall_point: wp.array(dtype=wp.vec2d),
+    wall_normal: wp.array(dtype=wp.vec2d),
+    dt: wp.array(dtype=wp.float64),
+    # State in:
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    fluid_force: wp.array(dtype=wp.vec2d),
+    fluid_torque: wp.array(dtype=wp.float64),
+    external_force: wp.array(dtype=wp.vec2d),
+    external_torque: wp.array(dtype=wp.float64),
+    # State in/out:
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+    wall_ft: wp.array(dtype=wp.float64),
+    time: wp.array(dtype=wp.float64),
+    # Out:
+    wall_energy: wp.array(dtype=wp.float64),
+    wall_overlap: wp.array(dtype=wp.float64),
+    force: wp.array(dtype=wp.vec2d),
+    torque: wp.array(dtype=wp.float64),
+    flags: wp.array(dtype=wp.int32),
+):
+    tid = wp.tid()
+    k0 = tid * chunk
+    k1 = wp.min(k0 + chunk, n_ids)
+    h = dt[0]
+    zero2 = wp.vec2d()
+    for k in range(k0, k1):
+        b = ids[k]
+        xb = x[b]
+        vb = v[b]
+        wb = omega[b]
+        th = theta[b]
+        sid = shape_id[b]
+        fc = contact_force[b]
+        tc = contact_torque[b]
+        for w in range(n_walls):
+            nw = wall_normal[w]
+            hdist = wp.dot(xb - wall_point[w], nw)
+            slot = b * n_walls + w
+            g = ContactGeom()
+            g.active = 0
+            if hdist < shapes.radius[sid]:
+                if shapes.kind[sid] == SHAPE_DISK:
+                    g = disk_wall(shapes.radius[sid], hdist, nw, wall_params)
+                else:
+                    g = polygon_wall(shapes, sid, wp.cos(th), wp.sin(th), hdist, nw, wall_params)
+            ft_new = wp.float64(0.0)
+            e = wp.float64(0.0)
+            ov = wp.float64(0.0)
+            if g.active != 0:
+                fj, ti, tj, fts, et = contact_response(
+                    g, zero2, vb, wb, zero2, wp.float64(0.0), inv_mass[b], wp.float64(0.0), wall_params,
+                    wall_ft[slot], h
+                )
+                fc -= fj
+                tc += ti
+                ft_new = fts
+                e = g.energy + et
+                ov = g.overlap
+            wall_ft[slot] = ft_new
+            wall_energy[slot] = e
+            wall_overlap[slot] = ov
+        contact_force[b] = fc
+        contact_torque[b] = tc
+        mk = mount_k[b]
+        mc = mount_c[b]
+        dxa = xb - mount_anchor[b]
+        f = (
+            fc
+            + mass[b] * gravity
+            + fluid_force[b]
+            + external_force[b]
+            - damping[b] * vb
+            - wp.vec2d(mk[0] * dxa[0] + mc[0] * vb[0], mk[1] * dxa[1] + mc[1] * vb[1])
+        )
+        t = tc + fluid_torque[b] + external_torque[b] - angular_damping[b] * wb
+        force[b] = f
+        torque[b] = t
+        vn = vb + kick * h * inv_mass[b] * f
+        wn = wb + kick * h * inv_inertia[b] * t
+        v[b] = vn
+        omega[b] = wn
+        if not (wp.isfinite(vn[0]) and wp.isfinite(vn[1]) and wp.isfinite(wn) and wp.isfinite(xb[0]) and wp.isfinite(xb[1])):
+            flags[2] = 1
+    if tid == 0 and advance_clock != 0:
+        time[0] = time[0] + h

@@ -1,0 +1,537 @@
+"""The DEM solver: velocity Verlet with a hash-grid broad phase, sub-cycled inside an outer step.
+
+Typical use::
+
+    solver = DemSolver(bodies, contact=ContactParams(kn=1e6, friction_angle=30, restitution=0.5),
+                       walls=box_walls((0, 0), (1, 1)), device="cpu")
+    for _ in range(steps):
+        # a fluid coupling writes solver.state.fluid_force / fluid_torque here
+        solver.advance(dt_outer)     # as many DEM sub-steps as stability needs
+
+``advance`` makes no allocation and no host read-back, so it can run inside a graph capture
+(``wp.ScopedCapture``; ``HashGrid.build`` is capturable in Warp 1.19 on CPU and CUDA once the grid
+is reserved, which the solver does at construction). ``save(snapshot)`` / ``restore(snapshot)``
+copy the evolving state on the device, for coupling iterations that repeat a step.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from ..errors import ConfigError, SimulationError
+from ..kernels.dem_broadphase import dem_find_pairs
+from ..kernels.dem_contact import ContactParams as DeviceContactParams
+from ..kernels.dem_contact import dem_pair_forces
+from ..kernels.dem_integrate import dem_drift, dem_kick, dem_set_scalar
+from .bodies import Body, Wall
+from .materials import ContactLaw, ContactParams
+from .model import DemModel, DemState
+from .timestep import StableStep, stable_time_step
+
+__all__ = ["BroadPhase", "DemSolver"]
+
+log = logging.getLogger("rcfdem_warp.dem")
+
+
+@dataclass(frozen=True, kw_only=True)
+class BroadPhase:
+    """Broad-phase settings.
+
+    The hash grid's cell is ``2 R_max + skin`` (R_max the largest bounding radius) and body i asks
+    for neighbours within ``R_i + R_max + skin``; a pair is a candidate when the bounding circles
+    come within ``skin``. With ``rebuild_interval = 1`` (default) the grid and the pair list are
+    rebuilt every DEM step and ``skin`` may be 0. With ``rebuild_interval = k > 1`` they are rebuilt
+    every k steps (and at the start of every ``advance``), so ``skin`` must cover twice the distance
+    any body travels in k steps; a device flag records a body that moved more than ``skin / 2``
+    since the last rebuild, and :meth:`DemSolver.check` raises on it.
+    """
+
+    skin: float = 0.0
+    """Extra reach of the candidate test (m), >= 0."""
+    rebuild_interval: int = 1
+    """Steps between rebuilds, >= 1."""
+    max_pairs_per_body: int | None = None
+    """Candidate slots per body (partners j > i); default from the size distribution (see _auto_slots)."""
+    grid_dim: int | None = None
+    """Hash grid cells per axis; default from the initial extent of the bodies."""
+
+    def __post_init__(self):
+        skin = float(self.skin)
+        if not (math.isfinite(skin) and skin >= 0):
+            raise ConfigError(f"broad_phase.skin = {self.skin!r} is not allowed: must be >= 0 (m)")
+        object.__setattr__(self, "skin", skin)
+        k = self.rebuild_interval
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise ConfigError(f"broad_phase.rebuild_interval = {k!r} is not allowed: must be an integer >= 1")
+        if k > 1 and skin == 0.0:
+            raise ConfigError(
+                f"broad_phase.rebuild_interval = {k} needs a skin > 0 (m): the pair list must stay valid between rebuilds"
+            )
+        if self.max_pairs_per_body is not None and (
+            not isinstance(self.max_pairs_per_body, (int, np.integer)) or self.max_pairs_per_body < 1
+        ):
+            raise ConfigError(
+                f"broad_phase.max_pairs_per_body = {self.max_pairs_per_body!r} is not allowed: must be an integer >= 1"
+            )
+        if self.grid_dim is not None and (not isinstance(self.grid_dim, (int, np.integer)) or self.grid_dim < 1):
+            raise ConfigError(f"broad_phase.grid_dim = {self.grid_dim!r} is not allowed: must be an integer >= 1")
+
+
+def _device_params(p: ContactParams) -> DeviceContactParams:
+    d = DeviceContactParams()
+    d.law = 1 if p.law is ContactLaw.HERTZ else 0
+    d.kn = p.kn
+    d.kp = p.kp
+    d.kt = p.kt
+    d.mu = p.mu
+    d.zeta_disk = p.zeta_disk
+    d.zeta_poly = p.zeta_linear
+    d.zeta_t = p.zeta_t
+    return d
+
+
+def _auto_slots(model: DemModel, skin: float) -> int:
+    """Slots per body: how many bodies can have their centroid within reach of body i.
+
+    A neighbour's centroid lies within D = R_i + R_max + skin of x_i, so the neighbour lies inside
+    the circle of radius D + R_max; the bodies barely overlap, so at most area/A_min of them fit.
+    """
+    if model.body_count < 2:
+        return 1
+    areas = np.array([b.shape.area for b in model.bodies])
+    r = model.bound_np
+    reach = float(r.max()) * 3.0 + skin
+    k = math.ceil(math.pi * reach**2 / float(areas.min()))
+    return int(min(max(k, 4), 64))
+
+
+class DemSolver:
+    """Discrete element solver for disks and polygons (see the module docstring and docs/dem.md).
+
+    Parameters
+    ----------
+    bodies: the rigid bodies (``rcfdem_warp.dem.Body``).
+    contact: body-body contact parameters; ``wall_contact`` those of body-wall contacts (default: the same).
+    walls: straight walls (``rcfdem_warp.dem.Wall``, ``box_walls``); fixed bodies also act as walls.
+    gravity: (m/s^2).
+    dt: fixed DEM step (s); must not exceed the stable limit. Default: ``safety`` times the limit.
+    safety: fraction of the single-contact stability limit used when dt is automatic, in (0, 1].
+    broad_phase: BroadPhase settings.
+    max_initial_overlap: largest initial overlap allowed, as a fraction of the smaller bounding
+        radius of the pair (or of the body, against a wall).
+    use_graph: replay each DEM step from a captured Warp graph (CPU and CUDA) instead of launching
+        its kernels from Python.
+    """
+
+    def __init__(
+        self,
+        bodies: list[Body],
+        *,
+        contact: ContactParams,
+        walls: tuple[Wall, ...] | list[Wall] = (),
+        wall_contact: ContactParams | None = None,
+        gravity=(0.0, -9.81),
+        device=None,
+        dt: float | None = None,
+        safety: float = 0.1,
+        broad_phase: BroadPhase | None = None,
+        max_initial_overlap: float = 0.01,
+        use_graph: bool = False,
+    ):
+        bodies = list(bodies)
+        if not bodies:
+            raise ConfigError("bodies = [] is not allowed: the DEM needs at least one body")
+        for k, b in enumerate(bodies):
+            if not isinstance(b, Body):
+                raise ConfigError(f"bodies[{k}] = {b!r} is not allowed: must be a rcfdem_warp.dem.Body")
+        if not isinstance(contact, ContactParams):
+            raise ConfigError(f"contact = {contact!r} is not allowed: must be a ContactParams")
+        wall_contact = contact if wall_contact is None else wall_contact
+        if not isinstance(wall_contact, ContactParams):
+            raise ConfigError(f"wall_contact = {wall_contact!r} is not allowed: must be a ContactParams")
+        walls = list(walls)
+        for k, w in enumerate(walls):
+            if not isinstance(w, Wall):
+                raise ConfigError(f"walls[{k}] = {w!r} is not allowed: must be a rcfdem_warp.dem.Wall")
+        g = np.asarray(gravity, dtype=np.float64).reshape(-1)
+        if g.shape != (2,) or not np.all(np.isfinite(g)):
+            raise ConfigError(f"gravity = {gravity!r} is not allowed: must be a pair of finite numbers (m/s^2)")
+        safety = float(safety)
+        if not (0.0 < safety <= 1.0):
+            raise ConfigError(f"safety = {safety!r} is not allowed: must be in (0, 1]")
+        if not (math.isfinite(float(max_initial_overlap)) and max_initial_overlap >= 0):
+            raise ConfigError(f"max_initial_overlap = {max_initial_overlap!r} is not allowed: must be >= 0")
+        self.broad_phase = broad_phase or BroadPhase()
+        if not isinstance(self.broad_phase, BroadPhase):
+            raise ConfigError(f"broad_phase = {broad_phase!r} is not allowed: must be a BroadPhase")
+        self.contact = contact
+        self.wall_contact = wall_contact
+        self.gravity = (float(g[0]), float(g[1]))
+        self.device = wp.get_device(device)
+        self.model = DemModel(bodies, walls, self.device)
+        m = self.model
+
+        self.stable: StableStep = stable_time_step(m, contact, wall_contact)
+        if dt is None:
+            if not math.isfinite(self.stable.dt):
+                raise ConfigError(
+                    "dt = None is not allowed here: nothing limits the step (no contact or spring can act); give dt"
+                )
+            self.dt_max = safety * self.stable.dt
+            self.fixed_dt = False
+        else:
+            dt = float(dt)
+            if not (math.isfinite(dt) and dt > 0):
+                raise ConfigError(f"dt = {dt!r} is not allowed: must be > 0 (s)")
+            if dt > self.stable.dt:
+                raise ConfigError(
+                    f"dt = {dt:g} s is not allowed: it exceeds the stable limit {self.stable.dt:.4g} s set by "
+                    f"{m.body_label(self.stable.body)} through {self.stable.reason}"
+                )
+            self.dt_max = dt
+            self.fixed_dt = True
+
+        n = m.body_count
+        self.max_pairs = self.broad_phase.max_pairs_per_body or _auto_slots(m, self.broad_phase.skin)
+        self.state = DemState(m, self.max_pairs)
+        s = self.state
+        d = self.device
+        self._pairs_enabled = n >= 2 and m.dyn_count >= 1
+        self._dparams = _device_params(contact)
+        self._dwall = _device_params(wall_contact)
+        self._chunk = (lambda k: max(k, 1)) if d.is_cpu else (lambda k: 1)
+        self._dt_arr = wp.zeros(1, dtype=wp.float64, device=d)
+        self._dt_value = None
+        self.flags = wp.zeros(4, dtype=wp.int32, device=d)
+        # scratch of the broad phase (new rows before the history merge)
+        self._new_count = wp.zeros(max(n, 1), dtype=wp.int32, device=d)
+        self._new_pair = wp.full(max(n, 1) * self.max_pairs, -1, dtype=wp.int32, device=d)
+        self._new_ft = wp.zeros(max(n, 1) * self.max_pairs, dtype=wp.float64, device=d)
+        pts = np.zeros((max(n, 1), 3))
+        pts[:n, :2] = np.array([b.position for b in bodies])
+        self._points = wp.array(pts, dtype=wp.vec3d, device=d)
+        self.cell = 2.0 * m.r_max + self.broad_phase.skin
+        self.grid = None
+        if self._pairs_enabled:
+            dim = self.broad_phase.grid_dim or self._auto_grid_dim(pts[:n, :2])
+            self.grid = wp.HashGrid(dim, dim, 1, device=d, dtype=wp.float64)
+            self.grid.reserve(n)
+            self.grid_dim = dim
+        self._steps_since_rebuild = 0
+        self._graphs: dict = {}
+        self.use_graph = bool(use_graph)
+        self.time = 0.0
+        self.steps_taken = 0
+
+        self._evaluate_initial_forces()
+        self._check_initial_overlaps(float(max_initial_overlap))
+        log.info(
+            "DEM: %d bodies (%d moving), %d walls, dt %.4g s (stable limit %.4g s, %s), %d pair slots per body",
+            n, m.moving_count, m.wall_count, self.dt_max, self.stable.dt, self.stable.reason, self.max_pairs,
+        )
+
+    # ----------------------------------------------------------------------------------------
+    # set-up helpers
+    def _auto_grid_dim(self, pos: np.ndarray) -> int:
+        span = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 0.0
+        walls = self.model.walls
+        if len(walls) >= 4:  # a box: use the distance between opposite walls if it is larger
+            pts = np.array([w.point for w in walls])
+            span = max(span, float(np.max(np.ptp(pts, axis=0))))
+        cells = math.ceil(span / self.cell) + 3
+        by_count = math.ceil(2.0 * math.sqrt(self.model.body_count)) + 3
+        return int(min(max(min(cells, by_count), 4), 4096))
+
+    def _dims(self, count: int) -> tuple[int, int]:
+        chunk = self._chunk(count)
+        return max(1, math.ceil(count / chunk)), chunk
+
+    def _set_dt(self, value: float) -> None:
+        wp.launch(dem_set_scalar, dim=1, inputs=[self._dt_arr, float(value)], device=self.device)
+        self._dt_value = value
+
+    # ----------------------------------------------------------------------------------------
+    # the stages of one step (launch wrappers)
+    def _drift(self, stale_r2: float) -> None:
+        m, s = self.model, self.state
+        if m.moving_count == 0:
+            return
+        dim, chunk = self._dims(m.moving_count)
+        wp.launch(
+            dem_drift,
+            dim=dim,
+            inputs=[
+                m.moving_count, chunk, m.moving_ids, m.motion, m.inv_mass, m.inv_inertia, m.presc_index, m.presc,
+                self._dt_arr, s.time, stale_r2, s.force, s.torque, s.x_build, s.x, s.theta, s.v, s.omega,
+                self._points, self.flags,
+            ],
+            device=self.device,
+        )
+
+    def _broad_phase(self) -> None:
+        m, s = self.model, self.state
+        n = m.body_count
+        self.grid.build(self._points, self.cell)
+        dim, chunk = self._dims(n)
+        wp.launch(
+            dem_find_pairs,
+            dim=dim,
+            inputs=[
+                n, chunk, self.max_pairs, self.grid.id, m.r_max, self.broad_phase.skin, m.bound_radius, m.inv_mass,
+                s.x, s.pair_count, s.pair_j, s.pair_ft, self._new_count, self._new_pair, self._new_ft, s.x_build,
+                self.flags,
+            ],
+            device=self.device,
+        )
+
+    def _pair_forces(self, from_scratch: bool) -> None:
+        m, s = self.model, self.state
+        n = m.body_count
+        dim, chunk = self._dims(n)
+        if from_scratch:
+            cin, pin, fin = self._new_count, self._new_pair, self._new_ft
+        else:
+            cin, pin, fin = s.pair_count, s.pair_j, s.pair_ft
+        wp.launch(
+            dem_pair_forces,
+            dim=dim,
+            inputs=[
+                n, chunk, self.max_pairs, m.shapes, m.shape_id, m.inv_mass, self._dparams, self._dt_arr,
+                s.x, s.theta, s.v, s.omega, cin, pin, fin,
+                s.pair_count, s.pair_j, s.pair_ft, s.pair_energy, s.pair_overlap, s.contact_force, s.contact_torque,
+            ],
+            device=self.device,
+        )
+
+    def _kick(self, kick: float, advance_clock: int) -> None:
+        m, s = self.model, self.state
+        dim, chunk = self._dims(m.dyn_count)
+        wp.launch(
+            dem_kick,
+            dim=dim,
+            inputs=[
+                m.dyn_count, chunk, m.dyn_ids, kick, advance_clock, m.shapes, m.shape_id, m.mass, m.inv_mass,
+                m.inv_inertia, m.damping, m.angular_damping, m.mount_anchor, m.mount_k, m.mount_c,
+                wp.vec2d(*self.gravity), self._dwall, m.wall_count, m.wall_point, m.wall_normal, self._dt_arr,
+                s.x, s.theta, s.fluid_force, s.fluid_torque, s.external_force, s.external_torque,
+                s.v, s.omega, s.contact_force, s.contact_torque, s.wall_ft, s.time,
+                s.wall_energy, s.wall_overlap, s.force, s.torque, self.flags,
+            ],
+            device=self.device,
+        )
+
+    def _launch_step(self, rebuild: bool) -> None:
+        """All launches of one DEM step of size dt_arr[0] (capturable)."""
+        s = self.state
+        stale_r2 = -1.0
+        if not rebuild and self._pairs_enabled:
+            stale_r2 = (0.5 * self.broad_phase.skin) ** 2
+        self._drift(stale_r2)
+        s.contact_force.zero_()
+        s.contact_torque.zero_()
+        if self._pairs_enabled:
+            if rebuild:
+                self._broad_phase()
+            self._pair_forces(from_scratch=rebuild)
+        self._kick(0.5, 1)
+
+    def _evaluate_initial_forces(self) -> None:
+        """Contact and body forces at the initial state (the first half-kick needs F(t0))."""
+        s = self.state
+        self._set_dt(0.0)
+        s.contact_force.zero_()
+        s.contact_torque.zero_()
+        if self._pairs_enabled:
+            self._broad_phase()
+            self._pair_forces(from_scratch=True)
+        self._kick(0.0, 0)
+        self._set_dt(self.dt_max)
+
+    def _check_initial_overlaps(self, tol: float) -> None:
+        m, s = self.model, self.state
+        n = m.body_count
+        r = m.bound_np
+        if self._pairs_enabled:
+            cnt = s.pair_count.numpy()[:n]
+            pj = s.pair_j.numpy().reshape(-1, self.max_pairs)
+            ov = s.pair_overlap.numpy().reshape(-1, self.max_pairs)
+            worst, where = 0.0, None
+            for i in np.nonzero(cnt)[0]:
+                for k in range(cnt[i]):
+                    j = pj[i, k]
+                    rel = ov[i, k] / min(r[i], r[j])
+                    if rel > worst:
+                        worst, where = rel, (i, j, ov[i, k])
+            if where is not None and worst > tol:
+                i, j, o = where
+                raise ConfigError(
+                    f"{m.body_label(i)} and {m.body_label(j)} overlap by {o:.4g} m at the start "
+                    f"({worst:.3g} of the smaller bounding radius); max_initial_overlap = {tol:g} allows less"
+                )
+        if m.wall_count and m.dyn_count:
+            ov = s.wall_overlap.numpy().reshape(-1, m.wall_count)
+            for b in m.dyn_ids_np:
+                w = int(np.argmax(ov[b]))
+                if ov[b, w] / r[b] > tol:
+                    wall = m.walls[w].name or f"wall {w}"
+                    raise ConfigError(
+                        f"{m.body_label(b)} overlaps {wall} by {ov[b, w]:.4g} m at the start "
+                        f"({ov[b, w] / r[b]:.3g} of its bounding radius); max_initial_overlap = {tol:g} allows less"
+                    )
+
+    # ----------------------------------------------------------------------------------------
+    # stepping
+    def _run_step(self, rebuild: bool) -> None:
+        if self.use_graph and not self.device.is_capturing:
+            graph = self._graphs.get(rebuild)
+            if graph is None:
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self._launch_step(rebuild)
+                graph = self._graphs[rebuild] = cap.graph
+            wp.capture_launch(graph)
+        else:
+            self._launch_step(rebuild)
+
+    def step(self, dt: float | None = None) -> None:
+        """One DEM step of ``dt`` (default: the solver's step; must not exceed it)."""
+        h = self.dt_max if dt is None else float(dt)
+        if not (h > 0 and h <= self.dt_max * (1 + 1e-12)):
+            raise ConfigError(f"dt = {dt!r} is not allowed: must be in (0, {self.dt_max:g}] s")
+        if h != self._dt_value:
+            self._set_dt(h)
+        k = self.broad_phase.rebuild_interval
+        rebuild = self._steps_since_rebuild == 0 or self._steps_since_rebuild >= k
+        if rebuild:
+            self._steps_since_rebuild = 0
+        self._run_step(rebuild)
+        self._steps_since_rebuild += 1
+        self.time += h
+        self.steps_taken += 1
+
+    def substeps(self, dt_outer: float) -> int:
+        """How many DEM steps ``advance(dt_outer)`` takes: ``ceil(dt_outer / dt)``."""
+        return max(1, math.ceil(dt_outer / self.dt_max * (1.0 - 1e-12)))
+
+    def advance(self, dt_outer: float) -> int:
+        """Advance by ``dt_outer`` with ``substeps(dt_outer)`` equal DEM steps; returns their number.
+
+        The fluid force and torque in ``state.fluid_force`` / ``state.fluid_torque`` act, constant,
+        during the whole interval. No allocation and no host read-back: safe in a graph capture.
+        """
+        dt_outer = float(dt_outer)
+        if not (math.isfinite(dt_outer) and dt_outer > 0):
+            raise ConfigError(f"dt_outer = {dt_outer!r} is not allowed: must be > 0 (s)")
+        nsub = self.substeps(dt_outer)
+        h = dt_outer / nsub
+        if h != self._dt_value or self.device.is_capturing:
+            self._set_dt(h)
+        k = self.broad_phase.rebuild_interval
+        for i in range(nsub):
+            self._run_step(i % k == 0)
+        self._steps_since_rebuild = (nsub - 1) % k + 1
+        self.time += dt_outer
+        self.steps_taken += nsub
+        return nsub
+
+    # ----------------------------------------------------------------------------------------
+    # save / restore
+    def new_snapshot(self) -> DemState:
+        """Allocate a state to save into (do this once, outside the time loop)."""
+        return DemState(self.model, self.max_pairs)
+
+    def save(self, snapshot: DemState) -> None:
+        snapshot.copy_from(self.state)
+        snapshot.host_time = self.time  # type: ignore[attr-defined]
+
+    def restore(self, snapshot: DemState) -> None:
+        self.state.copy_from(snapshot)
+        self.time = getattr(snapshot, "host_time", self.time)
+        self._steps_since_rebuild = 0
+
+    # ----------------------------------------------------------------------------------------
+    # health and diagnostics (these read from the device)
+    def check(self) -> None:
+        """Raise SimulationError if a step overflowed the pair slots, used a stale pair list or produced NaN."""
+        f = self.flags.numpy()
+        if f[2]:
+            raise SimulationError(f"DEM: a body's position or velocity is not finite at t = {self.time:.6g} s")
+        if f[0]:
+            raise SimulationError(
+                f"DEM: a body had {int(f[0])} candidate partners but only {self.max_pairs} slots; "
+                "raise broad_phase.max_pairs_per_body"
+            )
+        if f[1]:
+            raise SimulationError(
+                f"DEM: a body moved more than skin/2 = {0.5 * self.broad_phase.skin:g} m between pair-list "
+                "rebuilds; raise broad_phase.skin or lower broad_phase.rebuild_interval"
+            )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Host copies of the per-body state (for output and tests)."""
+        n = self.model.body_count
+        s = self.state
+        return {
+            "position": s.x.numpy()[:n],
+            "angle": s.theta.numpy()[:n],
+            "velocity": s.v.numpy()[:n],
+            "angular_velocity": s.omega.numpy()[:n],
+            "force": s.force.numpy()[:n],
+            "torque": s.torque.numpy()[:n],
+            "contact_force": s.contact_force.numpy()[:n],
+            "contact_torque": s.contact_torque.numpy()[:n],
+        }
+
+    def energy(self) -> dict[str, float]:
+        """Kinetic, gravitational, contact (normal + tangential springs) and mount energies (J per m of span)."""
+        m, s = self.model, self.state
+        n = m.body_count
+        dyn = m.inv_mass_np > 0
+        v = s.v.numpy()[:n]
+        w = s.omega.numpy()[:n]
+        x = s.x.numpy()[:n]
+        rot = m.inv_inertia_np > 0
+        kinetic = 0.5 * float(np.sum(m.mass_np[dyn] * np.sum(v[dyn] ** 2, axis=1)))
+        kinetic += 0.5 * float(np.sum(m.inertia_np[rot] * w[rot] ** 2))
+        gravity = -float(np.sum(m.mass_np[dyn] * (x[dyn] @ np.array(self.gravity))))
+        contact = float(np.sum(s.pair_energy.numpy())) if self._pairs_enabled else 0.0
+        if m.wall_count:
+            contact += float(np.sum(s.wall_energy.numpy()))
+        dxa = x - m.mount_anchor_np
+        mount = 0.5 * float(np.sum(m.mount_k_np * dxa * dxa))
+        return {"kinetic": kinetic, "gravity": gravity, "contact": contact, "mount": mount,
+                "total": kinetic + gravity + contact + mount}
+
+    def momentum(self) -> tuple[np.ndarray, float]:
+        """Linear momentum (kg m/s per m) and angular momentum about the origin of the moving bodies."""
+        m, s = self.model, self.state
+        n = m.body_count
+        dyn = m.inv_mass_np > 0
+        v = s.v.numpy()[:n][dyn]
+        x = s.x.numpy()[:n][dyn]
+        mass = m.mass_np[dyn]
+        p = (mass[:, None] * v).sum(axis=0)
+        ang = float(np.sum(mass * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])))
+        rot = m.inv_inertia_np[dyn] > 0
+        ang += float(np.sum(m.inertia_np[dyn][rot] * s.omega.numpy()[:n][dyn][rot]))
+        return p, ang
+
+    def active_contacts(self) -> list[tuple[int, int, float]]:
+        """(i, j, overlap) of every body pair in contact now."""
+        if not self._pairs_enabled:
+            return []
+        n = self.model.body_count
+        cnt = self.state.pair_count.numpy()[:n]
+        pj = self.state.pair_j.numpy().reshape(-1, self.max_pairs)
+        ov = self.state.pair_overlap.numpy().reshape(-1, self.max_pairs)
+        en = self.state.pair_energy.numpy().reshape(-1, self.max_pairs)
+        out = []
+        for i in np.nonzero(cnt)[0]:
+            for k in range(cnt[i]):
+                if en[i, k] > 0 or ov[i, k] > 0:
+                    out.append((int(i), int(pj[i, k]), float(ov[i, k])))
+        return out
