@@ -475,16 +475,11 @@ class DemSolver:
         """Host copies of the per-body state (for output and tests)."""
         n = self.model.body_count
         s = self.state
-        return {
-            "position": s.x.numpy()[:n],
-            "angle": s.theta.numpy()[:n],
-            "velocity": s.v.numpy()[:n],
-            "angular_velocity": s.omega.numpy()[:n],
-            "force": s.force.numpy()[:n],
-            "torque": s.torque.numpy()[:n],
-            "contact_force": s.contact_force.numpy()[:n],
-            "contact_torque": s.contact_torque.numpy()[:n],
-        }
+        names = {"position": s.x, "angle": s.theta, "velocity": s.v, "angular_velocity": s.omega,
+                 "force": s.force, "torque": s.torque, "contact_force": s.contact_force,
+                 "contact_torque": s.contact_torque}
+        # copies: on the CPU, numpy() is a view of the device memory that the next step overwrites
+        return {k: a.numpy()[:n].copy() for k, a in names.items()}
 
     def energy(self) -> dict[str, float]:
         """Kinetic, gravitational, contact (normal + tangential springs) and mount energies (J per m of span)."""
@@ -498,7 +493,10 @@ class DemSolver:
         kinetic = 0.5 * float(np.sum(m.mass_np[dyn] * np.sum(v[dyn] ** 2, axis=1)))
         kinetic += 0.5 * float(np.sum(m.inertia_np[rot] * w[rot] ** 2))
         gravity = -float(np.sum(m.mass_np[dyn] * (x[dyn] @ np.array(self.gravity))))
-        contact = float(np.sum(s.pair_energy.numpy())) if self._pairs_enabled else 0.0
+        contact = 0.0
+        if self._pairs_enabled:  # slots past a row's count hold stale values
+            live = np.arange(self.max_pairs)[None, :] < s.pair_count.numpy()[:n, None]
+            contact = float(np.sum(s.pair_energy.numpy().reshape(-1, self.max_pairs)[:n][live]))
         if m.wall_count:
             contact += float(np.sum(s.wall_energy.numpy()))
         dxa = x - m.mount_anchor_np

@@ -154,8 +154,8 @@ def polygon_wall(shape: Polygon, x, th, point, normal, kp: float):
     f = np.zeros(2)
     m = 0.0
     for part in b.parts:
-        # keep the part beyond the wall: left of the line running along -t
-        region = clip_convex(part, p, p - t)
+        # keep the part beyond the wall: left of the line running along t = perp(n) is the -n side
+        region = clip_convex(part, p, p + t)
         if len(region) < 3:
             continue
         ff, mm = boundary_integrals(region, b.phi, list(b.kink_segments()), b.x)
@@ -235,3 +235,21 @@ def tangential_update(ft_old, vt, dt, kt, ct, mu, fn):
         f = math.copysign(cap, f)
         spring = f
     return f, spring
+
+
+def overlap_area_centroid(shape_i: Polygon, xi, thi, shape_j: Polygon, xj, thj):
+    """(area, centroid) of the overlap of two polygon bodies (union of convex part overlaps)."""
+    bi = WorldPolygon(shape_i, xi, thi)
+    bj = WorldPolygon(shape_j, xj, thj)
+    area, first = 0.0, np.zeros(2)
+    for pa in bi.parts:
+        for pb in bj.parts:
+            reg = convex_intersection(pa, pb)
+            if len(reg) < 3:
+                continue
+            x0, y0 = reg[:, 0], reg[:, 1]
+            x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+            c = x0 * y1 - x1 * y0
+            area += 0.5 * c.sum()
+            first += np.array([((x0 + x1) * c).sum(), ((y0 + y1) * c).sum()]) / 6.0
+    return area, (first / area if area > 0 else None)
