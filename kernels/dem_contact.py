@@ -16,7 +16,9 @@ Normal laws:
     with the exact distributed torque; a wall has phi = 0. Its elastic energy is
     ``kp integral of (phi_i + phi_j) dA`` (the force is its exact gradient). A normal dashpot
     ``cn = 2 zeta sqrt(k_eff m_eff)`` uses ``k_eff = |F|^2 / (2 E)`` (exactly the spring constant for a
-    face-to-face contact, where F is linear in the depth).
+    face-to-face contact, where F is linear in the depth); spread over the contact like the
+    stiffness, it also exerts the rocking couple ``-cn s (omega_j - omega_i)``, s the variance of the
+    overlap region along the tangent (``L^2 / 12`` for a contact of length L).
 Tangential law (the paper's incremental law): ``ft = ft_prev - kt v_t dt`` (+ optional dashpot
 ``-ct v_t``), capped by ``mu * max(F_n, 0)`` with ``mu = tan(friction angle)``; when capped the spring
 is reset to the capped force.
@@ -89,6 +91,7 @@ class ContactGeom:
     k_eff: wp.float64  # effective normal stiffness for the dashpot
     zeta: wp.float64  # normal damping ratio
     overlap: wp.float64  # penetration depth (polygons: sqrt(12 I_min / A) of the overlap region)
+    spread: wp.float64  # variance of the overlap region along the tangent (m^2; 0 for a point contact)
 
 
 @wp.func
@@ -185,15 +188,18 @@ def polygon_disk(
 
 
 @wp.func
-def overlap_thickness(area: wp.float64, s: wp.vec2d, sec: wp.vec3d) -> wp.float64:
-    """sqrt(12 I_min / A): the thickness of a thin strip, from the overlap's central second moments."""
+def central_moments(area: wp.float64, s: wp.vec2d, sec: wp.vec3d) -> wp.vec3d:
+    """(cxx, cxy, cyy): the overlap's second moments about its centroid, per unit area."""
     cx = s[0] / area
     cy = s[1] / area
-    cxx = sec[0] / area - cx * cx
-    cxy = sec[1] / area - cx * cy
-    cyy = sec[2] / area - cy * cy
-    half = wp.float64(0.5) * (cxx - cyy)
-    lmin = wp.float64(0.5) * (cxx + cyy) - wp.sqrt(half * half + cxy * cxy)
+    return wp.vec3d(sec[0] / area - cx * cx, sec[1] / area - cx * cy, sec[2] / area - cy * cy)
+
+
+@wp.func
+def overlap_thickness(c: wp.vec3d) -> wp.float64:
+    """sqrt(12 I_min / A): the thickness of a thin strip, from the overlap's central second moments."""
+    half = wp.float64(0.5) * (c[0] - c[2])
+    lmin = wp.float64(0.5) * (c[0] + c[2]) - wp.sqrt(half * half + c[1] * c[1])
     return wp.sqrt(wp.float64(12.0) * wp.max(lmin, wp.float64(0.0)))
 
 
@@ -218,7 +224,10 @@ def finish_potential(
         g.energy = energy
         g.k_eff = fmag * fmag / (wp.float64(2.0) * energy)
         g.zeta = zeta
-        g.overlap = overlap_thickness(area, s, sec)
+        c = central_moments(area, s, sec)
+        g.overlap = overlap_thickness(c)
+        t = perp(g.n)
+        g.spread = wp.max(c[0] * t[0] * t[0] + wp.float64(2.0) * c[1] * t[0] * t[1] + c[2] * t[1] * t[1], wp.float64(0.0))
     return g
 
 
@@ -389,7 +398,8 @@ def contact_response(
     vn = wp.dot(vrel, n)
     vt = wp.dot(vrel, t)
     m_eff = wp.float64(1.0) / (inv_mi + inv_mj)
-    fd = -wp.float64(2.0) * g.zeta * wp.sqrt(g.k_eff * m_eff) * vn
+    cn = wp.float64(2.0) * g.zeta * wp.sqrt(g.k_eff * m_eff)
+    fd = -cn * vn
     fn_total = wp.dot(g.f_el, n) + fd
     ft_spring = ft_old - p.kt * vt * dt
     ft = ft_spring - wp.float64(2.0) * p.zeta_t * wp.sqrt(p.kt * m_eff) * vt
@@ -399,8 +409,11 @@ def contact_response(
         ft_spring = ft
     f_extra = fd * n + ft * t
     fj = g.f_el + f_extra
-    ti = g.t_el_i - cross2(rci, f_extra)
-    tj = g.t_el_j + cross2(rcj, f_extra)
+    # the dashpot spread over the contact like the stiffness (density cn / L along the contact
+    # line) also resists rocking: a couple -cn * spread * (omega_j - omega_i)
+    couple = -cn * g.spread * (wj - wi)
+    ti = g.t_el_i - cross2(rci, f_extra) - couple
+    tj = g.t_el_j + cross2(rcj, f_extra) + couple
     e_t = wp.float64(0.0)
     if p.kt > wp.float64(0.0):
         e_t = ft_spring * ft_spring / (wp.float64(2.0) * p.kt)

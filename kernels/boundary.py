@@ -1,0 +1,188 @@
+"""Ghost-layer filling for the MAC fields (layout in rcfdem_warp/grid.py).
+
+Side order: 0 left, 1 right, 2 bottom, 3 top. Velocity codes (rcfdem_warp/boundary.py):
+0 Dirichlet (walls, inlets: normal value from ``un_*``, tangential from ``ut_*``), 1 free slip,
+2 outflow (normal face value set by the outflow update and the projection; ghosts zero-gradient),
+3 periodic. Pressure codes: 0 Neumann, 1 Dirichlet (p = 0 on the boundary face), 2 periodic.
+
+Fill the y-sides first, then the x-sides over all rows (ghost rows included), so corners are
+consistent. Each kernel thread handles one row (x-sides) or one column (y-sides).
+"""
+
+from typing import Any
+
+import warp as wp
+
+G = wp.constant(2)  # ghost layers (rcfdem_warp.grid.GHOST)
+
+DIRICHLET = wp.constant(0)
+SLIP = wp.constant(1)
+OUTFLOW = wp.constant(2)
+PERIODIC = wp.constant(3)
+
+P_NEUMANN = wp.constant(0)
+P_DIRICHLET = wp.constant(1)
+P_PERIODIC = wp.constant(2)
+
+
+@wp.kernel
+def fill_velocity_x_sides(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    codes: wp.array(dtype=wp.int32),
+    un_left: wp.array(dtype=wp.float64),
+    un_right: wp.array(dtype=wp.float64),
+    ut_left: wp.array(dtype=wp.float64),
+    ut_right: wp.array(dtype=wp.float64),
+    nx: int,
+):
+    J = wp.tid()
+    lo = G
+    hi = G + nx  # face index of the right boundary for u; first right ghost cell for v is hi
+    cl = codes[0]
+    cr = codes[1]
+    if J < u.shape[1]:
+        # normal component u on x-faces
+        if cl == DIRICHLET:
+            u[lo, J] = u.dtype(un_left[J])
+        elif cl == SLIP:
+            u[lo, J] = u.dtype(0.0)
+        if cr == DIRICHLET:
+            u[hi, J] = u.dtype(un_right[J])
+        elif cr == SLIP:
+            u[hi, J] = u.dtype(0.0)
+        if cl == PERIODIC:
+            u[hi, J] = u[lo, J]
+        for k in range(1, G + 1):
+            if cl == PERIODIC:
+                u[lo - k, J] = u[hi - k, J]
+                u[hi + k, J] = u[lo + k, J]
+            else:
+                if cl == OUTFLOW:
+                    u[lo - k, J] = u[lo, J]
+                else:
+                    u[lo - k, J] = u.dtype(2.0) * u[lo, J] - u[lo + k, J]
+                if cr == OUTFLOW:
+                    u[hi + k, J] = u[hi, J]
+                else:
+                    u[hi + k, J] = u.dtype(2.0) * u[hi, J] - u[hi - k, J]
+    if J < v.shape[1]:
+        # tangential component v in the ghost columns
+        for k in range(1, G + 1):
+            if cl == PERIODIC:
+                v[lo - k, J] = v[hi - k, J]
+                v[hi - 1 + k, J] = v[lo + k - 1, J]
+            else:
+                if cl == DIRICHLET:
+                    v[lo - k, J] = v.dtype(wp.float64(2.0) * ut_left[J]) - v[lo + k - 1, J]
+                else:
+                    v[lo - k, J] = v[lo + k - 1, J]
+                if cr == DIRICHLET:
+                    v[hi - 1 + k, J] = v.dtype(wp.float64(2.0) * ut_right[J]) - v[hi - k, J]
+                else:
+                    v[hi - 1 + k, J] = v[hi - k, J]
+
+
+@wp.kernel
+def fill_velocity_y_sides(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    codes: wp.array(dtype=wp.int32),
+    un_bottom: wp.array(dtype=wp.float64),
+    un_top: wp.array(dtype=wp.float64),
+    ut_bottom: wp.array(dtype=wp.float64),
+    ut_top: wp.array(dtype=wp.float64),
+    ny: int,
+):
+    I = wp.tid()
+    lo = G
+    hi = G + ny
+    cb = codes[2]
+    ct = codes[3]
+    if I < v.shape[0]:
+        if cb == DIRICHLET:
+            v[I, lo] = v.dtype(un_bottom[I])
+        elif cb == SLIP:
+            v[I, lo] = v.dtype(0.0)
+        if ct == DIRICHLET:
+            v[I, hi] = v.dtype(un_top[I])
+        elif ct == SLIP:
+            v[I, hi] = v.dtype(0.0)
+        if cb == PERIODIC:
+            v[I, hi] = v[I, lo]
+        for k in range(1, G + 1):
+            if cb == PERIODIC:
+                v[I, lo - k] = v[I, hi - k]
+                v[I, hi + k] = v[I, lo + k]
+            else:
+                if cb == OUTFLOW:
+                    v[I, lo - k] = v[I, lo]
+                else:
+                    v[I, lo - k] = v.dtype(2.0) * v[I, lo] - v[I, lo + k]
+                if ct == OUTFLOW:
+                    v[I, hi + k] = v[I, hi]
+                else:
+                    v[I, hi + k] = v.dtype(2.0) * v[I, hi] - v[I, hi - k]
+    if I < u.shape[0]:
+        for k in range(1, G + 1):
+            if cb == PERIODIC:
+                u[I, lo - k] = u[I, hi - k]
+                u[I, hi - 1 + k] = u[I, lo + k - 1]
+            else:
+                if cb == DIRICHLET:
+                    u[I, lo - k] = u.dtype(wp.float64(2.0) * ut_bottom[I]) - u[I, lo + k - 1]
+                else:
+                    u[I, lo - k] = u[I, lo + k - 1]
+                if ct == DIRICHLET:
+                    u[I, hi - 1 + k] = u.dtype(wp.float64(2.0) * ut_top[I]) - u[I, hi - k]
+                else:
+                    u[I, hi - 1 + k] = u[I, hi - k]
+
+
+@wp.kernel
+def fill_scalar_ghosts(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), nx: int, ny: int, axis: int):
+    """Cell-centred scalar ghosts; ``axis`` 1 fills the y-sides (thread = column), 0 the x-sides (thread = row)."""
+    t = wp.tid()
+    if axis == 1:
+        if t < p.shape[0]:
+            cb = pcodes[2]
+            ct = pcodes[3]
+            lo = G
+            hi = G + ny
+            for k in range(1, G + 1):
+                if cb == P_PERIODIC:
+                    p[t, lo - k] = p[t, hi - k]
+                    p[t, hi - 1 + k] = p[t, lo + k - 1]
+                else:
+                    if cb == P_DIRICHLET:
+                        p[t, lo - k] = -p[t, lo + k - 1]
+                    else:
+                        p[t, lo - k] = p[t, lo + k - 1]
+                    if ct == P_DIRICHLET:
+                        p[t, hi - 1 + k] = -p[t, hi - k]
+                    else:
+                        p[t, hi - 1 + k] = p[t, hi - k]
+    else:
+        if t < p.shape[1]:
+            cl = pcodes[0]
+            cr = pcodes[1]
+            lo = G
+            hi = G + nx
+            for k in range(1, G + 1):
+                if cl == P_PERIODIC:
+                    p[lo - k, t] = p[hi - k, t]
+                    p[hi - 1 + k, t] = p[lo + k - 1, t]
+                else:
+                    if cl == P_DIRICHLET:
+                        p[lo - k, t] = -p[lo + k - 1, t]
+                    else:
+                        p[lo - k, t] = p[lo + k - 1, t]
+                    if cr == P_DIRICHLET:
+                        p[hi - 1 + k, t] = -p[hi - k, t]
+                    else:
+                        p[hi - 1 + k, t] = p[hi - k, t]
+
+
+from ._generic import register_float_overloads  # noqa: E402
+
+register_float_overloads(globals())

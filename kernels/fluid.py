@@ -1,0 +1,528 @@
+"""Kernels of the incompressible Navier-Stokes step on the MAC grid (layout in rcfdem_warp/grid.py).
+
+Scheme (rcfdem_warp/fluid.py has the derivation): Adams-Bashforth 2 (variable step) for convection,
+Crank-Nicolson or AB2 for diffusion, incremental pressure correction. Convection is in divergence
+form with linear interpolation of the transported and transporting velocities on stretched grids
+(central, default) or QUICK for the transported value (upwind-biased). The ``clock`` device array
+holds ``[t, dt, dt_prev]`` so that a captured step stays valid as dt changes.
+
+Kernels write the explicit increment ``rhs = u* - u^n`` (without the immersed-boundary forcing) of
+the unknown faces into compact arrays and update the stored convective term in place.
+"""
+
+from typing import Any
+
+import warp as wp
+
+from .linalg import row_range
+
+G = wp.constant(2)
+
+
+@wp.struct
+class Axis:
+    """Ghosted 1D geometry of one axis (index k <-> physical index k - G)."""
+
+    xc: wp.array(dtype=wp.float64)  # cell centres
+    dxc: wp.array(dtype=wp.float64)  # cell widths
+    dxf: wp.array(dtype=wp.float64)  # distance between the centres either side of each face
+
+
+@wp.func
+def quick(vel: wp.float64, qm: wp.float64, q0: wp.float64, q1: wp.float64, q2: wp.float64):
+    """Face value between q0 and q1 for transporting velocity ``vel`` (QUICK, uniform weights)."""
+    mid = wp.float64(0.5) * (q0 + q1)
+    if vel >= wp.float64(0.0):
+        return mid - wp.float64(0.125) * (q1 - wp.float64(2.0) * q0 + qm)
+    return mid - wp.float64(0.125) * (q0 - wp.float64(2.0) * q1 + q2)
+
+
+@wp.func
+def ab2_weights(clock: wp.array(dtype=wp.float64)):
+    dt = clock[1]
+    dtp = clock[2]
+    r = wp.float64(0.0)
+    if dtp > wp.float64(0.0):
+        r = dt / dtp
+    return wp.float64(1.0) + wp.float64(0.5) * r, -wp.float64(0.5) * r
+
+
+@wp.kernel
+def momentum_rhs_u(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    nu: wp.float64,
+    body_force: wp.float64,
+    scheme: int,
+    implicit_diffusion: int,
+    off_x: int,
+    off_y: int,
+    nb: int,
+    chunk: int,
+    conv: wp.array2d(dtype=Any),
+    rhs: wp.array2d(dtype=Any),
+):
+    """rhs = dt * (-AB2(H) - dp/dx + f_b [+ nu L u^n with Crank-Nicolson]) on the unknown u-faces."""
+    tid = wp.tid()
+    a, b0, b1 = row_range(tid, nb, chunk, rhs.shape[1])
+    if a < rhs.shape[0]:
+        I = a + off_x
+        dt = clock[1]
+        w0, w1 = ab2_weights(clock)
+        dxf = gx.dxf[I]
+        dxc_e = gx.dxc[I]
+        dxc_w = gx.dxc[I - 1]
+        wxv = wp.float64(0.5) * dxc_w / dxf  # weight of v[I] at the face position between centres I-1, I
+        for bcol in range(b0, b1):
+            J = bcol + off_y
+            uC = wp.float64(u[I, J])
+            uE = wp.float64(u[I + 1, J])
+            uW = wp.float64(u[I - 1, J])
+            uN = wp.float64(u[I, J + 1])
+            uS = wp.float64(u[I, J - 1])
+            dyc = gy.dxc[J]
+            dyf_n = gy.dxf[J + 1]
+            dyf_s = gy.dxf[J]
+            # x-fluxes at the cell centres east and west of the face
+            ue = wp.float64(0.5) * (uC + uE)
+            uw = wp.float64(0.5) * (uW + uC)
+            # y-fluxes at the corners north and south
+            un = uC + (uN - uC) * (wp.float64(0.5) * dyc / dyf_n)
+            us = uS + (uC - uS) * (wp.float64(0.5) * gy.dxc[J - 1] / dyf_s)
+            vn = wp.float64(v[I - 1, J + 1]) + (wp.float64(v[I, J + 1]) - wp.float64(v[I - 1, J + 1])) * wxv
+            vs = wp.float64(v[I - 1, J]) + (wp.float64(v[I, J]) - wp.float64(v[I - 1, J])) * wxv
+            qe = ue
+            qw = uw
+            qn = un
+            qs = us
+            if scheme == 1:
+                qe = quick(ue, uW, uC, uE, wp.float64(u[I + 2, J]))
+                qw = quick(uw, wp.float64(u[I - 2, J]), uW, uC, uE)
+                qn = quick(vn, uS, uC, uN, wp.float64(u[I, J + 2]))
+                qs = quick(vs, wp.float64(u[I, J - 2]), uS, uC, uN)
+            h = (ue * qe - uw * qw) / dxf + (vn * qn - vs * qs) / dyc
+            lap = ((uE - uC) / dxc_e - (uC - uW) / dxc_w) / dxf + ((uN - uC) / dyf_n - (uC - uS) / dyf_s) / dyc
+            if implicit_diffusion == 0:
+                h = h - nu * lap
+            hold = wp.float64(conv[a, bcol])
+            conv[a, bcol] = conv.dtype(h)
+            val = -(w0 * h + w1 * hold) - (wp.float64(p[I, J]) - wp.float64(p[I - 1, J])) / dxf + body_force
+            if implicit_diffusion != 0:
+                val = val + nu * lap
+            rhs[a, bcol] = rhs.dtype(dt * val)
+
+
+@wp.kernel
+def momentum_rhs_v(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    nu: wp.float64,
+    body_force: wp.float64,
+    scheme: int,
+    implicit_diffusion: int,
+    off_x: int,
+    off_y: int,
+    nb: int,
+    chunk: int,
+    conv: wp.array2d(dtype=Any),
+    rhs: wp.array2d(dtype=Any),
+):
+    """rhs = dt * (-AB2(H) - dp/dy + f_b [+ nu L v^n]) on the unknown v-faces."""
+    tid = wp.tid()
+    a, b0, b1 = row_range(tid, nb, chunk, rhs.shape[1])
+    if a < rhs.shape[0]:
+        I = a + off_x
+        dt = clock[1]
+        w0, w1 = ab2_weights(clock)
+        dxc = gx.dxc[I]
+        dxf_e = gx.dxf[I + 1]
+        dxf_w = gx.dxf[I]
+        we = wp.float64(0.5) * dxc / dxf_e
+        ww = wp.float64(0.5) * gx.dxc[I - 1] / dxf_w
+        for bcol in range(b0, b1):
+            J = bcol + off_y
+            vC = wp.float64(v[I, J])
+            vN = wp.float64(v[I, J + 1])
+            vS = wp.float64(v[I, J - 1])
+            vE = wp.float64(v[I + 1, J])
+            vW = wp.float64(v[I - 1, J])
+            dyf = gy.dxf[J]
+            dyc_n = gy.dxc[J]
+            dyc_s = gy.dxc[J - 1]
+            wyu = wp.float64(0.5) * dyc_s / dyf
+            vn = wp.float64(0.5) * (vC + vN)
+            vs = wp.float64(0.5) * (vS + vC)
+            ve = vC + (vE - vC) * we
+            vw = vW + (vC - vW) * ww
+            ue = wp.float64(u[I + 1, J - 1]) + (wp.float64(u[I + 1, J]) - wp.float64(u[I + 1, J - 1])) * wyu
+            uw = wp.float64(u[I, J - 1]) + (wp.float64(u[I, J]) - wp.float64(u[I, J - 1])) * wyu
+            qn = vn
+            qs = vs
+            qe = ve
+            qw = vw
+            if scheme == 1:
+                qn = quick(vn, vS, vC, vN, wp.float64(v[I, J + 2]))
+                qs = quick(vs, wp.float64(v[I, J - 2]), vS, vC, vN)
+                qe = quick(ue, vW, vC, vE, wp.float64(v[I + 2, J]))
+                qw = quick(uw, wp.float64(v[I - 2, J]), vW, vC, vE)
+            h = (vn * qn - vs * qs) / dyf + (ue * qe - uw * qw) / dxc
+            lap = ((vN - vC) / dyc_n - (vC - vS) / dyc_s) / dyf + ((vE - vC) / dxf_e - (vC - vW) / dxf_w) / dxc
+            if implicit_diffusion == 0:
+                h = h - nu * lap
+            hold = wp.float64(conv[a, bcol])
+            conv[a, bcol] = conv.dtype(h)
+            val = -(w0 * h + w1 * hold) - (wp.float64(p[I, J]) - wp.float64(p[I, J - 1])) / dyf + body_force
+            if implicit_diffusion != 0:
+                val = val + nu * lap
+            rhs[a, bcol] = rhs.dtype(dt * val)
+
+
+@wp.kernel
+def weight_rhs(
+    rhs: wp.array2d(dtype=Any),
+    force: wp.array2d(dtype=Any),
+    use_force: int,
+    wx: wp.array(dtype=wp.float64),
+    wy: wp.array(dtype=wp.float64),
+    clock: wp.array(dtype=wp.float64),
+    off_x: int,
+    off_y: int,
+    nb: int,
+    chunk: int,
+    b: wp.array2d(dtype=Any),
+    x0: wp.array2d(dtype=Any),
+):
+    """b = V (rhs + dt f), x0 = rhs + dt f: right-hand side and initial guess of the momentum solve."""
+    tid = wp.tid()
+    a, b0, b1 = row_range(tid, nb, chunk, rhs.shape[1])
+    if a < rhs.shape[0]:
+        dt = clock[1]
+        for c in range(b0, b1):
+            val = wp.float64(rhs[a, c])
+            if use_force != 0:
+                val = val + dt * wp.float64(force[a + off_x, c + off_y])
+            x0[a, c] = x0.dtype(val)
+            b[a, c] = b.dtype(wx[a] * wy[c] * val)
+
+
+@wp.kernel
+def add_increment(
+    field: wp.array2d(dtype=Any),
+    inc: wp.array2d(dtype=Any),
+    force: wp.array2d(dtype=Any),
+    use_force: int,
+    clock: wp.array(dtype=wp.float64),
+    off_x: int,
+    off_y: int,
+    nb: int,
+    chunk: int,
+):
+    """field += inc (+ dt f): applies the momentum increment to the unknown faces."""
+    tid = wp.tid()
+    a, b0, b1 = row_range(tid, nb, chunk, inc.shape[1])
+    if a < inc.shape[0]:
+        dt = clock[1]
+        for c in range(b0, b1):
+            val = wp.float64(inc[a, c])
+            if use_force != 0:
+                val = val + dt * wp.float64(force[a + off_x, c + off_y])
+            field[a + off_x, c + off_y] = field.dtype(wp.float64(field[a + off_x, c + off_y]) + val)
+
+
+@wp.kernel
+def divergence_rhs(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    b: wp.array2d(dtype=Any),
+):
+    """b = -(net outward volume flux of each cell) / dt: the right-hand side of M phi = b."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, b.shape[1])
+    if i < b.shape[0]:
+        I = i + G
+        inv_dt = wp.float64(1.0) / clock[1]
+        dx = gx.dxc[I]
+        for j in range(j0, j1):
+            J = j + G
+            flux = (wp.float64(u[I + 1, J]) - wp.float64(u[I, J])) * gy.dxc[J] + (
+                wp.float64(v[I, J + 1]) - wp.float64(v[I, J])
+            ) * dx
+            b[i, j] = b.dtype(-flux * inv_dt)
+
+
+@wp.kernel
+def project_u(
+    u: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    gx: Axis,
+    clock: wp.array(dtype=wp.float64),
+    first_face: int,
+    last_face: int,
+    ny: int,
+    nb: int,
+    chunk: int,
+):
+    """u -= dt dphi/dx on faces first_face..last_face (the faces the projection corrects)."""
+    tid = wp.tid()
+    a, j0, j1 = row_range(tid, nb, chunk, ny)
+    nf = last_face - first_face + 1
+    if a < nf:
+        I = a + first_face + G
+        dt = clock[1]
+        inv = dt / gx.dxf[I]
+        for j in range(j0, j1):
+            J = j + G
+            u[I, J] = u.dtype(wp.float64(u[I, J]) - inv * (wp.float64(phi[I, J]) - wp.float64(phi[I - 1, J])))
+
+
+@wp.kernel
+def project_v(
+    v: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    first_face: int,
+    last_face: int,
+    nx: int,
+    nb: int,
+    chunk: int,
+):
+    """v -= dt dphi/dy on y-faces first_face..last_face."""
+    tid = wp.tid()
+    i, b0, b1 = row_range(tid, nb, chunk, last_face - first_face + 1)
+    if i < nx:
+        I = i + G
+        dt = clock[1]
+        for bb in range(b0, b1):
+            J = bb + first_face + G
+            v[I, J] = v.dtype(wp.float64(v[I, J]) - dt / gy.dxf[J] * (wp.float64(phi[I, J]) - wp.float64(phi[I, J - 1])))
+
+
+@wp.kernel
+def update_pressure(
+    p: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    rotational: wp.float64,
+    nb: int,
+    chunk: int,
+):
+    """p += phi - rotational * div(u*)  (div u* = -b dt / V; rotational = nu/2 with Crank-Nicolson)."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, b.shape[1])
+    if i < b.shape[0]:
+        I = i + G
+        dt = clock[1]
+        for j in range(j0, j1):
+            J = j + G
+            div = -wp.float64(b[i, j]) * dt / (gx.dxc[I] * gy.dxc[J])
+            p[I, J] = p.dtype(wp.float64(p[I, J]) + wp.float64(phi[I, J]) - rotational * div)
+
+
+@wp.kernel
+def side_flux(
+    field: wp.array2d(dtype=Any),
+    index: int,
+    normal_axis: int,
+    n_along: int,
+    w_along: wp.array(dtype=wp.float64),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
+    """acc[slot] += sum of the normal velocity times the face length along a side (one thread per face)."""
+    k = wp.tid()
+    s = wp.float64(0.0)
+    if k < n_along:
+        if normal_axis == 0:
+            s = wp.float64(field[index, k + G]) * w_along[k + G]
+        else:
+            s = wp.float64(field[k + G, index]) * w_along[k + G]
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def outflow_update(
+    field: wp.array2d(dtype=Any),
+    index: int,
+    inner: int,
+    normal_axis: int,
+    n_along: int,
+    dist: wp.float64,
+    outward: wp.float64,
+    length: wp.float64,
+    convective: int,
+    clock: wp.array(dtype=wp.float64),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
+    """Normal velocity on an outflow side: du/dt + U_c du/dn = 0 (U_c = mean outflow speed) or du/dn = 0."""
+    k = wp.tid()
+    if k < n_along:
+        if normal_axis == 0:
+            ub = wp.float64(field[index, k + G])
+            ui = wp.float64(field[inner, k + G])
+        else:
+            ub = wp.float64(field[k + G, index])
+            ui = wp.float64(field[k + G, inner])
+        new = ui
+        if convective != 0:
+            uc = wp.max(outward * acc[slot] / length, wp.float64(0.0))
+            new = ub - clock[1] * uc * (ub - ui) / dist
+        if normal_axis == 0:
+            field[index, k + G] = field.dtype(new)
+        else:
+            field[k + G, index] = field.dtype(new)
+
+
+@wp.kernel
+def flow_stats(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    nb: int,
+    chunk: int,
+    nx: int,
+    ny: int,
+    acc: wp.array(dtype=wp.float64),
+):
+    """acc[0] = max(|u_c|/dx + |v_c|/dy) (CFL rate); acc[1] += number of non-finite velocities;
+    acc[2] += kinetic energy (per unit density); acc[3] = max speed; acc[4] = max |div u|."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, ny)
+    rate = wp.float64(0.0)
+    bad = wp.float64(0.0)
+    ke = wp.float64(0.0)
+    vmax = wp.float64(0.0)
+    dmax = wp.float64(0.0)
+    if i < nx:
+        I = i + G
+        dx = gx.dxc[I]
+        for j in range(j0, j1):
+            J = j + G
+            dy = gy.dxc[J]
+            uw = wp.float64(u[I, J])
+            ue = wp.float64(u[I + 1, J])
+            vs = wp.float64(v[I, J])
+            vn = wp.float64(v[I, J + 1])
+            uc = wp.float64(0.5) * (uw + ue)
+            vc = wp.float64(0.5) * (vs + vn)
+            r = wp.abs(uc) / dx + wp.abs(vc) / dy
+            if not (wp.isfinite(r)):
+                bad += wp.float64(1.0)
+            else:
+                rate = wp.max(rate, r)
+            ke += wp.float64(0.5) * (uc * uc + vc * vc) * dx * dy
+            vmax = wp.max(vmax, wp.sqrt(uc * uc + vc * vc))
+            d = wp.abs((ue - uw) / dx + (vn - vs) / dy)
+            if wp.isfinite(d):
+                dmax = wp.max(dmax, d)
+    wp.atomic_max(acc, 0, rate)
+    wp.atomic_max(acc, 3, vmax)
+    wp.atomic_max(acc, 4, dmax)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(bad)), offset=1)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(ke)), offset=2)
+
+
+@wp.func
+def pressure_end_of_step(
+    p: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    rotational: wp.float64,
+    i: int,
+    j: int,
+):
+    """The incremental scheme's pressure is centred at t^{n+1/2}; extrapolate it to t^{n+1} with the
+    last increment (second order): p + inc * dt / (dt + dt_prev)."""
+    I = i + G
+    J = j + G
+    dt = clock[1]
+    dtp = clock[2]
+    w = wp.float64(0.5)
+    if dtp > wp.float64(0.0):
+        w = dt / (dt + dtp)
+    div = -wp.float64(b[i, j]) * dt / (gx.dxc[I] * gy.dxc[J])
+    inc = wp.float64(phi[I, J]) - rotational * div
+    return wp.float64(p[I, J]) + w * inc
+
+
+@wp.kernel
+def pressure_at_step_end(
+    p: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    rotational: wp.float64,
+    out: wp.array2d(dtype=wp.float64),
+):
+    i, j = wp.tid()
+    out[i, j] = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, i, j)
+
+
+@wp.kernel
+def cell_centre_fields(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    rotational: wp.float64,
+    nx: int,
+    ny: int,
+    out: wp.array3d(dtype=wp.float32),
+):
+    """Output fields at cell centres: u, v, p (at t^{n+1}), vorticity, divergence (out[k, i, j])."""
+    i, j = wp.tid()
+    if i < nx and j < ny:
+        I = i + G
+        J = j + G
+        dx = gx.dxc[I]
+        dy = gy.dxc[J]
+        uw = wp.float64(u[I, J])
+        ue = wp.float64(u[I + 1, J])
+        vs = wp.float64(v[I, J])
+        vn = wp.float64(v[I, J + 1])
+        out[0, i, j] = wp.float32(wp.float64(0.5) * (uw + ue))
+        out[1, i, j] = wp.float32(wp.float64(0.5) * (vs + vn))
+        out[2, i, j] = wp.float32(pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, i, j))
+        # vorticity dv/dx - du/dy at the centre from the four surrounding corners
+        vE = wp.float64(0.5) * (wp.float64(v[I + 1, J]) + wp.float64(v[I + 1, J + 1]))
+        vW = wp.float64(0.5) * (wp.float64(v[I - 1, J]) + wp.float64(v[I - 1, J + 1]))
+        uN = wp.float64(0.5) * (wp.float64(u[I, J + 1]) + wp.float64(u[I + 1, J + 1]))
+        uS = wp.float64(0.5) * (wp.float64(u[I, J - 1]) + wp.float64(u[I + 1, J - 1]))
+        vc = wp.float64(0.5) * (vs + vn)
+        uc = wp.float64(0.5) * (uw + ue)
+        dvdx = ((vE - vc) / gx.dxf[I + 1] * gx.dxf[I] + (vc - vW) / gx.dxf[I] * gx.dxf[I + 1]) / (gx.dxf[I] + gx.dxf[I + 1])
+        dudy = ((uN - uc) / gy.dxf[J + 1] * gy.dxf[J] + (uc - uS) / gy.dxf[J] * gy.dxf[J + 1]) / (gy.dxf[J] + gy.dxf[J + 1])
+        out[3, i, j] = wp.float32(dvdx - dudy)
+        out[4, i, j] = wp.float32((ue - uw) / dx + (vn - vs) / dy)
+
+
+from ._generic import register_float_overloads  # noqa: E402
+
+register_float_overloads(globals())

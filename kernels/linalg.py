@@ -1,0 +1,456 @@
+"""Kernels of the linear solvers: tensor-product 5-point operators, CG vector updates, reductions,
+red-black Gauss-Seidel, multigrid transfers.
+
+All operators act on *compact* 2D arrays of unknowns (no ghost layers). An operator is described
+per axis by a :class:`Stencil1D` (see ``rcfdem_warp/stencil.py``) and applied as::
+
+    y = ab[1] * wx[i] wy[j] x  +  ab[0] * ( wy[j] (dgx[i] x - cmx[i] x[imx[i]] - cpx[i] x[ipx[i]])
+                                         + wx[i] (dgy[j] x - cmy[j] x[imy[j]] - cpy[j] x[ipy[j]]) )
+
+which is the volume-weighted (hence symmetric) form of ``beta x - alpha Laplacian(x)``. The
+coefficients ``ab = [alpha, beta]`` live in a device array so that a captured graph stays valid when
+they change with the time step. Boundary
+conditions are folded into ``dg``/``cm``/``cp`` and periodicity into the neighbour indices, so the
+kernels have no branches on boundary kinds.
+
+Launch layout ("rows"): a 1D launch of ``ni * nb`` threads; thread ``tid`` handles row
+``i = tid // nb`` and the ``chunk`` of columns starting at ``(tid % nb) * chunk``. On the CPU
+``nb = 1`` and ``chunk = nj`` (one thread per row: Warp's CPU backend pays several ns per thread);
+on CUDA ``chunk`` is small. Reductions accumulate in float64 and combine per block with tiles.
+"""
+
+from typing import Any
+
+import warp as wp
+
+
+@wp.struct
+class Stencil1D:
+    w: wp.array(dtype=wp.float64)  # extent of the control volume along this axis
+    cm: wp.array(dtype=wp.float64)  # coefficient towards the lower neighbour (0 if not an unknown)
+    cp: wp.array(dtype=wp.float64)  # coefficient towards the upper neighbour
+    dg: wp.array(dtype=wp.float64)  # diagonal contribution (includes Dirichlet boundary terms)
+    im: wp.array(dtype=wp.int32)  # index of the lower neighbour (wrapped when periodic)
+    ip: wp.array(dtype=wp.int32)  # index of the upper neighbour
+
+
+@wp.func
+def row_range(tid: int, nb: int, chunk: int, nj: int):
+    i = tid // nb
+    j0 = (tid - i * nb) * chunk
+    return i, j0, wp.min(j0 + chunk, nj)
+
+
+@wp.func
+def neighbours_y(sy: Stencil1D, j: int, nj: int):
+    # direct j -/+ 1 inside the row (no indirect load), the stencil's wrap/clamp at the ends
+    jm = j - 1
+    jp = j + 1
+    if j == 0:
+        jm = sy.im[j]
+    if j == nj - 1:
+        jp = sy.ip[j]
+    return jm, jp
+
+
+@wp.func
+def apply_at(x: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D, ab: wp.array(dtype=wp.float64), i: int, j: int):
+    jm, jp = neighbours_y(sy, j, x.shape[1])
+    xc = wp.float64(x[i, j])
+    lap_x = sx.dg[i] * xc - sx.cm[i] * wp.float64(x[sx.im[i], j]) - sx.cp[i] * wp.float64(x[sx.ip[i], j])
+    lap_y = sy.dg[j] * xc - sy.cm[j] * wp.float64(x[i, jm]) - sy.cp[j] * wp.float64(x[i, jp])
+    return ab[1] * sx.w[i] * sy.w[j] * xc + ab[0] * (sy.w[j] * lap_x + sx.w[i] * lap_y)
+
+
+@wp.func
+def diag_at(sx: Stencil1D, sy: Stencil1D, ab: wp.array(dtype=wp.float64), i: int, j: int):
+    return ab[1] * sx.w[i] * sy.w[j] + ab[0] * (sy.w[j] * sx.dg[i] + sx.w[i] * sy.dg[j])
+
+
+@wp.func
+def off_diag_sum(x: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D, i: int, j: int):
+    # sum over neighbours of |a_nb| x_nb (the operator subtracts these)
+    jm, jp = neighbours_y(sy, j, x.shape[1])
+    return sy.w[j] * (sx.cm[i] * wp.float64(x[sx.im[i], j]) + sx.cp[i] * wp.float64(x[sx.ip[i], j])) + sx.w[i] * (
+        sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp])
+    )
+
+
+@wp.kernel
+def apply_operator(
+    x: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    y: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
+    """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
+    tid = wp.tid()
+    ni = x.shape[0]
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    s = wp.float64(0.0)
+    if i < ni:
+        for j in range(j0, j1):
+            val = apply_at(x, sx, sy, ab, i, j)
+            y[i, j] = y.dtype(val)
+            s += val * wp.float64(x[i, j])
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def residual(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    r: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+    reduce: int,
+):
+    """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
+    tid = wp.tid()
+    ni = x.shape[0]
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    s = wp.float64(0.0)
+    if i < ni:
+        for j in range(j0, j1):
+            val = wp.float64(b[i, j]) - apply_at(x, sx, sy, ab, i, j)
+            r[i, j] = r.dtype(val)
+            s += val * val
+    if reduce != 0:
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def jacobi_sweep(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    weight: wp.float64,
+    nb: int,
+    chunk: int,
+    x_out: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    reduce: int,
+):
+    """x_out = x + weight (b - A x) / diag(A); acc[RR] += |b - A x|^2 when ``reduce`` is non-zero."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        for j in range(j0, j1):
+            res = wp.float64(b[i, j]) - apply_at(x, sx, sy, ab, i, j)
+            d = diag_at(sx, sy, ab, i, j)
+            upd = wp.float64(0.0)
+            if d > wp.float64(0.0):
+                upd = weight * res / d
+            x_out[i, j] = x_out.dtype(wp.float64(x[i, j]) + upd)
+            s += res * res
+    if reduce != 0:
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
+
+
+@wp.kernel
+def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.float64), slot: int):
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    s = wp.float64(0.0)
+    if i < a.shape[0]:
+        for j in range(j0, j1):
+            s += wp.float64(a[i, j]) * wp.float64(b[i, j])
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def total(a: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.float64), slot: int):
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    s = wp.float64(0.0)
+    if i < a.shape[0]:
+        for j in range(j0, j1):
+            s += wp.float64(a[i, j])
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64, nb: int, chunk: int):
+    """a -= acc[slot] / count (removes the constant null-space component)."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    if i < a.shape[0]:
+        m = a.dtype(acc[slot] / count)
+        for j in range(j0, j1):
+            a[i, j] = a[i, j] - m
+
+
+@wp.kernel
+def cg_step(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+):
+    """alpha = rz / pq;  x += alpha p;  r -= alpha q;  acc[RR] += r.r"""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        pq = acc[1]
+        a64 = wp.float64(0.0)
+        if pq != wp.float64(0.0):
+            a64 = acc[0] / pq
+        a = x.dtype(a64)
+        for j in range(j0, j1):
+            x[i, j] = x[i, j] + a * p[i, j]
+            rn = r[i, j] - a * q[i, j]
+            r[i, j] = rn
+            s += wp.float64(rn) * wp.float64(rn)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
+
+
+@wp.kernel
+def jacobi_precondition(
+    r: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    z: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+):
+    """z = r / diag(A);  acc[RZ_NEW] += r.z"""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, r.shape[1])
+    s = wp.float64(0.0)
+    if i < r.shape[0]:
+        for j in range(j0, j1):
+            d = diag_at(sx, sy, ab, i, j)
+            zv = wp.float64(0.0)
+            if d > wp.float64(0.0):
+                zv = wp.float64(r[i, j]) / d
+            z[i, j] = z.dtype(zv)
+            s += zv * wp.float64(r[i, j])
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
+
+
+@wp.kernel
+def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, chunk: int):
+    """p = z + beta p with beta = rz_new / rz (acc[4] / acc[0])."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, p.shape[1])
+    if i < p.shape[0]:
+        b64 = wp.float64(0.0)
+        if acc[0] != wp.float64(0.0):
+            b64 = acc[4] / acc[0]
+        b = p.dtype(b64)
+        for j in range(j0, j1):
+            p[i, j] = z[i, j] + b * p[i, j]
+
+
+@wp.kernel
+def add2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, chunk: int):
+    """dst += src"""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, src.shape[1])
+    if i < src.shape[0]:
+        for j in range(j0, j1):
+            dst[i, j] = dst[i, j] + src[i, j]
+
+
+@wp.kernel
+def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, chunk: int):
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, src.shape[1])
+    if i < src.shape[0]:
+        for j in range(j0, j1):
+            dst[i, j] = src[i, j]
+
+
+@wp.kernel
+def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int, chunk: int):
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    if i < a.shape[0]:
+        for j in range(j0, j1):
+            a[i, j] = a.dtype(value)
+
+
+# ---- scalar control kernels (one thread) -------------------------------------------------------
+# acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch
+# ctl slots: 0 continue flag, 1 iterations of this solve, 2 converged (this solve),
+#            3 failed solves (sticky count), 4 largest iteration count since reset, 5 total iterations
+
+
+@wp.kernel
+def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int):
+    """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate."""
+    acc[0] = acc[4]
+    acc[6] = acc[2]
+    ctl[1] = 0
+    tol2 = tol * tol
+    done = acc[2] <= tol2 * acc[3]
+    if done:
+        ctl[0] = 0
+        ctl[2] = 1
+    else:
+        ctl[2] = 0
+        ctl[0] = 1
+        if max_iter <= 0:
+            ctl[0] = 0
+    acc[1] = wp.float64(0.0)
+    acc[2] = wp.float64(0.0)
+    acc[4] = wp.float64(0.0)
+
+
+@wp.kernel
+def cg_after_update(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int):
+    """After x, r updated and rr accumulated: count the iteration, test convergence."""
+    ctl[1] = ctl[1] + 1
+    ctl[5] = ctl[5] + 1
+    acc[6] = acc[2]
+    tol2 = tol * tol
+    if acc[2] <= tol2 * acc[3]:
+        ctl[2] = 1
+        ctl[0] = 0
+    elif ctl[1] >= max_iter:
+        ctl[0] = 0
+
+
+@wp.kernel
+def jacobi_check(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int, sweeps: int):
+    """After a round of ``sweeps`` Jacobi sweeps (acc[RR] holds the residual before the last one)."""
+    ctl[1] = ctl[1] + sweeps
+    ctl[5] = ctl[5] + sweeps
+    acc[6] = acc[2]
+    if acc[2] <= tol * tol * acc[3]:
+        ctl[2] = 1
+        ctl[0] = 0
+    elif ctl[1] >= max_iter:
+        ctl[0] = 0
+    acc[2] = wp.float64(0.0)
+
+
+@wp.kernel
+def cg_next(acc: wp.array(dtype=wp.float64)):
+    """After p = z + beta p: rz <- rz_new, clear the accumulators of the next iteration."""
+    acc[0] = acc[4]
+    acc[4] = wp.float64(0.0)
+    acc[1] = wp.float64(0.0)
+    acc[2] = wp.float64(0.0)
+
+
+@wp.kernel
+def cg_finish(ctl: wp.array(dtype=wp.int32)):
+    if ctl[2] == 0:
+        ctl[3] = ctl[3] + 1
+    if ctl[1] > ctl[4]:
+        ctl[4] = ctl[1]
+
+
+@wp.kernel
+def clear_slots(acc: wp.array(dtype=wp.float64), first: int, count: int):
+    for k in range(first, first + count):
+        acc[k] = wp.float64(0.0)
+
+
+# ---- multigrid ---------------------------------------------------------------------------------
+
+
+@wp.kernel
+def rbgs_sweep(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    nb: int,
+    chunk: int,
+):
+    """Gauss-Seidel update of the cells with (i + j) % 2 == color."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    if i < x.shape[0]:
+        start = j0 + ((i + j0 + color) % 2)
+        for j in range(start, j1, 2):
+            d = diag_at(sx, sy, ab, i, j)
+            if d > wp.float64(0.0):
+                val = (wp.float64(b[i, j]) + ab[0] * off_diag_sum(x, sx, sy, i, j)) / d
+                x[i, j] = x.dtype(val)
+
+
+@wp.kernel
+def restrict_residual(
+    r: wp.array2d(dtype=Any),
+    kx: wp.array2d(dtype=wp.int32),
+    wx: wp.array2d(dtype=wp.float64),
+    ky: wp.array2d(dtype=wp.int32),
+    wy: wp.array2d(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    bc: wp.array2d(dtype=Any),
+):
+    """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation)."""
+    tid = wp.tid()
+    I, j0, j1 = row_range(tid, nb, chunk, bc.shape[1])
+    if I < bc.shape[0]:
+        for J in range(j0, j1):
+            s = wp.float64(0.0)
+            for a in range(4):
+                wa = wx[I, a]
+                if wa != wp.float64(0.0):
+                    ka = kx[I, a]
+                    for c in range(4):
+                        s += wa * wy[J, c] * wp.float64(r[ka, ky[J, c]])
+            bc[I, J] = bc.dtype(s)
+
+
+@wp.kernel
+def prolong_add(
+    xc: wp.array2d(dtype=Any),
+    pxa: wp.array(dtype=wp.int32),
+    pxb: wp.array(dtype=wp.int32),
+    pxw: wp.array(dtype=wp.float64),
+    pya: wp.array(dtype=wp.int32),
+    pyb: wp.array(dtype=wp.int32),
+    pyw: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    xf: wp.array2d(dtype=Any),
+):
+    """xf[i, j] += bilinear interpolation of the coarse correction (weights pxw to pxa, 1-pxw to pxb)."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, xf.shape[1])
+    if i < xf.shape[0]:
+        ia = pxa[i]
+        ib = pxb[i]
+        wa = pxw[i]
+        wb = wp.float64(1.0) - wa
+        for j in range(j0, j1):
+            ja = pya[j]
+            jb = pyb[j]
+            va = pyw[j]
+            vb = wp.float64(1.0) - va
+            e = wa * (va * wp.float64(xc[ia, ja]) + vb * wp.float64(xc[ia, jb])) + wb * (
+                va * wp.float64(xc[ib, ja]) + vb * wp.float64(xc[ib, jb])
+            )
+            xf[i, j] = xf[i, j] + xf.dtype(e)
+
+
+from ._generic import register_float_overloads  # noqa: E402
+
+register_float_overloads(globals())

@@ -1,0 +1,421 @@
+"""Incompressible Navier-Stokes on the MAC grid: the projection step, as Warp kernels.
+
+One step from ``t^n`` to ``t^{n+1} = t^n + dt``:
+
+1. outflow sides: the normal boundary velocity from du/dt + U_c du/dn = 0 (or zero gradient);
+   ghost layers filled with the boundary values of t^{n+1};
+2. explicit increment ``rhs = dt [ -AB2(H) - grad p^n + f_b + nu L u^n ]`` (variable-step AB2 for
+   the convective term H; with ``diffusion="explicit"`` the viscous term is in H too);
+3. the immersed-boundary forcing ``f`` (filled by the IBM, zero otherwise) is added;
+4. Crank-Nicolson: ``(I - nu dt/2 L) du = rhs + dt f`` solved by Jacobi-PCG for both components
+   together (homogeneous boundary conditions on du, since the boundary values of t^{n+1} are
+   already in place); explicit: ``du = rhs + dt f``; ``u* = u^n + du``;
+5. ``L phi = div u* / dt`` (pressure solver), ``u^{n+1} = u* - dt grad phi``,
+   ``p^{n+1} = p^n + phi - (nu/2) div u*`` (rotational incremental form with Crank-Nicolson,
+   ``p^n + phi`` otherwise).
+
+Second order in time and space on smooth grids (checked by tests/test_taylor_green.py). The time
+``t``, ``dt`` and the previous ``dt`` live in the device array ``clock``; ``set_clock`` writes it from
+the host before a step, so the step itself (``step``) allocates nothing and reads nothing back and
+can be captured in a graph.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+import warp as wp
+
+from rcfdem_warp.kernels import boundary as KB
+from rcfdem_warp.kernels import fluid as KF
+from rcfdem_warp.kernels import linalg as KL
+
+from .boundary import (CODE_DIRICHLET, CODE_OUTFLOW, CODE_PERIODIC, CODE_SLIP, SIDES, Boundaries, BoundaryKind,
+                       inlet_profile)
+from .errors import ConfigError, require
+from .grid import GHOST, AxisGeometry, Grid
+from .launch import CHUNK, NB, Launcher
+from .linsolve import CGSolver, Operator2D, SolverSettings, make_pressure_solver
+from .stencil import cell_axis, face_axis
+
+
+class Convection(str, Enum):
+    CENTRAL = "central"
+    QUICK = "quick"
+
+
+class Diffusion(str, Enum):
+    CRANK_NICOLSON = "crank_nicolson"
+    EXPLICIT = "explicit"
+
+
+@dataclass(frozen=True, kw_only=True)
+class FluidProperties:
+    """Newtonian fluid."""
+
+    density: float = 1.0
+    """Density rho [kg/m^3]."""
+    viscosity: float = 0.01
+    """Dynamic viscosity mu [Pa s]."""
+
+    def __post_init__(self):
+        require(math.isfinite(self.density) and self.density > 0, "fluid.density", self.density,
+                "a positive density in kg/m^3")
+        require(math.isfinite(self.viscosity) and self.viscosity > 0, "fluid.viscosity", self.viscosity,
+                "a positive dynamic viscosity in Pa s")
+
+    @property
+    def kinematic_viscosity(self) -> float:
+        return self.viscosity / self.density
+
+
+@dataclass(frozen=True, kw_only=True)
+class FluidSettings:
+    """Numerical settings of the fluid solver."""
+
+    convection: Convection | str = Convection.CENTRAL
+    """central (second order) or quick (upwind-biased, robust at high cell Reynolds numbers)."""
+    diffusion: Diffusion | str = Diffusion.CRANK_NICOLSON
+    """crank_nicolson (implicit, no viscous time-step limit) or explicit (AB2)."""
+    pressure: SolverSettings = SolverSettings()
+    """Pressure Poisson solver."""
+    momentum_tol: float = 1e-8
+    """Relative tolerance of the Crank-Nicolson momentum solve."""
+    momentum_max_iter: int = 200
+    """Iteration cap of the Crank-Nicolson momentum solve."""
+    rotational: bool = True
+    """Rotational pressure update p += phi - nu/2 div u* (Crank-Nicolson only)."""
+
+    def __post_init__(self):
+        try:
+            object.__setattr__(self, "convection", Convection(self.convection))
+        except ValueError:
+            raise ConfigError(f"convection = {self.convection!r} is not allowed: one of "
+                              f"{[c.value for c in Convection]}") from None
+        try:
+            object.__setattr__(self, "diffusion", Diffusion(self.diffusion))
+        except ValueError:
+            raise ConfigError(f"diffusion = {self.diffusion!r} is not allowed: one of "
+                              f"{[c.value for c in Diffusion]}") from None
+        if not isinstance(self.pressure, SolverSettings):
+            raise ConfigError(f"pressure = {self.pressure!r} is not allowed: a SolverSettings")
+        require(0 < self.momentum_tol < 1, "momentum_tol", self.momentum_tol, "a relative tolerance in (0, 1)")
+        require(self.momentum_max_iter >= 1, "momentum_max_iter", self.momentum_max_iter, "a positive integer")
+
+
+def _tangential_end(code: int) -> str:
+    return {CODE_DIRICHLET: "dirichlet", CODE_SLIP: "neumann", CODE_OUTFLOW: "neumann",
+            CODE_PERIODIC: "periodic"}[code]
+
+
+def _pressure_end(b) -> str:
+    if b.kind == BoundaryKind.PERIODIC:
+        return "periodic"
+    return "dirichlet" if b.pressure_dirichlet else "neumann"
+
+
+def _axis_struct(ax: AxisGeometry, device) -> KF.Axis:
+    a = KF.Axis()
+    a.xc = wp.array(ax.ghosted_centres(GHOST), dtype=wp.float64, device=device)
+    a.dxc = wp.array(ax.ghosted_widths(GHOST), dtype=wp.float64, device=device)
+    a.dxf = wp.array(ax.face_distances(GHOST), dtype=wp.float64, device=device)
+    return a
+
+
+class FluidSolver:
+    """Owns the fluid fields on one device and advances them by one projection step."""
+
+    def __init__(self, grid: Grid, boundaries: Boundaries, fluid: FluidProperties, settings: FluidSettings,
+                 body_force=(0.0, 0.0), device="cpu", dtype=wp.float32, launcher: Launcher | None = None):
+        if grid.nx < 2 or grid.ny < 2:
+            raise ConfigError(f"grid cells = ({grid.nx}, {grid.ny}) is not allowed: at least 2 cells per direction")
+        self.grid, self.bcs, self.props, self.settings = grid, boundaries, fluid, settings
+        self.device = wp.get_device(device)
+        self.dtype = dtype
+        self.L = launcher or Launcher(self.device)
+        self.nu = fluid.kinematic_viscosity
+        self.body_force = (float(body_force[0]), float(body_force[1]))
+        dev = self.device
+        nx, ny = grid.nx, grid.ny
+        self.codes_host = boundaries.codes()
+        self.codes = wp.array(self.codes_host, dtype=wp.int32, device=dev)
+        pcodes = [{"neumann": 0, "dirichlet": 1, "periodic": 2}[_pressure_end(boundaries.side(s))] for s in SIDES]
+        self.pcodes = wp.array(np.array(pcodes, dtype=np.int32), dtype=wp.int32, device=dev)
+
+        # fields
+        self.u = wp.zeros(grid.shape_u, dtype=dtype, device=dev)
+        self.v = wp.zeros(grid.shape_v, dtype=dtype, device=dev)
+        self.p = wp.zeros(grid.shape_p, dtype=dtype, device=dev)
+        self.phi = wp.zeros(grid.shape_p, dtype=dtype, device=dev)
+        self.force_u = wp.zeros(grid.shape_u, dtype=dtype, device=dev)  # immersed-boundary forcing [m/s^2]
+        self.force_v = wp.zeros(grid.shape_v, dtype=dtype, device=dev)
+        self.use_force = 0
+        self.clock = wp.zeros(3, dtype=wp.float64, device=dev)  # t, dt, dt_prev
+        self.gx = _axis_struct(grid.ax, dev)
+        self.gy = _axis_struct(grid.ay, dev)
+
+        # unknowns of the momentum equations: u (faces in x, cells in y), v (cells in x, faces in y)
+        cb, ct = self.codes_host[2], self.codes_host[3]
+        cl, cr = self.codes_host[0], self.codes_host[1]
+        self.su_x = face_axis(grid.ax)
+        self.su_y = cell_axis(grid.ay, _tangential_end(cb), _tangential_end(ct))
+        self.sv_x = cell_axis(grid.ax, _tangential_end(cl), _tangential_end(cr))
+        self.sv_y = face_axis(grid.ay)
+        shape_u = (self.su_x.n, self.su_y.n)
+        shape_v = (self.sv_x.n, self.sv_y.n)
+        self.conv_u = wp.zeros(shape_u, dtype=dtype, device=dev)
+        self.conv_v = wp.zeros(shape_v, dtype=dtype, device=dev)
+        self.rhs_u = wp.zeros(shape_u, dtype=dtype, device=dev)
+        self.rhs_v = wp.zeros(shape_v, dtype=dtype, device=dev)
+        self.implicit = settings.diffusion == Diffusion.CRANK_NICOLSON
+        if self.implicit:
+            self.du = wp.zeros(shape_u, dtype=dtype, device=dev)
+            self.dv = wp.zeros(shape_v, dtype=dtype, device=dev)
+            self.bu = wp.zeros(shape_u, dtype=dtype, device=dev)
+            self.bv = wp.zeros(shape_v, dtype=dtype, device=dev)
+            self.op_u = Operator2D(self.su_x, self.su_y, 0.0, 1.0, dev)
+            self.op_v = Operator2D(self.sv_x, self.sv_y, 0.0, 1.0, dev)
+            self.op_v.ab = self.op_u.ab  # one device array of coefficients [nu dt / 2, 1] for both
+            mom = SolverSettings(kind="cg", tol=settings.momentum_tol, max_iter=settings.momentum_max_iter)
+            self.momentum_solver = CGSolver(self.L, mom, [(self.op_u, self.du, self.bu), (self.op_v, self.dv, self.bv)],
+                                            dtype, preconditioner="jacobi")
+            self.wu = (wp.array(self.su_x.w, dtype=wp.float64, device=dev), wp.array(self.su_y.w, dtype=wp.float64, device=dev))
+            self.wv = (wp.array(self.sv_x.w, dtype=wp.float64, device=dev), wp.array(self.sv_y.w, dtype=wp.float64, device=dev))
+
+        # pressure
+        ends_x = (_pressure_end(boundaries.left), _pressure_end(boundaries.right))
+        ends_y = (_pressure_end(boundaries.bottom), _pressure_end(boundaries.top))
+        self.div_b = wp.zeros((nx, ny), dtype=dtype, device=dev)
+        self.phi_view = self.phi[GHOST:GHOST + nx, GHOST:GHOST + ny]
+        self.pressure_solver = make_pressure_solver(self.L, settings.pressure, grid.ax, grid.ay, ends_x, ends_y,
+                                                    self.phi_view, self.div_b, dtype)
+        self.rotational = 0.5 * self.nu if (self.implicit and settings.rotational) else 0.0
+        # faces the projection corrects
+        self.u_faces = (0 if cl in (CODE_OUTFLOW, CODE_PERIODIC) else 1, nx if cr == CODE_OUTFLOW else nx - 1)
+        self.v_faces = (0 if cb in (CODE_OUTFLOW, CODE_PERIODIC) else 1, ny if ct == CODE_OUTFLOW else ny - 1)
+
+        # boundary values (normal and tangential velocity per side, on the ghosted index along the side)
+        self._bc_arrays = {}
+        self._init_boundary_values(0.0)
+        self.stats_acc = wp.zeros(8, dtype=wp.float64, device=dev)
+        self.outflow_acc = wp.zeros(4, dtype=wp.float64, device=dev)
+        self.centre_out = None
+
+    # ---------------------------------------------------------------------------------------------
+    # boundary data
+    def _side_coords(self, side: str):
+        g = self.grid
+        if side in ("left", "right"):
+            return g.ay.ghosted_centres(GHOST), g.ay.ghosted_faces(GHOST), g.ay
+        return g.ax.ghosted_centres(GHOST), g.ax.ghosted_faces(GHOST), g.ax
+
+    def _boundary_values(self, side: str, t: float):
+        """(normal velocity component on the side's faces, tangential velocity along the side)."""
+        b = self.bcs.side(side)
+        centres, faces, ax = self._side_coords(side)
+        sign = 1.0 if side in ("left", "bottom") else -1.0  # inflow direction as a velocity component
+        un = np.zeros(len(centres))
+        ut = np.zeros(len(faces))
+        if b.kind == BoundaryKind.INLET:
+            lo, hi = ax.faces[0], ax.faces[-1]
+            un = sign * inlet_profile(b, centres, lo, hi, t)
+            inside = (centres < lo) | (centres > hi)
+            un[inside] = 0.0 if b.profile == "parabolic" else un[inside]
+        elif b.kind in (BoundaryKind.WALL, BoundaryKind.MOVING_WALL):
+            ut[:] = b.speed
+        return un, ut
+
+    def _init_boundary_values(self, t: float) -> None:
+        dev = self.device
+        for side in SIDES:
+            un, ut = self._boundary_values(side, t)
+            self._bc_arrays[side] = (wp.array(un, dtype=wp.float64, device=dev), wp.array(ut, dtype=wp.float64, device=dev))
+
+    def update_boundary_values(self, t: float) -> None:
+        """Re-evaluate time-dependent inlet profiles at time t (host evaluation, upload; outside graphs)."""
+        for side in SIDES:
+            if self.bcs.side(side).time_dependent:
+                un, _ = self._boundary_values(side, t)
+                self._bc_arrays[side][0].assign(un)
+
+    # ---------------------------------------------------------------------------------------------
+    def set_clock(self, t: float, dt: float, dt_prev: float) -> None:
+        """Write [t, dt, dt_prev] to the device (outside any captured graph); dt_prev = 0 starts AB2 with Euler."""
+        self.clock.assign(np.array([t, dt, dt_prev], dtype=np.float64))
+        if self.implicit:
+            self.op_u.ab.assign(np.array([0.5 * self.nu * dt, 1.0]))
+
+    def fill_velocity_ghosts(self) -> None:
+        L = self.L
+        a = self._bc_arrays
+        wp.launch(KB.fill_velocity_y_sides, dim=max(self.grid.shape_u[0], self.grid.shape_v[0]),
+                  inputs=[self.u, self.v, self.codes, a["bottom"][0], a["top"][0], a["bottom"][1], a["top"][1],
+                          self.grid.ny], device=L.device)
+        wp.launch(KB.fill_velocity_x_sides, dim=max(self.grid.shape_u[1], self.grid.shape_v[1]),
+                  inputs=[self.u, self.v, self.codes, a["left"][0], a["right"][0], a["left"][1], a["right"][1],
+                          self.grid.nx], device=L.device)
+
+    def fill_scalar_ghosts(self, f: wp.array) -> None:
+        g = self.grid
+        wp.launch(KB.fill_scalar_ghosts, dim=g.shape_p[0], inputs=[f, self.pcodes, g.nx, g.ny, 1], device=self.device)
+        wp.launch(KB.fill_scalar_ghosts, dim=g.shape_p[1], inputs=[f, self.pcodes, g.nx, g.ny, 0], device=self.device)
+
+    def _outflow(self) -> None:
+        g, L = self.grid, self.L
+        for k, side in enumerate(SIDES):
+            if self.codes_host[k] != CODE_OUTFLOW:
+                continue
+            b = self.bcs.side(side)
+            convective = 1 if b.mode == "convective" else 0
+            if side in ("left", "right"):
+                field, axis, n_along, w_along = self.u, 0, g.ny, self.gy.dxc
+                index = GHOST if side == "left" else GHOST + g.nx
+                inner = index + 1 if side == "left" else index - 1
+                dist = float(g.ax.widths[0] if side == "left" else g.ax.widths[-1])
+                length = g.ay.length
+            else:
+                field, axis, n_along, w_along = self.v, 1, g.nx, self.gx.dxc
+                index = GHOST if side == "bottom" else GHOST + g.ny
+                inner = index + 1 if side == "bottom" else index - 1
+                dist = float(g.ay.widths[0] if side == "bottom" else g.ay.widths[-1])
+                length = g.ax.length
+            outward = -1.0 if side in ("left", "bottom") else 1.0
+            wp.launch(KL.clear_slots, dim=1, inputs=[self.outflow_acc, k, 1], device=L.device)
+            bd = L.block_dim
+            n = int(math.ceil(n_along / bd) * bd)
+            wp.launch(KF.side_flux, dim=n, inputs=[field, index, axis, n_along, w_along, self.outflow_acc, k],
+                      device=L.device, block_dim=bd)
+            wp.launch(KF.outflow_update, dim=n_along,
+                      inputs=[field, index, inner, axis, n_along, wp.float64(dist), wp.float64(outward),
+                              wp.float64(length), convective, self.clock, self.outflow_acc, k], device=L.device)
+
+    # ---------------------------------------------------------------------------------------------
+    def predict(self) -> None:
+        """Steps 1-2: boundary values of t^{n+1}, explicit increments rhs_u, rhs_v (AB2 history updated)."""
+        L = self.L
+        self._outflow()
+        self.fill_velocity_ghosts()
+        scheme = 1 if self.settings.convection == Convection.QUICK else 0
+        imp = 1 if self.implicit else 0
+        fbx, fby = self.body_force
+        L.launch(KF.momentum_rhs_u, self.rhs_u.shape,
+                 [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, fbx, scheme, imp,
+                  self.su_x.offset, self.su_y.offset, NB, CHUNK, self.conv_u, self.rhs_u])
+        L.launch(KF.momentum_rhs_v, self.rhs_v.shape,
+                 [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, fby, scheme, imp,
+                  self.sv_x.offset, self.sv_y.offset, NB, CHUNK, self.conv_v, self.rhs_v])
+
+    def advance_momentum(self) -> None:
+        """Steps 3-4: u* = u^n + du with the forcing in force_u/force_v (when use_force is set)."""
+        L = self.L
+        uf = self.use_force
+        if self.implicit:
+            L.launch(KF.weight_rhs, self.rhs_u.shape, [self.rhs_u, self.force_u, uf, self.wu[0], self.wu[1], self.clock,
+                                                       self.su_x.offset, self.su_y.offset, NB, CHUNK, self.bu, self.du])
+            L.launch(KF.weight_rhs, self.rhs_v.shape, [self.rhs_v, self.force_v, uf, self.wv[0], self.wv[1], self.clock,
+                                                       self.sv_x.offset, self.sv_y.offset, NB, CHUNK, self.bv, self.dv])
+            self.momentum_solver.solve()
+            L.launch(KF.add_increment, self.du.shape, [self.u, self.du, self.force_u, 0, self.clock,
+                                                        self.su_x.offset, self.su_y.offset, NB, CHUNK])
+            L.launch(KF.add_increment, self.dv.shape, [self.v, self.dv, self.force_v, 0, self.clock,
+                                                        self.sv_x.offset, self.sv_y.offset, NB, CHUNK])
+        else:
+            L.launch(KF.add_increment, self.rhs_u.shape, [self.u, self.rhs_u, self.force_u, uf, self.clock,
+                                                           self.su_x.offset, self.su_y.offset, NB, CHUNK])
+            L.launch(KF.add_increment, self.rhs_v.shape, [self.v, self.rhs_v, self.force_v, uf, self.clock,
+                                                           self.sv_x.offset, self.sv_y.offset, NB, CHUNK])
+        self.fill_velocity_ghosts()
+
+    def project(self) -> None:
+        """Step 5: pressure solve, velocity correction, pressure update."""
+        L, g = self.L, self.grid
+        L.launch(KF.divergence_rhs, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, self.clock, NB, CHUNK, self.div_b])
+        self.pressure_solver.solve()
+        self.fill_scalar_ghosts(self.phi)
+        f0, f1 = self.u_faces
+        L.launch(KF.project_u, (f1 - f0 + 1, g.ny), [self.u, self.phi, self.gx, self.clock, f0, f1, g.ny, NB, CHUNK])
+        f0, f1 = self.v_faces
+        L.launch(KF.project_v, (g.nx, f1 - f0 + 1), [self.v, self.phi, self.gy, self.clock, f0, f1, g.nx, NB, CHUNK])
+        L.launch(KF.update_pressure, (g.nx, g.ny), [self.p, self.phi, self.div_b, self.gx, self.gy, self.clock,
+                                                     self.rotational, NB, CHUNK])
+        self.fill_scalar_ghosts(self.p)
+        self.fill_velocity_ghosts()
+
+    def step(self) -> None:
+        """One full step (no immersed boundaries); set_clock must have been called."""
+        self.predict()
+        self.advance_momentum()
+        self.project()
+
+    # ---------------------------------------------------------------------------------------------
+    # host-side helpers (read back: call on schedules only)
+    def compute_stats(self) -> None:
+        g = self.grid
+        wp.launch(KL.clear_slots, dim=1, inputs=[self.stats_acc, 0, 8], device=self.device)
+        self.L.launch(KF.flow_stats, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, NB, CHUNK, g.nx, g.ny, self.stats_acc])
+
+    def stats(self) -> dict:
+        self.compute_stats()
+        a = self.stats_acc.numpy()
+        return {"cfl_rate": float(a[0]), "nonfinite": int(a[1]), "kinetic_energy": float(a[2] * self.props.density),
+                "max_speed": float(a[3]), "max_divergence": float(a[4])}
+
+    def stable_dt(self, cfl: float, rate: float | None = None) -> float:
+        """Largest dt allowed by the CFL number (and the explicit viscous limit)."""
+        if rate is None:
+            rate = self.stats()["cfl_rate"]
+        h2 = 1.0 / self.grid.ax.widths.min() ** 2 + 1.0 / self.grid.ay.widths.min() ** 2
+        dt = cfl / rate if rate > 0 else math.inf
+        if not self.implicit:
+            dt = min(dt, cfl / (2.0 * self.nu * h2))  # AB2 on diffusion: dt * nu * 4 h2 <= 2 cfl (cfl <= 0.5 safe)
+        return dt
+
+    def centre_fields(self) -> dict[str, np.ndarray]:
+        """u, v, p, vorticity, divergence at the cell centres (host arrays, shape (nx, ny))."""
+        g = self.grid
+        if self.centre_out is None:
+            self.centre_out = wp.zeros((5, g.nx, g.ny), dtype=wp.float32, device=self.device)
+        wp.launch(KF.cell_centre_fields, dim=(g.nx, g.ny),
+                  inputs=[self.u, self.v, self.p, self.phi, self.div_b, self.gx, self.gy, self.clock,
+                          wp.float64(self.rotational), g.nx, g.ny, self.centre_out], device=self.device)
+        a = self.centre_out.numpy()
+        return {"u": a[0], "v": a[1], "p": a[2], "vorticity": a[3], "divergence": a[4]}
+
+    def pressure_at_step_end(self) -> np.ndarray:
+        """Pressure at t^{n+1} (host array (nx, ny)); the stored p is centred at t^{n+1/2}."""
+        g = self.grid
+        out = wp.zeros((g.nx, g.ny), dtype=wp.float64, device=self.device)
+        wp.launch(KF.pressure_at_step_end, dim=(g.nx, g.ny), inputs=[self.p, self.phi, self.div_b, self.gx, self.gy,
+                  self.clock, wp.float64(self.rotational), out], device=self.device)
+        return out.numpy()
+
+    def interior(self, name: str) -> np.ndarray:
+        """Host copy of a field without ghosts: u (nx+1, ny), v (nx, ny+1), p (nx, ny)."""
+        G, g = GHOST, self.grid
+        if name == "u":
+            return self.u.numpy()[G:G + g.nx + 1, G:G + g.ny]
+        if name == "v":
+            return self.v.numpy()[G:G + g.nx, G:G + g.ny + 1]
+        if name == "p":
+            return self.p.numpy()[G:G + g.nx, G:G + g.ny]
+        raise KeyError(name)
+
+    def set_interior(self, name: str, values: np.ndarray) -> None:
+        G, g = GHOST, self.grid
+        arr = {"u": self.u, "v": self.v, "p": self.p}[name]
+        a = arr.numpy()
+        n0, n1 = values.shape
+        a[G:G + n0, G:G + n1] = values
+        arr.assign(a)
+        if name == "p":
+            self.fill_scalar_ghosts(self.p)
+        else:
+            self.fill_velocity_ghosts()
+
+    def face_coordinates(self):
+        """(x of u-faces, y of u-faces), (x of v-faces, y of v-faces) as 1D host arrays."""
+        g = self.grid
+        return (g.ax.faces, g.ay.centres), (g.ax.centres, g.ay.faces)

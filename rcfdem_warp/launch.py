@@ -1,0 +1,46 @@
+"""Launch helpers: the "rows" layout of grid kernels (see kernels/linalg.py) on CPU and CUDA."""
+
+from __future__ import annotations
+
+import math
+
+import warp as wp
+
+NB = object()  # placeholder for the number of column blocks per row
+CHUNK = object()  # placeholder for the columns handled by one thread
+
+
+def _f64(a):
+    """Scalar float arguments of the project's kernels are float64 (a bare Python float would be float32)."""
+    return wp.float64(a) if isinstance(a, float) else a
+
+
+class Launcher:
+    """Launches row-layout kernels on one device.
+
+    On the CPU one thread handles a whole row (Warp's CPU backend pays per thread); on CUDA a
+    thread handles ``chunk`` columns and blocks of ``block_dim`` threads combine reductions.
+    """
+
+    def __init__(self, device, chunk: int | None = None, block_dim: int | None = None):
+        self.device = wp.get_device(device)
+        self.is_cpu = self.device.is_cpu
+        self.block_dim = block_dim or (1 if self.is_cpu else 256)
+        self.chunk = chunk or 1
+
+    def rows(self, ni: int, nj: int) -> tuple[int, int, int]:
+        if self.is_cpu:
+            return ni, 1, nj
+        nb = max(1, math.ceil(nj / self.chunk))
+        n = ni * nb
+        dim = math.ceil(n / self.block_dim) * self.block_dim
+        return dim, nb, self.chunk
+
+    def launch(self, kernel, shape: tuple[int, int], inputs: list) -> None:
+        dim, nb, chunk = self.rows(shape[0], shape[1])
+        args = [nb if a is NB else chunk if a is CHUNK else _f64(a) for a in inputs]
+        wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
+
+    def single(self, kernel, inputs: list) -> None:
+        """A one-thread control kernel."""
+        wp.launch(kernel, dim=1, inputs=[_f64(a) for a in inputs], device=self.device)

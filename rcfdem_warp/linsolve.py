@@ -1,0 +1,354 @@
+"""Iterative solvers written as Warp kernels: weighted Jacobi, (Jacobi-)preconditioned CG and
+multigrid-preconditioned CG (geometric V-cycle), all for symmetric tensor-product operators.
+
+Every solve runs on the device: the convergence loop is ``wp.capture_while`` on a device flag, so a
+solve can sit inside a captured graph. It stops when ``||r|| <= tol ||b||`` or after ``max_iter``
+iterations; ``stats()`` (a host read, call it only when needed) reports iterations, relative
+residual and whether it converged; a device counter records failed solves so that the simulation
+can stop with a clear message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+import warp as wp
+
+from rcfdem_warp.kernels import linalg as K
+
+from .errors import ConfigError, require
+from .grid import AxisGeometry
+from .launch import CHUNK, NB, Launcher
+from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
+
+# acc slots
+RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH = 0, 1, 2, 3, 4, 5, 6, 7
+# ctl slots
+CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS = 0, 1, 2, 3, 4, 5
+
+
+class PressureSolverKind(str, Enum):
+    JACOBI = "jacobi"
+    CG = "cg"
+    MGPCG = "mgpcg"
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolverSettings:
+    """Settings of an iterative solve."""
+
+    kind: PressureSolverKind | str = PressureSolverKind.MGPCG
+    """jacobi (weighted Jacobi), cg (Jacobi-preconditioned CG) or mgpcg (multigrid-preconditioned CG)."""
+    tol: float = 1e-6
+    """Relative residual tolerance ||b - Ax|| / ||b||."""
+    max_iter: int = 500
+    """Iteration cap (Jacobi counts sweeps)."""
+    smoothing: int = 2
+    """Multigrid: red-black Gauss-Seidel sweeps before and after the coarse correction."""
+    jacobi_weight: float = 0.8
+    """Weighted Jacobi relaxation factor (0 < w <= 1)."""
+
+    def __post_init__(self):
+        try:
+            object.__setattr__(self, "kind", PressureSolverKind(self.kind))
+        except ValueError:
+            raise ConfigError(
+                f"pressure solver = {self.kind!r} is not allowed: one of {[k.value for k in PressureSolverKind]}"
+            ) from None
+        require(0 < self.tol < 1, "solver tol", self.tol, "a relative tolerance in (0, 1)")
+        require(isinstance(self.max_iter, (int, np.integer)) and self.max_iter >= 1, "solver max_iter",
+                self.max_iter, "a positive integer")
+        require(isinstance(self.smoothing, (int, np.integer)) and 1 <= self.smoothing <= 8, "solver smoothing",
+                self.smoothing, "an integer in [1, 8]")
+        require(0 < self.jacobi_weight <= 1, "solver jacobi_weight", self.jacobi_weight, "a weight in (0, 1]")
+
+
+@dataclass
+class SolveStats:
+    iterations: int
+    residual: float
+    converged: bool
+    failed_solves: int
+    max_iterations: int
+    total_iterations: int
+
+
+class Operator2D:
+    """``beta * V x - alpha * Laplacian x`` on a compact array, from two axis stencils."""
+
+    def __init__(self, sx: AxisStencil, sy: AxisStencil, alpha: float, beta: float, device):
+        self.host_x, self.host_y = sx, sy
+        self.sx = sx.to_device(device)
+        self.sy = sy.to_device(device)
+        self.alpha = float(alpha)
+        self.beta = float(beta)
+        self.ab = wp.array([self.alpha, self.beta], dtype=wp.float64, device=device)
+        self.shape = (sx.n, sy.n)
+
+    def dense(self) -> np.ndarray:
+        """Dense matrix in row-major (i, j) order (tests only)."""
+        ax, ay = self.host_x.matrix(), self.host_y.matrix()
+        wx, wy = np.diag(self.host_x.w), np.diag(self.host_y.w)
+        return self.beta * np.kron(wx, wy) + self.alpha * (np.kron(ax, wy) + np.kron(wx, ay))
+
+
+class _Block:
+    """One unknown array of a (possibly block-diagonal) system with its CG work arrays."""
+
+    def __init__(self, op: Operator2D, x: wp.array, b: wp.array, dtype, device):
+        self.op, self.x, self.b = op, x, b
+        self.r = wp.zeros(op.shape, dtype=dtype, device=device)
+        self.z = wp.zeros(op.shape, dtype=dtype, device=device)
+        self.p = wp.zeros(op.shape, dtype=dtype, device=device)
+        self.q = wp.zeros(op.shape, dtype=dtype, device=device)
+
+
+class IterativeSolver:
+    """Common parts: control arrays, stats."""
+
+    def __init__(self, launcher: Launcher, settings: SolverSettings):
+        self.L = launcher
+        self.settings = settings
+        dev = launcher.device
+        self.acc = wp.zeros(8, dtype=wp.float64, device=dev)
+        self.ctl = wp.zeros(8, dtype=wp.int32, device=dev)
+
+    def stats(self) -> SolveStats:
+        acc = self.acc.numpy()
+        ctl = self.ctl.numpy()
+        bb = acc[BB]
+        res = float(np.sqrt(acc[LAST_RR] / bb)) if bb > 0 else 0.0
+        return SolveStats(iterations=int(ctl[ITERS]), residual=res, converged=bool(ctl[CONVERGED]),
+                          failed_solves=int(ctl[FAILED]), max_iterations=int(ctl[MAX_ITERS]),
+                          total_iterations=int(ctl[TOTAL_ITERS]))
+
+    def reset_counters(self) -> None:
+        c = self.ctl.numpy()
+        c[FAILED] = c[MAX_ITERS] = c[TOTAL_ITERS] = 0
+        self.ctl.assign(c)
+
+
+class CGSolver(IterativeSolver):
+    """Preconditioned CG on one or more blocks ``A_k x_k = b_k`` sharing one inner product.
+
+    Several blocks (the u and v components of the Crank-Nicolson momentum solve) converge together
+    with one set of reductions. ``preconditioner`` is ``"jacobi"`` or a :class:`Multigrid`.
+    ``null_space=True`` (all-Neumann Poisson problems): b is projected onto the range of A and the
+    mean of x is removed after the solve.
+    """
+
+    def __init__(self, launcher: Launcher, settings: SolverSettings, blocks: list[tuple[Operator2D, wp.array, wp.array]],
+                 dtype, preconditioner="jacobi", null_space: bool = False):
+        super().__init__(launcher, settings)
+        dev = launcher.device
+        self.blocks = [_Block(op, x, b, dtype, dev) for op, x, b in blocks]
+        self.preconditioner = preconditioner
+        self.null_space = null_space
+        if null_space and len(self.blocks) != 1:
+            raise ValueError("null-space handling is for single-block systems")
+        if not isinstance(preconditioner, str) and len(self.blocks) != 1:
+            raise ValueError("a multigrid preconditioner is for single-block systems")
+
+    # -- pieces -------------------------------------------------------------------------------
+    def _precondition(self) -> None:
+        """z = M^-1 r and acc[RZ_NEW] += r.z"""
+        L = self.L
+        if self.preconditioner == "jacobi":
+            for bk in self.blocks:
+                op = bk.op
+                L.launch(K.jacobi_precondition, op.shape, [bk.r, op.sx, op.sy, op.ab, NB, CHUNK, bk.z, self.acc])
+        else:
+            bk = self.blocks[0]
+            self.preconditioner.vcycle(bk.r, bk.z)
+            L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, CHUNK, self.acc, RZ_NEW])
+
+    def _project_rhs(self) -> None:
+        bk = self.blocks[0]
+        L = self.L
+        L.single(K.clear_slots, [self.acc, SUM, 1])
+        L.launch(K.total, bk.op.shape, [bk.b, NB, CHUNK, self.acc, SUM])
+        L.launch(K.subtract_mean, bk.op.shape, [bk.b, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB, CHUNK])
+
+    def _remove_mean(self) -> None:
+        bk = self.blocks[0]
+        L = self.L
+        L.single(K.clear_slots, [self.acc, SUM, 1])
+        L.launch(K.total, bk.op.shape, [bk.x, NB, CHUNK, self.acc, SUM])
+        L.launch(K.subtract_mean, bk.op.shape, [bk.x, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB, CHUNK])
+
+    def _iteration(self) -> None:
+        L, acc = self.L, self.acc
+        for bk in self.blocks:
+            op = bk.op
+            L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, CHUNK, bk.q, acc, PQ])
+        for bk in self.blocks:
+            L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB, CHUNK])
+        L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+        self._precondition()
+        for bk in self.blocks:
+            L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB, CHUNK])
+        L.single(K.cg_next, [acc])
+
+    # -- solve ----------------------------------------------------------------------------------
+    def solve(self) -> None:
+        """Enqueue the whole solve (x holds the initial guess on entry, the solution on exit)."""
+        L, acc = self.L, self.acc
+        if self.null_space:
+            self._project_rhs()
+        L.single(K.clear_slots, [acc, 0, 5])
+        for bk in self.blocks:
+            op = bk.op
+            L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, CHUNK, bk.r, acc, RR, 1])
+            L.launch(K.dot, op.shape, [bk.b, bk.b, NB, CHUNK, acc, BB])
+        self._precondition()
+        for bk in self.blocks:
+            L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB, CHUNK])
+        L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+        wp.capture_while(self.ctl, self._iteration)
+        L.single(K.cg_finish, [self.ctl])
+        if self.null_space:
+            self._remove_mean()
+
+
+class Multigrid:
+    """Geometric multigrid V-cycle for the pressure Poisson operator on a tensor-product grid.
+
+    Levels coarsen each axis by merging pairs of cells (the last cell alone when n is odd; a
+    periodic axis coarsens only while its count is even), down to a few cells. Smoother: red-black
+    Gauss-Seidel, red-black before and black-red after the coarse correction, so the V-cycle is a
+    symmetric preconditioner. Prolongation: bilinear in the cell centres; restriction: its transpose
+    (the fine operator is volume-weighted, so this is the consistent pair). Coarse operators are
+    re-discretised on the coarse geometry with the same boundary kinds. Coarsest level: symmetric
+    Gauss-Seidel sweeps.
+    """
+
+    def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x: tuple[str, str],
+                 ends_y: tuple[str, str], dtype, smoothing: int = 2, coarse_sweeps: int | None = None,
+                 min_cells: int = 4):
+        self.L = launcher
+        dev = launcher.device
+        self.smoothing = smoothing
+        self.levels: list[dict] = []
+        gx, gy = ax, ay
+        while True:
+            sx = cell_axis(gx, *ends_x)
+            sy = cell_axis(gy, *ends_y)
+            op = Operator2D(sx, sy, 1.0, 0.0, dev)
+            lvl = {"op": op, "gx": gx, "gy": gy}
+            if self.levels:
+                lvl["x"] = wp.zeros(op.shape, dtype=dtype, device=dev)
+                lvl["b"] = wp.zeros(op.shape, dtype=dtype, device=dev)
+            lvl["r"] = wp.zeros(op.shape, dtype=dtype, device=dev)
+            self.levels.append(lvl)
+            cx = coarsen_axis(gx) if gx.n > min_cells else None
+            cy = coarsen_axis(gy) if gy.n > min_cells else None
+            if cx is None and cy is None:
+                break
+            # transfers between this level and the next
+            pxa, pxb, pxw = prolongation_1d(gx, cx)
+            pya, pyb, pyw = prolongation_1d(gy, cy)
+            ncx = cx.n if cx is not None else gx.n
+            ncy = cy.n if cy is not None else gy.n
+            kx, wx = restriction_1d(pxa, pxb, pxw, ncx)
+            ky, wy = restriction_1d(pya, pyb, pyw, ncy)
+            lvl["prolong"] = [wp.array(pxa.astype(np.int32), device=dev), wp.array(pxb.astype(np.int32), device=dev),
+                              wp.array(pxw, dtype=wp.float64, device=dev),
+                              wp.array(pya.astype(np.int32), device=dev), wp.array(pyb.astype(np.int32), device=dev),
+                              wp.array(pyw, dtype=wp.float64, device=dev)]
+            lvl["restrict"] = [wp.array(kx, dtype=wp.int32, device=dev), wp.array(wx, dtype=wp.float64, device=dev),
+                               wp.array(ky, dtype=wp.int32, device=dev), wp.array(wy, dtype=wp.float64, device=dev)]
+            gx = cx if cx is not None else gx
+            gy = cy if cy is not None else gy
+        self._scratch = wp.zeros(1, dtype=wp.float64, device=dev)
+        coarse = self.levels[-1]["op"].shape
+        self.coarse_sweeps = coarse_sweeps or max(8, 2 * max(coarse))
+
+    @property
+    def depth(self) -> int:
+        return len(self.levels)
+
+    def _smooth(self, op: Operator2D, x, b, order: tuple[int, int], sweeps: int) -> None:
+        for _ in range(sweeps):
+            for color in order:
+                self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB, CHUNK])
+
+    def vcycle(self, r: wp.array, z: wp.array) -> None:
+        """z = V-cycle approximation of A^-1 r (zero initial guess)."""
+        L = self.L
+        nlev = len(self.levels)
+        xs = [z] + [lv["x"] for lv in self.levels[1:]]
+        bs = [r] + [lv["b"] for lv in self.levels[1:]]
+        # downward
+        for k in range(nlev):
+            lv = self.levels[k]
+            op = lv["op"]
+            L.launch(K.fill2d, op.shape, [xs[k], 0.0, NB, CHUNK])
+            if k == nlev - 1:
+                self._smooth(op, xs[k], bs[k], (0, 1), self.coarse_sweeps // 2)
+                self._smooth(op, xs[k], bs[k], (1, 0), self.coarse_sweeps // 2)
+                break
+            self._smooth(op, xs[k], bs[k], (0, 1), self.smoothing)
+            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
+                                            self._scratch, 0, 0])
+            nxt = self.levels[k + 1]["op"]
+            L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, CHUNK, bs[k + 1]])
+        # upward
+        for k in range(nlev - 2, -1, -1):
+            lv = self.levels[k]
+            op = lv["op"]
+            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, CHUNK, xs[k]])
+            self._smooth(op, xs[k], bs[k], (1, 0), self.smoothing)
+
+
+class JacobiSolver(IterativeSolver):
+    """Weighted Jacobi iterations to a relative-residual tolerance (slow: for small grids and tests)."""
+
+    def __init__(self, launcher: Launcher, settings: SolverSettings, op: Operator2D, x, b, dtype, null_space=False,
+                 check_every: int = 10):
+        super().__init__(launcher, settings)
+        self.op, self.x, self.b = op, x, b
+        self.t = wp.zeros(op.shape, dtype=dtype, device=launcher.device)
+        self.null_space = null_space
+        self.check_every = max(2, check_every - check_every % 2)
+        self._cg = CGSolver(launcher, settings, [(op, x, b)], dtype, null_space=null_space)  # for projection helpers
+        self._cg.acc, self._cg.ctl = self.acc, self.ctl
+
+    def _iteration(self) -> None:
+        L, op = self.L, self.op
+        w = self.settings.jacobi_weight
+        for s in range(self.check_every):
+            src, dst = (self.x, self.t) if s % 2 == 0 else (self.t, self.x)
+            last = 1 if s == self.check_every - 1 else 0
+            L.launch(K.jacobi_sweep, op.shape, [src, self.b, op.sx, op.sy, op.ab, w, NB, CHUNK, dst,
+                                                self.acc, last])
+        L.single(K.jacobi_check, [self.acc, self.ctl, self.settings.tol, self.settings.max_iter, self.check_every])
+
+    def solve(self) -> None:
+        L, acc = self.L, self.acc
+        if self.null_space:
+            self._cg._project_rhs()
+        L.single(K.clear_slots, [acc, 0, 8])
+        L.launch(K.residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
+                                             NB, CHUNK, self._cg.blocks[0].r, acc, RR, 1])
+        L.launch(K.dot, self.op.shape, [self.b, self.b, NB, CHUNK, acc, BB])
+        L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+        wp.capture_while(self.ctl, self._iteration)
+        L.single(K.cg_finish, [self.ctl])
+        if self.null_space:
+            self._cg._remove_mean()
+
+
+def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisGeometry, ay: AxisGeometry,
+                         ends_x: tuple[str, str], ends_y: tuple[str, str], x: wp.array, b: wp.array, dtype):
+    """Build the pressure solver of the chosen kind for the Poisson operator on (ax, ay)."""
+    dev = launcher.device
+    op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev)
+    null_space = "dirichlet" not in ends_x + ends_y
+    if settings.kind == PressureSolverKind.JACOBI:
+        return JacobiSolver(launcher, settings, op, x, b, dtype, null_space=null_space)
+    pre = "jacobi"
+    if settings.kind == PressureSolverKind.MGPCG:
+        pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing)
+    return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)
