@@ -1,0 +1,244 @@
+"""Solver mechanics: bad input, the critical time step, sub-stepping, save/restore, graph capture,
+the hash-grid broad phase against brute force, contact history, rebuild interval and its guards."""
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+
+from rcfdem_warp.dem import (
+    Body,
+    BroadPhase,
+    ContactParams,
+    DemSolver,
+    ElasticMount,
+    Motion,
+    PrescribedMotion,
+    Wall,
+    box_walls,
+)
+from rcfdem_warp.errors import ConfigError, SimulationError
+from rcfdem_warp.shapes import Disk, regular_polygon, square
+
+CP = ContactParams(kn=1e5, restitution=0.5, friction_angle=30.0)
+
+
+def _granular(n=120, seed=1, **kw):
+    """A random loose mix of disks and squares in a box, with random velocities."""
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(n))
+    shapes = [Disk(0.01), square(0.016), Disk(0.007), regular_polygon(3, side=0.02)]
+    bodies = []
+    for k in range(n):
+        x = 0.03 + 0.026 * (k % side) + 0.003 * rng.random()
+        y = 0.03 + 0.026 * (k // side) + 0.003 * rng.random()
+        bodies.append(Body(shape=shapes[k % 4], density=1000.0, position=(x, y), angle=rng.uniform(0, 6),
+                           velocity=tuple(rng.normal(0, 0.3, 2))))
+    hi = 0.06 + 0.026 * side
+    return DemSolver(bodies, contact=CP, walls=box_walls((0, 0), (hi, hi)), device="cpu", **kw)
+
+
+# ---------------------------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    "make, words",
+    [
+        (lambda: Body(shape=Disk(0.1), density=0.0, position=(0, 0), name="grain"), "grain: density"),
+        (lambda: Body(shape=Disk(0.1), density=-5.0, position=(0, 0)), "density"),
+        (lambda: ContactParams(kn=0.0), "kn"),
+        (lambda: ContactParams(kn=1e5, kt=-1.0), "kt"),
+        (lambda: ContactParams(kn=1e5, kp=float("inf")), "kp"),
+        (lambda: ContactParams(kn=1e5, friction_angle=90.0), r"friction_angle = 90.0 .*\[0, 90\)"),
+        (lambda: ContactParams(kn=1e5, friction_angle=-1.0), "friction_angle"),
+        (lambda: ContactParams(kn=1e5, restitution=0.0), r"restitution = 0.0 .*\(0, 1\]"),
+        (lambda: ContactParams(kn=1e5, restitution=1.2), "restitution"),
+        (lambda: ContactParams(kn=1e5, law="spring"), "law"),
+        (lambda: Body(shape=Disk(0.1), density=1.0, position=(0, 0), motion="prescribed"), "prescribed"),
+        (lambda: Body(shape=Disk(0.1), density=1.0, position=(0, 0), motion="flying"), "motion"),
+        (lambda: ElasticMount(stiffness=(-1.0, 0.0)), "stiffness"),
+        (lambda: BroadPhase(rebuild_interval=4), "skin"),
+        (lambda: BroadPhase(skin=-1.0), "skin"),
+        (lambda: Wall(point=(0, 0), normal=(0, 0)), "normal"),
+        (lambda: box_walls((0, 0), (-1, 1)), "upper"),
+    ],
+)
+def test_bad_parameters_are_named(make, words):
+    with pytest.raises(ConfigError, match=words):
+        make()
+
+
+def test_initial_overlap_names_both_bodies():
+    bodies = [Body(shape=Disk(0.1), density=1.0, position=(0, 0), name="a"),
+              Body(shape=square(0.2), density=1.0, position=(0.15, 0.0), name="b")]
+    with pytest.raises(ConfigError, match=r"body 0 \('a'\) and body 1 \('b'\) overlap by .* m"):
+        DemSolver(bodies, contact=CP, device="cpu")
+    # within the stated tolerance it is accepted (0.1 of the smaller bounding radius here)
+    DemSolver(bodies, contact=CP, device="cpu", max_initial_overlap=1.0)
+
+
+def test_initial_wall_overlap_names_body_and_wall():
+    bodies = [Body(shape=square(0.2), density=1.0, position=(0.5, 0.09), name="crate")]
+    with pytest.raises(ConfigError, match=r"crate.*overlaps bottom"):
+        DemSolver(bodies, contact=CP, walls=box_walls((0, 0), (1, 1)), device="cpu")
+
+
+def test_fixed_dt_above_the_stable_limit_is_refused_naming_body_and_parameter():
+    bodies = [Body(shape=Disk(0.01), density=1000.0, position=(0, 0)),
+              Body(shape=Disk(0.005), density=1000.0, position=(0.1, 0), name="small")]
+    s = DemSolver(bodies, contact=CP, device="cpu")
+    with pytest.raises(ConfigError, match=r"dt = .* exceeds the stable limit .* set by body 1 \('small'\) through kt"):
+        DemSolver(bodies, contact=CP, device="cpu", dt=1.01 * s.stable.dt)
+    DemSolver(bodies, contact=CP, device="cpu", dt=0.99 * s.stable.dt)
+
+
+def test_critical_time_step_of_two_disks():
+    r, rho = 0.01, 1000.0
+    m = rho * math.pi * r * r
+    bodies = [Body(shape=Disk(r), density=rho, position=(0, 0)), Body(shape=Disk(r), density=rho, position=(1, 0))]
+    cp = ContactParams(kn=1e5, kt=1e5, restitution=1.0)
+    s = DemSolver(bodies, contact=cp, device="cpu")
+    # tangential mode of two disks: w = 1/m + r^2/I = 3/m each, omega^2 = kt * 6 / m; undamped limit 2/omega
+    assert s.stable.dt == pytest.approx(2 / math.sqrt(cp.kt * 6 / m), rel=1e-12)
+    assert s.dt_max == pytest.approx(0.1 * s.stable.dt, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- stepping
+def test_advance_substeps_equal_explicit_steps():
+    a = _granular(40)
+    b = _granular(40)
+    dt_outer = 3.5 * a.dt_max
+    assert a.advance(dt_outer) == 4 == a.substeps(dt_outer)
+    for _ in range(4):
+        b.step(dt_outer / 4)
+    assert a.time == pytest.approx(b.time, rel=1e-15)
+    for k in ("position", "velocity", "angle", "angular_velocity"):
+        assert np.array_equal(a.arrays()[k], b.arrays()[k])
+    assert float(a.state.time.numpy()[0]) == pytest.approx(a.time, rel=1e-14)  # device clock = host clock
+
+
+def test_save_restore_repeats_a_step_bit_for_bit():
+    s = _granular(60)
+    for _ in range(5):
+        s.advance(2e-3)
+    snap = s.new_snapshot()
+    s.save(snap)
+    s.advance(2e-3)
+    first = s.arrays()
+    ft_first = s.state.pair_ft.numpy().copy()
+    s.advance(2e-3)  # move on, then go back
+    s.restore(snap)
+    assert s.time == pytest.approx(10e-3, rel=1e-14)
+    s.advance(2e-3)
+    for k, v in first.items():
+        assert np.array_equal(s.arrays()[k], v), k
+    assert np.array_equal(s.state.pair_ft.numpy(), ft_first)
+
+
+def test_graph_replay_matches_eager_launches():
+    eager = _granular(80)
+    graph = _granular(80, use_graph=True)
+    for _ in range(8):
+        eager.advance(1e-3)
+        graph.advance(1e-3)
+    assert len(graph._graphs) >= 1  # the steps really ran from a captured graph
+    for k in ("position", "velocity", "angle", "angular_velocity", "contact_force"):
+        assert np.array_equal(eager.arrays()[k], graph.arrays()[k]), k
+
+
+def test_advance_can_be_captured_whole():
+    """HashGrid.build is capturable in Warp 1.19 (the grid is reserved at construction): a whole
+    advance() records into one graph, which replays to the same result as eager stepping."""
+    eager = _granular(50)
+    s = _granular(50)
+    with wp.ScopedCapture(device="cpu") as cap:
+        s.advance(4 * s.dt_max)
+    for _ in range(3):
+        wp.capture_launch(cap.graph)
+        eager.advance(4 * eager.dt_max)
+    for k in ("position", "velocity", "angular_velocity"):
+        assert np.array_equal(eager.arrays()[k], s.arrays()[k]), k
+
+
+# ---------------------------------------------------------------------------------------------- broad phase
+def test_broad_phase_finds_every_pair_whose_bounding_circles_meet():
+    s = _granular(150, seed=4, broad_phase=BroadPhase(skin=0.012, rebuild_interval=1))
+    for _ in range(3):
+        s.advance(1e-3)
+    x = s.arrays()["position"]
+    r = s.model.bound_np
+    skin = s.broad_phase.skin
+    n = len(x)
+    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+    brute = {(i, j) for i in range(n) for j in range(i + 1, n) if d[i, j] < r[i] + r[j] + skin}
+    cnt = s.state.pair_count.numpy()
+    pj = s.state.pair_j.numpy().reshape(n, -1)
+    found = {(i, int(pj[i, k])) for i in range(n) for k in range(cnt[i])}
+    assert len(brute) > 100
+    assert found == brute
+    assert all(np.all(np.diff(pj[i, : cnt[i]]) > 0) for i in range(n))  # rows sorted by partner
+
+
+def test_rebuild_interval_with_skin_gives_the_same_trajectory():
+    every = _granular(80, seed=2)
+    sparse = _granular(80, seed=2, broad_phase=BroadPhase(skin=0.003, rebuild_interval=5))
+    for _ in range(10):
+        every.advance(2e-3)
+        sparse.advance(2e-3)
+    sparse.check()
+    # the extra candidates contribute exact zeros: the force sums, hence trajectories, agree bitwise
+    for k in ("position", "velocity"):
+        assert np.array_equal(every.arrays()[k], sparse.arrays()[k])
+
+
+def test_stale_pair_list_is_detected():
+    bodies = [Body(shape=Disk(0.01), density=1000.0, position=(0, 0), velocity=(50.0, 0.0)),
+              Body(shape=Disk(0.01), density=1000.0, position=(1, 0))]
+    s = DemSolver(bodies, contact=CP, gravity=(0, 0), device="cpu",
+                  broad_phase=BroadPhase(skin=1e-4, rebuild_interval=50))
+    s.advance(30 * s.dt_max)  # 50 m/s moves 1e-4 m in ~1 step: far past skin/2 in 30 steps
+    with pytest.raises(SimulationError, match="skin"):
+        s.check()
+
+
+def test_slot_overflow_is_detected():
+    bodies = [Body(shape=Disk(0.01), density=1000.0, position=(0.021 * k, 0)) for k in range(4)]
+    s = DemSolver(bodies, contact=CP, gravity=(0, 0), device="cpu",
+                  broad_phase=BroadPhase(skin=0.05, max_pairs_per_body=1))
+    with pytest.raises(SimulationError, match="slots"):
+        s.check()
+
+
+def test_single_body_skips_the_broad_phase_and_fixed_pairs_are_not_listed():
+    one = DemSolver([Body(shape=square(0.1), density=1.0, position=(0.5, 0.5))], contact=CP,
+                    walls=box_walls((0, 0), (1, 1)), device="cpu")
+    assert one.grid is None and not one._pairs_enabled
+    one.advance(0.01)
+    assert one.arrays()["position"][0, 1] < 0.5
+    wall = [Body(shape=square(0.1), density=1.0, position=(0.1 * k, 0.0), motion=Motion.FIXED) for k in range(5)]
+    s = DemSolver(wall + [Body(shape=Disk(0.05), density=1.0, position=(0.2, 0.11))], contact=CP, device="cpu",
+                  broad_phase=BroadPhase(skin=0.2))
+    cnt = s.state.pair_count.numpy()
+    pj = s.state.pair_j.numpy().reshape(len(cnt), -1)
+    pairs = {(i, int(pj[i, k])) for i in range(len(cnt)) for k in range(cnt[i])}
+    assert pairs and all(j == 5 for _, j in pairs)  # only pairs with the moving disk
+
+
+def test_contact_history_persists_while_in_contact_and_is_dropped_on_separation():
+    # a square pressed on a fixed square and pushed sideways below the Coulomb limit: it sticks
+    base = Body(shape=square(0.1), density=1000.0, position=(0, 0), motion=Motion.FIXED)
+    top = Body(shape=square(0.1), density=1000.0, position=(0.0, 0.1 - 2e-6))  # 12 kp d = 2 N at rest
+    cp = ContactParams(kn=1e5, friction_angle=45.0, restitution=0.5)
+    s = DemSolver([base, top], contact=cp, gravity=(0, 0), device="cpu")
+    s.state.external_force.assign(wp.array([[0, 0], [0.5, -2.0]], dtype=wp.vec2d))
+    for _ in range(20):
+        s.advance(1e-3)
+    ft = s.state.pair_ft.numpy()[0]
+    # the spring carries the sideways push (0.5 N) across the 20+ rebuilds, below the Coulomb
+    # limit mu * 2 N; n = +y, t = perp(n) = -x, and the force on the top body is ft t = -0.5 x
+    assert 0.3 < ft < 1.0
+    s.state.external_force.assign(wp.array([[0, 0], [0.0, 50.0]], dtype=wp.vec2d))  # pull it away
+    for _ in range(30):
+        s.advance(1e-3)
+    assert s.arrays()["position"][1, 1] > 0.11
+    assert not s.active_contacts()
+    assert np.all(s.state.pair_ft.numpy()[: s.max_pairs] == 0.0)  # forgotten once separated
