@@ -239,6 +239,6 @@ def test_contact_history_persists_while_in_contact_and_is_dropped_on_separation(
     s.state.external_force.assign(wp.array([[0, 0], [0.0, 50.0]], dtype=wp.vec2d))  # pull it away
     for _ in range(30):
         s.advance(1e-3)
-    assert s.arrays()["position"][1, 1] > 0.11
+    assert s.arrays()["position"][1, 1] > 0.101  # 50 N on 10 kg/m for 30 ms: ~2 mm
     assert not s.active_contacts()
     assert np.all(s.state.pair_ft.numpy()[: s.max_pairs] == 0.0)  # forgotten once separated
