@@ -5,6 +5,7 @@ Side order: 0 left, 1 right, 2 bottom, 3 top. Velocity codes (rcfdem_warp/bounda
 2 outflow (normal face value set by the outflow update and the projection; ghosts zero-gradient),
 3 periodic. Pressure codes: 0 Neumann, 1 Dirichlet (p = 0 on the boundary face), 2 periodic.
 
+Tangential velocity behind a no-slip (or moving) wall: quadratic extrapolation (see ``wall_ghost``).
 Fill the y-sides first, then the x-sides over all rows (ghost rows included), so corners are
 consistent. Each kernel thread handles one row (x-sides) or one column (y-sides).
 """
@@ -23,6 +24,17 @@ PERIODIC = wp.constant(3)
 P_NEUMANN = wp.constant(0)
 P_DIRICHLET = wp.constant(1)
 P_PERIODIC = wp.constant(2)
+
+
+@wp.func
+def wall_ghost(uw: wp.float64, q0: wp.float64, q1: wp.float64, k: int):
+    """Tangential velocity in ghost cell k (1 or 2) behind a wall moving at uw: the quadratic through the
+    wall value and the first two cell values (exact for linear and parabolic profiles, so Couette and
+    Poiseuille flows are reproduced to round-off; the mirror ghost 2 uw - q0 would offset a parabola by
+    a constant of order h^2)."""
+    if k == 1:
+        return (wp.float64(8.0) * uw - wp.float64(6.0) * q0 + q1) / wp.float64(3.0)
+    return wp.float64(8.0) * uw - wp.float64(9.0) * q0 + wp.float64(2.0) * q1
 
 
 @wp.kernel
@@ -74,11 +86,11 @@ def fill_velocity_x_sides(
                 v[hi - 1 + k, J] = v[lo + k - 1, J]
             else:
                 if cl == DIRICHLET:
-                    v[lo - k, J] = v.dtype(wp.float64(2.0) * ut_left[J]) - v[lo + k - 1, J]
+                    v[lo - k, J] = v.dtype(wall_ghost(ut_left[J], wp.float64(v[lo, J]), wp.float64(v[lo + 1, J]), k))
                 else:
                     v[lo - k, J] = v[lo + k - 1, J]
                 if cr == DIRICHLET:
-                    v[hi - 1 + k, J] = v.dtype(wp.float64(2.0) * ut_right[J]) - v[hi - k, J]
+                    v[hi - 1 + k, J] = v.dtype(wall_ghost(ut_right[J], wp.float64(v[hi - 1, J]), wp.float64(v[hi - 2, J]), k))
                 else:
                     v[hi - 1 + k, J] = v[hi - k, J]
 
@@ -130,11 +142,11 @@ def fill_velocity_y_sides(
                 u[I, hi - 1 + k] = u[I, lo + k - 1]
             else:
                 if cb == DIRICHLET:
-                    u[I, lo - k] = u.dtype(wp.float64(2.0) * ut_bottom[I]) - u[I, lo + k - 1]
+                    u[I, lo - k] = u.dtype(wall_ghost(ut_bottom[I], wp.float64(u[I, lo]), wp.float64(u[I, lo + 1]), k))
                 else:
                     u[I, lo - k] = u[I, lo + k - 1]
                 if ct == DIRICHLET:
-                    u[I, hi - 1 + k] = u.dtype(wp.float64(2.0) * ut_top[I]) - u[I, hi - k]
+                    u[I, hi - 1 + k] = u.dtype(wall_ghost(ut_top[I], wp.float64(u[I, hi - 1]), wp.float64(u[I, hi - 2]), k))
                 else:
                     u[I, hi - 1 + k] = u[I, hi - k]
 

@@ -161,8 +161,8 @@ class FluidSolver:
         cb, ct = self.codes_host[2], self.codes_host[3]
         cl, cr = self.codes_host[0], self.codes_host[1]
         self.su_x = face_axis(grid.ax)
-        self.su_y = cell_axis(grid.ay, _tangential_end(cb), _tangential_end(ct))
-        self.sv_x = cell_axis(grid.ax, _tangential_end(cl), _tangential_end(cr))
+        self.su_y = cell_axis(grid.ay, _tangential_end(cb), _tangential_end(ct), quadratic_walls=True)
+        self.sv_x = cell_axis(grid.ax, _tangential_end(cl), _tangential_end(cr), quadratic_walls=True)
         self.sv_y = face_axis(grid.ay)
         shape_u = (self.su_x.n, self.su_y.n)
         shape_v = (self.sv_x.n, self.sv_y.n)
@@ -370,7 +370,9 @@ class FluidSolver:
         h2 = 1.0 / self.grid.ax.widths.min() ** 2 + 1.0 / self.grid.ay.widths.min() ** 2
         dt = cfl / rate if rate > 0 else math.inf
         if not self.implicit:
-            dt = min(dt, cfl / (2.0 * self.nu * h2))  # AB2 on diffusion: dt * nu * 4 h2 <= 2 cfl (cfl <= 0.5 safe)
+            # AB2 on diffusion is stable for dt * lambda_max <= 1; lambda_max <= nu (16/3) h2 with the quadratic
+            # wall ghosts (Gershgorin on the wall rows); cfl <= 1 keeps a safety factor of 2 at cfl = 0.5
+            dt = min(dt, cfl * 3.0 / (16.0 * self.nu * h2))
         return dt
 
     def centre_fields(self) -> dict[str, np.ndarray]:

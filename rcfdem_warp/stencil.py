@@ -63,8 +63,15 @@ class AxisStencil:
         return a
 
 
-def cell_axis(ax: AxisGeometry, lo: str, hi: str) -> AxisStencil:
-    """Unknowns at the n cell centres; ``lo``/``hi`` in END_KINDS (both periodic or neither)."""
+def cell_axis(ax: AxisGeometry, lo: str, hi: str, quadratic_walls: bool = False) -> AxisStencil:
+    """Unknowns at the n cell centres; ``lo``/``hi`` in END_KINDS (both periodic or neither).
+
+    ``quadratic_walls``: the operator of the velocity component tangential to a Dirichlet wall whose
+    ghost value is the quadratic extrapolation ``(8 u_w - 6 u_0 + u_1) / 3`` (kernels/boundary.py).
+    That closure's wall row, multiplied by 3/4, is the mirror closure's row (dg += 2/w) with the
+    extent ``w[0]`` scaled by 3/4; scaling ``w`` keeps the operator symmetric and makes the implicit
+    (Crank-Nicolson) operator consistent with the explicit one.
+    """
     assert lo in END_KINDS and hi in END_KINDS
     assert (lo == "periodic") == (hi == "periodic")
     w = ax.widths.copy()
@@ -90,6 +97,11 @@ def cell_axis(ax: AxisGeometry, lo: str, hi: str) -> AxisStencil:
         dg[0] += 2.0 / w[0]
     if hi == "dirichlet":
         dg[-1] += 2.0 / w[-1]
+    if quadratic_walls:
+        if lo == "dirichlet":
+            w[0] *= 0.75
+        if hi == "dirichlet":
+            w[-1] *= 0.75
     return AxisStencil(w=w, cm=cm, cp=cp, dg=dg, im=im, ip=ip, offset=GHOST)
 
 

@@ -1,0 +1,66 @@
+"""HDF5 time series of scalar (and per-body) diagnostics, with the scene stored as metadata.
+
+Rows are kept in memory and the file is rewritten atomically on each flush (the series are small),
+so a run that dies never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .atomic import atomic_path
+
+
+class TimeSeriesWriter:
+    def __init__(self, path: str, attributes: dict):
+        self.path = path
+        self.attributes = attributes
+        self.rows: dict[str, list] = {}
+        self.count = 0
+
+    def append(self, row: dict) -> None:
+        for key in row:
+            if key not in self.rows:
+                self.rows[key] = [None] * self.count
+        for key, values in self.rows.items():
+            values.append(row.get(key))
+        self.count += 1
+
+    def _column(self, values: list) -> np.ndarray | None:
+        present = [v for v in values if v is not None]
+        if not present:
+            return None
+        proto = np.asarray(present[0])
+        fill = np.full(proto.shape, np.nan) if proto.dtype.kind == "f" or proto.dtype.kind in "iub" else None
+        out = [np.asarray(v) if v is not None else fill for v in values]
+        try:
+            return np.stack(out)
+        except ValueError:  # shape changed between rows (e.g. bodies added): keep what matches the last row
+            shape = np.asarray(values[-1]).shape
+            return np.stack([o if o.shape == shape else np.full(shape, np.nan) for o in out])
+
+    def flush(self) -> None:
+        import h5py
+
+        with atomic_path(self.path) as tmp:
+            with h5py.File(tmp, "w") as f:
+                for k, v in self.attributes.items():
+                    f.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v)
+                for key, values in self.rows.items():
+                    col = self._column(values)
+                    if col is not None:
+                        f.create_dataset(key, data=col)
+
+
+def write_state(path: str, arrays: dict, attributes: dict) -> None:
+    """Dump a full state (e.g. the last good state of a failed run) atomically."""
+    import h5py
+
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            for k, v in attributes.items():
+                f.attrs[k] = v if isinstance(v, (int, float, str)) else json.dumps(v)
+            for k, v in arrays.items():
+                f.create_dataset(k, data=np.asarray(v))

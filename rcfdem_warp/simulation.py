@@ -1,0 +1,327 @@
+"""The simulation loop: clock, adaptive time step, callbacks on schedules, writers, stop criteria.
+
+``Simulation(scene).run()`` builds the stepper the scene needs, optionally captures its step in a
+graph (CUDA graph on GPUs, Warp's APIC replay on the CPU), and advances it to ``time.end_time``.
+Writers read from the device only when their schedule fires. A NaN or a failed solve stops the
+run with a clear message after the last good state has been written.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import warp as wp
+
+from . import __version__
+from .errors import ConfigError, SimulationError
+from .io.atomic import write_text
+from .io.hdf5 import TimeSeriesWriter, write_state
+from .io.vtk import VTKSeries
+from .schedule import Schedule, ScheduleState
+from .scene import Scene
+from .steppers import build_stepper
+
+log = logging.getLogger("rcfdem_warp.simulation")
+
+
+def resolve_device(device: str | None) -> wp.context.Device:
+    """The Warp device for a name ('cpu', 'cuda', 'cuda:N'), with a clear error if it does not exist."""
+    name = device or "cpu"
+    if name not in ("cpu", "cuda") and not (name.startswith("cuda:") and name[5:].isdigit()):
+        raise ConfigError(f"device = {name!r} is not allowed: 'cpu', 'cuda' or 'cuda:N'")
+    wp.init()
+    if name.startswith("cuda"):
+        n = wp.get_cuda_device_count()
+        idx = 0 if name == "cuda" else int(name[5:])
+        if n == 0:
+            raise ConfigError(f"device = {name!r} is not available: this machine has no CUDA device (use --device cpu)")
+        if idx >= n:
+            raise ConfigError(f"device = {name!r} does not exist: this machine has {n} CUDA device(s), cuda:0..cuda:{n - 1}")
+        name = f"cuda:{idx}"
+    return wp.get_device(name)
+
+
+def prepare_output_dir(directory: str | None, scene_name: str, overwrite: bool) -> str:
+    """Create (and check) the output directory before anything is written."""
+    if directory is None:
+        base = os.path.join("runs", scene_name)
+        directory, k = base, 1
+        while os.path.exists(os.path.join(directory, "summary.json")) or os.path.exists(os.path.join(directory, "series.pvd")):
+            k += 1
+            directory = f"{base}-{k:03d}"
+    elif not overwrite and (os.path.exists(os.path.join(directory, "summary.json"))
+                            or os.path.exists(os.path.join(directory, "series.pvd"))):
+        raise ConfigError(f"output directory {directory!r} already holds a run: choose another --out or pass --overwrite")
+    try:
+        os.makedirs(directory, exist_ok=True)
+        probe = os.path.join(directory, ".rcfdem_write_test")
+        with open(probe, "w") as f:
+            f.write("ok")
+        os.remove(probe)
+    except OSError as exc:
+        raise ConfigError(f"output directory {directory!r} is not writable: {exc.strerror or exc}") from None
+    return directory
+
+
+@dataclass
+class Callback:
+    name: str
+    schedule: Schedule
+    fn: Callable[["Simulation"], None]
+    state: ScheduleState | None = None
+
+
+@dataclass
+class RunSummary:
+    status: str  # "completed", "steady", "failed"
+    message: str
+    time: float
+    iterations: int
+    wall_time: float
+    output_dir: str | None
+    device: str
+    final: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class Progress:
+    """A progress bar on a terminal, plain log lines otherwise."""
+
+    def __init__(self, end_time: float, stream=None, mode: str = "auto", log_every_wall: float = 10.0):
+        self.end_time = end_time
+        self.stream = stream or sys.stderr
+        tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.mode = ("bar" if tty else "log") if mode == "auto" else mode
+        self.log_every = log_every_wall
+        self.last = -math.inf
+        self.start = time.perf_counter()
+
+    def update(self, sim: "Simulation", final: bool = False) -> None:
+        now = time.perf_counter()
+        if not final and now - self.last < (0.2 if self.mode == "bar" else self.log_every):
+            return
+        self.last = now
+        el = now - self.start
+        frac = min(1.0, sim.t / self.end_time)
+        rate = sim.iteration / el if el > 0 else 0.0
+        eta = el * (1 - frac) / frac if frac > 0 else math.inf
+        eta_s = "--:--" if not math.isfinite(eta) else f"{int(eta // 60):d}:{int(eta % 60):02d}"
+        if self.mode == "bar":
+            width = 30
+            filled = int(width * frac)
+            line = (f"\r[{'#' * filled}{'.' * (width - filled)}] t={sim.t:.4g}/{self.end_time:.4g}  "
+                    f"{rate:.0f} steps/s  ETA {eta_s}  ")
+            self.stream.write(line + ("\n" if final else ""))
+            self.stream.flush()
+        elif self.mode == "log":
+            self.stream.write(f"t = {sim.t:.6g} / {self.end_time:.6g} ({100 * frac:.1f} %), step {sim.iteration}, "
+                              f"dt = {sim.dt:.3g}, {rate:.1f} steps/s, ETA {eta_s}\n")
+            self.stream.flush()
+
+
+class Simulation:
+    """Runs a scene. ``progress``: None (silent), "auto", "bar" or "log"."""
+
+    def __init__(self, scene: Scene, device: str | None = "cpu", out_dir: str | None = None,
+                 progress: str | None = None, capture: bool = True, overwrite: bool = False,
+                 write_outputs: bool = True):
+        if not isinstance(scene, Scene):
+            raise ConfigError(f"scene = {scene!r} is not allowed: a Scene")
+        self.scene = scene
+        self.device = resolve_device(device)
+        self.write_outputs = write_outputs
+        self.out_dir = None
+        if write_outputs:
+            self.out_dir = prepare_output_dir(out_dir or scene.outputs.directory, scene.name, overwrite)
+        self.capture = capture
+        self.progress_mode = progress
+        self.stepper = build_stepper(scene, self.device)
+        self.t = 0.0
+        self.dt = 0.0
+        self.dt_prev = 0.0
+        self.iteration = 0
+        self.callbacks: list[Callback] = []
+        self.stop_requested: str | None = None
+        self._graph = None
+        self._wall0 = time.perf_counter()
+        self._series = None
+        self._vtk = None
+        self._last_diag = None
+        self.last_diagnostics: dict = {}
+        hi = scene.outputs.health_interval
+        self.health_interval = hi or (1 if self.device.is_cpu else 20)
+
+    # -- callbacks --------------------------------------------------------------------------------
+    def add_callback(self, name: str, fn: Callable[["Simulation"], None], schedule: Schedule) -> None:
+        """Call ``fn(simulation)`` whenever ``schedule`` fires (after the step)."""
+        self.callbacks.append(Callback(name, schedule, fn))
+
+    def request_stop(self, reason: str) -> None:
+        self.stop_requested = reason
+
+    # -- writers ----------------------------------------------------------------------------------
+    def _metadata(self) -> dict:
+        return {"scene": json.dumps(self.scene.to_dict()), "device": str(self.device), "rcfdem_warp": __version__,
+                "warp": wp.__version__}
+
+    def write_vtk(self) -> None:
+        if self._vtk is not None:
+            self._vtk.write(self.t, self.stepper.snapshot())
+
+    def record_diagnostics(self) -> None:
+        row = {"time": self.t, "iteration": self.iteration, "dt": self.dt, "wall_time": time.perf_counter() - self._wall0}
+        row.update(self.stepper.diagnostics())
+        self.last_diagnostics = row
+        if self._series is not None:
+            self._series.append(row)
+        steady = self.scene.time.steady_tolerance
+        ke = row.get("kinetic_energy")
+        if steady is not None and ke is not None and self._last_diag is not None:
+            t0, ke0 = self._last_diag
+            if self.t > t0 and ke > 0:
+                rate = abs(ke - ke0) / (self.t - t0) / ke
+                row["relative_energy_rate"] = rate
+                if rate < steady and self.iteration > 2 * self.scene.time.dt_update_interval:
+                    self.request_stop("steady")
+        if ke is not None:
+            self._last_diag = (self.t, ke)
+
+    # -- time step --------------------------------------------------------------------------------
+    def _next_time_target(self) -> float:
+        target = self.scene.time.end_time
+        for cb in self.callbacks:
+            if cb.schedule.kind == "time":
+                target = min(target, cb.state.next_time)
+        return target
+
+    def _choose_dt(self) -> float:
+        ts = self.scene.time
+        if ts.dt is not None:
+            dt = ts.dt
+        elif self.iteration == 0 or self.iteration % ts.dt_update_interval == 0:
+            dt = self.stepper.stable_dt(ts.cfl)
+            if not math.isfinite(dt) or dt <= 0:
+                raise SimulationError(f"the adaptive time step is {dt} at t = {self.t:.6g}: the flow has diverged")
+            if self.iteration == 0 and ts.dt_initial is not None:
+                dt = ts.dt_initial
+            if self.dt_prev > 0:
+                dt = min(dt, ts.max_dt_growth * self._dt_nominal)
+            if ts.dt_max is not None:
+                dt = min(dt, ts.dt_max)
+            self._dt_nominal = dt
+        else:
+            dt = self._dt_nominal
+        # land exactly on output times and on the end time
+        remaining = self._next_time_target() - self.t
+        if remaining <= dt * (1 + 1e-9):
+            dt = remaining
+        elif remaining < 2 * dt:
+            dt = 0.5 * remaining
+        return dt
+
+    # -- the loop -------------------------------------------------------------------------------------
+    def _advance(self) -> None:
+        self.stepper.prepare(self.t, self.dt, self.dt_prev)
+        if self._graph is not None:
+            wp.capture_launch(self._graph)
+        else:
+            self.stepper.step()
+            if self.capture and self.stepper.capturable and self.iteration >= 1:
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self.stepper.step_for_capture() if hasattr(self.stepper, "step_for_capture") else self.stepper.step()
+                self._graph = cap.graph
+                # the captured launch recorded a step; undo nothing: capture on CUDA does not execute,
+                # on the CPU APIC records without executing as well
+        self.t += self.dt
+        self.dt_prev = self.dt
+        self.iteration += 1
+
+    def _fail(self, message: str) -> None:
+        """Restore and write the last good state, then raise."""
+        self.stepper.restore_state()
+        self.t, self.iteration = self._good_time
+        if self.write_outputs:
+            write_state(os.path.join(self.out_dir, "last_good_state.h5"), self.stepper.state_arrays(),
+                        {**self._metadata(), "time": self.t, "iteration": self.iteration})
+            try:
+                self.write_vtk()
+            except Exception as exc:  # pragma: no cover - the HDF5 state is the record
+                log.warning("could not write VTK of the last good state: %s", exc)
+            if self._series is not None:
+                self._series.flush()
+        raise SimulationError(f"{message} (at t = {self._fail_time:.6g}, step {self._fail_iteration}); the last good "
+                              f"state (t = {self.t:.6g}) was written to {self.out_dir or '(no output)'}")
+
+    def run(self) -> RunSummary:
+        scene = self.scene
+        wall0 = self._wall0 = time.perf_counter()
+        out = scene.outputs
+        if self.write_outputs:
+            self._series = TimeSeriesWriter(os.path.join(self.out_dir, "timeseries.h5"), self._metadata())
+            self._vtk = VTKSeries(self.out_dir)
+            if out.vtk is not None:
+                self.add_callback("vtk", lambda s: s.write_vtk(), out.vtk)
+        if out.diagnostics is not None:
+            self.add_callback("diagnostics", lambda s: s.record_diagnostics(), out.diagnostics)
+        for cb in self.callbacks:
+            cb.state = ScheduleState(cb.schedule, self.t, 0.0)
+        progress = Progress(scene.time.end_time, mode=self.progress_mode) if self.progress_mode else None
+        if self.write_outputs and out.vtk_initial:
+            self.write_vtk()
+        self.record_diagnostics()
+        self.stepper.save_state()
+        self._good_time = (self.t, self.iteration)
+        self._dt_nominal = 0.0
+        status, message = "completed", f"reached end time {scene.time.end_time:g}"
+        end = scene.time.end_time
+        while self.t < end * (1 - 1e-12):
+            self.dt = self._choose_dt()
+            self._advance()
+            wall = time.perf_counter() - wall0
+            if self.iteration % self.health_interval == 0 or self.t >= end * (1 - 1e-12):
+                problems = self.stepper.health()
+                if problems:
+                    self._fail_time, self._fail_iteration = self.t, self.iteration
+                    self._fail("; ".join(problems))
+                self.stepper.save_state()
+                self._good_time = (self.t, self.iteration)
+            for cb in self.callbacks:
+                if cb.state.due(self.iteration, self.t, wall):
+                    cb.fn(self)
+            if progress is not None:
+                progress.update(self)
+            if self.stop_requested:
+                status = "steady" if self.stop_requested == "steady" else "stopped"
+                message = ("steady state reached" if status == "steady" else f"stopped: {self.stop_requested}")
+                break
+        wp.synchronize_device(self.device)
+        problems = self.stepper.health()
+        if problems:
+            self._fail_time, self._fail_iteration = self.t, self.iteration
+            self._fail("; ".join(problems))
+        self.record_diagnostics()
+        if self.write_outputs and out.vtk_final:
+            last = self._vtk.entries[-1][0] if self._vtk.entries else None
+            if last is None or abs(last - self.t) > 1e-12 * max(1.0, self.t):
+                self.write_vtk()
+        if progress is not None:
+            progress.update(self, final=True)
+        wall = time.perf_counter() - wall0
+        summary = RunSummary(status=status, message=message, time=self.t, iterations=self.iteration, wall_time=wall,
+                             output_dir=self.out_dir, device=str(self.device), final=self.last_diagnostics)
+        if self.write_outputs:
+            self._series.flush()
+            info = summary.to_dict()
+            info.update(scene=self.scene.to_dict(), rcfdem_warp=__version__, warp=wp.__version__,
+                        cells=(self.stepper.grid.cells if hasattr(self.stepper, "grid") else 0))
+            write_text(os.path.join(self.out_dir, "summary.json"), json.dumps(info, indent=2, default=str))
+        return summary
