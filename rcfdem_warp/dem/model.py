@@ -14,8 +14,9 @@ import warp as wp
 
 from ..kernels.dem_contact import ShapeTable
 from ..kernels.dem_integrate import Prescribed
+from ..errors import ConfigError
 from ..shapes import Disk, Polygon, Shape
-from .bodies import MOTION_CODE, Body, Motion, Wall
+from .bodies import MOTION_CODE, Body, BodyGroup, Motion, Wall
 
 __all__ = ["DemModel", "DemState", "ShapeInfo"]
 
@@ -79,24 +80,83 @@ class DemModel:
     ``presc_index`` (row in ``presc``, -1 otherwise). Index lists: ``dyn_ids`` (free and mounted:
     the bodies Newton's law moves), ``moving_ids`` (dyn_ids then prescribed).
     Shapes: ``shapes`` (a ShapeTable struct). Walls: ``wall_point``, ``wall_normal`` (into the domain).
+    Host copies with a ``_np`` suffix, and the initial state ``position0``, ``angle0``, ``velocity0``,
+    ``omega0``.
     """
 
-    def __init__(self, bodies: list[Body], walls: list[Wall], device, t0: float = 0.0):
+    def __init__(self, bodies: list, walls: list[Wall], device, t0: float = 0.0):
         self.device = wp.get_device(device)
-        self.bodies = list(bodies)
+        self.items = list(bodies)
         self.walls = list(walls)
-        n = len(self.bodies)
-        self.body_count = n
         self.wall_count = len(self.walls)
         distinct: list[Shape] = []
         index: dict = {}
-        shape_id = np.zeros(n, dtype=np.int32)
-        for b, body in enumerate(self.bodies):
-            key = body.shape
-            if key not in index:
-                index[key] = len(distinct)
-                distinct.append(key)
-            shape_id[b] = index[key]
+
+        def shape_index(shape):
+            if shape not in index:
+                index[shape] = len(distinct)
+                distinct.append(shape)
+            return index[shape]
+
+        # columns, one block per item (a Body is a block of one)
+        cols = {k: [] for k in ("sid", "rho", "x", "th", "v", "w", "motion", "c", "cw", "anchor", "mk", "mc", "lock")}
+        presc_rows, presc_body = [], []
+        self._labels: list[tuple[int, int, str, bool]] = []  # (start, count, name, is_group)
+        n = 0
+        for item in self.items:
+            if isinstance(item, BodyGroup):
+                m = len(item)
+                sid = shape_index(item.shape)
+                cols["sid"].append(np.full(m, sid))
+                cols["rho"].append(np.full(m, item.density))
+                cols["x"].append(item.positions)
+                cols["th"].append(item.angles)
+                cols["v"].append(item.velocities if item.motion is Motion.FREE else np.zeros((m, 2)))
+                cols["w"].append(item.angular_velocities if item.motion is Motion.FREE else np.zeros(m))
+                cols["motion"].append(np.full(m, MOTION_CODE[item.motion]))
+                cols["c"].append(np.full(m, item.damping))
+                cols["cw"].append(np.full(m, item.angular_damping))
+                for k in ("anchor", "mk", "mc"):
+                    cols[k].append(np.zeros((m, 2)))
+                cols["lock"].append(np.zeros(m, dtype=bool))
+                self._labels.append((n, m, item.name, True))
+                n += m
+                continue
+            if not isinstance(item, Body):
+                raise ConfigError(f"bodies: {item!r} is not allowed: must be a rcfdem_warp.dem.Body or BodyGroup")
+            body = item
+            v, w = np.array(body.velocity), body.angular_velocity
+            anchor, mk, mc = np.zeros(2), np.zeros(2), np.zeros(2)
+            if body.motion is Motion.PRESCRIBED:
+                v, w = body.prescribed.velocity_at(0.0)
+                presc_rows.append(self._prescribed_row(body, t0))
+                presc_body.append(n)
+            elif body.motion is Motion.FIXED:
+                v, w = np.zeros(2), 0.0
+            elif body.motion is Motion.MOUNTED:
+                mt = body.mount
+                anchor = np.array(mt.anchor if mt.anchor is not None else body.position)
+                mk, mc = np.array(mt.stiffness), np.array(mt.damping)
+            cols["sid"].append(np.array([shape_index(body.shape)]))
+            cols["rho"].append(np.array([body.density]))
+            cols["x"].append(np.array([body.position]))
+            cols["th"].append(np.array([body.angle]))
+            cols["v"].append(np.array([v], dtype=np.float64))
+            cols["w"].append(np.array([w], dtype=np.float64))
+            cols["motion"].append(np.array([MOTION_CODE[body.motion]]))
+            cols["c"].append(np.array([body.damping]))
+            cols["cw"].append(np.array([body.angular_damping]))
+            cols["anchor"].append(anchor[None])
+            cols["mk"].append(mk[None])
+            cols["mc"].append(mc[None])
+            cols["lock"].append(np.array([body.motion is Motion.MOUNTED and not body.mount.rotate]))
+            self._labels.append((n, 1, body.name, False))
+            n += 1
+        self.body_count = n
+        col = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in cols.items()}
+        for k in ("x", "v", "anchor", "mk", "mc"):
+            col[k] = col[k].reshape(-1, 2)
+        shape_id = col["sid"].astype(np.int32)
         arrays, self.shape_infos = _shape_arrays(distinct)
         self.distinct_shapes = distinct
         d = self.device
@@ -128,43 +188,21 @@ class DemModel:
         st.verts = v2(verts)
         self.shapes = st
 
-        mass = np.array([b.mass for b in self.bodies], dtype=np.float64)
-        inertia = np.array([b.inertia for b in self.bodies], dtype=np.float64)
-        motion = np.array([MOTION_CODE[b.motion] for b in self.bodies], dtype=np.int32)
+        area = np.array([sh.area for sh in distinct])
+        polar = np.array([sh.polar_moment_per_density for sh in distinct])
+        shape_bound = np.array([sh.bounding_radius for sh in distinct])
+        self.shape_sigma_np = np.array([info.face_stiffness_factor for info in self.shape_infos])
+        self.shape_is_disk_np = np.array([isinstance(sh, Disk) for sh in distinct])
+        self.area_np = area[shape_id] if n else np.zeros(0)
+        mass = col["rho"] * self.area_np
+        inertia = col["rho"] * (polar[shape_id] if n else np.zeros(0))
+        motion = col["motion"].astype(np.int32)
         dynamic = np.isin(motion, [MOTION_CODE[Motion.FREE], MOTION_CODE[Motion.MOUNTED]])
-        rot_locked = np.array(
-            [b.motion is Motion.MOUNTED and not b.mount.rotate for b in self.bodies], dtype=bool
-        )
         inv_mass = np.where(dynamic, 1.0 / mass, 0.0)
-        inv_inertia = np.where(dynamic & ~rot_locked, 1.0 / inertia, 0.0)
-        bound = np.array([b.shape.bounding_radius for b in self.bodies], dtype=np.float64)
-        anchor = np.zeros((n, 2))
-        mk = np.zeros((n, 2))
-        mc = np.zeros((n, 2))
+        inv_inertia = np.where(dynamic & ~col["lock"].astype(bool), 1.0 / inertia, 0.0)
+        bound = shape_bound[shape_id] if n else np.zeros(0)
         presc_index = -np.ones(n, dtype=np.int32)
-        presc_rows = []
-        for b, body in enumerate(self.bodies):
-            if body.motion is Motion.MOUNTED:
-                m = body.mount
-                anchor[b] = m.anchor if m.anchor is not None else body.position
-                mk[b] = m.stiffness
-                mc[b] = m.damping
-            elif body.motion is Motion.PRESCRIBED:
-                p = body.prescribed
-                row = Prescribed()
-                row.x0 = wp.vec2d(*body.position)
-                row.v0 = wp.vec2d(*p.velocity)
-                row.amp = wp.vec2d(*p.amplitude)
-                row.freq = p.frequency
-                row.phase = p.phase
-                row.t0 = t0
-                row.theta0 = body.angle
-                row.w0 = p.angular_velocity
-                row.wamp = p.angular_amplitude
-                row.wfreq = p.angular_frequency
-                row.wphase = p.angular_phase
-                presc_index[b] = len(presc_rows)
-                presc_rows.append(row)
+        presc_index[np.array(presc_body, dtype=np.int64)] = np.arange(len(presc_body), dtype=np.int32)
         if not presc_rows:
             presc_rows.append(Prescribed())
         self.mass_np = mass
@@ -174,9 +212,14 @@ class DemModel:
         self.motion_np = motion
         self.bound_np = bound
         self.shape_id_np = shape_id
-        self.mount_k_np = mk
-        self.mount_anchor_np = anchor
-        self.mount_c_np = mc
+        self.damping_np = col["c"]
+        self.mount_k_np = col["mk"]
+        self.mount_c_np = col["mc"]
+        self.mount_anchor_np = col["anchor"]
+        self.position0 = col["x"]
+        self.angle0 = col["th"]
+        self.velocity0 = col["v"]
+        self.omega0 = col["w"]
         self.mass = f64(mass)
         self.inertia = f64(inertia)
         self.inv_mass = f64(inv_mass)
@@ -184,11 +227,11 @@ class DemModel:
         self.shape_id = i32(shape_id)
         self.bound_radius = f64(bound)
         self.motion = i32(motion)
-        self.damping = f64([b.damping for b in self.bodies])
-        self.angular_damping = f64([b.angular_damping for b in self.bodies])
-        self.mount_anchor = v2(anchor)
-        self.mount_k = v2(mk)
-        self.mount_c = v2(mc)
+        self.damping = f64(col["c"])
+        self.angular_damping = f64(col["cw"])
+        self.mount_anchor = v2(col["anchor"])
+        self.mount_k = v2(col["mk"])
+        self.mount_c = v2(col["mc"])
         self.presc_index = i32(presc_index)
         self.presc = wp.array(presc_rows, dtype=Prescribed, device=d)
         dyn_ids = np.nonzero(dynamic)[0].astype(np.int32)
@@ -202,9 +245,31 @@ class DemModel:
         self.wall_normal = v2([w.normal for w in self.walls])
         self.r_max = float(bound.max()) if n else 0.0
 
+    @staticmethod
+    def _prescribed_row(body: Body, t0: float) -> Prescribed:
+        p = body.prescribed
+        row = Prescribed()
+        row.x0 = wp.vec2d(*body.position)
+        row.v0 = wp.vec2d(*p.velocity)
+        row.amp = wp.vec2d(*p.amplitude)
+        row.freq = p.frequency
+        row.phase = p.phase
+        row.t0 = t0
+        row.theta0 = body.angle
+        row.w0 = p.angular_velocity
+        row.wamp = p.angular_amplitude
+        row.wfreq = p.angular_frequency
+        row.wphase = p.angular_phase
+        return row
+
     def body_label(self, b: int) -> str:
-        name = self.bodies[b].name
-        return f"body {b} ('{name}')" if name else f"body {b}"
+        """'body 12', "body 12 ('name')" or "body 12 ('grains[7]')" for messages."""
+        for start, count, name, group in self._labels:
+            if start <= b < start + count:
+                if group:
+                    return f"body {b} ('{name}[{b - start}]')"
+                return f"body {b} ('{name}')" if name else f"body {b}"
+        return f"body {b}"
 
 
 class DemState:
@@ -225,26 +290,11 @@ class DemState:
         n = max(model.body_count, 1)
         nw = max(model.wall_count, 1)
         self.max_pairs = max_pairs
-        bodies = model.bodies
-        x = np.array([b.position for b in bodies], dtype=np.float64).reshape(-1, 2)
-        v = np.array([b.velocity for b in bodies], dtype=np.float64).reshape(-1, 2)
-        # prescribed bodies start with their prescribed velocity; fixed bodies at rest
-        for k, b in enumerate(bodies):
-            if b.motion is Motion.PRESCRIBED:
-                vel, w = b.prescribed.velocity_at(0.0)
-                v[k] = vel
-            elif b.motion is Motion.FIXED:
-                v[k] = 0.0
-        omega = np.array(
-            [
-                b.prescribed.velocity_at(0.0)[1] if b.motion is Motion.PRESCRIBED
-                else 0.0 if b.motion is Motion.FIXED else b.angular_velocity
-                for b in bodies
-            ],
-            dtype=np.float64,
-        )
+        x = model.position0
+        v = model.velocity0
+        omega = model.omega0
         self.x = wp.array(x if len(x) else np.zeros((1, 2)), dtype=wp.vec2d, device=d)
-        self.theta = wp.array(np.array([b.angle for b in bodies] or [0.0]), dtype=wp.float64, device=d)
+        self.theta = wp.array(model.angle0 if len(model.angle0) else np.zeros(1), dtype=wp.float64, device=d)
         self.v = wp.array(v if len(v) else np.zeros((1, 2)), dtype=wp.vec2d, device=d)
         self.omega = wp.array(omega if len(omega) else np.zeros(1), dtype=wp.float64, device=d)
         for name in ("force", "contact_force", "fluid_force", "external_force", "x_build"):

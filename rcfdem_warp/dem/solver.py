@@ -28,7 +28,7 @@ from ..kernels.dem_broadphase import dem_find_pairs
 from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import dem_pair_forces
 from ..kernels.dem_integrate import dem_drift, dem_kick, dem_set_scalar
-from .bodies import Body, Wall
+from .bodies import Body, BodyGroup, Wall
 from .materials import ContactLaw, ContactParams
 from .model import DemModel, DemState
 from .timestep import StableStep, stable_time_step
@@ -103,7 +103,7 @@ def _auto_slots(model: DemModel, skin: float) -> int:
     """
     if model.body_count < 2:
         return 1
-    areas = np.array([b.shape.area for b in model.bodies])
+    areas = model.area_np
     r = model.bound_np
     reach = float(r.max()) * 3.0 + skin
     k = math.ceil(math.pi * reach**2 / float(areas.min()))
@@ -144,11 +144,11 @@ class DemSolver:
         use_graph: bool = False,
     ):
         bodies = list(bodies)
-        if not bodies:
-            raise ConfigError("bodies = [] is not allowed: the DEM needs at least one body")
         for k, b in enumerate(bodies):
-            if not isinstance(b, Body):
-                raise ConfigError(f"bodies[{k}] = {b!r} is not allowed: must be a rcfdem_warp.dem.Body")
+            if not isinstance(b, (Body, BodyGroup)):
+                raise ConfigError(f"bodies[{k}] = {b!r} is not allowed: must be a rcfdem_warp.dem.Body or BodyGroup")
+        if sum(len(b) if isinstance(b, BodyGroup) else 1 for b in bodies) == 0:
+            raise ConfigError("bodies = [] is not allowed: the DEM needs at least one body")
         if not isinstance(contact, ContactParams):
             raise ConfigError(f"contact = {contact!r} is not allowed: must be a ContactParams")
         wall_contact = contact if wall_contact is None else wall_contact
@@ -213,7 +213,7 @@ class DemSolver:
         self._new_pair = wp.full(max(n, 1) * self.max_pairs, -1, dtype=wp.int32, device=d)
         self._new_ft = wp.zeros(max(n, 1) * self.max_pairs, dtype=wp.float64, device=d)
         pts = np.zeros((max(n, 1), 3))
-        pts[:n, :2] = np.array([b.position for b in bodies])
+        pts[:n, :2] = m.position0
         self._points = wp.array(pts, dtype=wp.vec3d, device=d)
         self.cell = 2.0 * m.r_max + self.broad_phase.skin
         self.grid = None
@@ -358,31 +358,29 @@ class DemSolver:
         r = m.bound_np
         if self._pairs_enabled:
             cnt = s.pair_count.numpy()[:n]
-            pj = s.pair_j.numpy().reshape(-1, self.max_pairs)
-            ov = s.pair_overlap.numpy().reshape(-1, self.max_pairs)
-            worst, where = 0.0, None
-            for i in np.nonzero(cnt)[0]:
-                for k in range(cnt[i]):
-                    j = pj[i, k]
-                    rel = ov[i, k] / min(r[i], r[j])
-                    if rel > worst:
-                        worst, where = rel, (i, j, ov[i, k])
-            if where is not None and worst > tol:
-                i, j, o = where
+            pj = s.pair_j.numpy().reshape(-1, self.max_pairs)[:n]
+            ov = s.pair_overlap.numpy().reshape(-1, self.max_pairs)[:n]
+            live = np.arange(self.max_pairs)[None, :] < cnt[:, None]
+            partner = np.where(live, pj, 0)
+            rel = np.where(live, ov / np.minimum(r[:, None], r[partner]), 0.0)
+            if rel.size and rel.max() > tol:
+                i, k = np.unravel_index(int(np.argmax(rel)), rel.shape)
+                j, o, worst = int(pj[i, k]), float(ov[i, k]), float(rel[i, k])
                 raise ConfigError(
-                    f"{m.body_label(i)} and {m.body_label(j)} overlap by {o:.4g} m at the start "
+                    f"{m.body_label(int(i))} and {m.body_label(j)} overlap by {o:.4g} m at the start "
                     f"({worst:.3g} of the smaller bounding radius); max_initial_overlap = {tol:g} allows less"
                 )
         if m.wall_count and m.dyn_count:
-            ov = s.wall_overlap.numpy().reshape(-1, m.wall_count)
-            for b in m.dyn_ids_np:
-                w = int(np.argmax(ov[b]))
-                if ov[b, w] / r[b] > tol:
-                    wall = m.walls[w].name or f"wall {w}"
-                    raise ConfigError(
-                        f"{m.body_label(b)} overlaps {wall} by {ov[b, w]:.4g} m at the start "
-                        f"({ov[b, w] / r[b]:.3g} of its bounding radius); max_initial_overlap = {tol:g} allows less"
-                    )
+            ov = s.wall_overlap.numpy().reshape(-1, m.wall_count)[:n]
+            rel = ov / r[:, None]
+            rel[m.inv_mass_np == 0] = 0.0
+            if rel.max() > tol:
+                b, w = np.unravel_index(int(np.argmax(rel)), rel.shape)
+                wall = m.walls[w].name or f"wall {w}"
+                raise ConfigError(
+                    f"{m.body_label(int(b))} overlaps {wall} by {ov[b, w]:.4g} m at the start "
+                    f"({rel[b, w]:.3g} of its bounding radius); max_initial_overlap = {tol:g} allows less"
+                )
 
     # ----------------------------------------------------------------------------------------
     # stepping

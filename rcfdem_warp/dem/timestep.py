@@ -42,14 +42,15 @@ class StableStep:
     """Which parameter and contact set it, for messages."""
 
 
-def _per_body(model: DemModel, contact: ContactParams, wall: ContactParams) -> tuple[np.ndarray, list[str]]:
+def _per_body(model: DemModel, contact: ContactParams, wall: ContactParams) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """omega^2 bound of every body and which candidate set it (vectorised over bodies)."""
     n = model.body_count
     dyn = model.inv_mass_np > 0
     r = model.bound_np
     inv_m = model.inv_mass_np
     inv_rot = np.where(model.inv_inertia_np > 0, r * r * model.inv_inertia_np, 0.0)
-    is_disk = np.array([model.shape_infos[s].face_stiffness_factor == 0.0 for s in model.shape_id_np])
-    sigma = np.array([model.shape_infos[s].face_stiffness_factor for s in model.shape_id_np])
+    is_disk = model.shape_is_disk_np[model.shape_id_np]
+    sigma = model.shape_sigma_np[model.shape_id_np]
     w_normal = np.where(is_disk, inv_m, inv_m + inv_rot)
     w_full = inv_m + inv_rot
     # the lightest partner a body may meet among the other moving bodies
@@ -58,50 +59,42 @@ def _per_body(model: DemModel, contact: ContactParams, wall: ContactParams) -> t
     sigma_max = float(sigma.max()) if n else 0.0
     has_poly = bool((~is_disk).any())
 
-    def disk_k(p: ContactParams, radius: float) -> float:
+    def disk_k(p: ContactParams) -> np.ndarray:
         if p.law is ContactLaw.HERTZ:
-            return 1.5 * p.kn * math.sqrt(HERTZ_REFERENCE_OVERLAP * radius)
-        return p.kn
+            return 1.5 * p.kn * np.sqrt(HERTZ_REFERENCE_OVERLAP * r)
+        return np.full(n, p.kn)
 
-    omega2 = np.zeros(n)
-    reasons = [""] * n
-    for b in np.nonzero(dyn)[0]:
-        cands = []
-        if n >= 2:
-            if is_disk[b]:
-                cands.append((disk_k(contact, r[b]) * (w_normal[b] + partner_n), f"kn = {contact.kn:g} Pa (disk contact)"))
-            else:
-                k = contact.kp * (sigma[b] + sigma_max)
-                cands.append((k * (w_normal[b] + partner_n), f"kp = {contact.kp:g} Pa (polygon contact)"))
-                cands.append((contact.kn * (w_normal[b] + partner_n), f"kn = {contact.kn:g} Pa (polygon-disk contact)"))
-            if has_poly and is_disk[b]:
-                cands.append((contact.kn * (w_full[b] + partner_n), f"kn = {contact.kn:g} Pa (disk-polygon contact)"))
-            cands.append((contact.kt * (w_full[b] + partner_t), f"kt = {contact.kt:g} Pa (tangential)"))
-        if model.wall_count:
-            if is_disk[b]:
-                cands.append((disk_k(wall, r[b]) * w_normal[b], f"wall kn = {wall.kn:g} Pa"))
-            else:
-                cands.append((wall.kp * sigma[b] * w_normal[b], f"wall kp = {wall.kp:g} Pa"))
-            cands.append((wall.kt * w_full[b], f"wall kt = {wall.kt:g} Pa"))
-        c_over_m = (model.bodies[b].damping + float(model.mount_c_np[b].max())) * inv_m[b]
-        if c_over_m > 0:  # a pure dashpot is stable for dt < 2 m / c: the same form as 2 / omega
-            cands.append((c_over_m**2, f"damping {model.bodies[b].damping:g} N s/m"))
-        mk = model.mount_k_np[b]
-        if mk.max() > 0:
-            cands.append((float(mk.max()) * inv_m[b], f"mount stiffness {mk.max():g} N/m"))
-        if cands:
-            w2, why = max(cands, key=lambda c: c[0])
-            omega2[b] = w2
-            reasons[b] = why
-    return omega2, reasons
+    zero = np.zeros(n)
+    cands: list[tuple[np.ndarray, str]] = []
+    if n >= 2:
+        cands.append((np.where(is_disk, disk_k(contact) * (w_normal + partner_n), 0.0), f"kn = {contact.kn:g} Pa (disk contact)"))
+        cands.append((np.where(~is_disk, contact.kp * (sigma + sigma_max) * (w_normal + partner_n), 0.0),
+                      f"kp = {contact.kp:g} Pa (polygon contact)"))
+        if has_poly:
+            cands.append((contact.kn * (w_full + partner_n), f"kn = {contact.kn:g} Pa (disk-polygon contact)"))
+        cands.append((contact.kt * (w_full + partner_t), f"kt = {contact.kt:g} Pa (tangential)"))
+    if model.wall_count:
+        cands.append((np.where(is_disk, disk_k(wall) * w_normal, wall.kp * sigma * w_normal),
+                      f"wall kn = {wall.kn:g} Pa / kp = {wall.kp:g} Pa"))
+        cands.append((wall.kt * w_full, f"wall kt = {wall.kt:g} Pa"))
+    # a pure dashpot is stable for dt < 2 m / c: the same form as 2 / omega
+    c_over_m = (model.damping_np + model.mount_c_np.max(axis=1, initial=0.0)) * inv_m
+    cands.append((c_over_m**2, "damping"))
+    cands.append((model.mount_k_np.max(axis=1, initial=0.0) * inv_m, "mount stiffness"))
+    table = np.stack([c for c, _ in cands]) if cands else np.zeros((1, n))
+    table = np.where(dyn[None, :], table, 0.0)
+    which = np.argmax(table, axis=0)
+    omega2 = table[which, np.arange(n)] if n else zero
+    return omega2, which, [why for _, why in cands]
 
 
 def stable_time_step(model: DemModel, contact: ContactParams, wall: ContactParams) -> StableStep:
     """The single-contact Verlet stability limit and the body that sets it."""
-    omega2, reasons = _per_body(model, contact, wall)
+    omega2, which, reasons = _per_body(model, contact, wall)
     if not np.any(omega2 > 0):
         return StableStep(math.inf, -1, "no contact or spring can act")
     b = int(np.argmax(omega2))
+    reason = reasons[which[b]]
     zeta = max(contact.zeta_disk, contact.zeta_linear, contact.zeta_t, wall.zeta_disk, wall.zeta_linear, wall.zeta_t)
     dt = 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta) / math.sqrt(omega2[b])
-    return StableStep(dt, b, reasons[b])
+    return StableStep(dt, b, reason)
