@@ -14,6 +14,8 @@ from typing import Any
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward-only kernels: half the compile time
+
 G = wp.constant(2)  # ghost layers (rcfdem_warp.grid.GHOST)
 
 DIRICHLET = wp.constant(0)

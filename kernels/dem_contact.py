@@ -36,7 +36,9 @@ from .dem_geometry import (
     potential_integrals,
     rotate,
     rotate_t,
+    separated,
     triangle_poly,
+    vec8d,
 )
 
 SHAPE_DISK = wp.constant(0)
@@ -268,8 +270,12 @@ def polygon_polygon(
                     aj = d + rotate(cj, snj, shapes.tri_a[tj])
                     bj = d + rotate(cj, snj, shapes.tri_b[tj])
                     cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
-                    px, py, n = triangle_poly(a, b, c)
-                    px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
+                    n = int(0)
+                    px = vec8d()
+                    py = vec8d()
+                    if not (separated(a, b, c, aj, bj, cj_) or separated(aj, bj, cj_, a, b, c)):
+                        px, py, n = triangle_poly(a, b, c)
+                        px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
                     if n >= 3:
                         mo = poly_moments(px, py, n)
                         if mo[0] > wp.float64(0.0):

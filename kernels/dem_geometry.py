@@ -150,8 +150,9 @@ def region_integrals(
     with ``phi = 3 lambda`` there.
     """
     qx, qy, m = clip_halfplane(px, py, n, g1[0] - g[0], g1[1] - g[1], k1 - k)
-    qx, qy, m = clip_halfplane(qx, qy, m, g2[0] - g[0], g2[1] - g[1], k2 - k)
     out = wp.vec4d()
+    if m >= 3:
+        qx, qy, m = clip_halfplane(qx, qy, m, g2[0] - g[0], g2[1] - g[1], k2 - k)
     if m >= 3:
         mo = poly_moments(qx, qy, m)
         area = mo[0]
@@ -179,7 +180,60 @@ def potential_integrals(px: vec8d, py: vec8d, n: int, a: wp.vec2d, b: wp.vec2d, 
     ka = -wp.dot(ga, b)
     kb = -wp.dot(gb, c)
     kc = -wp.dot(gc, a)
-    s = region_integrals(px, py, n, ga, ka, gb, kb, gc, kc)
-    s += region_integrals(px, py, n, gb, kb, gc, kc, ga, ka)
-    s += region_integrals(px, py, n, gc, kc, ga, ka, gb, kb)
+    # which region holds each vertex of P: if all lie in one (convex) region, so does P, and no
+    # clipping is needed (the common case away from the spokes)
+    first = int(-1)
+    same = bool(True)
+    for k in range(n):
+        x = wp.vec2d(px[k], py[k])
+        la = wp.dot(ga, x) + ka
+        lb = wp.dot(gb, x) + kb
+        lc = wp.dot(gc, x) + kc
+        r = int(0)
+        if lb < la and lb <= lc:
+            r = 1
+        elif lc < la and lc < lb:
+            r = 2
+        if first < 0:
+            first = r
+        elif r != first:
+            same = False
+    s = wp.vec4d()
+    if same:
+        mo = poly_moments(px, py, n)
+        g = ga
+        kk = ka
+        if first == 1:
+            g = gb
+            kk = kb
+        elif first == 2:
+            g = gc
+            kk = kc
+        three = wp.float64(3.0)
+        s = wp.vec4d(
+            mo[0] * three * g[0],
+            mo[0] * three * g[1],
+            three * (mo[1] * g[1] - mo[2] * g[0]),
+            three * (g[0] * mo[1] + g[1] * mo[2] + kk * mo[0]),
+        )
+    else:
+        s = region_integrals(px, py, n, ga, ka, gb, kb, gc, kc)
+        s += region_integrals(px, py, n, gb, kb, gc, kc, ga, ka)
+        s += region_integrals(px, py, n, gc, kc, ga, ka, gb, kb)
     return s
+
+
+@wp.func
+def separated(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, p: wp.vec2d, q: wp.vec2d, r: wp.vec2d) -> bool:
+    """Whether some edge of the CCW triangle abc has the whole triangle pqr strictly outside."""
+    out = bool(False)
+    e = b - a
+    if cross2(e, p - a) < wp.float64(0.0) and cross2(e, q - a) < wp.float64(0.0) and cross2(e, r - a) < wp.float64(0.0):
+        out = True
+    e = c - b
+    if cross2(e, p - b) < wp.float64(0.0) and cross2(e, q - b) < wp.float64(0.0) and cross2(e, r - b) < wp.float64(0.0):
+        out = True
+    e = a - c
+    if cross2(e, p - c) < wp.float64(0.0) and cross2(e, q - c) < wp.float64(0.0) and cross2(e, r - c) < wp.float64(0.0):
+        out = True
+    return out

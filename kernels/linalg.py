@@ -23,6 +23,8 @@ from typing import Any
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward-only kernels: half the compile time
+
 
 @wp.struct
 class Stencil1D:
@@ -303,7 +305,10 @@ def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol
     ctl[1] = 0
     tol2 = tol * tol
     done = acc[2] <= tol2 * acc[3]
-    if done:
+    if not wp.isfinite(acc[2]):
+        ctl[0] = 0
+        ctl[2] = 0
+    elif done:
         ctl[0] = 0
         ctl[2] = 1
     else:
@@ -323,7 +328,10 @@ def cg_after_update(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int3
     ctl[5] = ctl[5] + 1
     acc[6] = acc[2]
     tol2 = tol * tol
-    if acc[2] <= tol2 * acc[3]:
+    if not wp.isfinite(acc[2]):
+        ctl[2] = 0
+        ctl[0] = 0
+    elif acc[2] <= tol2 * acc[3]:
         ctl[2] = 1
         ctl[0] = 0
     elif ctl[1] >= max_iter:

@@ -203,6 +203,7 @@ class FluidSolver:
         self.stats_acc = wp.zeros(8, dtype=wp.float64, device=dev)
         self.outflow_acc = wp.zeros(4, dtype=wp.float64, device=dev)
         self.centre_out = None
+        self.fill_velocity_ghosts()  # boundary values of t = 0 in place
 
     # ---------------------------------------------------------------------------------------------
     # boundary data

@@ -1,0 +1,221 @@
+"""Hydrodynamic force and torque on immersed bodies (paper Eq. 33) and the volume-fraction integrals
+of the fluid momentum inside them. Host driver: rcfdem_warp/ibm/stepper.py.
+
+Force on body b per unit span (rho the fluid density, F_k the marker forcing per unit mass, dV_k the
+marker volumes, f_b the body force per unit mass that the fluid feels, g the scene's gravity):
+
+    F_b = rho [ -sum_k F_k dV_k + d/dt int_{body} u dV ] - rho A_b g
+    T_b = rho [ -sum_k (X_k - x_b) x F_k dV_k + d/dt int_{body} (r x u) dV ]
+
+The last term is the buoyancy: Eq. 33's ``-int f_b`` when the fluid feels gravity (f_b = g), or the
+hydrostatic pressure the fluid does not carry when it does not (f_b = 0); either way ``-rho A_b g``.
+The momentum inside the body is either the rigid-body value (``A_b v_b``, ``J_b omega_b``) or the
+integral of the grid velocity weighted by the volume fraction ``alpha`` of each face's control
+volume, ``alpha = clamp(1/2 - d/h, 0, 1)`` from the signed distance d to the outline (exact for an
+outline along a grid line; O(h^2) errors in the integrals otherwise).
+"""
+
+from typing import Any
+
+import warp as wp
+
+from .ibm_delta import Lattice
+
+SHAPE_DISK = wp.constant(0)
+SHAPE_POLYGON = wp.constant(1)
+
+INTERNAL_RIGID = wp.constant(0)
+INTERNAL_VOLUME_FRACTION = wp.constant(1)
+INTERNAL_NONE = wp.constant(2)
+
+
+@wp.struct
+class BodyShapes:
+    """Per body: kind (0 disk, 1 polygon), radius (disk) and the polygon's vertices (body frame)."""
+
+    kind: wp.array(dtype=wp.int32)
+    radius: wp.array(dtype=wp.float64)
+    vert_start: wp.array(dtype=wp.int32)
+    vert_count: wp.array(dtype=wp.int32)
+    verts: wp.array(dtype=wp.vec2d)
+
+
+@wp.func
+def signed_distance(shapes: BodyShapes, b: int, q: wp.vec2d) -> wp.float64:
+    """Signed distance of body-frame point q to body b's outline (negative inside)."""
+    if shapes.kind[b] == SHAPE_DISK:
+        return wp.length(q) - shapes.radius[b]
+    s = shapes.vert_start[b]
+    n = shapes.vert_count[b]
+    best = wp.float64(1.0e300)
+    crossings = int(0)
+    for e in range(n):
+        a = shapes.verts[s + e]
+        c = shapes.verts[s + (e + 1) % n]
+        ab = c - a
+        t = wp.clamp(wp.dot(q - a, ab) / wp.dot(ab, ab), wp.float64(0.0), wp.float64(1.0))
+        d = q - (a + t * ab)
+        best = wp.min(best, wp.dot(d, d))
+        if (a[1] > q[1]) != (c[1] > q[1]):
+            xint = a[0] + (q[1] - a[1]) * ab[0] / ab[1]
+            if q[0] < xint:
+                crossings += 1
+    dist = wp.sqrt(best)
+    if crossings % 2 == 1:
+        return -dist
+    return dist
+
+
+@wp.func
+def to_body(x: wp.vec2d, theta: wp.float64, p: wp.vec2d) -> wp.vec2d:
+    c = wp.cos(theta)
+    s = wp.sin(theta)
+    d = p - x
+    return wp.vec2d(c * d[0] + s * d[1], -s * d[0] + c * d[1])
+
+
+@wp.func
+def volume_fraction(shapes: BodyShapes, b: int, x: wp.vec2d, theta: wp.float64, p: wp.vec2d, h: wp.float64) -> wp.float64:
+    d = signed_distance(shapes, b, to_body(x, theta, p))
+    return wp.clamp(wp.float64(0.5) - d / h, wp.float64(0.0), wp.float64(1.0))
+
+
+@wp.kernel
+def fraction_values(shapes: BodyShapes, b: int, x: wp.vec2d, theta: wp.float64, h: wp.float64,
+                    pts: wp.array(dtype=wp.vec2d), out: wp.array(dtype=wp.float64)):
+    """out[k] = volume fraction at world point pts[k] for body b at pose (x, theta) (tests, output)."""
+    k = wp.tid()
+    out[k] = volume_fraction(shapes, b, x, theta, pts[k], h)
+
+
+@wp.kernel
+def body_momentum(
+    # Model:
+    shapes: BodyShapes,
+    nbox: int,
+    lat_u: Lattice,
+    lat_v: Lattice,
+    # Body state in:
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    # Data in:
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    # Data out (accumulated; clear first):
+    mom: wp.array(dtype=wp.vec2d),
+    ang: wp.array(dtype=wp.float64),
+):
+    """mom[b] += sum alpha u h^2, ang[b] += sum alpha (r x u) h^2 over an nbox x nbox box of faces
+    around body b (one thread per box row and body)."""
+    tid = wp.tid()
+    b = tid // nbox
+    row = tid - b * nbox
+    xb = x[b]
+    th = theta[b]
+    h = wp.float64(1.0) / lat_u.inv_h
+    h2 = h * h
+    half = nbox // 2
+    px = wp.float64(0.0)
+    py = wp.float64(0.0)
+    lz = wp.float64(0.0)
+    # u-faces: row = i offset
+    ic = int(wp.floor((xb[0] - lat_u.ox) * lat_u.inv_h))
+    jc = int(wp.floor((xb[1] - lat_u.oy) * lat_u.inv_h))
+    i = ic - half + row
+    if i >= lat_u.i_lo and i <= lat_u.i_hi:
+        for c in range(nbox):
+            j = jc - half + c
+            if j >= lat_u.j_lo and j <= lat_u.j_hi:
+                p = wp.vec2d(lat_u.ox + wp.float64(i) * h, lat_u.oy + wp.float64(j) * h)
+                a = volume_fraction(shapes, b, xb, th, p, h)
+                if a > wp.float64(0.0):
+                    val = a * wp.float64(u[i, j]) * h2
+                    px += val
+                    lz -= (p[1] - xb[1]) * val
+    ic = int(wp.floor((xb[0] - lat_v.ox) * lat_v.inv_h))
+    jc = int(wp.floor((xb[1] - lat_v.oy) * lat_v.inv_h))
+    i = ic - half + row
+    if i >= lat_v.i_lo and i <= lat_v.i_hi:
+        for c in range(nbox):
+            j = jc - half + c
+            if j >= lat_v.j_lo and j <= lat_v.j_hi:
+                p = wp.vec2d(lat_v.ox + wp.float64(i) * h, lat_v.oy + wp.float64(j) * h)
+                a = volume_fraction(shapes, b, xb, th, p, h)
+                if a > wp.float64(0.0):
+                    val = a * wp.float64(v[i, j]) * h2
+                    py += val
+                    lz += (p[0] - xb[0]) * val
+    wp.atomic_add(mom, b, wp.vec2d(px, py))
+    wp.atomic_add(ang, b, lz)
+
+
+@wp.kernel
+def marker_force_sums(
+    # Model:
+    m_body: wp.array(dtype=wp.int32),
+    m_weight: wp.array(dtype=wp.float64),
+    # Data in:
+    m_pos: wp.array(dtype=wp.vec2d),
+    m_force: wp.array(dtype=wp.vec2d),
+    x: wp.array(dtype=wp.vec2d),
+    # Data out (accumulated; clear first):
+    sum_f: wp.array(dtype=wp.vec2d),
+    sum_t: wp.array(dtype=wp.float64),
+):
+    """sum_f[b] += F_k dV_k, sum_t[b] += (X_k - x_b) x F_k dV_k."""
+    k = wp.tid()
+    b = m_body[k]
+    F = m_weight[k] * m_force[k]
+    r = m_pos[k] - x[b]
+    wp.atomic_add(sum_f, b, F)
+    wp.atomic_add(sum_t, b, r[0] * F[1] - r[1] * F[0])
+
+
+@wp.kernel
+def body_forces(
+    # Model:
+    rho: wp.float64,
+    mode: int,
+    area: wp.array(dtype=wp.float64),
+    polar: wp.array(dtype=wp.float64),
+    buoyancy: wp.array(dtype=wp.vec2d),
+    clock: wp.array(dtype=wp.float64),
+    # Data in:
+    sum_f: wp.array(dtype=wp.vec2d),
+    sum_t: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    v_prev: wp.array(dtype=wp.vec2d),
+    omega_prev: wp.array(dtype=wp.float64),
+    mom_new: wp.array(dtype=wp.vec2d),
+    ang_new: wp.array(dtype=wp.float64),
+    mom_old: wp.array(dtype=wp.vec2d),
+    ang_old: wp.array(dtype=wp.float64),
+    # Data out:
+    force: wp.array(dtype=wp.vec2d),
+    torque: wp.array(dtype=wp.float64),
+    force_forcing: wp.array(dtype=wp.vec2d),
+    force_internal: wp.array(dtype=wp.vec2d),
+):
+    """Eq. 33 per body (see the module docstring); buoyancy[b] = -rho A_b g (host constant)."""
+    b = wp.tid()
+    inv_dt = wp.float64(1.0) / clock[1]
+    dp = wp.vec2d(wp.float64(0.0), wp.float64(0.0))
+    dl = wp.float64(0.0)
+    if mode == INTERNAL_RIGID:
+        dp = area[b] * (v[b] - v_prev[b]) * inv_dt
+        dl = polar[b] * (omega[b] - omega_prev[b]) * inv_dt
+    elif mode == INTERNAL_VOLUME_FRACTION:
+        dp = (mom_new[b] - mom_old[b]) * inv_dt
+        dl = (ang_new[b] - ang_old[b]) * inv_dt
+    ff = -rho * sum_f[b]
+    fi = rho * dp
+    force_forcing[b] = ff
+    force_internal[b] = fi
+    force[b] = ff + fi + buoyancy[b]
+    torque[b] = rho * (dl - sum_t[b])
+
+
+from ._generic import register_float_overloads  # noqa: E402
+
+register_float_overloads(globals())

@@ -1,0 +1,152 @@
+"""The ``rcfdem`` command line: run scenes, run validation cases, list what exists.
+
+User errors (ConfigError) print one line and exit with status 2; failed runs (SimulationError) with 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+
+
+def _parse_value(text: str):
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    return text
+
+
+def _params(items) -> dict:
+    from .errors import ConfigError
+
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ConfigError(f"--param {item!r} is not allowed: use NAME=VALUE, e.g. --param re=400")
+        k, v = item.split("=", 1)
+        out[k.strip().replace("-", "_")] = _parse_value(v.strip())
+    return out
+
+
+def _load_scene(name: str | None, params: dict):
+    from .errors import ConfigError
+    from .scene import load_scene_file
+    from .scenes import DEFAULT_SCENE, make_builtin
+
+    if name is None:
+        return make_builtin(DEFAULT_SCENE, **params)
+    if name.endswith((".toml", ".py")) or os.path.sep in name:
+        if params:
+            raise ConfigError("--param applies to built-in scenes; edit the scene file instead")
+        return load_scene_file(name)
+    return make_builtin(name, **params)
+
+
+def cmd_run(args) -> int:
+    from dataclasses import replace
+
+    from .scene import TimeSettings
+    from .simulation import Simulation
+
+    scene = _load_scene(args.scene, _params(args.param))
+    if args.end_time is not None:
+        scene = scene.with_changes(time=replace(scene.time, end_time=args.end_time))
+        TimeSettings.__post_init__(scene.time)
+    sim = Simulation(scene, device=args.device, out_dir=args.out, progress=args.progress, capture=not args.no_capture,
+                     overwrite=args.overwrite)
+    summary = sim.run()
+    print(f"{scene.name}: {summary.message}; t = {summary.time:.6g} after {summary.iterations} steps in "
+          f"{summary.wall_time:.1f} s on {summary.device}; outputs in {summary.output_dir}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from .simulation import resolve_device
+    from .validation import run_case
+
+    params = _params(args.param)
+    if args.re is not None:
+        params["re"] = args.re
+    resolve_device(args.device)  # a clear error before any work
+    report = run_case(args.case, device=args.device, quick=args.quick, **params)
+    out = args.out or os.path.join("validation", args.case + (f"-re{args.re:g}" if args.re is not None else ""))
+    pj, pm = report.write(out)
+    print(report.markdown())
+    print(f"report: {pm} and {pj}")
+    return 0 if report.passed else 1
+
+
+def cmd_list(args) -> int:
+    from .scenes import list_builtin
+    from .validation import list_cases
+
+    print("built-in scenes (rcfdem run NAME):")
+    for k, v in list_builtin().items():
+        print(f"  {k:18s} {v}")
+    print("validation cases (rcfdem validate CASE):")
+    for k, v in list_cases().items():
+        print(f"  {k:18s} {v}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rcfdem", description="Resolved CFD-DEM on NVIDIA Warp")
+    p.add_argument("-v", "--verbose", action="store_true", help="log what the library does")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scene (built-in name, .toml or .py file; default: the lid-driven cavity)")
+    r.add_argument("scene", nargs="?", help="built-in scene name or scene file")
+    r.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    r.add_argument("--out", help="output directory (default runs/<scene name>)")
+    r.add_argument("--overwrite", action="store_true", help="allow writing into a directory that holds a run")
+    r.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="parameter of a built-in scene")
+    r.add_argument("--end-time", type=float, help="override the scene's end time [s]")
+    r.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress display")
+    r.add_argument("--no-capture", action="store_true", help="launch kernels one by one instead of a captured graph")
+    r.set_defaults(func=cmd_run)
+    v = sub.add_parser("validate", help="run a validation case and write report.json / report.md")
+    v.add_argument("case", help="validation case (rcfdem list)")
+    v.add_argument("--re", type=float, help="Reynolds number (cavity, cylinder)")
+    v.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    v.add_argument("--out", help="report directory (default validation/<case>)")
+    v.add_argument("--quick", action="store_true", help="coarse, short version (as in the test suite)")
+    v.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
+    v.set_defaults(func=cmd_validate)
+    ls = sub.add_parser("list", help="list built-in scenes and validation cases")
+    ls.set_defaults(func=cmd_list)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(name)s: %(message)s")
+    try:
+        import warp as wp
+
+        wp.config.log_level = logging.INFO if args.verbose else logging.WARNING  # no init banner
+    except ModuleNotFoundError:
+        print("error: warp-lang is not installed (pip install warp-lang)", file=sys.stderr)
+        return 2
+    from .errors import ConfigError, SimulationError
+
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"run failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

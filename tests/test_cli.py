@@ -1,0 +1,59 @@
+"""The rcfdem command: exit codes and one-line errors for user mistakes."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from rcfdem_warp.cli import main
+
+
+def test_run_builtin_with_params(in_tmp, capsys):
+    rc = main(["run", "cavity", "-p", "n=8", "-p", "re=50", "--end-time", "0.05", "--out", "c"])
+    assert rc == 0
+    assert os.path.exists("c/summary.json")
+    assert "reached end time" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["run", "nosuch"], "not a built-in scene"),
+    (["run", "cavity", "--device", "cuda:7"], "device"),
+    (["run", "cavity", "--device", "tpu"], "device = 'tpu'"),
+    (["run", "cavity", "-p", "n"], "NAME=VALUE"),
+    (["run", "cavity", "-p", "colour=red"], "unexpected keyword"),
+    (["run", "missing.toml"], "does not exist"),
+    (["validate", "nosuch"], "validation case"),
+    (["validate", "cavity", "--re", "250", "--quick"], "Ghia tables"),
+])
+def test_user_errors_exit_2_with_one_line(in_tmp, capsys, argv, match):
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert match in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_validate_writes_reports(in_tmp):
+    rc = main(["validate", "couette", "--quick", "--out", "rep"])
+    assert rc == 0
+    assert os.path.exists("rep/report.json") and os.path.exists("rep/report.md")
+
+
+def test_console_script_exit_code(in_tmp):
+    proc = subprocess.run([sys.executable, "-m", "rcfdem_warp.cli", "run", "nosuch"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "error:" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_uninstalled_checkout_says_how_to_install(tmp_path):
+    # a copy of the package folder without the kernels subpackage, as in a raw checkout
+    import shutil
+
+    import rcfdem_warp
+
+    src = os.path.dirname(rcfdem_warp.__file__)
+    shutil.copytree(src, tmp_path / "rcfdem_warp", ignore=shutil.ignore_patterns("__pycache__"))
+    # -S: no site packages, so no editable-install finder that would map rcfdem_warp.kernels
+    proc = subprocess.run([sys.executable, "-S", "-c", "import rcfdem_warp"], cwd=tmp_path, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(tmp_path), "PYTHONNOUSERSITE": "1"})
+    assert proc.returncode != 0
+    assert "pip install -e" in proc.stderr

@@ -1,0 +1,42 @@
+"""The fast versions of the fluid validation cases (the full-resolution ones are marked slow)."""
+
+import pytest
+
+from rcfdem_warp.validation import run_case
+
+
+def _assert_passed(report):
+    failed = [f"{c.name}: {c.measured} vs {c.describe_target()} ({c.note})" for c in report.checks if not c.passed]
+    assert not failed, failed
+
+
+def test_taylor_green_second_order_in_space_and_time():
+    rep = run_case("taylor-green", quick=True)
+    _assert_passed(rep)  # orders >= 1.9 for u and p in space (16-32-64) and time (dt 0.04 .. 0.005)
+    names = {c.name for c in rep.checks}
+    assert {"space order of u", "space order of p", "time order of u", "time order of p"} <= names
+
+
+def test_cavity_re100_coarse_matches_ghia():
+    rep = run_case("cavity", quick=True, re=100)
+    _assert_passed(rep)  # 32^2 already within 0.02 of the lid speed (measured 0.002 in u, 0.009 in v)
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "couette"])
+def test_channel_flows_exact_to_round_off(case):
+    _assert_passed(run_case(case, quick=True))
+
+
+def test_poisson_all_solvers_and_boundaries():
+    _assert_passed(run_case("poisson", quick=True))
+
+
+def test_graph_capture_reproduces_eager_step():
+    _assert_passed(run_case("graph-capture", quick=True))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case, params", [("taylor-green", {}), ("cavity", {"re": 100}), ("poisson", {}),
+                                          ("poiseuille", {}), ("couette", {}), ("graph-capture", {})])
+def test_full_validation(case, params):
+    _assert_passed(run_case(case, quick=False, **params))

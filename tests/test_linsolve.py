@@ -1,0 +1,122 @@
+"""Linear solvers: operator symmetry against the dense matrix, convergence, reporting of failures."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from rcfdem_warp.grid import AxisGeometry, Grid, GridSpec, StretchedAxis, UniformAxis
+from rcfdem_warp.launch import Launcher
+from rcfdem_warp.linsolve import Multigrid, Operator2D, SolverSettings, make_pressure_solver
+from rcfdem_warp.stencil import cell_axis, coarsen_axis, face_axis, prolongation_1d, restriction_1d
+from rcfdem_warp.validation.poisson import solve_mms
+
+
+def _apply(op: Operator2D, x: np.ndarray) -> np.ndarray:
+    from rcfdem_warp.kernels import linalg as K
+    from rcfdem_warp.launch import CHUNK, NB
+
+    L = Launcher("cpu")
+    xw = wp.array(x, dtype=wp.float64)
+    yw = wp.zeros_like(xw)
+    acc = wp.zeros(8, dtype=wp.float64)
+    L.launch(K.apply_operator, op.shape, [xw, op.sx, op.sy, op.ab, NB, CHUNK, yw, acc, 1])
+    return yw.numpy()
+
+
+@pytest.mark.parametrize("ends", [("neumann", "neumann"), ("dirichlet", "neumann"), ("periodic", "periodic")])
+def test_operator_matches_dense_and_is_symmetric(ends):
+    faces = np.cumsum(np.r_[0.0, 0.1 * 1.1 ** np.arange(7)])  # stretched
+    ax = AxisGeometry(faces, periodic=ends[0] == "periodic")
+    ay = AxisGeometry(np.linspace(0, 1, 6))
+    op = Operator2D(cell_axis(ax, *ends), cell_axis(ay, "dirichlet", "neumann", quadratic_walls=True), 0.3, 1.7, "cpu")
+    A = op.dense()
+    np.testing.assert_allclose(A, A.T, atol=1e-13)  # the volume-weighted form is symmetric
+    assert np.all(np.linalg.eigvalsh(A) > 0)  # beta > 0: positive definite
+    x = np.random.default_rng(0).standard_normal(op.shape)
+    np.testing.assert_allclose(_apply(op, x).ravel(), A @ x.ravel(), rtol=1e-12, atol=1e-12)
+
+
+def test_face_axis_periodic_and_walls():
+    ax = AxisGeometry(np.linspace(0, 1, 9))
+    s = face_axis(ax)
+    assert s.n == 7 and s.offset == 3  # interior faces 1..7 stored from ghosted index G + 1
+    a = s.matrix()
+    np.testing.assert_allclose(a, a.T)
+    ax = AxisGeometry(np.linspace(0, 1, 9), periodic=True)
+    assert face_axis(ax).n == 8
+
+
+def test_restriction_is_transpose_of_prolongation():
+    fine = AxisGeometry(np.cumsum(np.r_[0.0, 1.07 ** np.arange(11)]))  # 11 cells: odd, stretched
+    coarse = coarsen_axis(fine)
+    assert coarse.n == 6
+    a, b, w = prolongation_1d(fine, coarse)
+    P = np.zeros((fine.n, coarse.n))
+    for k in range(fine.n):
+        P[k, a[k]] += w[k]
+        P[k, b[k]] += 1.0 - w[k] if a[k] != b[k] else 0.0
+    np.testing.assert_allclose(P.sum(axis=1), 1.0)  # constants are interpolated exactly
+    lin = coarse.centres * 2.0 + 1.0
+    inner = (fine.centres > coarse.centres[0]) & (fine.centres < coarse.centres[-1])
+    np.testing.assert_allclose((P @ lin)[inner], 2.0 * fine.centres[inner] + 1.0)  # and linears inside
+    idx, wgt = restriction_1d(a, b, w, coarse.n)
+    R = np.zeros((coarse.n, fine.n))
+    for i in range(coarse.n):
+        for s in range(idx.shape[1]):
+            R[i, idx[i, s]] += wgt[i, s]
+    np.testing.assert_allclose(R, P.T, atol=1e-14)
+
+
+@pytest.mark.parametrize("kind", ["jacobi", "cg", "mgpcg"])
+def test_solvers_second_order_on_manufactured_solution(kind):
+    ns = [8, 16, 32]
+    errs = [solve_mms(kind, ("neumann", "dirichlet"), ("neumann", "neumann"), n, False, 0, "cpu")[0] for n in ns]
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert orders[-1] > 1.9, orders  # second-order FV Laplacian, solve to 1e-10
+
+
+def test_mgpcg_iterations_do_not_grow_with_the_grid():
+    its = [solve_mms("mgpcg", ("neumann", "neumann"), ("periodic", "periodic"), n, False, 0, "cpu")[1].iterations
+           for n in (16, 32, 64, 128)]
+    # multigrid preconditioning: a constant number of iterations (measured 7-9); plain CG would double
+    assert max(its) - min(its) <= 3, its
+    assert max(its) <= 12, its
+
+
+def test_failed_solve_is_reported():
+    g = Grid(GridSpec.uniform(32, 32))
+    L = Launcher("cpu")
+    b = np.random.default_rng(2).standard_normal((32, 32))
+    b -= b.mean()
+    x = wp.zeros((32, 32), dtype=wp.float64)
+    solver = make_pressure_solver(L, SolverSettings(kind="cg", tol=1e-12, max_iter=5), g.ax, g.ay,
+                                  ("neumann", "neumann"), ("neumann", "neumann"), x, wp.array(b, dtype=wp.float64),
+                                  wp.float64)
+    solver.solve()
+    st = solver.stats()
+    assert not st.converged and st.iterations == 5 and st.failed_solves == 1
+    assert st.residual > 1e-12
+
+
+def test_solver_stops_on_nan():
+    g = Grid(GridSpec.uniform(16, 16))
+    L = Launcher("cpu")
+    b = np.zeros((16, 16))
+    b[3, 4] = np.nan
+    x = wp.zeros((16, 16), dtype=wp.float64)
+    solver = make_pressure_solver(L, SolverSettings(kind="mgpcg", max_iter=400), g.ax, g.ay, ("neumann", "dirichlet"),
+                                  ("neumann", "neumann"), x, wp.array(b, dtype=wp.float64), wp.float64)
+    solver.solve()
+    st = solver.stats()
+    assert not st.converged and st.failed_solves == 1
+    assert st.iterations <= 1  # a NaN residual ends the loop at once instead of running to max_iter
+
+
+def test_multigrid_levels_on_odd_and_stretched_grids():
+    spec = GridSpec(x=StretchedAxis(lo=0, hi=60, core_lo=13, core_hi=19, h=0.1, max_ratio=1.05),
+                    y=UniformAxis(lo=0, hi=1, cells=45))
+    g = Grid(spec)
+    mg = Multigrid(Launcher("cpu"), g.ax, g.ay, ("neumann", "dirichlet"), ("neumann", "neumann"), wp.float64)
+    shapes = [lv["op"].shape for lv in mg.levels]
+    assert shapes[0] == (g.nx, 45) and max(shapes[-1]) <= 4
+    assert all(a[0] >= b[0] and a[1] >= b[1] for a, b in zip(shapes, shapes[1:]))
