@@ -1,7 +1,9 @@
 """DEM time integration (device code): velocity Verlet for translation and rotation.
 
 One DEM step of size h (``dt[0]``), body forces F(t) known from the previous step:
-  1. ``dem_drift`` over moving bodies: free/mounted ``v += h/2 F/m, x += h v`` (same for omega, theta);
+  1. ``dem_drift`` over moving bodies: free/mounted ``v += h/2 F/m, x += h v`` (same for omega, theta),
+     F(t) = the state's own forces (contacts, gravity, damping, mount: ``force_int``) + the current
+     fluid and external inputs;
      prescribed bodies get their exact pose and velocity at t + h;
   2. broad phase (``dem_find_pairs``) and ``dem_pair_forces`` accumulate contact forces;
   3. ``dem_kick`` over free/mounted bodies: wall contacts, gravity, fluid and external forces,
@@ -69,8 +71,12 @@ def dem_drift(
     time: wp.array(dtype=wp.float64),
     stale_r2: wp.float64,
     # State in:
-    force: wp.array(dtype=wp.vec2d),
-    torque: wp.array(dtype=wp.float64),
+    force_int: wp.array(dtype=wp.vec2d),
+    torque_int: wp.array(dtype=wp.float64),
+    fluid_force: wp.array(dtype=wp.vec2d),
+    fluid_torque: wp.array(dtype=wp.float64),
+    external_force: wp.array(dtype=wp.vec2d),
+    external_torque: wp.array(dtype=wp.float64),
     x_build: wp.array(dtype=wp.vec2d),
     # State in/out:
     x: wp.array(dtype=wp.vec2d),
@@ -100,8 +106,10 @@ def dem_drift(
             theta[b] = p.theta0 + hw[0]
             omega[b] = hw[1]
         else:
-            vb = v[b] + half * inv_mass[b] * force[b]
-            wb = omega[b] + half * inv_inertia[b] * torque[b]
+            # F(t) = the forces of the state at t + the inputs as they are now (a coupling may have
+            # just rewritten the fluid force: it acts over the whole step)
+            vb = v[b] + half * inv_mass[b] * (force_int[b] + fluid_force[b] + external_force[b])
+            wb = omega[b] + half * inv_inertia[b] * (torque_int[b] + fluid_torque[b] + external_torque[b])
             xb = xb + h * vb
             v[b] = vb
             omega[b] = wb
@@ -157,6 +165,8 @@ def dem_kick(
     wall_overlap: wp.array(dtype=wp.float64),
     force: wp.array(dtype=wp.vec2d),
     torque: wp.array(dtype=wp.float64),
+    force_int: wp.array(dtype=wp.vec2d),
+    torque_int: wp.array(dtype=wp.float64),
     flags: wp.array(dtype=wp.int32),
 ):
     tid = wp.tid()
@@ -205,15 +215,17 @@ def dem_kick(
         mk = mount_k[b]
         mc = mount_c[b]
         dxa = xb - mount_anchor[b]
-        f = (
+        f_int = (
             fc
             + mass[b] * gravity
-            + fluid_force[b]
-            + external_force[b]
             - damping[b] * vb
             - wp.vec2d(mk[0] * dxa[0] + mc[0] * vb[0], mk[1] * dxa[1] + mc[1] * vb[1])
         )
-        t = tc + fluid_torque[b] + external_torque[b] - angular_damping[b] * wb
+        t_int = tc - angular_damping[b] * wb
+        f = f_int + fluid_force[b] + external_force[b]
+        t = t_int + fluid_torque[b] + external_torque[b]
+        force_int[b] = f_int
+        torque_int[b] = t_int
         force[b] = f
         torque[b] = t
         vn = vb + kick * h * inv_mass[b] * f

@@ -47,15 +47,13 @@ def test_fluid_force_and_torque_inputs_act_like_body_forces():
     f, tq = np.array([[0.3, -0.2]]), np.array([0.01])
     s.state.fluid_force.assign(wp.array(f, dtype=wp.vec2d))
     s.state.fluid_torque.assign(wp.array(tq, dtype=wp.float64))
-    # F(t0) was evaluated before the fluid force was set: a new outer step re-reads it only in
-    # the closing half-kick, so start the exact comparison after the first step
-    s.advance(1e-3)
-    a1 = s.arrays()
+    # inputs written before a step act from its first half-kick: exact constant-force motion
     s.advance(0.1)
     a2 = s.arrays()
     m, inertia = body.mass, body.inertia
-    np.testing.assert_allclose(a2["velocity"][0] - a1["velocity"][0], f[0] / m * 0.1, rtol=1e-10)
-    assert a2["angular_velocity"][0] - a1["angular_velocity"][0] == pytest.approx(tq[0] / inertia * 0.1, rel=1e-10)
+    np.testing.assert_allclose(a2["velocity"][0], f[0] / m * 0.1, rtol=1e-10)
+    np.testing.assert_allclose(a2["position"][0], 0.5 * f[0] / m * 0.1**2, rtol=1e-10)
+    assert a2["angular_velocity"][0] == pytest.approx(tq[0] / inertia * 0.1, rel=1e-10)
 
 
 def test_fixed_and_prescribed_bodies_follow_their_motion():

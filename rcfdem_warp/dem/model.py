@@ -275,14 +275,16 @@ class DemModel:
 class DemState:
     """Time-varying DEM data (device arrays). ``x`` position of the centroid (m), ``theta`` angle (rad),
     ``v`` (m/s), ``omega`` (rad/s), ``force``/``torque`` the total force (N/m) and torque (N m/m) at the
-    current time (the next step's first half-kick uses them), ``contact_force``/``contact_torque`` their
+    current time, ``force_int``/``torque_int`` the part not from the inputs (contacts, gravity, damping,
+    mount; the next step's first half-kick adds the inputs as they are then), ``contact_force``/``contact_torque`` their
     contact part (walls included), inputs ``fluid_force``/``fluid_torque`` (written by the fluid coupling)
     and ``external_force``/``external_torque`` (user loads), ``time`` (1 element, s), and the contact
     history: per body a row of ``max_pairs`` slots (``pair_count``, ``pair_j``, ``pair_ft`` = the
     tangential spring force along t = perp(n) of pair (i, j > i), ``pair_energy``, ``pair_overlap``) and
     per (body, wall) ``wall_ft``, ``wall_energy``, ``wall_overlap``."""
 
-    SAVED = ("x", "theta", "v", "omega", "force", "torque", "contact_force", "contact_torque", "time",
+    SAVED = ("x", "theta", "v", "omega", "force", "torque", "force_int", "torque_int", "contact_force",
+             "contact_torque", "time",
              "pair_count", "pair_j", "pair_ft", "wall_ft", "x_build")
 
     def __init__(self, model: DemModel, max_pairs: int):
@@ -297,9 +299,9 @@ class DemState:
         self.theta = wp.array(model.angle0 if len(model.angle0) else np.zeros(1), dtype=wp.float64, device=d)
         self.v = wp.array(v if len(v) else np.zeros((1, 2)), dtype=wp.vec2d, device=d)
         self.omega = wp.array(omega if len(omega) else np.zeros(1), dtype=wp.float64, device=d)
-        for name in ("force", "contact_force", "fluid_force", "external_force", "x_build"):
+        for name in ("force", "force_int", "contact_force", "fluid_force", "external_force", "x_build"):
             setattr(self, name, wp.zeros(n, dtype=wp.vec2d, device=d))
-        for name in ("torque", "contact_torque", "fluid_torque", "external_torque"):
+        for name in ("torque", "torque_int", "contact_torque", "fluid_torque", "external_torque"):
             setattr(self, name, wp.zeros(n, dtype=wp.float64, device=d))
         self.time = wp.zeros(1, dtype=wp.float64, device=d)
         self.pair_count = wp.zeros(n, dtype=wp.int32, device=d)

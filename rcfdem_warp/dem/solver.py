@@ -267,7 +267,8 @@ class DemSolver:
             dim=dim,
             inputs=[
                 m.moving_count, chunk, m.moving_ids, m.motion, m.inv_mass, m.inv_inertia, m.presc_index, m.presc,
-                self._dt_arr, s.time, stale_r2, s.force, s.torque, s.x_build, s.x, s.theta, s.v, s.omega,
+                self._dt_arr, s.time, stale_r2, s.force_int, s.torque_int, s.fluid_force, s.fluid_torque,
+                s.external_force, s.external_torque, s.x_build, s.x, s.theta, s.v, s.omega,
                 self._points, self.flags,
             ],
             device=self.device,
@@ -320,7 +321,7 @@ class DemSolver:
                 wp.vec2d(*self.gravity), self._dwall, m.wall_count, m.wall_point, m.wall_normal, self._dt_arr,
                 s.x, s.theta, s.fluid_force, s.fluid_torque, s.external_force, s.external_torque,
                 s.v, s.omega, s.contact_force, s.contact_torque, s.wall_ft, s.time,
-                s.wall_energy, s.wall_overlap, s.force, s.torque, self.flags,
+                s.wall_energy, s.wall_overlap, s.force, s.torque, s.force_int, s.torque_int, self.flags,
             ],
             device=self.device,
         )
@@ -425,16 +426,32 @@ class DemSolver:
         if not (math.isfinite(dt_outer) and dt_outer > 0):
             raise ConfigError(f"dt_outer = {dt_outer!r} is not allowed: must be > 0 (s)")
         nsub = self.substeps(dt_outer)
-        h = dt_outer / nsub
-        if h != self._dt_value or self.device.is_capturing:
+        self.set_substep(dt_outer / nsub, force=self.device.is_capturing)
+        self.run_substeps(nsub)
+        self.time += dt_outer
+        return nsub
+
+    def set_substep(self, h: float, force: bool = False) -> None:
+        """Write the DEM step size to the device (one tiny launch; skipped when unchanged unless ``force``).
+
+        For a captured outer step, call this outside the capture and :meth:`run_substeps` inside.
+        """
+        if not (h > 0 and h <= self.dt_max * (1 + 1e-9)):
+            raise SimulationError(f"DEM sub-step {h:g} s is not allowed: must be in (0, {self.dt_max:g}] s")
+        if force or h != self._dt_value:
             self._set_dt(h)
+
+    def run_substeps(self, nsub: int) -> None:
+        """Launch ``nsub`` DEM steps of the size last given to :meth:`set_substep` (device work only).
+
+        The pair list is rebuilt at sub-step 0 and every ``rebuild_interval`` after, so the launch
+        sequence depends only on ``nsub``. The host clock ``time`` is not advanced here.
+        """
         k = self.broad_phase.rebuild_interval
         for i in range(nsub):
             self._run_step(i % k == 0)
         self._steps_since_rebuild = (nsub - 1) % k + 1
-        self.time += dt_outer
         self.steps_taken += nsub
-        return nsub
 
     # ----------------------------------------------------------------------------------------
     # save / restore
@@ -453,21 +470,29 @@ class DemSolver:
 
     # ----------------------------------------------------------------------------------------
     # health and diagnostics (these read from the device)
-    def check(self) -> None:
-        """Raise SimulationError if a step overflowed the pair slots, used a stale pair list or produced NaN."""
+    def health_messages(self) -> list[str]:
+        """Problems recorded on the device (reads 4 integers): non-finite state, slot overflow, stale pair list."""
         f = self.flags.numpy()
+        msgs = []
         if f[2]:
-            raise SimulationError(f"DEM: a body's position or velocity is not finite at t = {self.time:.6g} s")
+            msgs.append(f"DEM: a body's position or velocity is not finite at t = {self.time:.6g} s")
         if f[0]:
-            raise SimulationError(
+            msgs.append(
                 f"DEM: a body had {int(f[0])} candidate partners but only {self.max_pairs} slots; "
                 "raise broad_phase.max_pairs_per_body"
             )
         if f[1]:
-            raise SimulationError(
+            msgs.append(
                 f"DEM: a body moved more than skin/2 = {0.5 * self.broad_phase.skin:g} m between pair-list "
                 "rebuilds; raise broad_phase.skin or lower broad_phase.rebuild_interval"
             )
+        return msgs
+
+    def check(self) -> None:
+        """Raise SimulationError if a step overflowed the pair slots, used a stale pair list or produced NaN."""
+        msgs = self.health_messages()
+        if msgs:
+            raise SimulationError("; ".join(msgs))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Host copies of the per-body state (for output and tests)."""

@@ -1,0 +1,188 @@
+"""DEM settings of a scene (``Scene.dem``) and the TOML parsers of ``[dem]`` and ``[[bodies]]``.
+
+Importing this module registers, in ``rcfdem_warp.scene``:
+
+- the ``[dem]`` table parser (-> :class:`DEMSettings`);
+- ``[[bodies]]`` parsers (-> :class:`rcfdem_warp.dem.Body`, the body spec shared with the IBM) for
+  ``type = "disk"`` (``radius``), ``"square"`` (``side``), ``"rectangle"`` (``width``, ``height``),
+  ``"regular_polygon"`` (``n`` and ``circumradius`` or ``side``) and ``"polygon"`` (``vertices``), each with
+  ``density``, ``position`` and optionally ``angle``, ``velocity``, ``angular_velocity``, ``motion``
+  (``free``/``fixed``/``prescribed``/``mounted``), ``prescribed = {...}``
+  (:class:`PrescribedMotion` fields), ``mount = {...}`` (:class:`ElasticMount` fields), ``damping``,
+  ``angular_damping``, ``name``.
+
+Example::
+
+    [dem]
+    box = [[0.0, 0.0], [0.2, 0.4]]
+    substeps = 20
+    [dem.contact]
+    kn = 1e5
+    friction_angle = 30
+    restitution = 0.3
+
+    [[bodies]]
+    type = "disk"
+    radius = 0.005
+    density = 2500
+    position = [0.1, 0.2]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..shapes import Disk, Polygon, rectangle, regular_polygon, square
+from .bodies import Body, ElasticMount, PrescribedMotion, Wall, box_walls
+from .materials import ContactParams
+from .solver import BroadPhase
+
+__all__ = ["DEMSettings", "body_from_dict", "dem_settings_from_dict"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class DEMSettings:
+    """How the DEM runs in a scene (dry: the DEM is the whole stepper; coupled: it sub-cycles)."""
+
+    contact: ContactParams = field(default_factory=lambda: ContactParams(kn=1e6, restitution=0.5, friction_angle=30.0))
+    """Body-body contact parameters (stiffnesses in Pa, friction angle in degrees, restitution)."""
+    wall_contact: ContactParams | None = None
+    """Body-wall contact parameters (default: ``contact``)."""
+    walls: tuple[Wall, ...] = ()
+    """Straight walls (domain side ``(x - point) . normal >= 0``)."""
+    box: tuple[tuple[float, float], tuple[float, float]] | None = None
+    """Shortcut for the four walls of the box [lower, upper] (m); added to ``walls``."""
+    dt: float | None = None
+    """Fixed DEM step (s); None: ``safety`` times the stable limit."""
+    safety: float = 0.1
+    """Fraction of the single-contact stability limit used for the automatic DEM step, in (0, 1]."""
+    substeps: int = 20
+    """DEM steps per outer step of a dry scene (the outer step is what the Simulation sees)."""
+    broad_phase: BroadPhase = field(default_factory=BroadPhase)
+    """Hash grid settings (skin, rebuild interval, slots per body)."""
+    max_initial_overlap: float = 0.01
+    """Largest initial overlap, as a fraction of the smaller bounding radius of the pair."""
+    series_body_limit: int = 1000
+    """Per-body arrays go into the HDF5 time series only for scenes with at most this many bodies."""
+    disk_outline_points: int = 32
+    """Vertices of the polygon that draws a disk in the VTK output."""
+
+    def __post_init__(self):
+        if not isinstance(self.contact, ContactParams):
+            raise ConfigError(f"dem.contact = {self.contact!r} is not allowed: a ContactParams")
+        if self.wall_contact is not None and not isinstance(self.wall_contact, ContactParams):
+            raise ConfigError(f"dem.wall_contact = {self.wall_contact!r} is not allowed: a ContactParams or None")
+        walls = tuple(self.walls)
+        for k, w in enumerate(walls):
+            if not isinstance(w, Wall):
+                raise ConfigError(f"dem.walls[{k}] = {w!r} is not allowed: a Wall")
+        object.__setattr__(self, "walls", walls)
+        if self.box is not None:
+            try:
+                lo, hi = self.box
+            except (TypeError, ValueError):
+                raise ConfigError(f"dem.box = {self.box!r} is not allowed: [[x0, y0], [x1, y1]] (m)") from None
+            box_walls(lo, hi)  # validates
+            object.__setattr__(self, "box", (tuple(map(float, lo)), tuple(map(float, hi))))
+        if self.dt is not None and not (math.isfinite(float(self.dt)) and self.dt > 0):
+            raise ConfigError(f"dem.dt = {self.dt!r} is not allowed: a positive time step (s) or None")
+        if not (0 < float(self.safety) <= 1):
+            raise ConfigError(f"dem.safety = {self.safety!r} is not allowed: must be in (0, 1]")
+        for name in ("substeps", "series_body_limit", "disk_outline_points"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (3 if name == "disk_outline_points" else 1):
+                raise ConfigError(f"dem.{name} = {v!r} is not allowed: a positive integer")
+        if not isinstance(self.broad_phase, BroadPhase):
+            raise ConfigError(f"dem.broad_phase = {self.broad_phase!r} is not allowed: a BroadPhase")
+        if not (math.isfinite(float(self.max_initial_overlap)) and self.max_initial_overlap >= 0):
+            raise ConfigError(f"dem.max_initial_overlap = {self.max_initial_overlap!r} is not allowed: must be >= 0")
+
+    def all_walls(self) -> tuple[Wall, ...]:
+        return self.walls + (box_walls(*self.box) if self.box is not None else ())
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["contact"] = self.contact.to_dict()
+        d["wall_contact"] = self.wall_contact.to_dict() if self.wall_contact else None
+        d["walls"] = [{"point": w.point, "normal": w.normal, "name": w.name} for w in self.walls]
+        d["broad_phase"] = {f.name: getattr(self.broad_phase, f.name) for f in fields(self.broad_phase)}
+        return d
+
+
+def _keys(table: dict, allowed: set[str], where: str) -> None:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where} = {table!r} is not allowed: a table")
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"{where}.{k} is not a known key: allowed keys are {sorted(allowed)}")
+
+
+def _build(cls, table: dict, where: str):
+    _keys(table, {f.name for f in fields(cls)}, where)
+    try:
+        return cls(**table)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def dem_settings_from_dict(d: dict, where: str = "dem") -> DEMSettings:
+    """The ``[dem]`` table of a scene file."""
+    _keys(d, {f.name for f in fields(DEMSettings)}, where)
+    kw = dict(d)
+    for k in ("contact", "wall_contact"):
+        if k in kw and kw[k] is not None:
+            kw[k] = _build(ContactParams, kw[k], f"{where}.{k}")
+    if "broad_phase" in kw:
+        kw["broad_phase"] = _build(BroadPhase, kw["broad_phase"], f"{where}.broad_phase")
+    if "walls" in kw:
+        kw["walls"] = tuple(_build(Wall, w, f"{where}.walls[{k}]") for k, w in enumerate(kw["walls"]))
+    return _build(DEMSettings, kw, where)
+
+
+_SHAPE_KEYS = {
+    "disk": ({"radius"}, lambda t: Disk(t["radius"])),
+    "square": ({"side"}, lambda t: square(t["side"])),
+    "rectangle": ({"width", "height"}, lambda t: rectangle(t["width"], t["height"])),
+    "regular_polygon": ({"n", "circumradius", "side"},
+                        lambda t: regular_polygon(t["n"], circumradius=t.get("circumradius"), side=t.get("side"))),
+    "polygon": ({"vertices"}, lambda t: Polygon(t["vertices"])),
+}
+_BODY_KEYS = {"type", "density", "position", "angle", "velocity", "angular_velocity", "motion", "prescribed",
+              "mount", "damping", "angular_damping", "name"}
+
+
+def body_from_dict(d: dict, where: str = "bodies[0]") -> Body:
+    """One ``[[bodies]]`` table (see the module docstring)."""
+    kind = d.get("type")
+    if kind not in _SHAPE_KEYS:
+        raise ConfigError(f"{where}.type = {kind!r} is not allowed: one of {sorted(_SHAPE_KEYS)}")
+    shape_keys, make = _SHAPE_KEYS[kind]
+    _keys(d, _BODY_KEYS | shape_keys, where)
+    missing = {"density", "position"} - set(d)
+    if missing:
+        raise ConfigError(f"{where} needs {sorted(missing)}")
+    try:
+        shape = make(d)
+    except KeyError as exc:
+        raise ConfigError(f"{where} ({kind}) needs {exc.args[0]!r}") from None
+    kw = {k: d[k] for k in _BODY_KEYS - {"type"} if k in d}
+    if "prescribed" in kw:
+        kw["prescribed"] = _build(PrescribedMotion, kw["prescribed"], f"{where}.prescribed")
+    if "mount" in kw:
+        kw["mount"] = _build(ElasticMount, kw["mount"], f"{where}.mount")
+    return Body(shape=shape, **kw)
+
+
+def _register() -> None:
+    from .. import scene
+
+    scene.SETTINGS_PARSERS.setdefault("dem", dem_settings_from_dict)
+    for kind in _SHAPE_KEYS:
+        scene.BODY_PARSERS.setdefault(kind, body_from_dict)
+
+
+_register()
