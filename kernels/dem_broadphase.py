@@ -52,10 +52,16 @@ def dem_find_pairs(
                     reach = ri + bound_radius[j] + skin
                     if wp.dot(dd, dd) < reach * reach:
                         if cnt < max_pairs:
+                            # insertion sort (no short-circuit in Warp's 'and': test pos first)
                             pos = cnt
-                            while pos > 0 and pair_new[base + pos - 1] > j:
-                                pair_new[base + pos] = pair_new[base + pos - 1]
-                                pos -= 1
+                            moving = bool(True)
+                            while moving:
+                                moving = False
+                                if pos > 0:
+                                    if pair_new[base + pos - 1] > j:
+                                        pair_new[base + pos] = pair_new[base + pos - 1]
+                                        pos -= 1
+                                        moving = True
                             pair_new[base + pos] = j
                         cnt += 1
         if cnt > max_pairs:
@@ -66,8 +72,13 @@ def dem_find_pairs(
         co = count_old[i]
         for k in range(cnt):
             jn = pair_new[base + k]
-            while o < co and pair_old[base + o] < jn:
-                o += 1
+            advancing = bool(True)
+            while advancing:
+                advancing = False
+                if o < co:
+                    if pair_old[base + o] < jn:
+                        o += 1
+                        advancing = True
             f = wp.float64(0.0)
             if o < co:
                 if pair_old[base + o] == jn:
