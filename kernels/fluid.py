@@ -435,9 +435,14 @@ def flow_stats(
             d = wp.abs((ue - uw) / dx + (vn - vs) / dy)
             if wp.isfinite(d):
                 dmax = wp.max(dmax, d)
-    wp.atomic_max(acc, 0, rate)
-    wp.atomic_max(acc, 3, vmax)
-    wp.atomic_max(acc, 4, dmax)
+    # block-wide maxima first: one atomic per block instead of one per thread
+    m_rate = wp.tile_max(wp.tile(rate))
+    m_vmax = wp.tile_max(wp.tile(vmax))
+    m_dmax = wp.tile_max(wp.tile(dmax))
+    if tid % wp.block_dim() == 0:
+        wp.atomic_max(acc, 0, m_rate[0])
+        wp.atomic_max(acc, 3, m_vmax[0])
+        wp.atomic_max(acc, 4, m_dmax[0])
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(bad)), offset=1)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(ke)), offset=2)
 

@@ -15,6 +15,26 @@ def _f64(a):
     return wp.float64(a) if isinstance(a, float) else a
 
 
+# Compulsory memory traffic of each row kernel, in arrays of its launch shape read or written once
+# (stencil neighbours come from cache). Used by the benchmarks to report achieved bandwidth.
+TRAFFIC = {
+    "apply_operator": 2, "residual": 3, "dot": 2, "total": 1, "subtract_mean": 2, "cg_step": 6,
+    "jacobi_precondition": 2, "cg_direction": 3, "copy2d": 2, "add2d": 3, "fill2d": 1, "jacobi_sweep": 3,
+    "rbgs_sweep": 2,  # one colour: all of x (neighbours), half of b, half of x written
+    "restrict_residual": 5,  # launched on the coarse shape: 4 fine values read, 1 written
+    "prolong_add": 2.25,  # fine x read and written, a quarter-size coarse array read
+    "momentum_rhs_u": 6, "momentum_rhs_v": 6, "weight_rhs": 3, "add_increment": 3, "divergence_rhs": 3,
+    "project_u": 3, "project_v": 3, "update_pressure": 4,
+}
+
+
+def _itemsize(args) -> int:
+    for a in args:
+        if isinstance(a, wp.array):
+            return wp.types.type_size_in_bytes(a.dtype)
+    return 4
+
+
 class Launcher:
     """Launches row-layout kernels on one device.
 
@@ -27,6 +47,7 @@ class Launcher:
         self.is_cpu = self.device.is_cpu
         self.block_dim = block_dim or (1 if self.is_cpu else 256)
         self.chunk = chunk or 1
+        self.traffic: float | None = None  # bytes counted while not None (benchmarks)
 
     def rows(self, ni: int, nj: int) -> tuple[int, int, int]:
         if self.is_cpu:
@@ -39,6 +60,8 @@ class Launcher:
     def launch(self, kernel, shape: tuple[int, int], inputs: list) -> None:
         dim, nb, chunk = self.rows(shape[0], shape[1])
         args = [nb if a is NB else chunk if a is CHUNK else _f64(a) for a in inputs]
+        if self.traffic is not None:
+            self.traffic += TRAFFIC.get(kernel.key, 0) * shape[0] * shape[1] * _itemsize(args)
         wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
 
     def single(self, kernel, inputs: list) -> None:

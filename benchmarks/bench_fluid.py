@@ -1,0 +1,145 @@
+"""Time a full fluid step (lid-driven cavity, Re 100) per grid size and pressure solver.
+
+Prints and optionally writes a markdown table: grid, device, solver, time per step, cell-steps/s,
+pressure iterations per step, bytes moved per step (compulsory traffic of each kernel, see
+rcfdem_warp/launch.py TRAFFIC), achieved bandwidth and its fraction of the device's measured copy
+bandwidth. The step is replayed from a captured graph (CUDA graph on GPUs, APIC on the CPU).
+
+    python benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 --markdown out.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import time
+
+import numpy as np
+import warp as wp
+
+wp.config.log_level = logging.WARNING
+
+
+def copy_bandwidth(device, nbytes: int = 1 << 28) -> float:
+    """Bytes per second of wp.copy (read + write) on the device."""
+    n = nbytes // 4
+    a = wp.zeros(n, dtype=wp.float32, device=device)
+    b = wp.zeros(n, dtype=wp.float32, device=device)
+    wp.copy(b, a)
+    wp.synchronize_device(device)
+    reps = 20 if not wp.get_device(device).is_cpu else 3
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        wp.copy(b, a)
+    wp.synchronize_device(device)
+    return 2 * n * 4 * reps / (time.perf_counter() - t0)
+
+
+def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, precision: str):
+    from rcfdem_warp.linsolve import SolverSettings, TOTAL_ITERS
+    from rcfdem_warp.scene import TimeSettings
+    from rcfdem_warp.scenes.fluid import lid_driven_cavity
+    from rcfdem_warp.steppers import FluidStepper
+
+    sc = lid_driven_cavity(re=100, n=n, precision=precision, pressure=solver)
+    max_iter = {"jacobi": 20000, "cg": 20000, "mgpcg": 500}[solver]
+    num = sc.numerics
+    sc = sc.with_changes(numerics=num.__class__(convection=num.convection, diffusion=num.diffusion,
+                                                pressure=SolverSettings(kind=solver, tol=tol, max_iter=max_iter)),
+                         time=TimeSettings(end_time=1.0))
+    st = FluidStepper(sc, device)
+    dt = 0.5 / n
+    t = 0.0
+    for k in range(warmup):  # develop a flow so the pressure solves are not trivial
+        st.prepare(t, dt, dt if k else 0.0)
+        st.step()
+        t += dt
+    L = st.fluid.L
+    st.prepare(t, dt, dt)
+    L.traffic = 0.0
+    st.step()  # eager, counted
+    wp.synchronize_device(st.device)
+    bytes_per_step = L.traffic
+    L.traffic = None
+    t += dt
+    st.prepare(t, dt, dt)
+    with wp.ScopedCapture(device=st.device) as cap:
+        st.step()
+    graph = cap.graph
+    ps = st.fluid.pressure_solver
+    it0 = int(ps.ctl.numpy()[TOTAL_ITERS])
+    wp.synchronize_device(st.device)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        st.prepare(t, dt, dt)
+        wp.capture_launch(graph)
+        t += dt
+    wp.synchronize_device(st.device)
+    el = (time.perf_counter() - t0) / steps
+    its = (int(ps.ctl.numpy()[TOTAL_ITERS]) - it0) / steps
+    stats = ps.stats()
+    # the counted step's iterations may differ from the timed mean: scale the pressure part roughly
+    return {"n": n, "solver": solver, "time_per_step": el, "cell_steps_per_s": n * n / el,
+            "pressure_iterations": its, "bytes_per_step": bytes_per_step, "bandwidth": bytes_per_step / el,
+            "converged": stats.converged, "failed_solves": stats.failed_solves}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--sizes", type=int, nargs="+", default=[128, 256, 512])
+    p.add_argument("--solvers", nargs="+", default=["mgpcg", "cg", "jacobi"])
+    p.add_argument("--steps", type=int, default=None, help="timed steps (default: by size)")
+    p.add_argument("--warmup", type=int, default=20)
+    p.add_argument("--tol", type=float, default=1e-6)
+    p.add_argument("--precision", default="float32")
+    p.add_argument("--max-cells-jacobi", type=int, default=128 * 128, help="skip Jacobi above this many cells")
+    p.add_argument("--max-cells-cg", type=int, default=2048 * 2048)
+    p.add_argument("--markdown")
+    p.add_argument("--json")
+    args = p.parse_args(argv)
+    device = wp.get_device(args.device)
+    bw = copy_bandwidth(device)
+    name = device.name if not device.is_cpu else "CPU"
+    print(f"device {device} ({name}), measured copy bandwidth {bw / 1e9:.1f} GB/s", flush=True)
+    rows = []
+    for n in args.sizes:
+        for solver in args.solvers:
+            if solver == "jacobi" and n * n > args.max_cells_jacobi:
+                continue
+            if solver == "cg" and n * n > args.max_cells_cg:
+                continue
+            steps = args.steps or max(3, min(200, int(2e8 / (n * n * (20 if device.is_cpu else 1)))))
+            if device.is_cpu:
+                steps = args.steps or max(2, min(50, int(4e6 / (n * n))))
+            warmup = args.warmup if n <= 1024 else 5
+            if solver == "jacobi":  # thousands of sweeps per step: a few steps suffice
+                steps, warmup = min(steps, 3), min(warmup, 3)
+            r = bench(n, solver, device, steps, warmup, args.tol, args.precision)
+            r["fraction_of_copy_bw"] = r["bandwidth"] / bw
+            rows.append(r)
+            print(f"{n:5d}^2 {solver:7s} {r['time_per_step'] * 1e3:9.3f} ms/step  {r['cell_steps_per_s']:.3e} cell-steps/s  "
+                  f"p-it {r['pressure_iterations']:7.1f}  {r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
+                  f"{'' if r['converged'] else '  NOT CONVERGED'}", flush=True)
+    header = (f"Device: {name} ({device}); copy bandwidth {bw / 1e9:.1f} GB/s; float32 unless noted; "
+              f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (Jacobi-PCG), "
+              "step replayed from a captured graph.\n\n"
+              "| grid | solver | ms/step | cell-steps/s | pressure it/step | MB/step | GB/s | % of copy BW |\n"
+              "|---|---|---|---|---|---|---|---|\n")
+    lines = [f"| {r['n']}² | {r['solver']} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
+             f"{r['pressure_iterations']:.1f}{'' if r['converged'] else ' (cap)'} | {r['bytes_per_step'] / 1e6:.1f} | "
+             f"{r['bandwidth'] / 1e9:.1f} | {100 * r['fraction_of_copy_bw']:.0f} |" for r in rows]
+    table = header + "\n".join(lines) + "\n"
+    print(table)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(table)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"device": str(device), "name": name, "copy_bandwidth": bw, "rows": rows}, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
