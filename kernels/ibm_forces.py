@@ -216,6 +216,26 @@ def body_forces(
     torque[b] = rho * (dl - sum_t[b])
 
 
+@wp.kernel
+def record_forces(
+    clock: wp.array(dtype=wp.float64),
+    force: wp.array(dtype=wp.vec2d),
+    torque: wp.array(dtype=wp.float64),
+    nbody: int,
+    counter: wp.array(dtype=wp.int32),
+    hist: wp.array2d(dtype=wp.float64),
+):
+    """Append [t + dt, (Fx, Fy, T) per body] to the ring buffer hist (row counter % capacity); counter += 1."""
+    row = counter[0] % hist.shape[0]
+    hist[row, 0] = clock[0] + clock[1]
+    for b in range(nbody):
+        f = force[b]
+        hist[row, 1 + 3 * b] = f[0]
+        hist[row, 2 + 3 * b] = f[1]
+        hist[row, 3 + 3 * b] = torque[b]
+    counter[0] = counter[0] + 1
+
+
 from ._generic import register_float_overloads  # noqa: E402
 
 register_float_overloads(globals())

@@ -1,0 +1,283 @@
+"""IBM step: marker kinematics, multi-direct forcing convergence, single direct forcing, momentum
+conservation of the forcing, Galilean consistency, buoyancy, volume fractions, torque, graph capture."""
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+
+from rcfdem_warp.boundary import Boundaries, inlet, outflow, periodic, slip, wall
+from rcfdem_warp.dem.bodies import Body, PrescribedMotion
+from rcfdem_warp.fluid import FluidProperties, FluidSettings
+from rcfdem_warp.grid import GHOST, GridSpec
+from rcfdem_warp.ibm import IBMSettings
+from rcfdem_warp.ibm.stepper import IBMStepper
+from rcfdem_warp.kernels import ibm_forces as KFo
+from rcfdem_warp.linsolve import SolverSettings
+from rcfdem_warp.shapes import Disk, Polygon, rectangle, regular_polygon
+
+wp.config.quiet = True
+
+NUM = FluidSettings(pressure=SolverSettings(kind="mgpcg", tol=1e-10), momentum_tol=1e-12)
+STREAM = Boundaries(left=inlet(1.0), right=outflow(), bottom=slip(), top=slip())
+
+
+def _stepper(bodies, n=64, L=4.0, bcs=STREAM, ibm=None, precision="float64", nu=0.05, **kw):
+    return IBMStepper(grid=GridSpec.uniform(n, n, L, L), boundaries=bcs, fluid=FluidProperties(density=1.0, viscosity=nu),
+                      numerics=NUM, bodies=bodies, ibm=ibm or IBMSettings(), precision=precision, **kw)
+
+
+def _disk(x=2.0, y=2.0, r=0.5, **kw):
+    return Body(shape=Disk(r), density=1.0, position=(x, y), motion=kw.pop("motion", "fixed"), **kw)
+
+
+def _run(st, steps, dt, t=0.0):
+    """Advance ``steps`` steps of dt; after the first, replay a captured step (as the Simulation does:
+    removes Python's launch overhead from the test time)."""
+    graph = None
+    for k in range(steps):
+        st.prepare(t, dt, dt if k else 0.0)
+        if graph is not None:
+            wp.capture_launch(graph)
+        elif k == 0:
+            st.step()
+        else:
+            with wp.ScopedCapture(device=st.device) as cap:
+                st.step()
+            graph = cap.graph
+            wp.capture_launch(graph)
+        t += dt
+    return t
+
+
+def test_markers_follow_the_body_rigidly():
+    poly = Polygon([[0, 0], [0.6, 0], [0.6, 0.2], [0.2, 0.2], [0.2, 0.5], [0, 0.5]])  # an L, not convex
+    body = Body(shape=poly, density=1.0, position=(2.0, 2.0), angle=0.3, motion="prescribed",
+                prescribed=PrescribedMotion(velocity=(0.2, -0.1), angular_velocity=0.7))
+    st = _stepper([body], n=64)
+    m = st.model
+    st.state.theta.assign(np.array([0.9]))
+    st.state.x.assign(np.array([[1.9, 2.1]]))
+    st._place_markers()
+    X = st.m_pos.numpy()
+    V = st.m_vel.numpy()
+    c, s = math.cos(0.9), math.sin(0.9)
+    R = np.array([[c, -s], [s, c]])
+    r = m.marker_local_np @ R.T
+    # float64 rotation of O(1) numbers
+    np.testing.assert_allclose(X, r + [1.9, 2.1], atol=1e-14)
+    np.testing.assert_allclose(V, np.array([0.2, -0.1]) + 0.7 * np.column_stack([-r[:, 1], r[:, 0]]), atol=1e-14)
+    # markers: outline spacing at most h (marker_spacing = 1), volumes arc length x h
+    h = m.h
+    gaps = np.linalg.norm(np.roll(m.marker_local_np, -1, axis=0) - m.marker_local_np, axis=1)
+    assert gaps.max() <= h * (1 + 1e-12)
+    assert m.marker_weight_np.sum() == pytest.approx(poly.perimeter * h, rel=1e-12)
+
+
+def test_prescribed_pose_is_the_exact_integral():
+    pm = PrescribedMotion(velocity=(0.1, 0.0), amplitude=(0.2, 0.05), frequency=3.0, phase=0.4, angular_velocity=0.5,
+                          angular_amplitude=0.3, angular_frequency=2.0)
+    st = _stepper([Body(shape=Disk(0.3), density=1.0, position=(2.0, 2.0), motion="prescribed", prescribed=pm)],
+                  n=64, bcs=Boundaries.closed_box())
+    t, dt = 0.0, 0.01
+    for k in range(7):
+        st.advance(t, dt, dt if k else 0.0)
+        t += dt
+    dx, dth = pm.displacement_at(t)
+    vel, w = pm.velocity_at(t)
+    # closed-form evaluation on the device and on the host in float64
+    np.testing.assert_allclose(st.state.x.numpy()[0], np.array([2.0, 2.0]) + dx, atol=1e-13)
+    assert st.state.theta.numpy()[0] == pytest.approx(dth, abs=1e-13)
+    np.testing.assert_allclose(st.state.v.numpy()[0], vel, atol=1e-13)
+    assert st.state.omega.numpy()[0] == pytest.approx(w, abs=1e-13)
+
+
+def test_body_at_rest_in_fluid_at_rest_feels_nothing():
+    st = _stepper([_disk()], bcs=Boundaries.closed_box())
+    _run(st, 3, 0.01)
+    f, t = st.body_forces()
+    assert np.all(f == 0.0) and np.all(t == 0.0)
+    assert np.abs(st.fluid.interior("u")).max() == 0.0
+
+
+@pytest.mark.parametrize("kind", ["roma3", "peskin4", "hat2"])
+def test_multi_direct_forcing_converges(kind):
+    """The slip left after k forcing updates falls with k, and the iteration stops at the tolerance.
+
+    For markers spaced h along a smooth outline, the marker-space operator I D acts on the smooth
+    slip like sum_i phi(s - i)^2, which is 1/2 for roma3 and 3/8 for peskin4: each update leaves
+    1 - 1/2 and 1 - 3/8 of the slip (measured 0.496 and 0.621). hat2 has no constant sum of squares
+    (1/2 to 2/3): it only decreases monotonically."""
+    slips = []
+    for k in (1, 2, 4, 8):
+        st = _stepper([_disk()], ibm=IBMSettings(delta=kind, inner_iterations=k, inner_tol=0.0, outer_iterations=1))
+        st.set_velocity(1.0)
+        _run(st, 1, 0.01)
+        s = st.ibm_stats()
+        assert s["ibm_inner_iterations"] == k
+        slips.append(s["ibm_inner_residual"])
+    rate = {"roma3": 0.5, "peskin4": 0.625}.get(kind)
+    for (a, b), dk in zip(zip(slips, slips[1:]), (1, 2, 4)):
+        assert b < a, slips
+        if rate is not None and dk <= 2:  # before the slip reaches the floor of the unresolved modes
+            assert b <= a * (1.05 * rate) ** dk, slips  # 5 % for the outline's curvature
+    # with a tolerance the loop stops early and records where it stopped
+    st = _stepper([_disk()], ibm=IBMSettings(delta=kind, inner_iterations=50, inner_tol=0.05, outer_iterations=1))
+    st.set_velocity(1.0)
+    _run(st, 1, 0.01)
+    s = st.ibm_stats()
+    assert 1 <= s["ibm_inner_iterations"] < 50 and s["ibm_inner_residual"] <= 0.05 and s["ibm_inner_capped"] == 0
+
+
+def test_single_direct_forcing_is_one_update_one_pressure_solve():
+    st = _stepper([_disk()], ibm=IBMSettings(forcing="single_direct", inner_iterations=9, outer_iterations=9))
+    st.set_velocity(1.0)
+    _run(st, 3, 0.01)
+    s = st.ibm_stats()
+    assert s["ibm_inner_iterations"] == 1 and s["ibm_outer_iterations"] == 1
+    assert s["ibm_mean_inner_iterations"] == 1 and s["ibm_mean_outer_iterations"] == 1
+
+
+def test_outer_loop_reduces_the_slip_after_projection():
+    """More outer (pressure) iterations per step leave less slip after the projection. Forcing and
+    projection are alternating projections (the forcing onto I u = V, orthogonal since D is the
+    adjoint of I; the pressure onto divergence-free fields), so the slip cannot grow within a step;
+    over many steps the slip a single pass leaves feeds the next predictor and accumulates."""
+    slip = {}
+    for outer in (1, 2, 4):
+        st = _stepper([_disk()], ibm=IBMSettings(inner_iterations=20, inner_tol=1e-6, outer_iterations=outer,
+                                                 outer_tol=1e-9))
+        st.set_velocity(1.0)
+        _run(st, 30, 0.01)
+        s = st.ibm_stats()
+        assert s["ibm_outer_iterations"] == outer
+        slip[outer] = s["ibm_slip_rms"]
+    # measured after 30 steps (blockage 1/4, D/h = 16): 4.1e-2, 6.4e-3, 6.9e-4
+    assert slip[2] < 0.5 * slip[1] and slip[4] < 0.5 * slip[2], slip
+
+
+def test_forcing_conserves_momentum_in_a_periodic_box():
+    """In a periodic box the only momentum source is the forcing: the fluid's momentum change over a
+    step equals dt * sum f dV = dt * sum_k F_k dV_k (spreading conserves the total exactly), and the
+    body force (rigid internal term: zero for a fixed body) is minus rho times that over dt."""
+    st = _stepper([_disk()], bcs=Boundaries.all_periodic())
+    st.set_velocity(0.5, 0.2)
+    dt = 0.01
+    _run(st, 2, dt)
+    g = st.grid
+    h2 = float(g.ax.widths[0] * g.ay.widths[0])
+    mom0 = np.array([st.fluid.interior("u")[:-1].sum(), st.fluid.interior("v")[:, :-1].sum()]) * h2
+    st.advance(2 * dt, dt, dt)
+    mom1 = np.array([st.fluid.interior("u")[:-1].sum(), st.fluid.interior("v")[:, :-1].sum()]) * h2
+    G = GHOST
+    fsum = np.array([st.fluid.force_u.numpy()[G:G + g.nx, G:G + g.ny].sum(),
+                     st.fluid.force_v.numpy()[G:G + g.nx, G:G + g.ny].sum()]) * h2
+    msum = (st.m_force.numpy() * st.model.marker_weight_np[:, None]).sum(axis=0)
+    force, _ = st.body_forces()
+    # partition of unity: the grid total equals the marker total to round-off of ~1e3 terms of O(10)
+    np.testing.assert_allclose(fsum, msum, rtol=0, atol=1e-11)
+    # momentum: convection, CN diffusion and the projection conserve it in a periodic box; the CN solve's
+    # tolerance 1e-12 and the pressure tolerance 1e-10 leave ~1e-9 of O(1) totals
+    np.testing.assert_allclose(mom1 - mom0, dt * fsum, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(force[0], -msum, rtol=1e-12, atol=1e-14)
+
+
+def test_body_moving_with_the_fluid_is_force_free():
+    """Galilean consistency: a body translating with a uniform stream in a periodic box disturbs nothing."""
+    body = Body(shape=rectangle(0.8, 0.5), density=1.0, position=(2.0, 2.0), motion="prescribed",
+                prescribed=PrescribedMotion(velocity=(0.3, -0.2)))
+    st = _stepper([body], bcs=Boundaries.all_periodic())
+    st.set_velocity(0.3, -0.2)
+    _run(st, 10, 0.01)
+    f, t = st.body_forces()
+    # the flow stays uniform: forcing, force and torque vanish to the solver tolerances (~1e-10 of U)
+    assert np.abs(f).max() < 1e-8 and abs(t[0]) < 1e-8
+    assert np.abs(st.fluid.interior("u") - 0.3).max() < 1e-9
+    assert st.ibm_stats()["ibm_slip_max"] < 1e-9
+
+
+@pytest.mark.parametrize("fluid_gravity", [False, True])
+def test_buoyancy_of_a_body_in_fluid_at_rest(fluid_gravity):
+    """At rest under gravity the force on a fixed body is its buoyancy -rho A g, whether the fluid carries
+    the hydrostatic pressure (fluid_gravity) or not."""
+    shape = regular_polygon(6, circumradius=0.4)
+    st = _stepper([Body(shape=shape, density=3.0, position=(2.0, 2.0), motion="fixed")],
+                  bcs=Boundaries.closed_box(), gravity=(0.0, -9.81), fluid_gravity=fluid_gravity,
+                  ibm=IBMSettings(inner_tol=0.0))
+    _run(st, 40, 0.01)
+    f, t = st.body_forces()
+    if fluid_gravity:
+        # the first steps start from p = 0, not hydrostatic: the transient currents it leaves decay
+        # (measured 4e-5 of the buoyancy after 40 steps)
+        np.testing.assert_allclose(f[0], [0.0, 9.81 * shape.area], rtol=1e-3, atol=1e-10)
+    else:
+        # no fluid motion at all: the force is the buoyancy term alone
+        np.testing.assert_allclose(f[0], [0.0, 9.81 * shape.area], rtol=1e-14, atol=0)
+    assert abs(t[0]) < 1e-10
+
+
+@pytest.mark.parametrize("shape", [Disk(0.45), rectangle(0.9, 0.5), Polygon([[0, 0], [0.8, 0], [0.8, 0.3], [0.3, 0.3],
+                                                                            [0.3, 0.7], [0, 0.7]])])
+def test_volume_fraction_integrates_the_area(shape):
+    """sum alpha h^2 over the u- and the v-faces equals the body's area up to O(h^2) (tilted outline)."""
+    body = Body(shape=shape, density=1.0, position=(2.03, 1.97), angle=0.4, motion="fixed")
+    st = _stepper([body], n=80, ibm=IBMSettings(internal_momentum="volume_fraction"))
+    st.fluid.u.fill_(1.0)
+    st.fluid.v.fill_(1.0)
+    st.state.theta.assign(np.array([0.4]))
+    st._body_momentum(st.mom_new, st.ang_new)
+    mom = st.mom_new.numpy()[0]
+    h = st.model.h
+    # alpha = clamp(1/2 - d/h) is exact for grid-aligned edges; for curved/tilted outlines the error per
+    # cut cell is O(h^2) of its area (perimeter/h cells): |error| <~ 0.1 perimeter h
+    tol = 0.1 * shape.perimeter * h
+    assert abs(mom[0] - shape.area) < tol and abs(mom[1] - shape.area) < tol, (mom, shape.area, tol)
+
+
+def test_rotating_body_feels_a_resisting_torque():
+    body = Body(shape=Disk(0.5), density=1.0, position=(2.0, 2.0), motion="prescribed",
+                prescribed=PrescribedMotion(angular_velocity=2.0))
+    st = _stepper([body], bcs=Boundaries.closed_box(), ibm=IBMSettings(internal_momentum="none"))
+    _run(st, 20, 0.01)
+    f, t = st.body_forces()
+    # spinning up the surrounding fluid takes torque from the body: it opposes the rotation
+    assert t[0] < 0
+    # symmetric up to the markers: 51 of them on the circle have no mirror symmetry, which leaves a net
+    # force of ~1 % of the torque scale |T|/R (measured 0.8 %)
+    assert np.abs(f[0]).max() < 0.02 * abs(t[0]) / 0.5
+
+
+def test_internal_momentum_terms_of_an_accelerating_body():
+    """rigid: rho A dv/dt exactly; volume_fraction: close to it once the inside fluid moves with the body."""
+    pm = PrescribedMotion(amplitude=(0.5, 0.0), frequency=2.0)  # v = 0.5 sin(2 t): accelerates from rest
+    out = {}
+    for mode in ("rigid", "volume_fraction"):
+        st = _stepper([Body(shape=Disk(0.4), density=1.0, position=(2.0, 2.0), motion="prescribed", prescribed=pm)],
+                      bcs=Boundaries.closed_box(), ibm=IBMSettings(internal_momentum=mode, inner_iterations=10))
+        dt = 0.01
+        _run(st, 40, dt)
+        out[mode] = st.force_internal.numpy()[0, 0]
+    t = 40 * 0.01
+    a = 0.5 * 2.0 * math.cos(2.0 * t)
+    # (v^{n+1} - v^n)/dt of the exact v = 0.5 sin(2t): cos(2t - dt) sin(dt)/dt; area pi 0.4^2
+    area = math.pi * 0.16
+    assert out["rigid"] == pytest.approx(area * math.cos(2.0 * t - dt) * math.sin(dt) / dt, rel=1e-9)
+    # the grid integral lags the rigid value by the diffuse interface: within 15 % (D/h = 12.8)
+    assert out["volume_fraction"] == pytest.approx(area * a, rel=0.15)
+
+
+def test_captured_step_reproduces_the_eager_step():
+    st_a = _stepper([_disk()], precision="float64")
+    st_b = _stepper([_disk()], precision="float64")
+    for st in (st_a, st_b):
+        st.set_velocity(1.0)
+    dt = 0.01
+    _run(st_a, 3, dt)
+    _run(st_b, 2, dt)
+    st_b.prepare(2 * dt, dt, dt)
+    with wp.ScopedCapture(device="cpu") as cap:
+        st_b.step()
+    wp.capture_launch(cap.graph)
+    np.testing.assert_array_equal(st_a.fluid.u.numpy(), st_b.fluid.u.numpy())
+    np.testing.assert_array_equal(st_a.body_forces()[0], st_b.body_forces()[0])
