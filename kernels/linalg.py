@@ -56,26 +56,33 @@ def neighbours_y(sy: Stencil1D, j: int, nj: int):
 
 
 @wp.func
-def apply_at(x: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D, ab: wp.array(dtype=wp.float64), i: int, j: int):
+def row_apply(
+    x: wp.array2d(dtype=Any),
+    sy: Stencil1D,
+    alpha: wp.float64,
+    bw: wp.float64,
+    aw: wp.float64,
+    dgx: wp.float64,
+    cmx: wp.float64,
+    cpx: wp.float64,
+    im: int,
+    ip: int,
+    i: int,
+    j: int,
+):
+    """apply_at with the row's constants hoisted (the compiler cannot hoist them itself: the output
+    array might alias the stencil arrays). bw = beta wx[i], aw = alpha wx[i]."""
     jm, jp = neighbours_y(sy, j, x.shape[1])
     xc = wp.float64(x[i, j])
-    lap_x = sx.dg[i] * xc - sx.cm[i] * wp.float64(x[sx.im[i], j]) - sx.cp[i] * wp.float64(x[sx.ip[i], j])
+    wyj = sy.w[j]
+    lap_x = dgx * xc - cmx * wp.float64(x[im, j]) - cpx * wp.float64(x[ip, j])
     lap_y = sy.dg[j] * xc - sy.cm[j] * wp.float64(x[i, jm]) - sy.cp[j] * wp.float64(x[i, jp])
-    return ab[1] * sx.w[i] * sy.w[j] * xc + ab[0] * (sy.w[j] * lap_x + sx.w[i] * lap_y)
+    return bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
 
 
 @wp.func
-def diag_at(sx: Stencil1D, sy: Stencil1D, ab: wp.array(dtype=wp.float64), i: int, j: int):
-    return ab[1] * sx.w[i] * sy.w[j] + ab[0] * (sy.w[j] * sx.dg[i] + sx.w[i] * sy.dg[j])
-
-
-@wp.func
-def off_diag_sum(x: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D, i: int, j: int):
-    # sum over neighbours of |a_nb| x_nb (the operator subtracts these)
-    jm, jp = neighbours_y(sy, j, x.shape[1])
-    return sy.w[j] * (sx.cm[i] * wp.float64(x[sx.im[i], j]) + sx.cp[i] * wp.float64(x[sx.ip[i], j])) + sx.w[i] * (
-        sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp])
-    )
+def row_diag(sy: Stencil1D, alpha: wp.float64, bw: wp.float64, aw: wp.float64, dgx: wp.float64, j: int):
+    return bw * sy.w[j] + alpha * sy.w[j] * dgx + aw * sy.dg[j]
 
 
 @wp.kernel
@@ -96,8 +103,16 @@ def apply_operator(
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        cmx = sx.cm[i]
+        cpx = sx.cp[i]
+        im = sx.im[i]
+        ip = sx.ip[i]
         for j in range(j0, j1):
-            val = apply_at(x, sx, sy, ab, i, j)
+            val = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             y[i, j] = y.dtype(val)
             s += val * wp.float64(x[i, j])
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
@@ -123,8 +138,16 @@ def residual(
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        cmx = sx.cm[i]
+        cpx = sx.cp[i]
+        im = sx.im[i]
+        ip = sx.ip[i]
         for j in range(j0, j1):
-            val = wp.float64(b[i, j]) - apply_at(x, sx, sy, ab, i, j)
+            val = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             r[i, j] = r.dtype(val)
             s += val * val
     if reduce != 0:
@@ -150,9 +173,17 @@ def jacobi_sweep(
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        cmx = sx.cm[i]
+        cpx = sx.cp[i]
+        im = sx.im[i]
+        ip = sx.ip[i]
         for j in range(j0, j1):
-            res = wp.float64(b[i, j]) - apply_at(x, sx, sy, ab, i, j)
-            d = diag_at(sx, sy, ab, i, j)
+            res = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
             upd = wp.float64(0.0)
             if d > wp.float64(0.0):
                 upd = weight * res / d
@@ -224,6 +255,52 @@ def cg_step(
 
 
 @wp.kernel
+def cg_step_jacobi(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+    z: wp.array2d(dtype=Any),
+):
+    """cg_step fused with the Jacobi preconditioner: x += a p; r -= a q; z = r / diag;
+    acc[RR] += r.r; acc[RZ_NEW] += r.z (one pass instead of two)."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    srr = wp.float64(0.0)
+    srz = wp.float64(0.0)
+    if i < x.shape[0]:
+        pq = acc[1]
+        a64 = wp.float64(0.0)
+        if pq != wp.float64(0.0):
+            a64 = acc[0] / pq
+        a = x.dtype(a64)
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        for j in range(j0, j1):
+            x[i, j] = x[i, j] + a * p[i, j]
+            rn = r[i, j] - a * q[i, j]
+            r[i, j] = rn
+            r64 = wp.float64(rn)
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
+            zv = wp.float64(0.0)
+            if d > wp.float64(0.0):
+                zv = r64 / d
+            z[i, j] = z.dtype(zv)
+            srr += r64 * r64
+            srz += r64 * zv
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srz)), offset=4)
+
+
+@wp.kernel
 def jacobi_precondition(
     r: wp.array2d(dtype=Any),
     sx: Stencil1D,
@@ -239,8 +316,12 @@ def jacobi_precondition(
     i, j0, j1 = row_range(tid, nb, chunk, r.shape[1])
     s = wp.float64(0.0)
     if i < r.shape[0]:
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
         for j in range(j0, j1):
-            d = diag_at(sx, sy, ab, i, j)
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
             zv = wp.float64(0.0)
             if d > wp.float64(0.0):
                 zv = wp.float64(r[i, j]) / d
@@ -393,12 +474,24 @@ def rbgs_sweep(
     tid = wp.tid()
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     if i < x.shape[0]:
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        cmx = sx.cm[i]
+        cpx = sx.cp[i]
+        im = sx.im[i]
+        ip = sx.ip[i]
+        nj = x.shape[1]
         start = j0 + ((i + j0 + color) % 2)
         for j in range(start, j1, 2):
-            d = diag_at(sx, sy, ab, i, j)
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
             if d > wp.float64(0.0):
-                val = (wp.float64(b[i, j]) + ab[0] * off_diag_sum(x, sx, sy, i, j)) / d
-                x[i, j] = x.dtype(val)
+                jm, jp = neighbours_y(sy, j, nj)
+                wyj = sy.w[j]
+                off = alpha * wyj * (cmx * wp.float64(x[im, j]) + cpx * wp.float64(x[ip, j])) + aw * (
+                    sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
+                x[i, j] = x.dtype((wp.float64(b[i, j]) + off) / d)
 
 
 @wp.kernel

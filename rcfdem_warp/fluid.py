@@ -82,8 +82,9 @@ class FluidSettings:
     """crank_nicolson (implicit, no viscous time-step limit) or explicit (AB2)."""
     pressure: SolverSettings = SolverSettings()
     """Pressure Poisson solver."""
-    momentum_tol: float = 1e-8
-    """Relative tolerance of the Crank-Nicolson momentum solve."""
+    momentum_tol: float = 1e-6
+    """Relative tolerance of the Crank-Nicolson momentum solve (of the velocity increment: 1e-6 of a
+    step's change is far below the discretisation error; tighten it for time-convergence studies)."""
     momentum_max_iter: int = 200
     """Iteration cap of the Crank-Nicolson momentum solve."""
     rotational: bool = True

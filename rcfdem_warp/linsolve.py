@@ -183,10 +183,16 @@ class CGSolver(IterativeSolver):
         for bk in self.blocks:
             op = bk.op
             L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, CHUNK, bk.q, acc, PQ])
-        for bk in self.blocks:
-            L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB, CHUNK])
-        L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
-        self._precondition()
+        if self.preconditioner == "jacobi":  # update and precondition in one pass
+            for bk in self.blocks:
+                op = bk.op
+                L.launch(K.cg_step_jacobi, op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, CHUNK, bk.z])
+            L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+        else:
+            for bk in self.blocks:
+                L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB, CHUNK])
+            L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+            self._precondition()
         for bk in self.blocks:
             L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB, CHUNK])
         L.single(K.cg_next, [acc])
