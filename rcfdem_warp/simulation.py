@@ -142,7 +142,10 @@ class Simulation:
         self.out_dir = None
         if write_outputs:
             self.out_dir = prepare_output_dir(out_dir or scene.outputs.directory, scene.name, overwrite)
-        self.capture = capture
+        # the solvers loop with wp.capture_while: a CUDA graph needs conditional nodes (CUDA 12.4+ driver)
+        self.capture = capture and (self.device.is_cpu or wp.is_conditional_graph_supported())
+        if capture and not self.capture:
+            log.warning("this CUDA driver has no conditional graph nodes: steps run without graph capture")
         self.progress_mode = progress
         self.stepper = build_stepper(scene, self.device)
         self.t = 0.0
@@ -236,11 +239,10 @@ class Simulation:
         else:
             self.stepper.step()
             if self.capture and self.stepper.capturable and self.iteration >= 1:
+                # recording does not execute (CUDA graphs and the CPU's APIC alike): this step ran above
                 with wp.ScopedCapture(device=self.device) as cap:
-                    self.stepper.step_for_capture() if hasattr(self.stepper, "step_for_capture") else self.stepper.step()
+                    self.stepper.step()
                 self._graph = cap.graph
-                # the captured launch recorded a step; undo nothing: capture on CUDA does not execute,
-                # on the CPU APIC records without executing as well
         self.t += self.dt
         self.dt_prev = self.dt
         self.iteration += 1

@@ -8,12 +8,11 @@ import math
 import numpy as np
 import warp as wp
 
-from .boundary import SIDES, BoundaryKind
+from .boundary import SIDES
 from .errors import ConfigError
 from .fluid import FluidSolver
 from .grid import Grid
 from .io.vtk import Snapshot
-from .linsolve import LAST_RR, BB
 from .scene import Scene
 
 
@@ -121,8 +120,8 @@ class FluidStepper:
 
     def snapshot(self) -> Snapshot:
         f = self.fluid.centre_fields()
-        fields = {"velocity": np.stack([f["u"], f["v"]], axis=-1), "p": f["p"], "vorticity": f["vorticity"],
-                  "divergence": f["divergence"]}
+        fields = {"velocity": np.stack([f["u"], f["v"]], axis=-1), "u": f["u"], "v": f["v"], "p": f["p"],
+                  "vorticity": f["vorticity"], "divergence": f["divergence"]}
         return Snapshot(fields=fields, x_faces=self.grid.ax.faces, y_faces=self.grid.ay.faces)
 
     def _state(self):
