@@ -495,6 +495,69 @@ def rbgs_sweep(
 
 
 @wp.kernel
+def rbgs_first_sweep(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    chunk: int,
+):
+    """The red sweep of Gauss-Seidel from a zero initial guess: x = b / diag on red cells, 0 on black
+    (replaces zero-filling x and a red sweep: one pass instead of two)."""
+    tid = wp.tid()
+    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    if i < x.shape[0]:
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        for j in range(j0, j1):
+            val = wp.float64(0.0)
+            if (i + j) % 2 == 0:
+                d = row_diag(sy, alpha, bw, aw, dgx, j)
+                if d > wp.float64(0.0):
+                    val = wp.float64(b[i, j]) / d
+            x[i, j] = x.dtype(val)
+
+
+@wp.kernel
+def coarse_solve(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    sweeps: int,
+):
+    """Symmetric Gauss-Seidel sweeps (forward then backward) on the tiny coarsest grid, from zero, in one
+    thread: one launch instead of two per sweep."""
+    ni = x.shape[0]
+    nj = x.shape[1]
+    alpha = ab[0]
+    for i in range(ni):
+        for j in range(nj):
+            x[i, j] = x.dtype(0.0)
+    for s in range(2 * sweeps):
+        for k in range(ni * nj):
+            kk = k
+            if s % 2 == 1:
+                kk = ni * nj - 1 - k
+            i = kk // nj
+            j = kk - i * nj
+            bw = ab[1] * sx.w[i]
+            aw = alpha * sx.w[i]
+            d = row_diag(sy, alpha, bw, aw, sx.dg[i], j)
+            if d > wp.float64(0.0):
+                jm, jp = neighbours_y(sy, j, nj)
+                wyj = sy.w[j]
+                off = alpha * wyj * (sx.cm[i] * wp.float64(x[sx.im[i], j]) + sx.cp[i] * wp.float64(x[sx.ip[i], j])) + aw * (
+                    sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
+                x[i, j] = x.dtype((wp.float64(b[i, j]) + off) / d)
+
+
+@wp.kernel
 def restrict_residual(
     r: wp.array2d(dtype=Any),
     kx: wp.array2d(dtype=wp.int32),

@@ -269,7 +269,8 @@ class Multigrid:
             gy = cy if cy is not None else gy
         self._scratch = wp.zeros(1, dtype=wp.float64, device=dev)
         coarse = self.levels[-1]["op"].shape
-        self.coarse_sweeps = coarse_sweeps or max(8, 2 * max(coarse))
+        # symmetric Gauss-Seidel sweeps in one thread on <= 4x4 cells: cheap, so solve it well
+        self.coarse_sweeps = coarse_sweeps or max(40, 8 * max(coarse))
 
     @property
     def depth(self) -> int:
@@ -290,12 +291,13 @@ class Multigrid:
         for k in range(nlev):
             lv = self.levels[k]
             op = lv["op"]
-            L.launch(K.fill2d, op.shape, [xs[k], 0.0, NB, CHUNK])
             if k == nlev - 1:
-                self._smooth(op, xs[k], bs[k], (0, 1), self.coarse_sweeps // 2)
-                self._smooth(op, xs[k], bs[k], (1, 0), self.coarse_sweeps // 2)
+                L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
-            self._smooth(op, xs[k], bs[k], (0, 1), self.smoothing)
+            # first sweep from zero: red = b / d, black = 0; then black, and the remaining pairs
+            L.launch(K.rbgs_first_sweep, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK])
+            self._smooth(op, xs[k], bs[k], (1,), 1)
+            self._smooth(op, xs[k], bs[k], (0, 1), self.smoothing - 1)
             L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
                                             self._scratch, 0, 0])
             nxt = self.levels[k + 1]["op"]
