@@ -178,15 +178,23 @@ def poiseuille(device: str = "cpu", quick: bool = False) -> Report:
 def _inlet_outlet_channel(rep: Report, device: str, quick: bool) -> None:
     """Parabolic inlet, convective outflow, no-slip walls: the parabola must persist exactly and the
     pressure gradient be -8 mu U / h^2 (fully developed flow)."""
-    from ..boundary import Boundaries, inlet, outflow, wall
-    from ..fluid import FluidProperties, FluidSettings
-    from ..grid import GridSpec
-    from ..linsolve import SolverSettings
-    from ..scene import Scene
+    from ..grid import GridSpec, StretchedAxis, UniformAxis
 
     n = 8 if quick else 16
     U, h, length, mu = 1.0, 1.0, 4.0, 0.1
-    sc = Scene(name="channel", grid=GridSpec.uniform(4 * n, n, length, h), fluid=FluidProperties(density=1.0, viscosity=mu),
+    for label, gx in (("", UniformAxis(lo=0.0, hi=length, cells=4 * n)),
+                      (" (stretched x)", StretchedAxis(lo=0.0, hi=length, core_lo=1.5, core_hi=2.5, h=h / n,
+                                                       max_ratio=1.1))):
+        _one_channel(rep, device, label, GridSpec(x=gx, y=UniformAxis(lo=0.0, hi=h, cells=n)), U, h, mu)
+
+
+def _one_channel(rep, device, label, grid, U, h, mu) -> None:
+    from ..boundary import Boundaries, inlet, outflow, wall
+    from ..fluid import FluidProperties, FluidSettings
+    from ..linsolve import SolverSettings
+    from ..scene import Scene
+
+    sc = Scene(name="channel", grid=grid, fluid=FluidProperties(density=1.0, viscosity=mu),
                boundaries=Boundaries(left=inlet(U, "parabolic"), right=outflow("convective"), bottom=wall(), top=wall()),
                numerics=FluidSettings(pressure=SolverSettings(kind="mgpcg", tol=1e-12), momentum_tol=1e-13),
                time=TimeSettings(end_time=40.0 * h * h / mu, cfl=0.5), precision="float64")
@@ -202,9 +210,10 @@ def _inlet_outlet_channel(rep: Report, device: str, quick: bool) -> None:
     dpdx = np.diff(p, axis=0) / np.diff(g.ax.centres)[:, None]
     gerr = float(np.abs(dpdx - (-8 * mu * U / h**2)).max() / (8 * mu * U / h**2))
     # the run starts from rest: after 40 viscous times every transient has decayed to round-off
-    rep.check("inlet/outflow channel: max |u - parabola| / U", err / U, 0.0, tolerance=1e-10,
+    rep.check(f"inlet/outflow channel{label}: max |u - parabola| / U", err / U, 0.0, tolerance=1e-10,
               note="parabolic inlet, convective outflow: fully developed everywhere")
-    rep.check("inlet/outflow channel: relative error of dp/dx", gerr, 0.0, tolerance=1e-9, note="-8 mu U / h^2")
+    rep.check(f"inlet/outflow channel{label}: relative error of dp/dx", gerr, 0.0, tolerance=1e-9,
+              note="-8 mu U / h^2")
 
 
 def couette(device: str = "cpu", quick: bool = False) -> Report:
