@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid] [dem] [ibm]
+# $OUT gets at most 8 files: log.txt plus the markdown/json tables.
+set -u
+export PYTHONUNBUFFERED=1
+L=$OUT/log.txt
+parts=${*:-fluid dem}
+{ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv
+  python3 -c "import warp as wp; wp.init(); print('warp', wp.__version__, 'conditional graphs', wp.is_conditional_graph_supported())"
+} >> "$L" 2>&1
+run() {  # name timeout command...
+  local name=$1 t=$2; shift 2
+  local t0=$(date +%s)
+  timeout "$t" "$@" >> "$L" 2>&1
+  echo "== $name rc=$? ($(( $(date +%s) - t0 )) s)" >> "$L"
+}
+for part in $parts; do
+  case $part in
+    fluid)
+      for c in graph-capture taylor-green cavity; do
+        run "validate $c" 200 python3 -m rcfdem_warp.cli validate $c --quick --device cuda --out /tmp/v_$c
+      done
+      run "bench_fluid" 300 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 \
+          --solvers mgpcg cg jacobi --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json" ;;
+    dem)
+      run "bench_dem" 240 python3 benchmarks/bench_dem.py --device cuda --markdown "$OUT/dem_cuda.md" ;;
+    ibm)
+      if [ -f benchmarks/bench_ibm.py ]; then
+        run "bench_ibm" 420 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT"
+      fi ;;
+  esac
+done
+grep -E "^==|PASS|FAIL|conditional|ms/step|Traceback|Error" "$L" | head -80
