@@ -45,7 +45,7 @@ def _default_end_time(re: float) -> float:
         return 60.0
     if re <= STEADY_RE_LIMIT:
         return 100.0
-    return 120.0 if re < 125 else 110.0
+    return 110.0 if re < 125 else 100.0
 
 
 def cylinder_grid(resolution: int = 40, length: float = 60.0, width: float = 40.0, upstream: float = 15.0,

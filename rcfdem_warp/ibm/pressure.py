@@ -1,0 +1,96 @@
+"""A line-relaxation multigrid preconditioner for the pressure solve on stretched grids.
+
+The IBM needs a uniform core around the bodies stretched to far boundaries (the cylinder grid of
+the seed paper), which gives cells of aspect ratio up to ~80 next to the core. The project's
+multigrid (rcfdem_warp/linsolve.py: point red-black Gauss-Seidel, full coarsening) loses its
+h-independence there: on the D/20 cylinder grid MGPCG needs 75 iterations to 1e-6 (6 on a uniform
+grid of the same size), 47 with a stretching ratio of 1.02, and ~120 at D/40.
+
+:class:`LineMultigrid` keeps that multigrid's levels, transfers and coarsest solve and replaces the
+smoother by alternating zebra line Gauss-Seidel (kernels/ibm_linesmooth.py): x-lines (even, odd),
+then y-lines (even, odd) before the coarse correction, the reverse order after it, so that the
+V-cycle stays a symmetric preconditioner for CG. The IBM stepper installs it as the fluid solver's
+pressure solver (``IBMSettings.pressure_multigrid = "line"``, the default); it belongs in linsolve.py
+as a smoother option eventually.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from rcfdem_warp.kernels import ibm_linesmooth as KL
+from rcfdem_warp.kernels import linalg as K
+
+from ..grid import AxisGeometry
+from ..launch import CHUNK, NB, Launcher
+from ..linsolve import CGSolver, Multigrid, Operator2D, SolverSettings
+from ..stencil import cell_axis
+
+__all__ = ["LineMultigrid", "make_line_pressure_solver"]
+
+
+class LineMultigrid(Multigrid):
+    """Multigrid V-cycle with alternating zebra line Gauss-Seidel smoothing (see the module docstring)."""
+
+    def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x, ends_y, dtype,
+                 smoothing: int = 1, **kw):
+        super().__init__(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=smoothing, **kw)
+        dev = launcher.device
+        for lv in self.levels:
+            shape = lv["op"].shape
+            lv["cs"] = wp.zeros(shape, dtype=wp.float64, device=dev)
+            lv["ds"] = wp.zeros(shape, dtype=wp.float64, device=dev)
+
+    def _lines(self, k: int, x, b, order) -> None:
+        lv = self.levels[k]
+        op = lv["op"]
+        ni, nj = op.shape
+        dev = self.L.device
+        for direction, color in order:
+            if direction == 0:
+                wp.launch(KL.line_gs_x, dim=(nj + 1 - color) // 2,
+                          inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]], device=dev)
+            else:
+                wp.launch(KL.line_gs_y, dim=(ni + 1 - color) // 2,
+                          inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]], device=dev)
+
+    PRE = ((0, 0), (0, 1), (1, 0), (1, 1))
+    POST = ((1, 1), (1, 0), (0, 1), (0, 0))
+
+    def vcycle(self, r: wp.array, z: wp.array) -> None:
+        """z = V-cycle approximation of A^-1 r (zero initial guess)."""
+        L = self.L
+        nlev = len(self.levels)
+        xs = [z] + [lv["x"] for lv in self.levels[1:]]
+        bs = [r] + [lv["b"] for lv in self.levels[1:]]
+        for k in range(nlev):
+            lv = self.levels[k]
+            op = lv["op"]
+            if k == nlev - 1:
+                L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
+                break
+            L.launch(K.fill2d, op.shape, [xs[k], 0.0, NB, CHUNK])
+            for _ in range(self.smoothing):
+                self._lines(k, xs[k], bs[k], self.PRE)
+            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
+                                            self._scratch, 0, 0])
+            nxt = self.levels[k + 1]["op"]
+            L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, CHUNK, bs[k + 1]])
+        for k in range(nlev - 2, -1, -1):
+            lv = self.levels[k]
+            op = lv["op"]
+            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, CHUNK, xs[k]])
+            for _ in range(self.smoothing):
+                self._lines(k, xs[k], bs[k], self.POST)
+
+
+def make_line_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisGeometry, ay: AxisGeometry,
+                              ends_x: tuple[str, str], ends_y: tuple[str, str], x: wp.array, b: wp.array,
+                              dtype) -> CGSolver:
+    """CG preconditioned by :class:`LineMultigrid` for the pressure Poisson operator (as
+    rcfdem_warp.linsolve.make_pressure_solver builds MGPCG)."""
+    dev = launcher.device
+    op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev)
+    null_space = "dirichlet" not in ends_x + ends_y
+    pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1)
+    return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

@@ -1,0 +1,72 @@
+"""Line-relaxation multigrid (rcfdem_warp/ibm/pressure.py): same solution as the project's MGPCG,
+few iterations on the strongly stretched grids around bodies, every boundary combination."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from rcfdem_warp.grid import Grid, GridSpec, StretchedAxis, UniformAxis
+from rcfdem_warp.ibm.pressure import make_line_pressure_solver
+from rcfdem_warp.launch import Launcher
+from rcfdem_warp.linsolve import SolverSettings, make_pressure_solver
+
+wp.config.quiet = True
+
+
+def _solve(make, g, ends_x, ends_y, rhs, dtype=wp.float64, tol=1e-10):
+    L = Launcher("cpu")
+    x = wp.zeros((g.nx, g.ny), dtype=dtype)
+    b = wp.array(rhs, dtype=dtype)
+    s = make(L, SolverSettings(kind="mgpcg", tol=tol, max_iter=400), g.ax, g.ay, ends_x, ends_y, x, b, dtype)
+    s.solve()
+    return x.numpy(), s.stats()
+
+
+def _stretched(ratio=1.1):
+    # uniform core of h = 1/32 in a 12 x 8 box: cells up to ~35 h next to the core (aspect ~35)
+    h = 1 / 32
+    return Grid(GridSpec(x=StretchedAxis(lo=0, hi=12, core_lo=3, core_hi=5, h=h, max_ratio=ratio),
+                         y=StretchedAxis(lo=0, hi=8, core_lo=3.5, core_hi=4.5, h=h, max_ratio=ratio)))
+
+
+@pytest.mark.parametrize("ends", [(("neumann", "dirichlet"), ("neumann", "neumann")),
+                                  (("dirichlet", "dirichlet"), ("dirichlet", "neumann")),
+                                  (("neumann", "neumann"), ("neumann", "neumann"))])
+def test_same_solution_as_point_multigrid_with_fewer_iterations(ends):
+    g = _stretched()
+    rng = np.random.default_rng(0)
+    rhs = rng.standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
+    if ends[0] == ("neumann", "neumann") and ends[1] == ("neumann", "neumann"):
+        rhs -= rhs.mean()  # compatible right-hand side of the all-Neumann problem
+    xl, sl = _solve(make_line_pressure_solver, g, *ends, rhs)
+    xp, sp = _solve(make_pressure_solver, g, *ends, rhs)
+    assert sl.converged and sp.converged
+    # both to a relative residual of 1e-10: the solutions agree to ~1e-10 of their size (times the
+    # condition number's effect, ~1e2 here)
+    scale = np.abs(xp).max()
+    np.testing.assert_allclose(xl, xp, rtol=0, atol=1e-7 * scale)
+    # the line smoother is robust to the aspect ratio: measured 8-9 iterations vs 60+ for the point smoother
+    assert sl.iterations <= 12 and sl.iterations < 0.5 * sp.iterations, (sl.iterations, sp.iterations)
+
+
+def test_periodic_direction():
+    g = Grid(GridSpec(x=UniformAxis(lo=0, hi=2, cells=64),
+                      y=StretchedAxis(lo=0, hi=4, core_lo=1.5, core_hi=2.5, h=1 / 32, max_ratio=1.1)),
+             periodic_x=True)
+    X, Y = np.meshgrid(g.ax.centres, g.ay.centres, indexing="ij")
+    rhs = np.sin(np.pi * X) * np.exp(-((Y - 2.0) ** 2)) * np.outer(g.ax.widths, g.ay.widths)
+    xl, sl = _solve(make_line_pressure_solver, g, ("periodic", "periodic"), ("neumann", "dirichlet"), rhs)
+    xp, sp = _solve(make_pressure_solver, g, ("periodic", "periodic"), ("neumann", "dirichlet"), rhs)
+    assert sl.converged
+    np.testing.assert_allclose(xl, xp, rtol=0, atol=1e-7 * np.abs(xp).max())
+
+
+def test_float32_cylinder_grid():
+    from rcfdem_warp.scenes.cylinder import cylinder_grid
+
+    g = Grid(cylinder_grid(10))
+    rhs = np.random.default_rng(1).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
+    _, s = _solve(make_line_pressure_solver, g, ("neumann", "dirichlet"), ("neumann", "neumann"), rhs,
+                  dtype=wp.float32, tol=1e-6)
+    # float32 to 1e-6: 5 iterations measured at D/10, D/20 and D/40 (the point smoother: 40, 75, 151)
+    assert s.converged and s.iterations <= 8
