@@ -27,18 +27,20 @@ def main(argv=None):
     p.add_argument("--device", default="cpu")
     p.add_argument("--precision", default="float32")
     p.add_argument("--end-time", type=float, default=None)
+    p.add_argument("--diffusion", default="crank_nicolson", choices=["crank_nicolson", "explicit"])
     p.add_argument("--markdown")
     args = p.parse_args(argv)
     dev = wp.get_device(args.device)
     rows = []
     for re in args.re:
         for n in args.sizes:
-            eu, ev, wall, summary, sim = run_cavity(re, n, args.device, args.precision, end_time=args.end_time)
+            eu, ev, wall, summary, sim = run_cavity(re, n, args.device, args.precision, end_time=args.end_time,
+                                                    diffusion=args.diffusion)
             rows.append((re, n, summary.iterations, summary.time, summary.status, wall, eu, ev))
             print(f"Re {re:g} {n}^2: {summary.iterations} steps to t = {summary.time:.1f} ({summary.status}) in "
                   f"{wall:.1f} s; max |u - Ghia| = {eu:.4f}, max |v - Ghia| = {ev:.4f}", flush=True)
     lines = [f"Device: {dev} ({'CPU, Warp single-threaded backend' if dev.is_cpu else dev.name}); {args.precision}; "
-             "central differences, AB2 + Crank-Nicolson, MGPCG pressure (tol 1e-5); run to steady state "
+             f"central differences, AB2 + {args.diffusion} diffusion, MGPCG pressure (tol 1e-5); run to steady state "
              "(relative kinetic-energy rate < 1e-4 per unit time) or the end time; wall time includes the "
              "graph capture but not kernel compilation.", "",
              "| Re | grid | steps | t_end | wall s | max dev. u | max dev. v | XLB (128², fp32): dev. u, wall s |",

@@ -16,7 +16,8 @@ from ..schedule import Schedule
 
 def lid_driven_cavity(re: float = 100.0, n: int = 64, end_time: float | None = None, lid_speed: float = 1.0,
                       precision: str = "float32", cfl: float = 0.5, pressure: str = "mgpcg",
-                      steady_tolerance: float | None = 1e-4, vtk_interval: float | None = None) -> Scene:
+                      steady_tolerance: float | None = 1e-4, vtk_interval: float | None = None,
+                      diffusion: str = "crank_nicolson") -> Scene:
     """Unit square, lid moving at ``lid_speed`` along +x on top; Re = U L / nu (rho = 1)."""
     if end_time is None:
         end_time = 15.0 if re <= 100 else (30.0 if re <= 400 else 60.0)
@@ -25,7 +26,7 @@ def lid_driven_cavity(re: float = 100.0, n: int = 64, end_time: float | None = N
         grid=GridSpec.uniform(n, n),
         fluid=FluidProperties(density=1.0, viscosity=lid_speed * 1.0 / re),
         boundaries=Boundaries.closed_box(lid_speed=lid_speed),
-        numerics=FluidSettings(pressure=SolverSettings(kind=pressure, tol=1e-5)),
+        numerics=FluidSettings(pressure=SolverSettings(kind=pressure, tol=1e-5), diffusion=diffusion),
         time=TimeSettings(end_time=end_time, cfl=cfl, steady_tolerance=steady_tolerance),
         precision=precision,
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,

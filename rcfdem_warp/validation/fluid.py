@@ -96,9 +96,9 @@ def cavity_profiles(sim) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_cavity(re: float, n: int, device: str, precision: str = "float32", end_time: float | None = None,
-               pressure: str = "mgpcg", steady_tolerance: float | None = 1e-4):
+               pressure: str = "mgpcg", steady_tolerance: float | None = 1e-4, diffusion: str = "crank_nicolson"):
     sc = lid_driven_cavity(re=re, n=n, precision=precision, end_time=end_time, pressure=pressure,
-                           steady_tolerance=steady_tolerance)
+                           steady_tolerance=steady_tolerance, diffusion=diffusion)
     sim = Simulation(sc, device=device, write_outputs=False)
     t0 = time.perf_counter()
     summary = sim.run()
