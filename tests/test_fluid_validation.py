@@ -40,3 +40,30 @@ def test_graph_capture_reproduces_eager_step():
                                           ("poiseuille", {}), ("couette", {}), ("graph-capture", {})])
 def test_full_validation(case, params):
     _assert_passed(run_case(case, quick=False, **params))
+
+
+@pytest.mark.parametrize("convection, diffusion", [("quick", "crank_nicolson"), ("central", "explicit")])
+def test_scheme_variants_converge_at_second_order(convection, diffusion):
+    """QUICK convection and explicit (AB2) diffusion keep (at least) second order on Taylor-Green."""
+    import math
+
+    import numpy as np
+
+    from rcfdem_warp.fluid import FluidSettings
+    from rcfdem_warp.linsolve import SolverSettings
+    from rcfdem_warp.scenes.fluid import taylor_green
+    from rcfdem_warp.simulation import Simulation
+
+    errs = []
+    for n in (16, 32, 64):
+        sc = taylor_green(n=n, nu=0.01, end_time=0.5, dt=0.02 * (16 / n) ** 2)  # dt ~ h^2: time error negligible
+        sc = sc.with_changes(numerics=FluidSettings(convection=convection, diffusion=diffusion,
+                                                    pressure=SolverSettings(kind="mgpcg", tol=1e-10), momentum_tol=1e-12))
+        sim = Simulation(sc, write_outputs=False)
+        sim.run()
+        f = sim.stepper.fluid
+        (xu, yu), _ = f.face_coordinates()
+        X, Y = np.meshgrid(xu, yu, indexing="ij")
+        errs.append(np.abs(f.interior("u") + np.cos(X) * np.sin(Y) * math.exp(-2 * 0.01 * sim.t)).max())
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert orders[-1] >= 1.9, orders  # measured: QUICK ~3 (TG's convective error cancels), explicit ~2
