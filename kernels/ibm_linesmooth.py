@@ -46,6 +46,8 @@ def line_gs_x(
         cmy = sy.cm[j]
         cpy = sy.cp[j]
         jm, jp = neighbours_y(sy, j, nj)
+        cprev = wp.float64(0.0)
+        dprev = wp.float64(0.0)
         for i in range(ni):
             wx = sx.w[i]
             d = alpha * (wy * sx.dg[i] + wx * dgy) + beta * wx * wy
@@ -58,19 +60,17 @@ def line_gs_x(
             if i == ni - 1:
                 r = r - up * wp.float64(x[sx.ip[i], j])
                 up = wp.float64(0.0)
-            cprev = wp.float64(0.0)
-            dprev = wp.float64(0.0)
-            if i > 0:
-                cprev = cs[i - 1, j]
-                dprev = ds[i - 1, j]
             den = d - lo * cprev
+            cnew = wp.float64(0.0)
+            dnew = wp.float64(0.0)
             if den != wp.float64(0.0):
-                cs[i, j] = up / den
-                ds[i, j] = (r - lo * dprev) / den
-            else:
-                cs[i, j] = wp.float64(0.0)
-                ds[i, j] = wp.float64(0.0)
-        val = ds[ni - 1, j]
+                cnew = up / den
+                dnew = (r - lo * dprev) / den
+            cs[i, j] = cnew
+            ds[i, j] = dnew
+            cprev = cnew  # carried in registers: the elimination chain does not wait on memory
+            dprev = dnew
+        val = dprev
         x[ni - 1, j] = x.dtype(val)
         for k in range(ni - 1):
             i = ni - 2 - k
@@ -103,6 +103,8 @@ def line_gs_y(
         cpx = sx.cp[i]
         im = sx.im[i]
         ip = sx.ip[i]
+        cprev = wp.float64(0.0)
+        dprev = wp.float64(0.0)
         for j in range(nj):
             wy = sy.w[j]
             d = alpha * (wy * dgx + wx * sy.dg[j]) + beta * wx * wy
@@ -115,19 +117,17 @@ def line_gs_y(
             if j == nj - 1:
                 r = r - up * wp.float64(x[i, sy.ip[j]])
                 up = wp.float64(0.0)
-            cprev = wp.float64(0.0)
-            dprev = wp.float64(0.0)
-            if j > 0:
-                cprev = cs[i, j - 1]
-                dprev = ds[i, j - 1]
             den = d - lo * cprev
+            cnew = wp.float64(0.0)
+            dnew = wp.float64(0.0)
             if den != wp.float64(0.0):
-                cs[i, j] = up / den
-                ds[i, j] = (r - lo * dprev) / den
-            else:
-                cs[i, j] = wp.float64(0.0)
-                ds[i, j] = wp.float64(0.0)
-        val = ds[i, nj - 1]
+                cnew = up / den
+                dnew = (r - lo * dprev) / den
+            cs[i, j] = cnew
+            ds[i, j] = dnew
+            cprev = cnew  # carried in registers: the elimination chain does not wait on memory
+            dprev = dnew
+        val = dprev
         x[i, nj - 1] = x.dtype(val)
         for k in range(nj - 1):
             j = nj - 2 - k
