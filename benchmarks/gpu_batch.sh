@@ -18,16 +18,16 @@ run() {  # name timeout command...
 for part in $parts; do
   case $part in
     fluid)
-      for c in graph-capture taylor-green cavity; do
-        run "validate $c" 200 python3 -m rcfdem_warp.cli validate $c --quick --device cuda --out /tmp/v_$c
-      done
-      run "bench_fluid" 300 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 \
-          --solvers mgpcg cg jacobi --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json" ;;
+      run "validate" 150 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity poiseuille
+      run "bench_fluid" 200 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 \
+          --solvers mgpcg cg jacobi --max-cells-cg 1048576 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json" ;;
     dem)
-      run "bench_dem" 240 python3 benchmarks/bench_dem.py --device cuda --markdown "$OUT/dem_cuda.md" ;;
+      run "bench_dem" 120 python3 benchmarks/bench_dem.py --device cuda --disks 1000,10000,100000,1000000 \
+          --squares 1000,10000,100000 --markdown "$OUT/dem_cuda.md" ;;
     ibm)
       if [ -f benchmarks/bench_ibm.py ]; then
-        run "bench_ibm" 420 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT"
+        run "bench_ibm" ${IBM_BUDGET:-240} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+            --budget $(( ${IBM_BUDGET:-240} - 20 ))
       fi ;;
   esac
 done
