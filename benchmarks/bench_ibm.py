@@ -35,7 +35,7 @@ VARIANTS = [
     ("outer 1", {"outer_iterations": 1}),
     ("peskin4", {"delta": "peskin4"}),
     ("hat2", {"delta": "hat2"}),
-    ("no retraction", {"retraction": 0.0}),
+    ("retraction 0.3", {"retraction": 0.3}),
     ("point multigrid", {"pressure_multigrid": "point"}),
 ]
 
@@ -120,7 +120,8 @@ def main(argv=None) -> int:
     p.add_argument("--variants-at", type=int, help="resolution of the forcing/kernel variants (default 20; 0: none)")
     p.add_argument("--variants", nargs="*", help="names of the variants to run (default: all)")
     p.add_argument("--end-time", type=float, default=110.0, help="simulated time per run in D/U (default 110)")
-    p.add_argument("--budget", type=float, help="stop starting runs after this many seconds")
+    p.add_argument("--budget", type=float, help="stop starting runs after this many seconds (default: 360 on CUDA, "
+                   "none on the CPU)")
     p.add_argument("--plot", nargs="+", metavar="DIR", help="only plot/tabulate the JSON results in these directories")
     p.add_argument("--png", default="docs/img/ibm_speed_error.png")
     p.add_argument("--markdown", help="write the combined table here (with --plot)")
@@ -148,6 +149,7 @@ def main(argv=None) -> int:
     cuda = dev.startswith("cuda")
     res_list = a.resolutions or ([20, 40, 80] if cuda else [20, 40])
     var_at = 20 if a.variants_at is None else a.variants_at
+    budget = a.budget if a.budget is not None else (360.0 if cuda else None)
     plan = [("default", r, {}) for r in res_list if r <= 40]
     if var_at:
         plan += [(n, var_at, o) for n, o in VARIANTS if a.variants is None or n in a.variants]
@@ -163,7 +165,7 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     results = []
     for name, res, over in plan:
-        if a.budget is not None and time.perf_counter() - start > a.budget:
+        if budget is not None and time.perf_counter() - start > budget:
             sys.stderr.write(f"budget spent: skipping {name} D/{res}\n")
             continue
         r = run_one(name, res, over, dev, a.end_time)

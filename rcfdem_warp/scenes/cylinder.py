@@ -12,7 +12,7 @@ Non-dimensional units: D = U = rho = 1, mu = 1/Re. Scenes (``rcfdem run NAME -p 
 * ``cylinder-towed``: the same grid, fluid at rest, the cylinder towed at -U (prescribed) from 35D to
   15D: by Galilean invariance its drag history equals the fixed cylinder's in a stream U started
   impulsively (``cylinder`` with ``perturb=False`` and the same uniform core).
-* ``cylinder-oscillating``: a cylinder oscillating in line, ``u_b = U_m cos(2 pi t / T)``, in fluid at
+* ``cylinder-oscillating``: a cylinder oscillating in line, ``u_b = U_m sin(2 pi t / T)``, in fluid at
   rest in a closed slip box (Keulegan-Carpenter number KC = U_m T / D, beta = D^2 / (nu T)).
 """
 
@@ -45,7 +45,7 @@ def _default_end_time(re: float) -> float:
         return 60.0
     if re <= STEADY_RE_LIMIT:
         return 100.0
-    return 110.0 if re < 125 else 100.0
+    return 120.0 if re < 125 else 110.0
 
 
 def cylinder_grid(resolution: int = 40, length: float = 60.0, width: float = 40.0, upstream: float = 15.0,
@@ -184,14 +184,16 @@ def cylinder_towed(re: float = 40.0, resolution: int = 20, end_time: float = 20.
     )
 
 
-def cylinder_oscillating(kc: float = 1.0, beta: float = 50.0, resolution: int = 20, periods: float = 4.0,
-                         box: float = 16.0, core: float = 1.5, steps_per_period: int = 200, precision: str = "float32",
+def cylinder_oscillating(kc: float = 0.5, beta: float = 50.0, resolution: int = 20, periods: float = 4.0,
+                         box: float = 16.0, core: float = 1.5, steps_per_period: int = 200, precision: str = "float64",
                          delta: str = "roma3", forcing: str = "multi_direct", inner_iterations: int = 5,
                          outer_iterations: int = 2, retraction: float = 0.0, internal_momentum: str = "rigid",
                          diagnostics_every: int = 5, vtk_interval: float | None = None) -> Scene:
-    """A cylinder oscillating in line with velocity U_m cos(2 pi t / T) in fluid at rest (closed slip
-    box of ``box`` D, uniform core of ``core`` D around the centre plus the amplitude); D = 1, T = 1,
-    U_m = KC D / T, nu = D^2 / (beta T)."""
+    """A cylinder oscillating in line with velocity U_m sin(2 pi t / T) (from rest) in fluid at rest, in
+    a closed slip box of ``box`` D with a uniform core of ``core`` D around the path; D = 1, T = 1,
+    U_m = KC D / T, nu = D^2 / (beta T). The centre moves between x0 and x0 + 2 U_m T / (2 pi).
+    float64 by default: the closed box makes the pressure problem all-Neumann, and its 1e-7 tolerance
+    is at float32's round-off (the solve stalls there)."""
     require(kc > 0 and math.isfinite(kc), "kc", kc, "a positive Keulegan-Carpenter number")
     require(beta > 0 and math.isfinite(beta), "beta", beta, "a positive frequency parameter D^2/(nu T)")
     D = T = rho = 1.0
@@ -200,13 +202,11 @@ def cylinder_oscillating(kc: float = 1.0, beta: float = 50.0, resolution: int = 
     amp = um / omega  # displacement amplitude
     h = D / resolution
     c = 0.5 * box
-    snap = lambda a: math.ceil(a / h) * h  # noqa: E731
-    half = snap(core + amp)
-    xa = StretchedAxis(lo=0.0, hi=box, core_lo=c - half, core_hi=c + half, h=h)
-    ya = StretchedAxis(lo=0.0, hi=box, core_lo=c - snap(core), core_hi=c + snap(core), h=h)
-    # u_b = U_m cos(omega t) = U_m sin(omega t + pi/2): x_b(t) = x0 + amp sin(omega t)
+    up = lambda a: math.ceil(a / h - 1e-9) * h  # noqa: E731
+    xa = StretchedAxis(lo=0.0, hi=box, core_lo=c - up(core), core_hi=c + up(core + 2 * amp), h=h)
+    ya = StretchedAxis(lo=0.0, hi=box, core_lo=c - up(core), core_hi=c + up(core), h=h)
     body = Body(shape=Disk(0.5 * D), density=rho, position=(c, c), motion="prescribed",
-                prescribed=PrescribedMotion(amplitude=(um, 0.0), frequency=omega, phase=0.5 * math.pi),
+                prescribed=PrescribedMotion(amplitude=(um, 0.0), frequency=omega, phase=0.0),
                 name="cylinder")
     dt = T / steps_per_period
     return Scene(
@@ -221,7 +221,7 @@ def cylinder_oscillating(kc: float = 1.0, beta: float = 50.0, resolution: int = 
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,
                                diagnostics=Schedule.every_iterations(int(diagnostics_every))),
         metadata={"case": "cylinder-oscillating", "kc": kc, "beta": beta, "resolution": resolution, "diameter": D,
-                  "period": T, "velocity_amplitude": um, "density": rho},
+                  "period": T, "velocity_amplitude": um, "density": rho, "speed": um},
     )
 
 
@@ -230,4 +230,4 @@ register("cylinder", "rcfdem_warp.scenes.cylinder", "cylinder",
 register("cylinder-towed", "rcfdem_warp.scenes.cylinder", "cylinder_towed",
          "cylinder towed at constant speed through fluid at rest (prescribed motion), Re 40")
 register("cylinder-oscillating", "rcfdem_warp.scenes.cylinder", "cylinder_oscillating",
-         "cylinder oscillating in line in fluid at rest (prescribed motion): -p kc=1 -p beta=50")
+         "cylinder oscillating in line in fluid at rest (prescribed motion): -p kc=0.5 -p beta=50")

@@ -27,7 +27,8 @@ import numpy as np
 
 from ..ibm.diagnostics import force_coefficients, recirculation_length, separation_angle, steady_value, wake_statistics
 from ..schedule import Schedule
-from ..scenes.cylinder import STEADY_RE_LIMIT, cylinder as cylinder_scene, cylinder_towed as towed_scene
+from ..scenes.cylinder import STEADY_RE_LIMIT, cylinder as cylinder_scene, cylinder_oscillating as oscillating_scene
+from ..scenes.cylinder import cylinder_towed as towed_scene
 from ..simulation import Simulation
 from . import register
 from .report import Report
@@ -115,8 +116,8 @@ def _save(output_dir: str | None, tag: str, res: dict) -> None:
 
 
 def _quick_domain(re: float) -> dict:
-    # a reduced domain and a coarse grid: the suite's smoke version (tolerances measured for it)
-    return {"length": 30.0, "width": 20.0, "upstream": 8.0, "core": (-1.5, 4.5, 1.5)}
+    # a reduced domain (24D x 16D, 6D upstream) and D/10: the suite's coarse version (tolerances measured for it)
+    return {"length": 24.0, "width": 16.0, "upstream": 6.0, "core": (-1.5, 4.5, 1.5)}
 
 
 def cylinder(device: str = "cpu", quick: bool = False, re: float = 100.0, resolutions=None, check_resolution=None,
@@ -137,7 +138,7 @@ def cylinder(device: str = "cpu", quick: bool = False, re: float = 100.0, resolu
         res_list = _parse_list(resolutions) or [10]
         check_res = int(check_resolution or res_list[-1])
         scene_params = {**_quick_domain(re), **scene_params}
-        end_time = end_time or (40.0 if steady else 70.0)
+        end_time = end_time or (40.0 if steady else 50.0)
     else:
         res_list = _parse_list(resolutions) or [20, 40]
         check_res = int(check_resolution or (40 if 40 in res_list else res_list[-1]))
@@ -174,7 +175,8 @@ def _wake_report(rep: Report, results: dict, re: int, check_res: int, quick: boo
     rows = []
     stats = {}
     for res, r in results.items():
-        w = wake_statistics(r["t"], r["cd"], r["cl"])
+        # quick: the short run reaches only a few cycles; accept 5 % amplitude drift between them
+        w = wake_statistics(r["t"], r["cd"], r["cl"], rtol_amplitude=0.05 if quick else 0.02)
         stats[res] = w
         rows.append([f"D/{res}", f"{w.cd_mean:.4f} ± {w.cd_amplitude:.4f}", round(w.cl_amplitude, 4), round(w.st, 4),
                      w.n_cycles, f"{w.t_start:.1f}-{w.t_end:.1f}", "yes" if w.periodic else f"no ({w.reason})"])
@@ -186,16 +188,17 @@ def _wake_report(rep: Report, results: dict, re: int, check_res: int, quick: boo
     lo, hi = cd_band(re)
     st_ref, cl_ref, cd_bc = ST_EXPERIMENT[re], CL_BODY_CONFORMAL[re], CD_BODY_CONFORMAL[re]
     if quick:
-        # D/10 on a 30D x 20D domain: measured St 3-5 % high, cd 8-12 % high (coarse diffuse interface and
-        # blockage 1/20 vs 1/40); tolerances of about twice those errors catch a broken method, not a grid error
+        # D/10 on a 24D x 16D domain (blockage 1/16), t = 50: measured St +0.3 %, cd 1.47 (+9 % against the
+        # body-conformal value: coarse diffuse interface and blockage), cl amplitude +3 %; the tolerances
+        # are about twice (cd: 1.5 times) those errors
         rep.check(f"periodic shedding, cycles (D/{check_res})", w.n_cycles, 3, kind="min",
                   note="at least 3 consistent lift cycles at the end of the run")
-        rep.check(f"St (D/{check_res})", w.st, st_ref, tolerance=0.12 * st_ref,
-                  note="quick: 12 % (coarse grid, reduced domain); full case: 2 %")
-        rep.check(f"mean cd (D/{check_res})", w.cd_mean, 0.5 * (lo + hi), tolerance=0.5 * (hi - lo) + 0.25,
-                  note=f"quick: published band {lo:.3f}-{hi:.3f} widened by 0.25")
-        rep.check(f"cl amplitude (D/{check_res})", w.cl_amplitude, cl_ref, tolerance=0.35 * cl_ref,
-                  note="quick: 35 % of the body-conformal value")
+        rep.check(f"St (D/{check_res})", w.st, st_ref, tolerance=0.04 * st_ref,
+                  note="quick: 4 % (D/10, reduced domain); full case: 2 %")
+        rep.check(f"mean cd (D/{check_res})", w.cd_mean, 1.45, tolerance=0.10,
+                  note="quick: 1.35-1.55 (D/10 and blockage 1/16 read 6-9 % above the body-conformal 1.35)")
+        rep.check(f"cl amplitude (D/{check_res})", w.cl_amplitude, cl_ref, tolerance=0.10 * cl_ref,
+                  note="quick: 10 % of the body-conformal value")
     else:
         rep.check(f"periodic shedding, cycles (D/{check_res})", w.n_cycles, 10, kind="min",
                   note="VALIDATION.md: average over at least 10 shedding cycles")
@@ -239,12 +242,15 @@ def _steady_report(rep: Report, results: dict, re: int, check_res: int, quick: b
     Llo, Lhi = ref["L/D"]
     tlo, thi = ref["theta"]
     if quick:
-        # D/10, reduced domain: the diffuse interface thickens the body by ~h/2 (cd and L/D high, L/D by
-        # about a cell); tolerances measured at D/10 with a factor ~2 margin
-        rep.check(f"cd (D/{check_res})", cd, 0.5 * (lo + hi), tolerance=0.5 * (hi - lo) + 0.35,
-                  note=f"quick: band {lo}-{hi} widened by 0.35")
-        rep.check(f"L/D (D/{check_res})", L, 0.5 * (Llo + Lhi), tolerance=0.5 * (Lhi - Llo) + 0.4,
-                  note="quick: band widened by 0.4 D (4 cells)")
+        # D/10 on a 24D x 16D domain (blockage 1/16), t = 40: measured cd 1.75 (0.17 above the band: blockage
+        # and the diffuse interface, ~h/2 thick, at D/h = 10), L/D 2.45 (0.1 above, still growing slowly),
+        # separation 50.6 deg; tolerances about 1.5 times those deviations
+        rep.check(f"cd (D/{check_res})", cd, 0.5 * (lo + hi), tolerance=0.5 * (hi - lo) + 0.25,
+                  note=f"quick: band {lo}-{hi} widened by 0.25")
+        rep.check(f"L/D (D/{check_res})", L, 0.5 * (Llo + Lhi), tolerance=0.5 * (Lhi - Llo) + 0.25,
+                  note="quick: band widened by 0.25 D (2.5 cells)")
+        rep.check(f"separation angle (D/{check_res})", th, 0.5 * (tlo + thi), tolerance=0.5 * (thi - tlo) + 6.0,
+                  unit="deg", note="quick: +-6 deg (D/10)")
     else:
         rep.check(f"cd (D/{check_res})", cd, 0.5 * (lo + hi), tolerance=0.5 * (hi - lo) + 0.02 * hi,
                   note=f"published band {lo}-{hi}, +2 % (VALIDATION.md: diffuse-interface IBMs read cd 1-3 % high)")
@@ -291,14 +297,86 @@ def cylinder_towed(device: str = "cpu", quick: bool = False, re: float = 40.0, r
     rep.table("cost", ["run", "cells", "steps", "wall s", "mean inner its", "max slip / U"],
               [[k, r["cells"], r["steps"], round(r["wall"], 1), round(r["mean_inner"], 2), f"{r['max_slip']:.2g}"]
                for k, r in (("towed", towed), ("fixed", fixed))])
-    # the two runs differ by the marker motion across the grid (the towed markers sample the delta
-    # kernels at all sub-cell offsets, a force ripple of ~1 % for roma3) and by the time step sequence
-    rep.check("max relative difference of cd(t), t >= 1", diff, 0.05, kind="max",
-              note="towed vs fixed drag histories agree within 5 % at every time (grid-crossing ripple)")
-    rep.check("mean cd, second half of the run (towed)", mean_t, mean_f, tolerance=0.02 * mean_f,
-              note="equal to the fixed cylinder's within 2 %")
-    rep.check("recirculation length L/D at the end (towed)", Lt, Lf, tolerance=max(0.05 * Lf, 1.0 / res),
-              note="equal to the fixed cylinder's within 5 % or one cell")
+    # The two runs are the same flow in two frames; they differ by the discretisation: the towed markers
+    # cross the grid (sampling the delta kernels at all sub-cell offsets), the convective truncation
+    # error depends on the velocity relative to the grid, and the time steps differ. Measured at D/10
+    # (quick): max difference of cd(t) 3.9 %, mean 2.2 %, L/D 2.3 %; the tolerances are 1.5-2 times the
+    # measured differences at the resolution run (D/20 values: see docs/validation.md).
+    tol_max, tol_mean, tol_L = (0.06, 0.04, 0.05) if quick else (0.04, 0.02, 0.04)
+    rep.check("max relative difference of cd(t), t >= 1", diff, tol_max, kind="max",
+              note=f"towed vs fixed drag histories agree within {100 * tol_max:g} % at every time")
+    rep.check("mean cd, second half of the run (towed)", mean_t, mean_f, tolerance=tol_mean * mean_f,
+              note=f"equal to the fixed cylinder's within {100 * tol_mean:g} %")
+    rep.check("recirculation length L/D at the end (towed)", Lt, Lf, tolerance=max(tol_L * Lf, 1.0 / res),
+              note=f"equal to the fixed cylinder's within {100 * tol_L:g} % or one cell")
+    return rep
+
+
+def stokes_coefficients(beta: float) -> tuple[float, float]:
+    """Linear (KC -> 0) force on a cylinder oscillating with velocity U in fluid at rest (Stokes 1851):
+    F = -rho A [k1 dU/dt + omega k2 U], k1 - i k2 = 1 + 4 K1(z) / (z K0(z)), z = R sqrt(i omega / nu),
+    |z|^2 = pi beta / 2 with beta = D^2 / (nu T). Large beta: k1 ~ 1 + 4/sqrt(pi beta), k2 ~ 4/sqrt(pi beta)
+    (Wang 1968)."""
+    from scipy.special import kv
+
+    z = math.sqrt(math.pi * beta / 2.0) * complex(math.cos(math.pi / 4), math.sin(math.pi / 4))
+    k = 1.0 + 4.0 * kv(1, z) / (z * kv(0, z))
+    return float(k.real), float(-k.imag)
+
+
+def cylinder_oscillating(device: str = "cpu", quick: bool = False, kc: float = 0.5, beta: float = 50.0,
+                         resolutions=None, periods: float | None = None, **scene_params) -> Report:
+    """In-line oscillation in fluid at rest against the linear Stokes solution: the added-mass and the
+    damping coefficients from a least-squares fit of the in-line force over the last two periods."""
+    res_list = _parse_list(resolutions) or ([10] if quick else [20, 40])
+    periods = float(periods or (3.0 if quick else 4.0))
+    k1_ref, k2_ref = stokes_coefficients(beta)
+    rep = Report(case="cylinder-oscillating", title=f"Cylinder oscillating in line in fluid at rest, KC = {kc:g}, "
+                 f"beta = {beta:g}" + (" [quick]" if quick else ""), device=device,
+                 parameters={"kc": kc, "beta": beta, "resolutions": res_list, "periods": periods, **scene_params})
+    rows, fits = [], {}
+    for res in res_list:
+        sc = oscillating_scene(kc=kc, beta=beta, resolution=int(res), periods=periods, **scene_params)
+        r = run_scene(sc)
+        t = r["t"]
+        fx = r["cd"] * 0.5 * sc.metadata["velocity_amplitude"] ** 2  # back to force per (rho D) (rho = D = 1)
+        om = 2 * math.pi
+        um = sc.metadata["velocity_amplitude"]
+        sel = t >= periods - 2.0
+        U = um * np.sin(om * t[sel])
+        dU = um * om * np.cos(om * t[sel])
+        area = math.pi * 0.25
+        A = np.column_stack([dU, om * U])
+        coef, *_ = np.linalg.lstsq(A, -fx[sel] / area, rcond=None)
+        fits[res] = (float(coef[0]), float(coef[1]))
+        rows.append([f"D/{res}", round(coef[0], 4), f"{100 * (coef[0] / k1_ref - 1):+.2f} %", round(coef[1], 4),
+                     f"{100 * (coef[1] / k2_ref - 1):+.2f} %", r["steps"], round(r["wall"], 1)])
+    rows.append(["Stokes (linear, exact)", round(k1_ref, 4), "", round(k2_ref, 4), "", "", ""])
+    rep.table("force coefficients: F = -rho A [k1 dU/dt + omega k2 U]",
+              ["grid", "k1 (added mass)", "k1 error", "k2 (damping)", "k2 error", "steps", "wall s"], rows)
+    k1, k2 = fits[res_list[-1]]
+    rn = res_list[-1]
+    # The diffuse interface makes the body look larger (effective radius ~R + h/2 without retraction):
+    # k1 ~ (R_eff/R)^2 (1 + Ca) - 1 reads high by ~3.5 h/D, a first-order interface error. Measured
+    # (retraction 0): k1 +35 %, +13.7 %, +6.2 % at D/10, D/20, D/40 (order 1.15 between the last two);
+    # k2 -7 %, +7 %, +16 % (the Stokes layer, 0.08 D, spans 0.8-3 cells; KC = 0.5 adds O(KC^2) nonlinearity).
+    if quick:
+        rep.check(f"added-mass coefficient k1 (D/{rn})", k1, k1_ref, tolerance=0.45 * k1_ref,
+                  note="quick: 45 % (first-order interface error, ~3.5 h/D at D/10)")
+        rep.check(f"damping coefficient k2 (D/{rn})", k2, k2_ref, tolerance=0.3 * k2_ref,
+                  note="quick: 30 % (Stokes layer under one cell)")
+    else:
+        rep.check(f"added-mass coefficient k1 (D/{rn})", k1, k1_ref, tolerance=0.10 * k1_ref,
+                  note="within 10 %: first-order interface error (effective radius ~R + h/2), ~3.5 h/D")
+        rep.check(f"damping coefficient k2 (D/{rn})", k2, k2_ref, tolerance=0.25 * k2_ref,
+                  note="within 25 %: Stokes layer of 0.08 D on ~3 cells, finite KC")
+        if len(res_list) >= 2:
+            (ra, (ka, _)), (rb, (kb, _)) = list(fits.items())[-2:]
+            order = math.log(abs(ka - k1_ref) / abs(kb - k1_ref)) / math.log(rb / ra)
+            rep.check("observed order of the k1 error", order, 0.8, kind="min",
+                      note="the interface error falls at first order in h (measured 1.15)")
+    rep.notes.append(f"KC = {kc:g} is small but finite: the convective (nonlinear) part of the force is O(KC^2) "
+                     "relative to the linear solution.")
     return rep
 
 
@@ -306,3 +384,5 @@ register("cylinder", "rcfdem_warp.validation.cylinder", "cylinder",
          "flow past a fixed cylinder (seed paper 3.1): --re 20|40 (steady) or 100|150|200 (Table 1)")
 register("cylinder-towed", "rcfdem_warp.validation.cylinder", "cylinder_towed",
          "prescribed motion: cylinder towed through fluid at rest = fixed cylinder in a stream")
+register("cylinder-oscillating", "rcfdem_warp.validation.cylinder", "cylinder_oscillating",
+         "prescribed motion: in-line oscillation in fluid at rest vs the linear Stokes solution (added mass, damping)")
