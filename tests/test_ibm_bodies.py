@@ -154,3 +154,47 @@ def test_scene_with_bad_body_fails_before_any_output(tmp_path):
     with pytest.raises(ConfigError, match="domain side"):
         Simulation(sc, device="cpu")
     assert not (tmp_path / "out" / "series.pvd").exists()
+
+
+def test_toml_scene_with_ibm_settings_and_a_fixed_disk(tmp_path):
+    from rcfdem_warp.ibm.stepper import IBMStepper
+    from rcfdem_warp.scene import load_scene_file
+    from rcfdem_warp.steppers import build_stepper
+
+    path = tmp_path / "cyl.toml"
+    path.write_text("""
+[grid.x]
+lo = 0.0
+hi = 8.0
+cells = 64
+[grid.y]
+lo = 0.0
+hi = 4.0
+cells = 32
+[fluid]
+density = 1.0
+viscosity = 0.025
+[boundaries]
+left = { kind = "inlet", speed = 1.0 }
+right = { kind = "outflow" }
+bottom = { kind = "slip" }
+top = { kind = "slip" }
+[time]
+end_time = 0.1
+[ibm]
+delta = "peskin4"
+inner_iterations = 3
+[[bodies]]
+type = "square"
+side = 0.6
+density = 1.0
+position = [2.0, 2.0]
+motion = "fixed"
+""")
+    sc = load_scene_file(str(path))
+    assert sc.ibm.delta.value == "peskin4" and sc.ibm.inner_iterations == 3
+    st = build_stepper(sc, "cpu")
+    assert isinstance(st, IBMStepper) and st.model.marker_count >= 4 * 0.6 / (8.0 / 64)
+    path.write_text(path.read_text().replace('delta = "peskin4"', 'delta = "gauss"'))
+    with pytest.raises(ConfigError, match="ibm.delta"):
+        load_scene_file(str(path))
