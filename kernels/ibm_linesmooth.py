@@ -135,6 +135,184 @@ def line_gs_y(
             x[i, j] = x.dtype(val)
 
 
+# ---------------------------------------------------------------------------------------------
+# Parallel cyclic reduction (Hockney 1965) of the same line systems, for the GPU: a Thomas solve is a
+# chain of n dependent steps per thread (latency-bound on a GPU, with only a few hundred lines per
+# sweep); PCR takes ceil(log2 n) fully parallel steps over all cells of the lines of one colour.
+# Rows beyond a line's ends act as identity rows (a = c = 0, b = 1, d = 0).
+
+
+@wp.func
+def _line_row_x(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D,
+                ab: wp.array(dtype=wp.float64), i: int, j: int):
+    """(lower, diagonal, upper, rhs) of row i of x-line j (neighbouring lines from x, wrap links lagged)."""
+    ni = x.shape[0]
+    nj = x.shape[1]
+    alpha = ab[0]
+    beta = ab[1]
+    wy = sy.w[j]
+    wx = sx.w[i]
+    jm, jp = neighbours_y(sy, j, nj)
+    d = alpha * (wy * sx.dg[i] + wx * sy.dg[j]) + beta * wx * wy
+    lo = -alpha * wy * sx.cm[i]
+    up = -alpha * wy * sx.cp[i]
+    r = wp.float64(b[i, j]) + alpha * wx * (sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
+    if i == 0:
+        r = r - lo * wp.float64(x[sx.im[i], j])
+        lo = wp.float64(0.0)
+    if i == ni - 1:
+        r = r - up * wp.float64(x[sx.ip[i], j])
+        up = wp.float64(0.0)
+    return lo, d, up, r
+
+
+@wp.func
+def _line_row_y(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D,
+                ab: wp.array(dtype=wp.float64), i: int, j: int):
+    """(lower, diagonal, upper, rhs) of row j of y-line i."""
+    nj = x.shape[1]
+    alpha = ab[0]
+    beta = ab[1]
+    wx = sx.w[i]
+    wy = sy.w[j]
+    d = alpha * (wy * sx.dg[i] + wx * sy.dg[j]) + beta * wx * wy
+    lo = -alpha * wx * sy.cm[j]
+    up = -alpha * wx * sy.cp[j]
+    r = wp.float64(b[i, j]) + alpha * wy * (sx.cm[i] * wp.float64(x[sx.im[i], j]) + sx.cp[i] * wp.float64(x[sx.ip[i], j]))
+    if j == 0:
+        r = r - lo * wp.float64(x[i, sy.im[j]])
+        lo = wp.float64(0.0)
+    if j == nj - 1:
+        r = r - up * wp.float64(x[i, sy.ip[j]])
+        up = wp.float64(0.0)
+    return lo, d, up, r
+
+
+@wp.kernel
+def pcr_setup(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    direction: int,
+    color: int,
+    ca: wp.array2d(dtype=wp.float64),
+    cb: wp.array2d(dtype=wp.float64),
+    cc: wp.array2d(dtype=wp.float64),
+    cd: wp.array2d(dtype=wp.float64),
+):
+    """Line systems of the lines of one colour: thread (k, t) is row k of line 2 t + color."""
+    k, t = wp.tid()
+    line = 2 * t + color
+    i = k
+    j = line
+    if direction == 1:
+        i = line
+        j = k
+    if i < x.shape[0] and j < x.shape[1]:
+        lo = wp.float64(0.0)
+        d = wp.float64(0.0)
+        up = wp.float64(0.0)
+        r = wp.float64(0.0)
+        if direction == 0:
+            lo, d, up, r = _line_row_x(x, b, sx, sy, ab, i, j)
+        else:
+            lo, d, up, r = _line_row_y(x, b, sx, sy, ab, i, j)
+        ca[i, j] = lo
+        cb[i, j] = d
+        cc[i, j] = up
+        cd[i, j] = r
+
+
+@wp.kernel
+def pcr_step(
+    direction: int,
+    color: int,
+    stride: int,
+    n_i: int,
+    n_j: int,
+    ca: wp.array2d(dtype=wp.float64),
+    cb: wp.array2d(dtype=wp.float64),
+    cc: wp.array2d(dtype=wp.float64),
+    cd: wp.array2d(dtype=wp.float64),
+    oa: wp.array2d(dtype=wp.float64),
+    ob: wp.array2d(dtype=wp.float64),
+    oc: wp.array2d(dtype=wp.float64),
+    od: wp.array2d(dtype=wp.float64),
+):
+    """One reduction step: row k eliminates its couplings to rows k - stride and k + stride."""
+    k, t = wp.tid()
+    line = 2 * t + color
+    i = k
+    j = line
+    n = n_i
+    if direction == 1:
+        i = line
+        j = k
+        n = n_j
+    if i < n_i and j < n_j:
+        a0 = ca[i, j]
+        b0 = cb[i, j]
+        c0 = cc[i, j]
+        d0 = cd[i, j]
+        na = wp.float64(0.0)
+        nc = wp.float64(0.0)
+        nb = b0
+        nd = d0
+        if k - stride >= 0:
+            im = i
+            jm = j
+            if direction == 0:
+                im = i - stride
+            else:
+                jm = j - stride
+            bm = cb[im, jm]
+            if bm != wp.float64(0.0):
+                al = -a0 / bm
+                na = al * ca[im, jm]
+                nb = nb + al * cc[im, jm]
+                nd = nd + al * cd[im, jm]
+        if k + stride < n:
+            ip = i
+            jp = j
+            if direction == 0:
+                ip = i + stride
+            else:
+                jp = j + stride
+            bp = cb[ip, jp]
+            if bp != wp.float64(0.0):
+                ga = -c0 / bp
+                nc = ga * cc[ip, jp]
+                nb = nb + ga * ca[ip, jp]
+                nd = nd + ga * cd[ip, jp]
+        oa[i, j] = na
+        ob[i, j] = nb
+        oc[i, j] = nc
+        od[i, j] = nd
+
+
+@wp.kernel
+def pcr_finish(
+    direction: int,
+    color: int,
+    cb: wp.array2d(dtype=wp.float64),
+    cd: wp.array2d(dtype=wp.float64),
+    x: wp.array2d(dtype=Any),
+):
+    k, t = wp.tid()
+    line = 2 * t + color
+    i = k
+    j = line
+    if direction == 1:
+        i = line
+        j = k
+    if i < x.shape[0] and j < x.shape[1]:
+        bb = cb[i, j]
+        if bb != wp.float64(0.0):
+            x[i, j] = x.dtype(cd[i, j] / bb)
+
+
 from ._generic import register_float_overloads  # noqa: E402
 
 register_float_overloads(globals())

@@ -70,3 +70,28 @@ def test_float32_cylinder_grid():
                   dtype=wp.float32, tol=1e-6)
     # float32 to 1e-6: 5 iterations measured at D/10, D/20 and D/40 (the point smoother: 40, 75, 151)
     assert s.converged and s.iterations <= 8
+
+
+def test_parallel_cyclic_reduction_matches_thomas():
+    """The GPU line solver (PCR) gives the same V-cycle as the CPU one (Thomas): same iterations and solution."""
+    from rcfdem_warp.ibm.pressure import LineMultigrid
+    from rcfdem_warp.linsolve import CGSolver, Operator2D
+    from rcfdem_warp.stencil import cell_axis
+
+    g = _stretched()
+    L = Launcher("cpu")
+    ends = (("neumann", "dirichlet"), ("neumann", "neumann"))
+    rhs = np.random.default_rng(2).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
+    out = {}
+    for solver in ("thomas", "pcr"):
+        x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
+        b = wp.array(rhs, dtype=wp.float64)
+        op = Operator2D(cell_axis(g.ax, *ends[0]), cell_axis(g.ay, *ends[1]), 1.0, 0.0, "cpu")
+        pre = LineMultigrid(L, g.ax, g.ay, *ends, wp.float64, line_solver=solver, pcr_min=4)
+        cg = CGSolver(L, SolverSettings(kind="mgpcg", tol=1e-10, max_iter=100), [(op, x, b)], wp.float64,
+                      preconditioner=pre)
+        cg.solve()
+        out[solver] = (x.numpy(), cg.stats().iterations)
+    assert out["pcr"][1] == out["thomas"][1]
+    # the two eliminations differ only by rounding (diagonally dominant tridiagonal systems)
+    np.testing.assert_allclose(out["pcr"][0], out["thomas"][0], rtol=0, atol=1e-9 * np.abs(out["thomas"][0]).max())

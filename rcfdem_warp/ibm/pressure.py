@@ -33,13 +33,19 @@ class LineMultigrid(Multigrid):
     """Multigrid V-cycle with alternating zebra line Gauss-Seidel smoothing (see the module docstring)."""
 
     def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x, ends_y, dtype,
-                 smoothing: int = 1, **kw):
+                 smoothing: int = 1, line_solver: str | None = None, pcr_min: int = 48, **kw):
         super().__init__(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=smoothing, **kw)
         dev = launcher.device
+        # Thomas on the CPU (O(n) work per line); parallel cyclic reduction on GPUs for lines longer than
+        # pcr_min (log2 n parallel steps instead of a chain of n dependent ones per thread)
+        self.line_solver = line_solver or ("thomas" if dev.is_cpu else "pcr")
+        self.pcr_min = pcr_min
         for lv in self.levels:
             shape = lv["op"].shape
             lv["cs"] = wp.zeros(shape, dtype=wp.float64, device=dev)
             lv["ds"] = wp.zeros(shape, dtype=wp.float64, device=dev)
+            if self.line_solver == "pcr" and max(shape) > pcr_min:
+                lv["pcr"] = [wp.zeros(shape, dtype=wp.float64, device=dev) for _ in range(8)]
 
     def _lines(self, k: int, x, b, order) -> None:
         lv = self.levels[k]
@@ -47,12 +53,26 @@ class LineMultigrid(Multigrid):
         ni, nj = op.shape
         dev = self.L.device
         for direction, color in order:
-            if direction == 0:
-                wp.launch(KL.line_gs_x, dim=(nj + 1 - color) // 2,
-                          inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]], device=dev)
+            n_lines = ((nj if direction == 0 else ni) + 1 - color) // 2
+            length = ni if direction == 0 else nj
+            if "pcr" in lv and length > self.pcr_min:
+                w = lv["pcr"]
+                src, dst = w[:4], w[4:]
+                wp.launch(KL.pcr_setup, dim=(length, n_lines), inputs=[x, b, op.sx, op.sy, op.ab, direction, color, *src],
+                          device=dev)
+                stride = 1
+                while stride < length:
+                    wp.launch(KL.pcr_step, dim=(length, n_lines), inputs=[direction, color, stride, ni, nj, *src, *dst],
+                              device=dev)
+                    src, dst = dst, src
+                    stride *= 2
+                wp.launch(KL.pcr_finish, dim=(length, n_lines), inputs=[direction, color, src[1], src[3], x], device=dev)
+            elif direction == 0:
+                wp.launch(KL.line_gs_x, dim=n_lines, inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]],
+                          device=dev)
             else:
-                wp.launch(KL.line_gs_y, dim=(ni + 1 - color) // 2,
-                          inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]], device=dev)
+                wp.launch(KL.line_gs_y, dim=n_lines, inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]],
+                          device=dev)
 
     PRE = ((0, 0), (0, 1), (1, 0), (1, 1))
     POST = ((1, 1), (1, 0), (0, 1), (0, 0))
@@ -86,11 +106,11 @@ class LineMultigrid(Multigrid):
 
 def make_line_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisGeometry, ay: AxisGeometry,
                               ends_x: tuple[str, str], ends_y: tuple[str, str], x: wp.array, b: wp.array,
-                              dtype) -> CGSolver:
+                              dtype, line_solver: str | None = None) -> CGSolver:
     """CG preconditioned by :class:`LineMultigrid` for the pressure Poisson operator (as
     rcfdem_warp.linsolve.make_pressure_solver builds MGPCG)."""
     dev = launcher.device
     op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev)
     null_space = "dirichlet" not in ends_x + ends_y
-    pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1)
+    pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver)
     return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

@@ -24,9 +24,9 @@ import numpy as np
 
 from ..boundary import Boundaries, inlet, outflow, slip
 from ..dem.bodies import Body, PrescribedMotion
-from ..errors import ConfigError, require
+from ..errors import require
 from ..fluid import FluidProperties, FluidSettings
-from ..grid import GridSpec, StretchedAxis, UniformAxis
+from ..grid import GridSpec, StretchedAxis
 from ..ibm.settings import IBMSettings
 from ..linsolve import SolverSettings
 from ..scene import OutputSettings, Scene, TimeSettings
