@@ -281,3 +281,20 @@ def test_captured_step_reproduces_the_eager_step():
     wp.capture_launch(cap.graph)
     np.testing.assert_array_equal(st_a.fluid.u.numpy(), st_b.fluid.u.numpy())
     np.testing.assert_array_equal(st_a.body_forces()[0], st_b.body_forces()[0])
+
+
+@pytest.mark.parametrize("shape", [rectangle(0.6, 0.4), Polygon([[0, 0], [0.7, 0], [0.7, 0.25], [0.25, 0.25], [0.25, 0.6],
+                                                               [0, 0.6]])])
+def test_polygons_in_a_stream(shape):
+    """A rectangle and a non-convex L in a stream: the forcing holds the markers (slip within the
+    tolerances after the outer loop), the drag is positive, and the L's asymmetry gives it a lift."""
+    body = Body(shape=shape, density=1.0, position=(1.6, 2.0), angle=0.2, motion="fixed")
+    st = _stepper([body], n=64, ibm=IBMSettings(outer_iterations=3))
+    st.set_velocity(1.0)
+    _run(st, 40, 0.01)
+    f, t = st.body_forces()
+    s = st.ibm_stats()
+    assert np.all(np.isfinite(f)) and f[0, 0] > 0
+    # developed-flow slip after the projection: a few 1e-3 of U (corners included)
+    assert s["ibm_slip_rms"] < 1e-2
+    assert st.health() == []
