@@ -56,6 +56,13 @@ def neighbours_y(sy: Stencil1D, j: int, nj: int):
 
 
 @wp.func
+def row_constants(sx: Stencil1D, ab: wp.array(dtype=wp.float64), i: int):
+    """The row-i constants of the operator, loaded once per row (see row_apply)."""
+    alpha = ab[0]
+    return alpha, ab[1] * sx.w[i], alpha * sx.w[i], sx.dg[i], sx.cm[i], sx.cp[i], sx.im[i], sx.ip[i]
+
+
+@wp.func
 def row_apply(
     x: wp.array2d(dtype=Any),
     sy: Stencil1D,
@@ -103,14 +110,7 @@ def apply_operator(
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
-        cmx = sx.cm[i]
-        cpx = sx.cp[i]
-        im = sx.im[i]
-        ip = sx.ip[i]
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1):
             val = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             y[i, j] = y.dtype(val)
@@ -138,14 +138,7 @@ def residual(
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
-        cmx = sx.cm[i]
-        cpx = sx.cp[i]
-        im = sx.im[i]
-        ip = sx.ip[i]
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1):
             val = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             r[i, j] = r.dtype(val)
@@ -173,14 +166,7 @@ def jacobi_sweep(
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
-        cmx = sx.cm[i]
-        cpx = sx.cp[i]
-        im = sx.im[i]
-        ip = sx.ip[i]
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1):
             res = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             d = row_diag(sy, alpha, bw, aw, dgx, j)
@@ -474,14 +460,7 @@ def rbgs_sweep(
     tid = wp.tid()
     i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
     if i < x.shape[0]:
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
-        cmx = sx.cm[i]
-        cpx = sx.cp[i]
-        im = sx.im[i]
-        ip = sx.ip[i]
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         nj = x.shape[1]
         start = j0 + ((i + j0 + color) % 2)
         for j in range(start, j1, 2):
