@@ -21,6 +21,12 @@ for part in $parts; do
       run "validate" 150 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity poiseuille
       run "bench_fluid" 200 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 \
           --solvers mgpcg cg jacobi --max-cells-cg 1048576 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json" ;;
+    lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
+      run "validate" 100 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity
+      run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 \
+          --solvers mgpcg cg --max-cells-cg 262144 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      run "bench_dem" 70 python3 benchmarks/bench_dem.py --device cuda --disks 1000,100000,1000000 \
+          --squares 10000 --markdown "$OUT/dem_cuda.md" ;;
     dem)
       run "bench_dem" 120 python3 benchmarks/bench_dem.py --device cuda --disks 1000,10000,100000,1000000 \
           --squares 1000,10000,100000 --markdown "$OUT/dem_cuda.md" ;;
