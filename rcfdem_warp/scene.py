@@ -74,7 +74,7 @@ class OutputSettings:
     vtk_final: bool = True
     """Write VTK at the end of the run."""
     health_interval: int | None = None
-    """Steps between NaN/solver checks (default: 1 on the CPU, 20 on CUDA)."""
+    """Steps between NaN/solver checks (default: 10 on the CPU, 20 on CUDA)."""
 
     def __post_init__(self):
         for name in ("vtk", "diagnostics"):

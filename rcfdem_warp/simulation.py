@@ -161,7 +161,10 @@ class Simulation:
         self._last_diag = None
         self.last_diagnostics: dict = {}
         hi = scene.outputs.health_interval
-        self.health_interval = hi or (1 if self.device.is_cpu else 20)
+        # each check reads a few scalars and copies the state (the last good state): every 10 steps on the
+        # CPU, 20 on CUDA (a read-back stalls the GPU's queue)
+        self.health_interval = hi or (10 if self.device.is_cpu else 20)
+        self._last_flush = time.perf_counter()
 
     # -- callbacks --------------------------------------------------------------------------------
     def add_callback(self, name: str, fn: Callable[["Simulation"], None], schedule: Schedule) -> None:
@@ -186,6 +189,9 @@ class Simulation:
         self.last_diagnostics = row
         if self._series is not None:
             self._series.append(row)
+            if time.perf_counter() - self._last_flush > 30.0:  # a killed run keeps its time series
+                self._series.flush()
+                self._last_flush = time.perf_counter()
         steady = self.scene.time.steady_tolerance
         ke = row.get("kinetic_energy")
         if steady is not None and ke is not None and self._last_diag is not None:
