@@ -62,11 +62,11 @@ def run_one(name: str, resolution: int, overrides: dict, device: str, end_time: 
             "cycles": w.n_cycles, "periodic": w.periodic, "st_error_pct": pct(w.st, ST_REF),
             "cd_error_pct": pct(w.cd_mean, CD_REF), "cl_error_pct": pct(w.cl_amplitude, CL_REF),
             "mean_inner_iterations": r["mean_inner"], "mean_outer_iterations": r["mean_outer"],
-            "max_slip": r["max_slip"]}
+            "max_slip": r["max_slip"], "slip_rms_late": r.get("slip_rms_late"), "slip_max_late": r.get("slip_max_late")}
 
 
 HEADERS = ["run", "grid", "device", "cells", "steps", "wall s", "cell-steps/s", "St", "St err %", "cd", "cd vs BCM %",
-           "cl amp", "cl vs BCM %", "cycles", "inner its", "outer its"]
+           "cl amp", "cl vs BCM %", "cycles", "inner its", "outer its", "RMS slip / U"]
 
 
 def _row(r: dict) -> list:
@@ -74,7 +74,7 @@ def _row(r: dict) -> list:
     return [r["name"], f"D/{r['resolution']}", r["device"], r["cells"], r["steps"], f(r["wall_s"], 4),
             f"{r['cell_steps_per_s']:.3g}", f(r["st"]), f(r["st_error_pct"], 3), f(r["cd_mean"]),
             f(r["cd_error_pct"], 3), f(r["cl_amplitude"]), f(r["cl_error_pct"], 3), r["cycles"],
-            f(r["mean_inner_iterations"], 3), f(r["mean_outer_iterations"], 3)]
+            f(r["mean_inner_iterations"], 3), f(r["mean_outer_iterations"], 3), f(r.get("slip_rms_late"), 2)]
 
 
 def markdown(results: list[dict]) -> str:

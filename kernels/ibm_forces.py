@@ -236,6 +236,26 @@ def record_forces(
     counter[0] = counter[0] + 1
 
 
+@wp.kernel
+def record_step_stats(
+    clock: wp.array(dtype=wp.float64),
+    stats: wp.array(dtype=wp.float64),
+    counter: wp.array(dtype=wp.int32),
+    hist: wp.array2d(dtype=wp.float64),
+):
+    """Append [t + dt, inner iterations, outer iterations, RMS slip, max slip, inner residual, predictor
+    slip] of this step (kernels/ibm_forcing.py STAT_* slots) to the ring buffer hist; counter += 1."""
+    row = counter[0] % hist.shape[0]
+    hist[row, 0] = clock[0] + clock[1]
+    hist[row, 1] = stats[0]
+    hist[row, 2] = stats[2]
+    hist[row, 3] = stats[3]
+    hist[row, 4] = stats[4]
+    hist[row, 5] = stats[1]
+    hist[row, 6] = stats[7]
+    counter[0] = counter[0] + 1
+
+
 from ._generic import register_float_overloads  # noqa: E402
 
 register_float_overloads(globals())

@@ -165,6 +165,9 @@ class IBMStepper:
         self.hist = wp.zeros((self.history_capacity, 1 + 3 * nb), dtype=wp.float64, device=d)
         self.hist_counter = wp.zeros(1, dtype=wp.int32, device=d)
         self._hist_read = 0
+        self.step_hist = wp.zeros((self.history_capacity, 7), dtype=wp.float64, device=d)
+        self.step_counter = wp.zeros(1, dtype=wp.int32, device=d)
+        self._step_read = 0
         self.history_lost = 0
         self._place_markers()
 
@@ -268,6 +271,8 @@ class IBMStepper:
                   device=d)
         wp.launch(KFo.record_forces, dim=1, inputs=[fl.clock, st.fluid_force, st.fluid_torque, m.count,
                                                     self.hist_counter, self.hist], device=d)
+        wp.launch(KFo.record_step_stats, dim=1, inputs=[fl.clock, self.stats, self.step_counter, self.step_hist],
+                  device=d)
 
     def body_speed(self) -> float:
         """Largest speed a prescribed body's points reach (host bound from the prescription)."""
@@ -384,23 +389,32 @@ class IBMStepper:
                         marker_data={"body_id": m.marker_body_np, "force": mf, "velocity": self.m_vel.numpy(),
                                      "weight": m.marker_weight_np})
 
-    def drain_force_history(self) -> np.ndarray:
-        """Rows [t, (Fx, Fy, T) per body] of the steps since the last drain (host read). The device keeps
-        the last ``history`` steps; older undrained rows are lost (counted in ``history_lost``)."""
-        n = int(self.hist_counter.numpy()[0])
-        new = n - self._hist_read
+    def _drain(self, counter, hist, read_attr: str) -> np.ndarray:
+        n = int(counter.numpy()[0])
+        read = getattr(self, read_attr)
+        new = n - read
         if new <= 0:
-            return np.zeros((0, self.hist.shape[1]))
+            return np.zeros((0, hist.shape[1]))
         cap = self.history_capacity
         if new > cap:
             self.history_lost += new - cap
-            log.warning("IBM force history: %d steps were not drained in time and are lost", new - cap)
-            self._hist_read = n - cap
+            log.warning("IBM history: %d steps were not drained in time and are lost", new - cap)
+            read = n - cap
             new = cap
-        h = self.hist.numpy()
-        rows = [(self._hist_read + k) % cap for k in range(new)]
-        self._hist_read = n
+        h = hist.numpy()
+        rows = [(read + k) % cap for k in range(new)]
+        setattr(self, read_attr, n)
         return h[rows].copy()
+
+    def drain_force_history(self) -> np.ndarray:
+        """Rows [t, (Fx, Fy, T) per body] of the steps since the last drain (host read). The device keeps
+        the last ``history`` steps; older undrained rows are lost (counted in ``history_lost``)."""
+        return self._drain(self.hist_counter, self.hist, "_hist_read")
+
+    def drain_step_stats(self) -> np.ndarray:
+        """Rows [t, inner iterations, outer iterations, RMS slip, max slip, inner residual, predictor
+        slip] (slips relative to the reference velocity) of every step since the last drain."""
+        return self._drain(self.step_counter, self.step_hist, "_step_read")
 
     # -- state --------------------------------------------------------------------------------------
     def _state_arrays_device(self) -> dict:

@@ -79,20 +79,17 @@ def run_scene(scene, device: str = "cpu", output_dir: str | None = None, drain_e
     rows = []
     sim.add_callback("ibm-forces", lambda s: rows.append(s.stepper.drain_force_history()),
                      Schedule.every_iterations(min(drain_every, st.history_capacity // 2)))
-    iters = {"inner": [], "outer": [], "slip": []}
-
-    def _ibm_stats(s):
-        d = s.stepper.ibm_stats()
-        iters["inner"].append(d["ibm_inner_iterations"])
-        iters["outer"].append(d["ibm_outer_iterations"])
-        iters["slip"].append(d["ibm_slip_rms"])
-
-    sim.add_callback("ibm-stats", _ibm_stats, Schedule.every_iterations(50))
+    steps = []
+    sim.add_callback("ibm-steps", lambda s: steps.append(s.stepper.drain_step_stats()),
+                     Schedule.every_iterations(min(drain_every, st.history_capacity // 2)))
     t0 = time.perf_counter()
     summary = sim.run()
     wall = time.perf_counter() - t0
     rows.append(st.drain_force_history())
+    steps.append(st.drain_step_stats())
     hist = np.concatenate([r for r in rows if len(r)]) if rows else np.zeros((0, 4))
+    sh = np.concatenate([r for r in steps if len(r)]) if steps else np.zeros((0, 7))
+    late = sh[sh[:, 0] >= 0.5 * sh[-1, 0]] if len(sh) else sh  # developed flow: the second half
     md = scene.metadata
     D, U, rho = md.get("diameter", 1.0), md.get("speed", 1.0), md.get("density", 1.0)
     c = force_coefficients(hist[:, 1:3], rho, U, D)
@@ -103,7 +100,11 @@ def run_scene(scene, device: str = "cpu", output_dir: str | None = None, drain_e
             "steps": summary.iterations, "cells": st.grid.cells, "markers": st.model.marker_count,
             "device": summary.device, "mean_inner": ibm["ibm_mean_inner_iterations"],
             "mean_outer": ibm["ibm_mean_outer_iterations"], "max_slip": ibm["ibm_max_slip_seen"],
-            "slip_rms_samples": iters["slip"], "history_lost": st.history_lost,
+            "slip_rms_late": float(np.mean(late[:, 3])) if len(late) else float("nan"),
+            "slip_max_late": float(np.max(late[:, 4])) if len(late) else float("nan"),
+            "inner_late": float(np.mean(late[:, 1])) if len(late) else float("nan"),
+            "outer_late": float(np.mean(late[:, 2])) if len(late) else float("nan"),
+            "history_lost": st.history_lost,
             "position": st.state.x.numpy()[0].copy(), "end_time": summary.time}
 
 
@@ -159,13 +160,14 @@ def cylinder(device: str = "cpu", quick: bool = False, re: float = 100.0, resolu
         _wake_report(rep, results, re_key, check_res, quick)
     cost_rows = [[f"D/{res}", r["cells"], r["markers"], r["steps"], round(r["wall"], 1),
                   round(r["cells"] * r["steps"] / r["wall"] / 1e6, 3), round(r["mean_inner"], 2), round(r["mean_outer"], 2),
-                  f"{r['max_slip']:.2g}"] for res, r in results.items()]
-    rep.table("cost", ["grid", "cells", "markers", "steps", "wall s", "Mcell-steps/s", "mean inner its",
-                       "mean outer its", "max slip / U"], cost_rows)
+                  f"{r['slip_rms_late']:.2g}", f"{r['slip_max_late']:.2g}"] for res, r in results.items()]
+    rep.table("cost and IBM convergence (slips over U, per step, second half of the run)",
+              ["grid", "cells", "markers", "steps", "wall s", "Mcell-steps/s", "mean inner its", "mean outer its",
+               "mean RMS slip", "max slip"], cost_rows)
     if output_dir is not None:
         summary = {str(res): {k: (v.tolist() if isinstance(v, np.ndarray) and v.size < 64 else v)
                               for k, v in r.items() if k not in ("t", "cd", "cl", "torque", "fields", "xc", "yc",
-                                                                 "slip_rms_samples")} for res, r in results.items()}
+                                                                 "step_stats")} for res, r in results.items()}
         with open(os.path.join(output_dir, f"summary-re{re:g}.json"), "w") as f:
             json.dump(summary, f, indent=2, default=float)
     return rep
@@ -280,8 +282,11 @@ def cylinder_towed(device: str = "cpu", quick: bool = False, re: float = 40.0, r
                       output_dir=None if output_dir is None else os.path.join(output_dir, "fixed"))
     _save(output_dir, "towed", towed)
     _save(output_dir, "fixed", fixed)
-    # compare the drag histories on common times after the start-up (t >= 1 D/U)
-    t = np.linspace(max(1.0, 0.1 * end), end, 200)
+    # compare the drag histories on common times after the start-up (t >= 1 D/U) and before the last
+    # half time unit: the Simulation shortens the last steps to land on the end time, and the force
+    # estimate has a transient after an abrupt change of dt (+3 % for a halving, gone in ~20 steps:
+    # the slip of u^n is corrected with weight 1/dt)
+    t = np.linspace(max(1.0, 0.1 * end), end - 0.5, 200)
     cd_t = np.interp(t, towed["t"], towed["cd"])
     cd_f = np.interp(t, fixed["t"], fixed["cd"])
     diff = float(np.max(np.abs(cd_t - cd_f)) / np.mean(np.abs(cd_f)))
@@ -299,11 +304,11 @@ def cylinder_towed(device: str = "cpu", quick: bool = False, re: float = 40.0, r
                for k, r in (("towed", towed), ("fixed", fixed))])
     # The two runs are the same flow in two frames; they differ by the discretisation: the towed markers
     # cross the grid (sampling the delta kernels at all sub-cell offsets), the convective truncation
-    # error depends on the velocity relative to the grid, and the time steps differ. Measured at D/10
-    # (quick): max difference of cd(t) 3.9 %, mean 2.2 %, L/D 2.3 %; the tolerances are 1.5-2 times the
-    # measured differences at the resolution run (D/20 values: see docs/validation.md).
-    tol_max, tol_mean, tol_L = (0.06, 0.04, 0.05) if quick else (0.04, 0.02, 0.04)
-    rep.check("max relative difference of cd(t), t >= 1", diff, tol_max, kind="max",
+    # error depends on the velocity relative to the grid, and the time steps differ. Measured: max
+    # difference of cd(t) 3.9 % (D/10, quick) and 0.63 % (D/20), mean 2.2 % and 0.2 %, L/D 2.3 % and
+    # 0.7 %; the tolerances are 1.5-3 times the measured differences at each resolution.
+    tol_max, tol_mean, tol_L = (0.06, 0.04, 0.05) if quick else (0.02, 0.01, 0.03)
+    rep.check("max relative difference of cd(t), 1 <= t <= end - 0.5", diff, tol_max, kind="max",
               note=f"towed vs fixed drag histories agree within {100 * tol_max:g} % at every time")
     rep.check("mean cd, second half of the run (towed)", mean_t, mean_f, tolerance=tol_mean * mean_f,
               note=f"equal to the fixed cylinder's within {100 * tol_mean:g} %")
