@@ -21,6 +21,12 @@ for part in $parts; do
       run "validate" 150 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity poiseuille
       run "bench_fluid" 200 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 \
           --solvers mgpcg cg jacobi --max-cells-cg 1048576 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json" ;;
+    minimal)  # a couple of minutes: CUDA correctness, the 2048^2 MGPCG step, 1e5 disks
+      run "validate" 70 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
+      run "bench_fluid" 60 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 2048 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      run "bench_dem" 50 python3 benchmarks/bench_dem.py --device cuda --disks 100000 --squares 10000 \
+          --markdown "$OUT/dem_cuda.md" ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
       run "validate" 100 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity
       run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 \
