@@ -102,3 +102,37 @@ def test_separation_angle(theta_s):
     # attached everywhere (no reversed flow behind the body): no separation angle
     ut = -(r - R) * np.sign(th)
     assert math.isnan(separation_angle(xc, yc, -ut * np.sin(th), ut * np.cos(th), (0.0, 0.0), R, h))
+
+
+def test_bilinear_interpolator_is_exact_for_bilinear_fields_and_nan_outside():
+    from rcfdem_warp.ibm.diagnostics import _interpolator
+
+    xc = np.array([0.0, 0.3, 1.0, 1.7, 2.0])  # non-uniform on purpose
+    yc = np.array([-1.0, -0.2, 0.5, 1.0])
+    X, Y = np.meshgrid(xc, yc, indexing="ij")
+    f = 1.0 + 2.0 * X - 3.0 * Y + 0.5 * X * Y
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(0, 2, 50), rng.uniform(-1, 1, 50)])
+    exact = 1.0 + 2.0 * pts[:, 0] - 3.0 * pts[:, 1] + 0.5 * pts[:, 0] * pts[:, 1]
+    # bilinear interpolation reproduces a bilinear function: only round-off remains
+    assert np.max(np.abs(_interpolator(xc, yc, f)(pts) - exact)) < 1e-12
+    outside = _interpolator(xc, yc, f)(np.array([[-0.1, 0.0], [1.0, 1.1]]))
+    assert np.all(np.isnan(outside))
+
+
+def test_bessel_ratio_against_tables_and_large_argument_expansion():
+    from rcfdem_warp.validation.cylinder import bessel_k1_over_k0, stokes_coefficients
+
+    # Abramowitz & Stegun table 9.8: K0(1) = 0.4210244382, K1(1) = 0.6019072302 (10 digits)
+    assert bessel_k1_over_k0(1.0).real == pytest.approx(0.6019072302 / 0.4210244382, rel=1e-9)
+    # K0(0.1) = 2.4270690247, K1(0.1) = 9.8538447809 (A&S table 9.8)
+    assert bessel_k1_over_k0(0.1).real == pytest.approx(9.8538447809 / 2.4270690247, rel=1e-9)
+    # large |z|: K1/K0 = 1 + 1/(2z) - 1/(8z^2) + O(z^-3); at |z| = 70 the remainder is ~1e-7
+    z = 50.0 * (1 + 1j)
+    assert abs(bessel_k1_over_k0(z) - (1 + 1 / (2 * z) - 1 / (8 * z * z))) < 1e-6
+    # Stokes' coefficients tend to Wang's expansion k1 ~ 1 + 4/sqrt(pi b), k2 ~ 4/sqrt(pi b) - 1/(pi b)...
+    # at beta = 1e4 the leading terms are within 1 % of k - 1
+    k1, k2 = stokes_coefficients(1e4)
+    lead = 4 / math.sqrt(math.pi * 1e4)
+    assert (k1 - 1) == pytest.approx(lead, rel=0.01)
+    assert k2 == pytest.approx(lead, rel=0.01)

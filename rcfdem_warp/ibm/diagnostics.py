@@ -172,9 +172,27 @@ def steady_value(t, s, window: float) -> tuple[float, float]:
 
 
 def _interpolator(xc: np.ndarray, yc: np.ndarray, f: np.ndarray):
-    from scipy.interpolate import RegularGridInterpolator
+    """Bilinear interpolation of ``f`` (len(xc), len(yc)) on the rectilinear grid (xc, yc): a callable of
+    an (n, 2) array of points, nan outside the grid. numpy only (scipy is not a dependency)."""
+    xc = np.asarray(xc, float)
+    yc = np.asarray(yc, float)
+    f = np.asarray(f, float)
 
-    return RegularGridInterpolator((xc, yc), f, method="linear", bounds_error=False, fill_value=np.nan)
+    def _locate(axis: np.ndarray, q: np.ndarray):
+        i = np.clip(np.searchsorted(axis, q, side="right") - 1, 0, len(axis) - 2)
+        w = (q - axis[i]) / (axis[i + 1] - axis[i])
+        return i, w, (q < axis[0]) | (q > axis[-1])
+
+    def evaluate(points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, float)
+        i, wx, out_x = _locate(xc, points[:, 0])
+        j, wy, out_y = _locate(yc, points[:, 1])
+        val = ((1 - wx) * (1 - wy) * f[i, j] + wx * (1 - wy) * f[i + 1, j]
+               + (1 - wx) * wy * f[i, j + 1] + wx * wy * f[i + 1, j + 1])
+        val[out_x | out_y] = np.nan
+        return val
+
+    return evaluate
 
 
 def recirculation_length(xc: np.ndarray, yc: np.ndarray, u: np.ndarray, centre, radius: float,

@@ -322,11 +322,26 @@ def stokes_coefficients(beta: float) -> tuple[float, float]:
     F = -rho A [k1 dU/dt + omega k2 U], k1 - i k2 = 1 + 4 K1(z) / (z K0(z)), z = R sqrt(i omega / nu),
     |z|^2 = pi beta / 2 with beta = D^2 / (nu T). Large beta: k1 ~ 1 + 4/sqrt(pi beta), k2 ~ 4/sqrt(pi beta)
     (Wang 1968)."""
-    from scipy.special import kv
-
     z = math.sqrt(math.pi * beta / 2.0) * complex(math.cos(math.pi / 4), math.sin(math.pi / 4))
-    k = 1.0 + 4.0 * kv(1, z) / (z * kv(0, z))
+    k = 1.0 + 4.0 * bessel_k1_over_k0(z) / z
     return float(k.real), float(-k.imag)
+
+
+def bessel_k1_over_k0(z: complex) -> complex:
+    """K1(z) / K0(z) for Re z > 0 from K_n(z) = int_0^inf exp(-z cosh t) cosh(n t) dt (numpy only;
+    scipy is not a dependency). The common factor exp(-z) is taken out so large |z| does not
+    underflow; the integrand is smooth and even in t, so the trapezoidal rule converges
+    geometrically: with step 1/64 the ratio is exact to round-off for Re z >= 0.05."""
+    z = complex(z)
+    if not z.real > 0:
+        raise ValueError(f"bessel_k1_over_k0: z = {z} must have a positive real part")
+    t_end = math.acosh(1.0 + 60.0 / z.real)  # exp(-Re z (cosh t - 1)) < 1e-26 beyond
+    t = np.linspace(0.0, t_end, int(64 * t_end) + 2)
+    decay = np.exp(-z * (np.cosh(t) - 1.0))
+    weights = np.full_like(t, t[1] - t[0])
+    weights[0] *= 0.5
+    weights[-1] *= 0.5
+    return complex(np.sum(weights * decay * np.cosh(t)) / np.sum(weights * decay))
 
 
 def cylinder_oscillating(device: str = "cpu", quick: bool = False, kc: float = 0.5, beta: float = 50.0,
