@@ -27,6 +27,18 @@ for part in $parts; do
           --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
       run "bench_dem" 50 python3 benchmarks/bench_dem.py --device cuda --disks 100000 --squares 10000 \
           --markdown "$OUT/dem_cuda.md" ;;
+    single)  # one short call, most valuable first: step table + BW target, DEM target, CUDA correctness, IBM
+      run "bench_fluid" 75 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md"
+      run "bench_dem" 55 python3 benchmarks/bench_dem.py --device cuda --disks 1000,100000,1000000 --squares 10000 \
+          --markdown "$OUT/dem_cuda.md"
+      run "validate" 50 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
+      run "bench_ibm" ${IBM_BUDGET:-120} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+          --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-120} - 10 ))
+      for re in 40 20; do
+        run "cylinder re $re" 90 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=20,40 --out /tmp/cyl$re
+        cp /tmp/cyl$re/report.md "$OUT/cylinder_re${re}_cuda.md" 2>/dev/null
+      done ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
       run "validate" 100 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity
       run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 \
