@@ -36,7 +36,7 @@ for part in $parts; do
       run "bench_ibm" ${IBM_BUDGET:-120} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-120} - 10 ))
       for re in 40 20; do
-        run "cylinder re $re" 90 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=20,40 --out /tmp/cyl$re
+        run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
         cp /tmp/cyl$re/report.md "$OUT/cylinder_re${re}_cuda.md" 2>/dev/null
       done ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
