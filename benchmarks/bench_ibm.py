@@ -36,7 +36,7 @@ VARIANTS = [
     ("peskin4", {"delta": "peskin4"}),
     ("hat2", {"delta": "hat2"}),
     ("retraction 0.3", {"retraction": 0.3}),
-    ("point multigrid", {"pressure_multigrid": "point"}),
+    ("point multigrid", {"smoother": "point"}),
 ]
 
 
@@ -46,12 +46,13 @@ def run_one(name: str, resolution: int, overrides: dict, device: str, end_time: 
     from rcfdem_warp.validation.cylinder import run_scene
 
     params = dict(overrides)
-    pmg = params.pop("pressure_multigrid", None)
+    smoother = params.pop("smoother", None)
     sc = cylinder(re=100.0, resolution=resolution, end_time=end_time, **params)
-    if pmg is not None:
+    if smoother is not None:  # the pressure multigrid's smoother (linsolve.SolverSettings.smoother)
         from dataclasses import replace
 
-        sc = sc.with_changes(ibm=replace(sc.ibm, pressure_multigrid=pmg))
+        num = sc.numerics
+        sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, smoother=smoother)))
     r = run_scene(sc, device=device)
     w = wake_statistics(r["t"], r["cd"], r["cl"])
     pct = lambda a, b: 100.0 * (a / b - 1.0) if math.isfinite(a) else math.nan  # noqa: E731

@@ -1,5 +1,5 @@
 """Zebra line Gauss-Seidel for the tensor-product operators of kernels/linalg.py (host side:
-rcfdem_warp/ibm/pressure.py).
+rcfdem_warp/line_multigrid.py).
 
 Why: the stretched grids around immersed bodies have cells of aspect ratio 30-80 where a uniform
 core meets the stretched far field; the point red-black Gauss-Seidel smoother of the project's

@@ -35,6 +35,20 @@ class PressureSolverKind(str, Enum):
     MGPCG = "mgpcg"
 
 
+SMOOTHERS = ("auto", "point", "line")
+LINE_SMOOTHER_ASPECT = 16.0
+"""``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
+point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
+(aspect <= 8.2), but 40 / 75 / 151 (to 1e-6) on the cylinder grids of D/10, D/20, D/40 (aspect 19,
+39, 76), where the line smoother needs 5-6."""
+
+
+def max_cell_aspect(ax: AxisGeometry, ay: AxisGeometry) -> float:
+    """Largest aspect ratio of a cell of the tensor grid (ax, ay)."""
+    dx, dy = ax.widths, ay.widths
+    return float(max(dx.max() / dy.min(), dy.max() / dx.min()))
+
+
 @dataclass(frozen=True, kw_only=True)
 class SolverSettings:
     """Settings of an iterative solve."""
@@ -49,6 +63,10 @@ class SolverSettings:
     """Multigrid: red-black Gauss-Seidel sweeps before and after the coarse correction."""
     jacobi_weight: float = 0.8
     """Weighted Jacobi relaxation factor (0 < w <= 1)."""
+    smoother: str = "auto"
+    """Multigrid smoother: point (red-black Gauss-Seidel), line (alternating zebra line Gauss-Seidel,
+    rcfdem_warp/line_multigrid.py: robust on strongly stretched grids) or auto (line where cells
+    have an aspect ratio above LINE_SMOOTHER_ASPECT, point elsewhere)."""
 
     def __post_init__(self):
         try:
@@ -63,6 +81,7 @@ class SolverSettings:
         require(isinstance(self.smoothing, (int, np.integer)) and 1 <= self.smoothing <= 8, "solver smoothing",
                 self.smoothing, "an integer in [1, 8]")
         require(0 < self.jacobi_weight <= 1, "solver jacobi_weight", self.jacobi_weight, "a weight in (0, 1]")
+        require(self.smoother in SMOOTHERS, "solver smoother", self.smoother, f"one of {list(SMOOTHERS)}")
 
 
 @dataclass
@@ -358,5 +377,14 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
         return JacobiSolver(launcher, settings, op, x, b, dtype, null_space=null_space)
     pre = "jacobi"
     if settings.kind == PressureSolverKind.MGPCG:
-        pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing)
+        smoother = settings.smoother
+        if smoother == "auto":
+            smoother = "line" if max_cell_aspect(ax, ay) > LINE_SMOOTHER_ASPECT else "point"
+        if smoother == "line":
+            from .line_multigrid import LineMultigrid
+
+            # one line sweep in each direction and colour before and after the coarse correction
+            pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1)
+        else:
+            pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing)
     return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

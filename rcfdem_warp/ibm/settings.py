@@ -78,10 +78,6 @@ class IBMSettings:
     volume_fraction (grid integral weighted by the volume fraction) or none."""
     reference_velocity: float | None = None
     """Velocity scale of the tolerances [m/s]; None takes the largest inlet, wall or body speed."""
-    pressure_multigrid: str = "line"
-    """Multigrid smoother of the MGPCG pressure solve: line (alternating zebra line Gauss-Seidel,
-    robust on the stretched grids around bodies; rcfdem_warp/ibm/pressure.py) or point (the fluid
-    solver's own red-black Gauss-Seidel). Used only with numerics.pressure.kind = mgpcg."""
 
     def __post_init__(self):
         object.__setattr__(self, "delta", _enum(DeltaKernel, "delta", self.delta))
@@ -106,8 +102,6 @@ class IBMSettings:
         w = self.relaxation
         require(isinstance(w, (int, float)) and math.isfinite(w) and 0 < w < 2, "ibm.relaxation", w,
                 "a relaxation factor in (0, 2)")
-        require(self.pressure_multigrid in ("line", "point"), "ibm.pressure_multigrid", self.pressure_multigrid,
-                "line or point")
         if self.reference_velocity is not None:
             u = self.reference_velocity
             require(isinstance(u, (int, float)) and math.isfinite(u) and u > 0, "ibm.reference_velocity", u,
@@ -131,11 +125,11 @@ class IBMSettings:
                 "outer_tol": float(self.outer_tol), "marker_spacing": float(self.marker_spacing),
                 "retraction": float(self.retraction), "relaxation": float(self.relaxation),
                 "internal_momentum": self.internal_momentum.value,
-                "reference_velocity": self.reference_velocity, "pressure_multigrid": self.pressure_multigrid}
+                "reference_velocity": self.reference_velocity}
 
 
 _KEYS = {"delta", "forcing", "inner_iterations", "inner_tol", "outer_iterations", "outer_tol", "marker_spacing",
-         "retraction", "relaxation", "internal_momentum", "reference_velocity", "pressure_multigrid"}
+         "retraction", "relaxation", "internal_momentum", "reference_velocity"}
 
 
 def ibm_settings_from_dict(d: dict) -> IBMSettings:

@@ -39,7 +39,6 @@ from ..fluid import FluidProperties, FluidSettings, FluidSolver
 from ..grid import GHOST, Grid, GridSpec
 from ..io.vtk import Snapshot
 from ..launch import CHUNK, NB
-from ..linsolve import PressureSolverKind
 from .bodies import BodyState, IBMBodies, body_outline
 from .settings import DELTA_CODE, INTERNAL_CODE, IBMSettings, InternalMomentum
 
@@ -96,8 +95,6 @@ class IBMStepper:
         self.fluid = FluidSolver(g, boundaries, fluid, numerics, body_force=fb, device=self.device,
                                  dtype=self.dtype)
         self.fluid.use_force = 0  # the forcing is added after the viscous step, not inside it
-        if ibm.pressure_multigrid == "line" and numerics.pressure.kind == PressureSolverKind.MGPCG:
-            self._install_line_multigrid(boundaries, numerics)
         self.state = BodyState(self.model)
         self.rho = fluid.density
         self.u_ref = float(ibm.reference_velocity or _reference_velocity(boundaries, self.model.bodies))
@@ -115,20 +112,6 @@ class IBMStepper:
         st.scene = scene
         st.set_initial_velocity(scene.initial_velocity)
         return st
-
-    def _install_line_multigrid(self, boundaries: Boundaries, numerics: FluidSettings) -> None:
-        """Replace the fluid solver's MGPCG by CG with the line-relaxation multigrid (ibm/pressure.py)."""
-        from .pressure import make_line_pressure_solver
-
-        def end(side):
-            b = boundaries.side(side)
-            if b.kind == BoundaryKind.PERIODIC:
-                return "periodic"
-            return "dirichlet" if b.pressure_dirichlet else "neumann"
-
-        fl, g = self.fluid, self.grid
-        fl.pressure_solver = make_line_pressure_solver(fl.L, numerics.pressure, g.ax, g.ay, (end("left"), end("right")),
-                                                       (end("bottom"), end("top")), fl.phi_view, fl.div_b, self.dtype)
 
     # ---------------------------------------------------------------------------------------------
     def _allocate(self) -> None:

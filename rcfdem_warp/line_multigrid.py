@@ -1,17 +1,17 @@
-"""A line-relaxation multigrid preconditioner for the pressure solve on stretched grids.
+"""A line-relaxation multigrid preconditioner for the pressure solve on strongly stretched grids.
 
-The IBM needs a uniform core around the bodies stretched to far boundaries (the cylinder grid of
-the seed paper), which gives cells of aspect ratio up to ~80 next to the core. The project's
-multigrid (rcfdem_warp/linsolve.py: point red-black Gauss-Seidel, full coarsening) loses its
+Flows past bodies need a uniform core around the bodies stretched to far boundaries (the cylinder
+grid of the seed paper), which gives cells of aspect ratio up to ~80 next to the core. The point
+smoother of rcfdem_warp/linsolve.py's multigrid (red-black Gauss-Seidel, full coarsening) loses its
 h-independence there: on the D/20 cylinder grid MGPCG needs 75 iterations to 1e-6 (6 on a uniform
 grid of the same size), 47 with a stretching ratio of 1.02, and ~120 at D/40.
 
 :class:`LineMultigrid` keeps that multigrid's levels, transfers and coarsest solve and replaces the
 smoother by alternating zebra line Gauss-Seidel (kernels/ibm_linesmooth.py): x-lines (even, odd),
 then y-lines (even, odd) before the coarse correction, the reverse order after it, so that the
-V-cycle stays a symmetric preconditioner for CG. The IBM stepper installs it as the fluid solver's
-pressure solver (``IBMSettings.pressure_multigrid = "line"``, the default); it belongs in linsolve.py
-as a smoother option eventually.
+V-cycle stays a symmetric preconditioner for CG: 5-6 iterations on those grids. It is chosen by
+``SolverSettings.smoother`` ("line", or "auto" on grids with cells of aspect ratio above
+``LINE_SMOOTHER_ASPECT``) in linsolve.make_pressure_solver.
 """
 
 from __future__ import annotations
@@ -21,12 +21,11 @@ import warp as wp
 from rcfdem_warp.kernels import ibm_linesmooth as KL
 from rcfdem_warp.kernels import linalg as K
 
-from ..grid import AxisGeometry
-from ..launch import CHUNK, NB, Launcher
-from ..linsolve import CGSolver, Multigrid, Operator2D, SolverSettings
-from ..stencil import cell_axis
+from .grid import AxisGeometry
+from .launch import CHUNK, NB, Launcher
+from .linsolve import Multigrid
 
-__all__ = ["LineMultigrid", "make_line_pressure_solver"]
+__all__ = ["LineMultigrid"]
 
 
 class LineMultigrid(Multigrid):
@@ -103,14 +102,3 @@ class LineMultigrid(Multigrid):
             for _ in range(self.smoothing):
                 self._lines(k, xs[k], bs[k], self.POST)
 
-
-def make_line_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisGeometry, ay: AxisGeometry,
-                              ends_x: tuple[str, str], ends_y: tuple[str, str], x: wp.array, b: wp.array,
-                              dtype, line_solver: str | None = None) -> CGSolver:
-    """CG preconditioned by :class:`LineMultigrid` for the pressure Poisson operator (as
-    rcfdem_warp.linsolve.make_pressure_solver builds MGPCG)."""
-    dev = launcher.device
-    op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev)
-    null_space = "dirichlet" not in ends_x + ends_y
-    pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver)
-    return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

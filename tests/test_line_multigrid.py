@@ -1,4 +1,4 @@
-"""Line-relaxation multigrid (rcfdem_warp/ibm/pressure.py): same solution as the project's MGPCG,
+"""Line-relaxation multigrid (rcfdem_warp/line_multigrid.py): same solution as the project's MGPCG,
 few iterations on the strongly stretched grids around bodies, every boundary combination."""
 
 import numpy as np
@@ -6,18 +6,18 @@ import pytest
 import warp as wp
 
 from rcfdem_warp.grid import Grid, GridSpec, StretchedAxis, UniformAxis
-from rcfdem_warp.ibm.pressure import make_line_pressure_solver
 from rcfdem_warp.launch import Launcher
 from rcfdem_warp.linsolve import SolverSettings, make_pressure_solver
 
 wp.config.quiet = True
 
 
-def _solve(make, g, ends_x, ends_y, rhs, dtype=wp.float64, tol=1e-10):
+def _solve(smoother, g, ends_x, ends_y, rhs, dtype=wp.float64, tol=1e-10):
     L = Launcher("cpu")
     x = wp.zeros((g.nx, g.ny), dtype=dtype)
     b = wp.array(rhs, dtype=dtype)
-    s = make(L, SolverSettings(kind="mgpcg", tol=tol, max_iter=400), g.ax, g.ay, ends_x, ends_y, x, b, dtype)
+    s = make_pressure_solver(L, SolverSettings(kind="mgpcg", tol=tol, max_iter=400, smoother=smoother), g.ax, g.ay,
+                             ends_x, ends_y, x, b, dtype)
     s.solve()
     return x.numpy(), s.stats()
 
@@ -38,8 +38,8 @@ def test_same_solution_as_point_multigrid_with_fewer_iterations(ends):
     rhs = rng.standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
     if ends[0] == ("neumann", "neumann") and ends[1] == ("neumann", "neumann"):
         rhs -= rhs.mean()  # compatible right-hand side of the all-Neumann problem
-    xl, sl = _solve(make_line_pressure_solver, g, *ends, rhs)
-    xp, sp = _solve(make_pressure_solver, g, *ends, rhs)
+    xl, sl = _solve("line", g, *ends, rhs)
+    xp, sp = _solve("point", g, *ends, rhs)
     assert sl.converged and sp.converged
     # both to a relative residual of 1e-10: the solutions agree to ~1e-10 of their size (times the
     # condition number's effect, ~1e2 here)
@@ -55,8 +55,8 @@ def test_periodic_direction():
              periodic_x=True)
     X, Y = np.meshgrid(g.ax.centres, g.ay.centres, indexing="ij")
     rhs = np.sin(np.pi * X) * np.exp(-((Y - 2.0) ** 2)) * np.outer(g.ax.widths, g.ay.widths)
-    xl, sl = _solve(make_line_pressure_solver, g, ("periodic", "periodic"), ("neumann", "dirichlet"), rhs)
-    xp, sp = _solve(make_pressure_solver, g, ("periodic", "periodic"), ("neumann", "dirichlet"), rhs)
+    xl, sl = _solve("line", g, ("periodic", "periodic"), ("neumann", "dirichlet"), rhs)
+    xp, sp = _solve("point", g, ("periodic", "periodic"), ("neumann", "dirichlet"), rhs)
     assert sl.converged
     np.testing.assert_allclose(xl, xp, rtol=0, atol=1e-7 * np.abs(xp).max())
 
@@ -66,7 +66,7 @@ def test_float32_cylinder_grid():
 
     g = Grid(cylinder_grid(10))
     rhs = np.random.default_rng(1).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
-    _, s = _solve(make_line_pressure_solver, g, ("neumann", "dirichlet"), ("neumann", "neumann"), rhs,
+    _, s = _solve("line", g, ("neumann", "dirichlet"), ("neumann", "neumann"), rhs,
                   dtype=wp.float32, tol=1e-6)
     # float32 to 1e-6: 5 iterations measured at D/10, D/20 and D/40 (the point smoother: 40, 75, 151)
     assert s.converged and s.iterations <= 8
@@ -74,7 +74,7 @@ def test_float32_cylinder_grid():
 
 def test_parallel_cyclic_reduction_matches_thomas():
     """The GPU line solver (PCR) gives the same V-cycle as the CPU one (Thomas): same iterations and solution."""
-    from rcfdem_warp.ibm.pressure import LineMultigrid
+    from rcfdem_warp.line_multigrid import LineMultigrid
     from rcfdem_warp.linsolve import CGSolver, Operator2D
     from rcfdem_warp.stencil import cell_axis
 
@@ -95,3 +95,24 @@ def test_parallel_cyclic_reduction_matches_thomas():
     assert out["pcr"][1] == out["thomas"][1]
     # the two eliminations differ only by rounding (diagonally dominant tridiagonal systems)
     np.testing.assert_allclose(out["pcr"][0], out["thomas"][0], rtol=0, atol=1e-9 * np.abs(out["thomas"][0]).max())
+
+
+def test_auto_smoother_picks_line_relaxation_only_on_strongly_stretched_grids():
+    from rcfdem_warp.line_multigrid import LineMultigrid
+    from rcfdem_warp.linsolve import LINE_SMOOTHER_ASPECT, Multigrid, max_cell_aspect
+
+    def pre(g):
+        s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg"), g.ax, g.ay, ("neumann", "dirichlet"),
+                                 ("neumann", "neumann"), wp.zeros((g.nx, g.ny), dtype=wp.float32),
+                                 wp.zeros((g.nx, g.ny), dtype=wp.float32), wp.float32)
+        return s.preconditioner
+
+    stretched = _stretched()  # aspect ~35
+    mild = Grid(GridSpec(x=StretchedAxis(lo=0, hi=1, core_lo=0.25, core_hi=0.75, h=1 / 32, max_ratio=1.16),
+                         y=UniformAxis(lo=0, hi=1, cells=32)))
+    assert max_cell_aspect(stretched.ax, stretched.ay) > LINE_SMOOTHER_ASPECT > max_cell_aspect(mild.ax, mild.ay)
+    assert isinstance(pre(stretched), LineMultigrid)
+    p = pre(mild)
+    assert isinstance(p, Multigrid) and not isinstance(p, LineMultigrid)
+    with pytest.raises(Exception, match="smoother"):
+        SolverSettings(smoother="zebra")
