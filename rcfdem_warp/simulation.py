@@ -29,6 +29,9 @@ from .scene import Scene
 from .steppers import build_stepper
 
 log = logging.getLogger("rcfdem_warp.simulation")
+LANDING_STEPS = 8
+"""Steps over which the time step is shortened to land on an output or end time (at most by a factor
+(n - 1)/n per landing instead of 1/2)."""
 
 
 def resolve_device(device: str | None) -> wp.context.Device:
@@ -229,12 +232,12 @@ class Simulation:
             self._dt_nominal = dt
         else:
             dt = self._dt_nominal
-        # land exactly on output times and on the end time
+        # Land exactly on output times and on the end time, spreading the shortening over the last
+        # LANDING_STEPS steps: one abruptly shortened step (dt/2, say) perturbs the incremental pressure
+        # and the IBM forces (a 6 % spike of cd was measured at the end of a steady cylinder run).
         remaining = self._next_time_target() - self.t
-        if remaining <= dt * (1 + 1e-9):
-            dt = remaining
-        elif remaining < 2 * dt:
-            dt = 0.5 * remaining
+        if remaining < LANDING_STEPS * dt:
+            dt = remaining / max(1, math.ceil(remaining / dt - 1e-9))
         return dt
 
     # -- the loop -------------------------------------------------------------------------------------

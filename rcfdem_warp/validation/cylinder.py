@@ -228,7 +228,10 @@ def _steady_report(rep: Report, results: dict, re: int, check_res: int, quick: b
     meas = {}
     for res, r in results.items():
         window = 5.0
-        cd, drift = steady_value(r["t"], r["cd"], window)
+        # the last 0.5 D/U are left out: the steps that land on the end time change dt, which
+        # perturbs the forcing (and cd) for a few steps
+        keep = r["t"] <= r["t"][-1] - 0.5
+        cd, drift = steady_value(r["t"][keep], r["cd"][keep], window)
         f = r["fields"]
         centre = (r["position"][0], r["position"][1])
         L = recirculation_length(r["xc"], r["yc"], f["u"], centre, 0.5)
