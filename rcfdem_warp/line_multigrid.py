@@ -76,29 +76,11 @@ class LineMultigrid(Multigrid):
     PRE = ((0, 0), (0, 1), (1, 0), (1, 1))
     POST = ((1, 1), (1, 0), (0, 1), (0, 0))
 
-    def vcycle(self, r: wp.array, z: wp.array) -> None:
-        """z = V-cycle approximation of A^-1 r (zero initial guess)."""
-        L = self.L
-        nlev = len(self.levels)
-        xs = [z] + [lv["x"] for lv in self.levels[1:]]
-        bs = [r] + [lv["b"] for lv in self.levels[1:]]
-        for k in range(nlev):
-            lv = self.levels[k]
-            op = lv["op"]
-            if k == nlev - 1:
-                L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
-                break
-            L.launch(K.fill2d, op.shape, [xs[k], 0.0, NB, CHUNK])
-            for _ in range(self.smoothing):
-                self._lines(k, xs[k], bs[k], self.PRE)
-            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
-                                            self._scratch, 0, 0])
-            nxt = self.levels[k + 1]["op"]
-            L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, CHUNK, bs[k + 1]])
-        for k in range(nlev - 2, -1, -1):
-            lv = self.levels[k]
-            op = lv["op"]
-            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, CHUNK, xs[k]])
-            for _ in range(self.smoothing):
-                self._lines(k, xs[k], bs[k], self.POST)
+    def pre_smooth(self, k: int, x, b) -> None:
+        self.L.launch(K.fill2d, self.levels[k]["op"].shape, [x, 0.0, NB, CHUNK])
+        for _ in range(self.smoothing):
+            self._lines(k, x, b, self.PRE)
 
+    def post_smooth(self, k: int, x, b) -> None:
+        for _ in range(self.smoothing):
+            self._lines(k, x, b, self.POST)

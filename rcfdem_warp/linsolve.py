@@ -313,10 +313,7 @@ class Multigrid:
             if k == nlev - 1:
                 L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
-            # first sweep from zero: red = b / d, black = 0; then black, and the remaining pairs
-            L.launch(K.rbgs_first_sweep, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK])
-            self._smooth(op, xs[k], bs[k], (1,), 1)
-            self._smooth(op, xs[k], bs[k], (0, 1), self.smoothing - 1)
+            self.pre_smooth(k, xs[k], bs[k])
             L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
                                             self._scratch, 0, 0])
             nxt = self.levels[k + 1]["op"]
@@ -326,7 +323,19 @@ class Multigrid:
             lv = self.levels[k]
             op = lv["op"]
             L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, CHUNK, xs[k]])
-            self._smooth(op, xs[k], bs[k], (1, 0), self.smoothing)
+            self.post_smooth(k, xs[k], bs[k])
+
+    def pre_smooth(self, k: int, x, b) -> None:
+        """Smoothing on level k before the coarse correction, from x = 0 (red-black order)."""
+        op = self.levels[k]["op"]
+        # first sweep from zero: red = b / d, black = 0; then black, and the remaining pairs
+        self.L.launch(K.rbgs_first_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, NB, CHUNK])
+        self._smooth(op, x, b, (1,), 1)
+        self._smooth(op, x, b, (0, 1), self.smoothing - 1)
+
+    def post_smooth(self, k: int, x, b) -> None:
+        """Smoothing on level k after the coarse correction (black-red: the V-cycle stays symmetric)."""
+        self._smooth(self.levels[k]["op"], x, b, (1, 0), self.smoothing)
 
 
 class JacobiSolver(IterativeSolver):
