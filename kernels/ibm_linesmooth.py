@@ -12,7 +12,7 @@ Operator (kernels/linalg.py): ``A x = beta wx wy x + alpha [wy (dgx x - cmx x_im
 + wx (dgy x - cmy x_jm - cpy x_jp)]``. An x-line (fixed j) solves the tridiagonal part in i exactly,
 with the values of the neighbouring lines j +- 1 taken from x (lines of one colour are independent);
 a periodic wrap link along the line is lagged (taken from x) instead of solved. Each thread solves
-one line; the forward-elimination coefficients go to float64 scratch arrays.
+one line (Thomas, the CPU) or one cell (PCR, GPUs); elimination coefficients go to float64 scratch.
 """
 
 from typing import Any
@@ -20,6 +20,11 @@ from typing import Any
 import warp as wp
 
 from .linalg import Stencil1D, neighbours_y
+
+
+# The Thomas kernels below repeat the row coefficients of _line_row_x / _line_row_y with the line's
+# constants hoisted out of the loop: calling the row functions per row made the pressure solve on
+# the D/20 cylinder grid 17 % slower on the CPU (0.122 vs 0.104 s per solve), where they run.
 
 
 @wp.kernel
@@ -143,6 +148,17 @@ def line_gs_y(
 
 
 @wp.func
+def _line_cell(k: int, line: int, direction: int):
+    """Cell (i, j) of row k of a line: direction 0 is the x-line j = line, 1 the y-line i = line."""
+    i = k
+    j = line
+    if direction == 1:
+        i = line
+        j = k
+    return i, j
+
+
+@wp.func
 def _line_row_x(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D,
                 ab: wp.array(dtype=wp.float64), i: int, j: int):
     """(lower, diagonal, upper, rhs) of row i of x-line j (neighbouring lines from x, wrap links lagged)."""
@@ -188,6 +204,14 @@ def _line_row_y(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Stencil1
     return lo, d, up, r
 
 
+@wp.func
+def _line_row(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Stencil1D, sy: Stencil1D,
+              ab: wp.array(dtype=wp.float64), i: int, j: int, direction: int):
+    if direction == 0:
+        return _line_row_x(x, b, sx, sy, ab, i, j)
+    return _line_row_y(x, b, sx, sy, ab, i, j)
+
+
 @wp.kernel
 def pcr_setup(
     x: wp.array2d(dtype=Any),
@@ -204,21 +228,9 @@ def pcr_setup(
 ):
     """Line systems of the lines of one colour: thread (k, t) is row k of line 2 t + color."""
     k, t = wp.tid()
-    line = 2 * t + color
-    i = k
-    j = line
-    if direction == 1:
-        i = line
-        j = k
+    i, j = _line_cell(k, 2 * t + color, direction)
     if i < x.shape[0] and j < x.shape[1]:
-        lo = wp.float64(0.0)
-        d = wp.float64(0.0)
-        up = wp.float64(0.0)
-        r = wp.float64(0.0)
-        if direction == 0:
-            lo, d, up, r = _line_row_x(x, b, sx, sy, ab, i, j)
-        else:
-            lo, d, up, r = _line_row_y(x, b, sx, sy, ab, i, j)
+        lo, d, up, r = _line_row(x, b, sx, sy, ab, i, j, direction)
         ca[i, j] = lo
         cb[i, j] = d
         cc[i, j] = up
@@ -243,13 +255,9 @@ def pcr_step(
 ):
     """One reduction step: row k eliminates its couplings to rows k - stride and k + stride."""
     k, t = wp.tid()
-    line = 2 * t + color
-    i = k
-    j = line
+    i, j = _line_cell(k, 2 * t + color, direction)
     n = n_i
     if direction == 1:
-        i = line
-        j = k
         n = n_j
     if i < n_i and j < n_j:
         a0 = ca[i, j]
@@ -301,12 +309,7 @@ def pcr_finish(
     x: wp.array2d(dtype=Any),
 ):
     k, t = wp.tid()
-    line = 2 * t + color
-    i = k
-    j = line
-    if direction == 1:
-        i = line
-        j = k
+    i, j = _line_cell(k, 2 * t + color, direction)
     if i < x.shape[0] and j < x.shape[1]:
         bb = cb[i, j]
         if bb != wp.float64(0.0):

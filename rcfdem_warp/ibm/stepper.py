@@ -274,10 +274,11 @@ class IBMStepper:
         if not math.isfinite(rate):
             return math.nan
         h = self.model.h
-        rate = max(rate, self.body_speed() / h)
+        vb = self.body_speed()
+        rate = max(rate, vb / h)
         if rate == 0.0:
             rate = self.u_ref / self.grid.min_spacing
-        return min(self.fluid.stable_dt(cfl, rate=rate), cfl * h / max(self.body_speed(), 1e-300))
+        return min(self.fluid.stable_dt(cfl, rate=rate), cfl * h / max(vb, 1e-300))
 
     def ibm_stats(self) -> dict:
         s = self.stats.numpy()
