@@ -117,7 +117,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--device", default="cpu")
     p.add_argument("--out", help="directory for ibm_<device>.json / .md")
-    p.add_argument("--resolutions", type=int, nargs="+", help="cells per diameter (default: 20 40 80 on CUDA, 20 40 on the CPU)")
+    p.add_argument("--resolutions", type=int, nargs="*", help="cells per diameter (default: 20 40 80 on CUDA, 20 40 on the CPU; none: variants only)")
     p.add_argument("--variants-at", type=int, help="resolution of the forcing/kernel variants (default 20; 0: none)")
     p.add_argument("--variants", nargs="*", help="names of the variants to run (default: all)")
     p.add_argument("--end-time", type=float, default=110.0, help="simulated time per run in D/U (default 110)")
@@ -148,7 +148,7 @@ def main(argv=None) -> int:
     wp.init()
     dev = a.device
     cuda = dev.startswith("cuda")
-    res_list = a.resolutions or ([20, 40, 80] if cuda else [20, 40])
+    res_list = a.resolutions if a.resolutions is not None else ([20, 40, 80] if cuda else [20, 40])  # empty: variants only
     var_at = 20 if a.variants_at is None else a.variants_at
     budget = a.budget if a.budget is not None else (360.0 if cuda else None)
     plan = [("default", r, {}) for r in res_list if r <= 40]

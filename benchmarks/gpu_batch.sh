@@ -34,7 +34,8 @@ for part in $parts; do
           --markdown "$OUT/dem_cuda.md"
       run "validate" 50 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
       run "bench_ibm" ${IBM_BUDGET:-120} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
-          --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-120} - 10 ))
+          --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-120} - 10 )) ;;
+    steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
         cp /tmp/cyl$re/report.md "$OUT/cylinder_re${re}_cuda.md" 2>/dev/null

@@ -133,6 +133,9 @@ class IterativeSolver:
         dev = launcher.device
         self.acc = wp.zeros(8, dtype=wp.float64, device=dev)
         self.ctl = wp.zeros(8, dtype=wp.int32, device=dev)
+        # the loop condition is ctl[0] as a one-element view: outside a graph, Warp's CUDA path of
+        # wp.capture_while copies the whole condition array into a one-int host buffer
+        self.loop_flag = self.ctl[:1]
 
     def stats(self) -> SolveStats:
         acc = self.acc.numpy()
@@ -231,7 +234,7 @@ class CGSolver(IterativeSolver):
         for bk in self.blocks:
             L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB, CHUNK])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
-        wp.capture_while(self.ctl, self._iteration)
+        wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.ctl])
         if self.null_space:
             self._remove_mean()
@@ -370,7 +373,7 @@ class JacobiSolver(IterativeSolver):
                                              NB, CHUNK, self._cg.blocks[0].r, acc, RR, 1])
         L.launch(K.dot, self.op.shape, [self.b, self.b, NB, CHUNK, acc, BB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
-        wp.capture_while(self.ctl, self._iteration)
+        wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.ctl])
         if self.null_space:
             self._cg._remove_mean()

@@ -298,3 +298,23 @@ def test_polygons_in_a_stream(shape):
     # developed-flow slip after the projection: a few 1e-3 of U (corners included)
     assert s["ibm_slip_rms"] < 1e-2
     assert st.health() == []
+
+
+def test_capture_while_conditions_are_single_flags(monkeypatch):
+    """Every wp.capture_while of an IBM step (inner and outer forcing loops, the pressure and the
+    momentum solves) gets a one-element int32 condition. Outside a graph, Warp's CUDA path copies the
+    whole condition array into a one-int host buffer, so a longer control array fails on CUDA only
+    (seen on the first H100 run); this CPU test catches it."""
+    seen = []
+    real = wp.capture_while
+
+    def checking_capture_while(condition, body, **kw):
+        seen.append((condition.shape, condition.dtype))
+        return real(condition, body, **kw)
+
+    monkeypatch.setattr(wp, "capture_while", checking_capture_while)
+    st = _stepper([_disk()], n=32)  # MGPCG pressure, Crank-Nicolson momentum solve
+    st.prepare(0.0, 0.01, 0.0)
+    st.step()
+    assert len(seen) >= 4, seen  # outer, inner, pressure, momentum loops at least
+    assert all(shape == (1,) and dtype is wp.int32 for shape, dtype in seen), seen

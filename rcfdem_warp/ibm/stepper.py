@@ -128,6 +128,9 @@ class IBMStepper:
         self.acc = wp.zeros(4, dtype=wp.float64, device=d)
         self.ctl_inner = wp.zeros(2, dtype=wp.int32, device=d)
         self.ctl_outer = wp.zeros(2, dtype=wp.int32, device=d)
+        # one-element views of ctl[0] for wp.capture_while (its CUDA path outside a graph copies the
+        # whole condition array into a one-int host buffer)
+        self.inner_flag, self.outer_flag = self.ctl_inner[:1], self.ctl_outer[:1]
         self.stats = wp.zeros(KI.STAT_COUNT, dtype=wp.float64, device=d)
         self.flags = wp.zeros(2, dtype=wp.int32, device=d)
         self.sum_f = wp.zeros(nb, dtype=wp.vec2d, device=d)
@@ -199,7 +202,7 @@ class IBMStepper:
         wp.copy(fl.p, self.p0)
         wp.launch(KI.reset_loop, dim=1, inputs=[self.ctl_inner, self.acc], device=d)
         self._residual_and_check()
-        wp.capture_while(self.ctl_inner, self._inner_iteration)
+        wp.capture_while(self.inner_flag, self._inner_iteration)
         L.launch(KI.compose_velocity, fl.u.shape, [self.uK, fl.force_u, fl.clock, NB, CHUNK, fl.u])
         L.launch(KI.compose_velocity, fl.v.shape, [self.vK, fl.force_v, fl.clock, NB, CHUNK, fl.v])
         fl.fill_velocity_ghosts()
@@ -238,7 +241,7 @@ class IBMStepper:
         fl.force_v.zero_()
         self.m_force.zero_()
         wp.launch(KI.begin_step, dim=1, inputs=[self.stats, self.ctl_outer], device=d)
-        wp.capture_while(self.ctl_outer, self._outer_iteration)
+        wp.capture_while(self.outer_flag, self._outer_iteration)
         wp.launch(KI.end_step, dim=1, inputs=[self.stats], device=d)
         # forces on the bodies
         self.sum_f.zero_()
