@@ -35,6 +35,14 @@ for part in $parts; do
       run "validate" 50 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
       run "bench_ibm" ${IBM_BUDGET:-120} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-120} - 10 )) ;;
+    rest)  # after a 'single' run that got only the DEM table: the rest of it, plus the remaining DEM sizes
+      run "bench_fluid" 70 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md"
+      run "validate" 45 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
+      run "bench_dem" 40 python3 benchmarks/bench_dem.py --device cuda --disks 10000 --squares 1000,100000 \
+          --markdown "$OUT/dem_cuda_more.md"
+      run "bench_ibm" ${IBM_BUDGET:-300} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+          --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-300} - 10 )) ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
