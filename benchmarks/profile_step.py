@@ -1,0 +1,117 @@
+"""Where a step's time goes: graph-replayed ms/step and, for one eager step, the GPU time and launch
+count of every kernel (Warp's CUDA activity timing; on the CPU only the ms/step).
+
+    python benchmarks/profile_step.py --device cuda cavity:2048 cylinder:20 cylinder:20:point cylinder:20:thomas
+
+A case is ``cavity:N`` (lid-driven cavity, N² cells) or ``cylinder:RES[:VARIANT]`` (the Re = 100 cylinder
+scene at D/RES). VARIANT: ``point`` (point-smoother multigrid), ``thomas`` or ``pcr`` (the line
+smoother's tridiagonal solver; by default Thomas on the CPU and PCR on CUDA).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import sys
+import time
+
+
+def build(case: str, device: str):
+    from dataclasses import replace
+
+    import rcfdem_warp.line_multigrid as LM
+    from rcfdem_warp.steppers import build_stepper
+
+    kind, *rest = case.split(":")
+    variant = rest[1] if len(rest) > 1 else None
+    if variant in ("thomas", "pcr"):
+        init = LM.LineMultigrid.__init__
+        if not hasattr(init, "__wrapped_default__"):
+            def forced(self, *a, line_solver=None, **kw):
+                init(self, *a, line_solver=forced.__wrapped_default__, **kw)
+            LM.LineMultigrid.__init__ = forced
+        LM.LineMultigrid.__init__.__wrapped_default__ = variant
+    if kind == "cavity":
+        from rcfdem_warp.scenes.fluid import lid_driven_cavity
+
+        n = int(rest[0])
+        sc = lid_driven_cavity(re=100, n=n)
+        dt = 0.5 / n
+    elif kind == "cylinder":
+        from rcfdem_warp.scenes.cylinder import cylinder
+
+        res = int(rest[0])
+        sc = cylinder(re=100.0, resolution=res, end_time=1.0)
+        dt = 0.3 / res
+    else:
+        raise SystemExit(f"unknown case {case!r}: cavity:N or cylinder:RES[:point|thomas|pcr]")
+    if variant == "point":
+        num = sc.numerics
+        sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, smoother="point")))
+    return build_stepper(sc, device), dt
+
+
+def profile(case: str, device: str, steps: int) -> None:
+    import warp as wp
+
+    st, dt = build(case, device)
+    t = 0.0
+    for k in range(3):
+        st.prepare(t, dt, dt if k else 0.0)
+        st.step()
+        t += dt
+    st.prepare(t, dt, dt)
+    with wp.ScopedCapture(device=st.device) as cap:
+        st.step()
+    wp.synchronize_device(st.device)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        st.prepare(t, dt, dt)
+        wp.capture_launch(cap.graph)
+        t += dt
+    wp.synchronize_device(st.device)
+    ms = 1e3 * (time.perf_counter() - t0) / steps
+    cells = st.grid.nx * st.grid.ny if hasattr(st, "grid") else st.fluid.grid.nx * st.fluid.grid.ny
+    print(f"\n## {case} on {st.device}: {ms:.3f} ms/step (graph), {cells} cells, {cells / ms * 1e3:.3e} cell-steps/s")
+    if not st.device.is_cuda:
+        return
+    st.prepare(t, dt, dt)
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+    st.step()
+    results = wp.timing_end()
+    agg = collections.defaultdict(lambda: [0, 0.0])
+    for r in results:
+        name = r.name.split("_cuda_kernel")[0]
+        agg[name][0] += 1
+        agg[name][1] += r.elapsed
+    total = sum(v[1] for v in agg.values())
+    launches = sum(v[0] for v in agg.values())
+    print(f"eager step: {launches} kernel launches, {total:.3f} ms of kernel time "
+          f"(graph step {ms:.3f} ms: {ms / max(launches, 1) * 1e3:.2f} us per launch)")
+    print("| kernel | launches | ms | share |")
+    print("|---|---:|---:|---:|")
+    for name, (cnt, el) in sorted(agg.items(), key=lambda kv: -kv[1][1])[:14]:
+        print(f"| {name} | {cnt} | {el:.3f} | {100 * el / max(total, 1e-30):.0f} % |")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("cases", nargs="+")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--steps", type=int, default=30)
+    a = p.parse_args()
+    import warp as wp
+
+    wp.config.quiet = True
+    wp.init()
+    for case in a.cases:
+        try:
+            profile(case, a.device, a.steps)
+        except Exception as e:  # keep going: one failing case must not cost the others
+            print(f"\n## {case}: ERROR {type(e).__name__}: {e}")
+        sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
