@@ -30,7 +30,7 @@ ST_REF, CD_REF, CL_REF = 0.166, 1.350, 0.339
 VARIANTS = [
     ("inner 1", {"inner_iterations": 1}),
     ("inner 3", {"inner_iterations": 3}),
-    ("inner 10", {"inner_iterations": 10}),
+    ("inner 5", {"inner_iterations": 5}),  # the default until session 3 (now 10)
     ("single direct", {"forcing": "single_direct"}),
     ("outer 1", {"outer_iterations": 1}),
     ("peskin4", {"delta": "peskin4"}),

@@ -3,6 +3,9 @@ count of every kernel (Warp's CUDA activity timing; on the CPU only the ms/step)
 
     python benchmarks/profile_step.py --device cuda cavity:2048 cylinder:20 cylinder:20:point cylinder:20:thomas
 
+Launches per step are counted on any device (they do not depend on it, except the line smoother's
+tridiagonal solver); the per-kernel GPU times need CUDA.
+
 A case is ``cavity:N`` (lid-driven cavity, N² cells) or ``cylinder:RES[:VARIANT]`` (the Re = 100 cylinder
 scene at D/RES). VARIANT: ``point`` (point-smoother multigrid), ``thomas`` or ``pcr`` (the line
 smoother's tridiagonal solver; by default Thomas on the CPU and PCR on CUDA).
@@ -73,12 +76,33 @@ def profile(case: str, device: str, steps: int) -> None:
     ms = 1e3 * (time.perf_counter() - t0) / steps
     cells = st.grid.nx * st.grid.ny if hasattr(st, "grid") else st.fluid.grid.nx * st.fluid.grid.ny
     print(f"\n## {case} on {st.device}: {ms:.3f} ms/step (graph), {cells} cells, {cells / ms * 1e3:.3e} cell-steps/s")
+    # one eager step, counting the launches (the loops run on the host here, so every executed launch
+    # is counted once; a captured graph holds the same kernels plus its conditional nodes)
+    counts = collections.Counter()
+    real_launch, real_copy = wp.launch, wp.copy
+
+    def counting_launch(kernel, *a, **kw):
+        counts[kernel.key] += 1
+        return real_launch(kernel, *a, **kw)
+
+    def counting_copy(*a, **kw):
+        counts["(wp.copy)"] += 1
+        return real_copy(*a, **kw)
+
+    wp.launch, wp.copy = counting_launch, counting_copy
+    st.prepare(t, dt, dt)
+    try:
+        if st.device.is_cuda:
+            wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+        st.step()
+        results = wp.timing_end() if st.device.is_cuda else []
+    finally:
+        wp.launch, wp.copy = real_launch, real_copy
+    n = sum(counts.values())
+    print(f"eager step: {n} launches and copies ({ms / max(n, 1) * 1e3:.2f} us of graph step per launch); most frequent:")
+    print(", ".join(f"{k} {c}" for k, c in counts.most_common(12)))
     if not st.device.is_cuda:
         return
-    st.prepare(t, dt, dt)
-    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
-    st.step()
-    results = wp.timing_end()
     agg = collections.defaultdict(lambda: [0, 0.0])
     for r in results:
         name = r.name.split("_cuda_kernel")[0]

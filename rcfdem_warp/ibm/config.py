@@ -7,7 +7,7 @@ Bodies of IBM scenes are ``[[bodies]]`` tables parsed by rcfdem_warp/dem/config.
     [ibm]
     delta = "roma3"
     forcing = "multi_direct"
-    inner_iterations = 5
+    inner_iterations = 10
     retraction = 0.0
 
     [[bodies]]

@@ -58,8 +58,13 @@ class IBMSettings:
     """Regularised delta function: roma3 (default), peskin4 or hat2."""
     forcing: Forcing | str = Forcing.MULTI_DIRECT
     """multi_direct (paper, sections 2.3) or single_direct (Uhlmann 2005: one update, no outer loop)."""
-    inner_iterations: int = 5
-    """Cap of the multi-direct forcing iterations per outer iteration (the paper uses 5 to 10)."""
+    inner_iterations: int = 10
+    """Cap of the multi-direct forcing iterations per outer iteration (the paper uses 5 to 10). With 10
+    the inner loop usually meets ``inner_tol`` (~7 updates), the slip after the first projection
+    is then within ``outer_tol`` and the outer loop stops after one pass. A cap of 5 stops short
+    of the tolerance and triggers a second pressure solve. Measured on the Re 100 cylinder
+    (docs/validation.md): at D/20, 10 instead of 5 halved the wall time (450 s vs 886 s) and lowered
+    the cd error from +1.6 % to +1.4 %; at D/10 it took 106 s vs 191 s, cd +1.0 % vs +2.5 %."""
     inner_tol: float = 1e-3
     """Inner loop tolerance: RMS marker slip |V - I u| / reference_velocity (dimensionless)."""
     outer_iterations: int = 2
