@@ -205,11 +205,12 @@ def test_buoyancy_of_a_body_in_fluid_at_rest(fluid_gravity):
     st = _stepper([Body(shape=shape, density=3.0, position=(2.0, 2.0), motion="fixed")],
                   bcs=Boundaries.closed_box(), gravity=(0.0, -9.81), fluid_gravity=fluid_gravity,
                   ibm=IBMSettings(inner_tol=0.0))
-    _run(st, 40, 0.01)
+    _run(st, 80, 0.01)
     f, t = st.body_forces()
     if fluid_gravity:
-        # the first steps start from p = 0, not hydrostatic: the transient currents it leaves decay
-        # (measured 4e-5 of the buoyancy after 40 steps)
+        # the first steps start from p = 0, not hydrostatic: the transient currents it leaves decay,
+        # oscillating (measured after 80 steps: 3e-5 of the buoyancy with 5 inner iterations, 4e-5 with
+        # 10; after 40 steps 1.1e-3 with 10, so 1e-3 needs the longer run)
         np.testing.assert_allclose(f[0], [0.0, 9.81 * shape.area], rtol=1e-3, atol=1e-10)
     else:
         # no fluid motion at all: the force is the buoyancy term alone
