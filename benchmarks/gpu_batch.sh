@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
-# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid] [dem] [ibm]
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|steady ...]
 # $OUT gets at most 8 files: log.txt plus the markdown/json tables.
 set -u
 export PYTHONUNBUFFERED=1
@@ -43,6 +43,10 @@ for part in $parts; do
           --markdown "$OUT/dem_cuda_more.md"
       run "bench_ibm" ${IBM_BUDGET:-300} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-300} - 10 )) ;;
+    profile)  # where the GPU step time goes (start of the GPU performance work, docs/notes/next-session.md)
+      run "profile" 150 python3 benchmarks/profile_step.py --device cuda cavity:128 cavity:2048 \
+          cylinder:20 cylinder:20:thomas cylinder:20:point cylinder:40
+      cp "$L" "$OUT/profile.txt" ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
