@@ -45,8 +45,7 @@ for part in $parts; do
           --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-300} - 10 )) ;;
     profile)  # where the GPU step time goes (start of the GPU performance work, docs/notes/next-session.md)
       run "profile" 150 python3 benchmarks/profile_step.py --device cuda cavity:128 cavity:2048 \
-          cylinder:20 cylinder:20:thomas cylinder:20:point cylinder:40
-      cp "$L" "$OUT/profile.txt" ;;
+          cylinder:20 cylinder:20:thomas cylinder:20:point cylinder:40 ;;  # tables in log.txt
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
