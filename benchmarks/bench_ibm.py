@@ -89,6 +89,7 @@ def plot(results: list[dict], png: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, key, label in ((axes[0], "st_error_pct", "|St error| vs experiment (%)"),
@@ -103,6 +104,8 @@ def plot(results: list[dict], png: str) -> None:
                 ax.annotate(tag, (r["wall_s"], abs(r[key])), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):  # minor labels on a short log range overlap
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("wall time (s)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
