@@ -352,7 +352,7 @@ class JacobiSolver(IterativeSolver):
         self.null_space = null_space
         self.check_every = max(2, check_every - check_every % 2)
         self._cg = CGSolver(launcher, settings, [(op, x, b)], dtype, null_space=null_space)  # for projection helpers
-        self._cg.acc, self._cg.ctl = self.acc, self.ctl
+        self._cg.acc, self._cg.ctl, self._cg.loop_flag = self.acc, self.ctl, self.loop_flag
 
     def _iteration(self) -> None:
         L, op = self.L, self.op
