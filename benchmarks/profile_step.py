@@ -7,8 +7,9 @@ Launches per step are counted on any device (they do not depend on it, except th
 tridiagonal solver); the per-kernel GPU times need CUDA.
 
 A case is ``cavity:N`` (lid-driven cavity, N² cells) or ``cylinder:RES[:VARIANT]`` (the Re = 100 cylinder
-scene at D/RES). VARIANT: ``point`` (point-smoother multigrid), ``thomas`` or ``pcr`` (the line
-smoother's tridiagonal solver; by default Thomas on the CPU and PCR on CUDA).
+scene at D/RES). VARIANT: ``point`` (point-smoother multigrid), ``thomas`` or ``pcr`` (line smoother with that
+tridiagonal solver; by default the smoother is chosen by the cell aspect ratio, and the line solver
+is Thomas on the CPU and PCR on CUDA).
 """
 
 from __future__ import annotations
@@ -22,18 +23,10 @@ import time
 def build(case: str, device: str):
     from dataclasses import replace
 
-    import rcfdem_warp.line_multigrid as LM
     from rcfdem_warp.steppers import build_stepper
 
     kind, *rest = case.split(":")
     variant = rest[1] if len(rest) > 1 else None
-    if variant in ("thomas", "pcr"):
-        init = LM.LineMultigrid.__init__
-        if not hasattr(init, "__wrapped_default__"):
-            def forced(self, *a, line_solver=None, **kw):
-                init(self, *a, line_solver=forced.__wrapped_default__, **kw)
-            LM.LineMultigrid.__init__ = forced
-        LM.LineMultigrid.__init__.__wrapped_default__ = variant
     if kind == "cavity":
         from rcfdem_warp.scenes.fluid import lid_driven_cavity
 
@@ -48,9 +41,10 @@ def build(case: str, device: str):
         dt = 0.3 / res
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N or cylinder:RES[:point|thomas|pcr]")
-    if variant == "point":
+    if variant is not None:  # the pressure multigrid's smoother or line solver (linsolve.SolverSettings)
+        change = {"smoother": "point"} if variant == "point" else {"smoother": "line", "line_solver": variant}
         num = sc.numerics
-        sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, smoother="point")))
+        sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, **change)))
     return build_stepper(sc, device), dt
 
 

@@ -29,6 +29,13 @@ TRAFFIC = {
 }
 
 
+def loop_flag(ctl: wp.array) -> wp.array:
+    """ctl[0] as a one-element view, the condition of a ``wp.capture_while`` loop. Outside a graph,
+    Warp's CUDA path copies the whole condition array into a one-int host buffer, so passing a longer
+    control array fails on CUDA only (seen on the first H100 run)."""
+    return ctl[:1]
+
+
 def _itemsize(args) -> int:
     for a in args:
         if isinstance(a, wp.array):

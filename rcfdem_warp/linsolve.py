@@ -20,7 +20,7 @@ from rcfdem_warp.kernels import linalg as K
 
 from .errors import ConfigError, require
 from .grid import AxisGeometry
-from .launch import CHUNK, NB, Launcher
+from .launch import CHUNK, NB, Launcher, loop_flag
 from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
 
 # acc slots
@@ -36,6 +36,7 @@ class PressureSolverKind(str, Enum):
 
 
 SMOOTHERS = ("auto", "point", "line")
+LINE_SOLVERS = ("auto", "thomas", "pcr")
 LINE_SMOOTHER_ASPECT = 16.0
 """``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
 point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
@@ -67,6 +68,9 @@ class SolverSettings:
     """Multigrid smoother: point (red-black Gauss-Seidel), line (alternating zebra line Gauss-Seidel,
     rcfdem_warp/line_multigrid.py: robust on strongly stretched grids) or auto (line where cells
     have an aspect ratio above LINE_SMOOTHER_ASPECT, point elsewhere)."""
+    line_solver: str = "auto"
+    """Tridiagonal solver of the line smoother: thomas (a thread per line), pcr (parallel cyclic
+    reduction, a thread per cell, ~log2(n) launches per sweep) or auto (thomas on the CPU, pcr on CUDA)."""
 
     def __post_init__(self):
         try:
@@ -82,6 +86,8 @@ class SolverSettings:
                 self.smoothing, "an integer in [1, 8]")
         require(0 < self.jacobi_weight <= 1, "solver jacobi_weight", self.jacobi_weight, "a weight in (0, 1]")
         require(self.smoother in SMOOTHERS, "solver smoother", self.smoother, f"one of {list(SMOOTHERS)}")
+        require(self.line_solver in LINE_SOLVERS, "solver line_solver", self.line_solver,
+                f"one of {list(LINE_SOLVERS)}")
 
 
 @dataclass
@@ -133,9 +139,7 @@ class IterativeSolver:
         dev = launcher.device
         self.acc = wp.zeros(8, dtype=wp.float64, device=dev)
         self.ctl = wp.zeros(8, dtype=wp.int32, device=dev)
-        # the loop condition is ctl[0] as a one-element view: outside a graph, Warp's CUDA path of
-        # wp.capture_while copies the whole condition array into a one-int host buffer
-        self.loop_flag = self.ctl[:1]
+        self.loop_flag = loop_flag(self.ctl)
 
     def stats(self) -> SolveStats:
         acc = self.acc.numpy()
@@ -396,7 +400,8 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
             from .line_multigrid import LineMultigrid
 
             # one line sweep in each direction and colour before and after the coarse correction
-            pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1)
+            line_solver = None if settings.line_solver == "auto" else settings.line_solver
+            pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver)
         else:
             pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing)
     return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

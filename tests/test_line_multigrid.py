@@ -116,3 +116,19 @@ def test_auto_smoother_picks_line_relaxation_only_on_strongly_stretched_grids():
     assert isinstance(p, Multigrid) and not isinstance(p, LineMultigrid)
     with pytest.raises(Exception, match="smoother"):
         SolverSettings(smoother="zebra")
+
+
+def test_line_solver_setting_reaches_the_line_multigrid():
+    g = _stretched()
+
+    def pre(**kw):
+        s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg", smoother="line", **kw), g.ax, g.ay,
+                                 ("neumann", "dirichlet"), ("neumann", "neumann"),
+                                 wp.zeros((g.nx, g.ny), dtype=wp.float32), wp.zeros((g.nx, g.ny), dtype=wp.float32),
+                                 wp.float32)
+        return s.preconditioner
+
+    assert pre().line_solver == "thomas"  # auto on the CPU
+    assert pre(line_solver="pcr").line_solver == "pcr"
+    with pytest.raises(Exception, match="line_solver"):
+        SolverSettings(line_solver="lu")

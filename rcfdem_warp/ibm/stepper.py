@@ -38,7 +38,7 @@ from ..errors import ConfigError
 from ..fluid import FluidProperties, FluidSettings, FluidSolver
 from ..grid import GHOST, Grid, GridSpec
 from ..io.vtk import Snapshot
-from ..launch import CHUNK, NB
+from ..launch import CHUNK, NB, loop_flag
 from .bodies import BodyState, IBMBodies, body_outline
 from .settings import DELTA_CODE, INTERNAL_CODE, IBMSettings, InternalMomentum
 
@@ -128,9 +128,7 @@ class IBMStepper:
         self.acc = wp.zeros(4, dtype=wp.float64, device=d)
         self.ctl_inner = wp.zeros(2, dtype=wp.int32, device=d)
         self.ctl_outer = wp.zeros(2, dtype=wp.int32, device=d)
-        # one-element views of ctl[0] for wp.capture_while (its CUDA path outside a graph copies the
-        # whole condition array into a one-int host buffer)
-        self.inner_flag, self.outer_flag = self.ctl_inner[:1], self.ctl_outer[:1]
+        self.inner_flag, self.outer_flag = loop_flag(self.ctl_inner), loop_flag(self.ctl_outer)
         self.stats = wp.zeros(KI.STAT_COUNT, dtype=wp.float64, device=d)
         self.flags = wp.zeros(2, dtype=wp.int32, device=d)
         self.sum_f = wp.zeros(nb, dtype=wp.vec2d, device=d)

@@ -102,7 +102,7 @@ def _kicked_inlet(U: float, cy: float, D: float, strength: float, duration: floa
 def cylinder(re: float = 100.0, resolution: int = 40, end_time: float | None = None, length: float = 60.0,
              width: float = 40.0, upstream: float = 15.0, core=(-1.5, 5.5, 2.0), max_ratio: float = 1.05,
              cfl: float = 0.5, precision: str = "float32", delta: str = "roma3", forcing: str = "multi_direct",
-             inner_iterations: int = 10, outer_iterations: int = 2, retraction: float = 0.0,
+             inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations, retraction: float = 0.0,
              marker_spacing: float = 1.0, internal_momentum: str = "rigid", inner_tol: float = 1e-3,
              outer_tol: float = 1e-3, pressure_tol: float = 1e-6, perturb: bool | None = None,
              kick_strength: float = 0.1, kick_duration: float = 10.0,
@@ -139,7 +139,7 @@ def cylinder(re: float = 100.0, resolution: int = 40, end_time: float | None = N
 def cylinder_towed(re: float = 40.0, resolution: int = 20, end_time: float = 20.0, start: float = 35.0,
                    stop_margin: float = 15.0, length: float = 60.0, width: float = 40.0, fixed: bool = False,
                    cfl: float = 0.5, precision: str = "float32", delta: str = "roma3",
-                   forcing: str = "multi_direct", inner_iterations: int = 10, outer_iterations: int = 2,
+                   forcing: str = "multi_direct", inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations,
                    retraction: float = 0.0, marker_spacing: float = 1.0, internal_momentum: str = "rigid",
                    pressure_tol: float = 1e-6, diagnostics_every: int = 10, vtk_interval: float | None = None) -> Scene:
     """A cylinder towed at -U through fluid at rest from x = start D for ``end_time`` (it travels
@@ -186,8 +186,8 @@ def cylinder_towed(re: float = 40.0, resolution: int = 20, end_time: float = 20.
 
 def cylinder_oscillating(kc: float = 0.5, beta: float = 50.0, resolution: int = 20, periods: float = 4.0,
                          box: float = 16.0, core: float = 1.5, steps_per_period: int = 200, precision: str = "float64",
-                         delta: str = "roma3", forcing: str = "multi_direct", inner_iterations: int = 10,
-                         outer_iterations: int = 2, retraction: float = 0.0, internal_momentum: str = "rigid",
+                         delta: str = "roma3", forcing: str = "multi_direct", inner_iterations: int = IBMSettings.inner_iterations,
+                         outer_iterations: int = IBMSettings.outer_iterations, retraction: float = 0.0, internal_momentum: str = "rigid",
                          diagnostics_every: int = 5, vtk_interval: float | None = None) -> Scene:
     """A cylinder oscillating in line with velocity U_m sin(2 pi t / T) (from rest) in fluid at rest, in
     a closed slip box of ``box`` D with a uniform core of ``core`` D around the path; D = 1, T = 1,
