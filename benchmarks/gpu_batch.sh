@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
-# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|steady ...]
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|perf|steady ...]
 # $OUT gets at most 8 files: log.txt plus the markdown/json tables.
 set -u
 export PYTHONUNBUFFERED=1
@@ -46,6 +46,14 @@ for part in $parts; do
     profile)  # where the GPU step time goes (start of the GPU performance work, docs/notes/next-session.md)
       run "profile" 150 python3 benchmarks/profile_step.py --device cuda cavity:128 cavity:2048 \
           cylinder:20 cylinder:20:thomas cylinder:20:point cylinder:40 ;;  # tables in log.txt
+    perf)  # the GPU performance work of session 4: profile old vs new solver defaults, step table, IBM sweep
+      run "profile" 170 python3 benchmarks/profile_step.py --device cuda cavity:128 cavity:128:deep cavity:2048 \
+          cavity:2048:deep cavity:2048:chunk4 cylinder:20 cylinder:20:pcr+deep cylinder:40 cylinder:80
+      run "bench_fluid" 80 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      run "validate" 60 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
+      run "bench_ibm" ${IBM_BUDGET:-220} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+          --resolutions 20 40 80 --variants-at 0 --budget $(( ${IBM_BUDGET:-220} - 20 )) ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re

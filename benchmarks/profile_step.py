@@ -6,10 +6,12 @@ count of every kernel (Warp's CUDA activity timing; on the CPU only the ms/step)
 Launches per step are counted on any device (they do not depend on it, except the line smoother's
 tridiagonal solver); the per-kernel GPU times need CUDA.
 
-A case is ``cavity:N`` (lid-driven cavity, N² cells) or ``cylinder:RES[:VARIANT]`` (the Re = 100 cylinder
-scene at D/RES). VARIANT: ``point`` (point-smoother multigrid), ``thomas`` or ``pcr`` (line smoother with that
-tridiagonal solver; by default the smoother is chosen by the cell aspect ratio, and the line solver
-is Thomas on the CPU and PCR on CUDA).
+A case is ``cavity:N[:VARIANTS]`` (lid-driven cavity, N² cells) or ``cylinder:RES[:VARIANTS]`` (the Re = 100
+cylinder scene at D/RES). VARIANTS, joined by ``+``: ``point`` (point-smoother multigrid), ``thomas``, ``pcr``
+or ``block`` (line smoother with that tridiagonal solver; by default the smoother is chosen by the cell
+aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``deep`` (multigrid coarsened
+to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
+cells; the CUDA default), ``chunkN`` (N columns per thread in the row kernels; 1 by default).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ def build(case: str, device: str):
     from rcfdem_warp.steppers import build_stepper
 
     kind, *rest = case.split(":")
-    variant = rest[1] if len(rest) > 1 else None
+    variants = rest[1].split("+") if len(rest) > 1 else []
     if kind == "cavity":
         from rcfdem_warp.scenes.fluid import lid_driven_cavity
 
@@ -41,11 +43,37 @@ def build(case: str, device: str):
         dt = 0.3 / res
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N or cylinder:RES[:point|thomas|pcr]")
-    if variant is not None:  # the pressure multigrid's smoother or line solver (linsolve.SolverSettings)
-        change = {"smoother": "point"} if variant == "point" else {"smoother": "line", "line_solver": variant}
+    change, chunk = {}, None  # the pressure solver's settings (linsolve.SolverSettings) to change
+    for v in variants:
+        if v == "point":
+            change["smoother"] = "point"
+        elif v in ("thomas", "pcr", "block"):
+            change.update(smoother="line", line_solver=v)
+        elif v in ("deep", "direct"):
+            change["direct_coarse_cells"] = 0 if v == "deep" else 1024
+        elif v.startswith("chunk"):
+            chunk = int(v[5:])
+        else:
+            raise SystemExit(f"unknown variant {v!r} of {case!r}")
+    if change:
         num = sc.numerics
         sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, **change)))
-    return build_stepper(sc, device), dt
+    st = build_stepper(sc, device)
+    if chunk:
+        for lau in {id(o): o for o in _launchers(st)}.values():
+            lau.chunk = chunk
+    return st, dt
+
+
+def _launchers(obj, depth=0):
+    """The Launchers reachable from a stepper (its fluid solver's, the IBM's)."""
+    from rcfdem_warp.launch import Launcher
+
+    if isinstance(obj, Launcher):
+        yield obj
+    elif depth < 3 and hasattr(obj, "__dict__"):
+        for v in vars(obj).values():
+            yield from _launchers(v, depth + 1)
 
 
 def profile(case: str, device: str, steps: int) -> None:

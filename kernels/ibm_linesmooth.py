@@ -316,6 +316,92 @@ def pcr_finish(
             x[i, j] = x.dtype(cd[i, j] / bb)
 
 
+# ---------------------------------------------------------------------------------------------
+# The same reduction in one launch per sweep: a thread block holds lines of one colour in shared memory
+# (short lines packed several to a block, each in a segment of `segment` = 2^k >= n rows) and a thread
+# per row runs all ceil(log2 n) steps, with block barriers between them, so a line sweep costs one
+# launch instead of log2(n) + 2 (the GPU step is launch-bound at the grid sizes of the IBM scenes).
+
+LINE_BLOCK = wp.constant(1024)  # rows per thread block: the longest line this kernel solves
+
+
+@wp.func
+def _block_barrier(t: Any):
+    """A barrier across the thread block (a masked scatter that writes nothing)."""
+    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
+
+
+@wp.kernel
+def pcr_block_lines(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    direction: int,
+    color: int,
+    segment: int,
+    steps: int,
+    n_lines: int,
+):
+    """Exact solve of the lines of one colour; block `blk` holds lines blk * (LINE_BLOCK / segment) + ..."""
+    blk, lane = wp.tid()
+    local = lane // segment
+    k = lane - local * segment
+    t = blk * (LINE_BLOCK // segment) + local
+    n = x.shape[0]
+    if direction == 1:
+        n = x.shape[1]
+    i, j = _line_cell(k, 2 * t + color, direction)
+    active = t < n_lines and k < n
+    lo = wp.float64(0.0)
+    dg = wp.float64(1.0)
+    up = wp.float64(0.0)
+    rhs = wp.float64(0.0)
+    if active:
+        lo, dg, up, rhs = _line_row(x, b, sx, sy, ab, i, j, direction)
+    ta = wp.tile_zeros(shape=LINE_BLOCK, dtype=wp.float64, storage="shared")
+    tb = wp.tile_zeros(shape=LINE_BLOCK, dtype=wp.float64, storage="shared")
+    tc = wp.tile_zeros(shape=LINE_BLOCK, dtype=wp.float64, storage="shared")
+    td = wp.tile_zeros(shape=LINE_BLOCK, dtype=wp.float64, storage="shared")
+    wp.tile_scatter_masked(ta, lane, lo, True)
+    wp.tile_scatter_masked(tb, lane, dg, True)
+    wp.tile_scatter_masked(tc, lane, up, True)
+    wp.tile_scatter_masked(td, lane, rhs, True)
+    stride = int(1)
+    for _s in range(steps):
+        na = wp.float64(0.0)
+        nc = wp.float64(0.0)
+        nb = dg
+        nd = rhs
+        if k - stride >= 0:  # rows of one segment only: the rows past a line's end are identity rows
+            bm = tb[lane - stride]
+            if bm != wp.float64(0.0):
+                al = -lo / bm
+                na = al * ta[lane - stride]
+                nb = nb + al * tc[lane - stride]
+                nd = nd + al * td[lane - stride]
+        if k + stride < segment:
+            bp = tb[lane + stride]
+            if bp != wp.float64(0.0):
+                ga = -up / bp
+                nc = ga * tc[lane + stride]
+                nb = nb + ga * ta[lane + stride]
+                nd = nd + ga * td[lane + stride]
+        _block_barrier(ta)  # every row has read its neighbours before any is overwritten
+        lo = na
+        dg = nb
+        up = nc
+        rhs = nd
+        wp.tile_scatter_masked(ta, lane, lo, True)
+        wp.tile_scatter_masked(tb, lane, dg, True)
+        wp.tile_scatter_masked(tc, lane, up, True)
+        wp.tile_scatter_masked(td, lane, rhs, True)
+        stride = stride * 2
+    if active and dg != wp.float64(0.0):
+        x[i, j] = x.dtype(rhs / dg)
+
+
 from ._generic import register_float_overloads  # noqa: E402
 
 register_float_overloads(globals())

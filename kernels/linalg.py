@@ -537,6 +537,22 @@ def coarse_solve(
 
 
 @wp.kernel
+def dense_coarse_solve(inverse: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), x: wp.array2d(dtype=Any)):
+    """x = inverse b on the coarsest grid, cells in row-major order. The inverse is symmetric, so thread
+    k reads column k of each row m: neighbouring threads read neighbouring addresses."""
+    k = wp.tid()
+    nj = x.shape[1]
+    n = x.shape[0] * nj
+    if k < n:
+        s = wp.float64(0.0)
+        for m in range(n):
+            mi = m // nj
+            s += wp.float64(inverse[m, k]) * wp.float64(b[mi, m - mi * nj])
+        ki = k // nj
+        x[ki, k - ki * nj] = x.dtype(s)
+
+
+@wp.kernel
 def restrict_residual(
     r: wp.array2d(dtype=Any),
     kx: wp.array2d(dtype=wp.int32),

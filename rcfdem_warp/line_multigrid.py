@@ -21,6 +21,7 @@ import warp as wp
 from rcfdem_warp.kernels import ibm_linesmooth as KL
 from rcfdem_warp.kernels import linalg as K
 
+from .errors import ConfigError
 from .grid import AxisGeometry
 from .launch import CHUNK, NB, Launcher
 from .linsolve import Multigrid
@@ -35,9 +36,19 @@ class LineMultigrid(Multigrid):
                  smoothing: int = 1, line_solver: str | None = None, pcr_min: int = 48, **kw):
         super().__init__(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=smoothing, **kw)
         dev = launcher.device
-        # Thomas on the CPU (O(n) work per line); parallel cyclic reduction on GPUs for lines longer than
-        # pcr_min (log2 n parallel steps instead of a chain of n dependent ones per thread)
-        self.line_solver = line_solver or ("thomas" if dev.is_cpu else "pcr")
+        # Thomas on the CPU (O(n) work per line); on GPUs parallel cyclic reduction, in one launch per
+        # sweep (block) where lines fit a thread block, else one launch per reduction step (pcr) for
+        # lines longer than pcr_min (log2 n parallel steps instead of a chain of n dependent ones per thread)
+        longest = max(max(lv["op"].shape) for lv in self.levels)
+        if line_solver is None:
+            line_solver = "thomas" if dev.is_cpu else ("block" if longest <= KL.LINE_BLOCK else "pcr")
+        if line_solver == "block":
+            if longest > KL.LINE_BLOCK:
+                raise ConfigError(f"solver line_solver = 'block' is not allowed for lines of {longest} cells: "
+                                  f"at most {KL.LINE_BLOCK} (use pcr or thomas)")
+            if dev.is_cpu:  # Warp runs a CPU thread block as one lane unless told to emulate its lanes
+                wp.config.enable_cpu_blocks = True
+        self.line_solver = line_solver
         self.pcr_min = pcr_min
         for lv in self.levels:
             shape = lv["op"].shape
@@ -54,7 +65,14 @@ class LineMultigrid(Multigrid):
         for direction, color in order:
             n_lines = ((nj if direction == 0 else ni) + 1 - color) // 2
             length = ni if direction == 0 else nj
-            if "pcr" in lv and length > self.pcr_min:
+            if self.line_solver == "block":
+                segment = 1 << max(0, (length - 1).bit_length())  # the power of two >= length
+                steps = segment.bit_length() - 1
+                per_block = KL.LINE_BLOCK // segment
+                wp.launch_tiled(KL.pcr_block_lines, dim=(n_lines + per_block - 1) // per_block,
+                                inputs=[x, b, op.sx, op.sy, op.ab, direction, color, segment, steps, n_lines],
+                                block_dim=KL.LINE_BLOCK, device=dev)
+            elif "pcr" in lv and length > self.pcr_min:
                 w = lv["pcr"]
                 src, dst = w[:4], w[4:]
                 wp.launch(KL.pcr_setup, dim=(length, n_lines), inputs=[x, b, op.sx, op.sy, op.ab, direction, color, *src],

@@ -36,7 +36,11 @@ class PressureSolverKind(str, Enum):
 
 
 SMOOTHERS = ("auto", "point", "line")
-LINE_SOLVERS = ("auto", "thomas", "pcr")
+LINE_SOLVERS = ("auto", "thomas", "pcr", "block")
+DIRECT_COARSE_CELLS_CUDA = 1024
+"""Auto size of the dense coarsest level on CUDA: its inverse (4 MB in float32) is read once per
+V-cycle, a few microseconds, and it replaces the 4-5 coarsest levels, ~11 launches each."""
+MAX_DIRECT_COARSE_CELLS = 4096
 LINE_SMOOTHER_ASPECT = 16.0
 """``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
 point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
@@ -70,7 +74,15 @@ class SolverSettings:
     have an aspect ratio above LINE_SMOOTHER_ASPECT, point elsewhere)."""
     line_solver: str = "auto"
     """Tridiagonal solver of the line smoother: thomas (a thread per line), pcr (parallel cyclic
-    reduction, a thread per cell, ~log2(n) launches per sweep) or auto (thomas on the CPU, pcr on CUDA)."""
+    reduction, a thread per cell, ~log2(n) launches per sweep), block (the same reduction in one
+    launch per sweep, a thread block per line in shared memory; lines of up to LINE_BLOCK cells) or
+    auto (thomas on the CPU, block on CUDA, pcr where a line is longer than LINE_BLOCK)."""
+    direct_coarse_cells: int | None = None
+    """Multigrid: stop coarsening at a level of at most this many cells and solve it with its dense
+    inverse (one launch, instead of the smoothing, residual and transfer launches of every level
+    below). 0: coarsen to a few cells and solve those by Gauss-Seidel sweeps. None (auto):
+    DIRECT_COARSE_CELLS_CUDA on CUDA, 0 on the CPU (where launches are cheap and the dense product
+    is not)."""
 
     def __post_init__(self):
         try:
@@ -88,6 +100,16 @@ class SolverSettings:
         require(self.smoother in SMOOTHERS, "solver smoother", self.smoother, f"one of {list(SMOOTHERS)}")
         require(self.line_solver in LINE_SOLVERS, "solver line_solver", self.line_solver,
                 f"one of {list(LINE_SOLVERS)}")
+        require(self.direct_coarse_cells is None or (isinstance(self.direct_coarse_cells, (int, np.integer))
+                                                     and 0 <= self.direct_coarse_cells <= MAX_DIRECT_COARSE_CELLS),
+                "solver direct_coarse_cells", self.direct_coarse_cells,
+                f"none (auto) or an integer in [0, {MAX_DIRECT_COARSE_CELLS}]")
+
+    def direct_cells_on(self, device) -> int:
+        """direct_coarse_cells with auto resolved for ``device``."""
+        if self.direct_coarse_cells is not None:
+            return int(self.direct_coarse_cells)
+        return 0 if wp.get_device(device).is_cpu else DIRECT_COARSE_CELLS_CUDA
 
 
 @dataclass
@@ -258,7 +280,7 @@ class Multigrid:
 
     def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x: tuple[str, str],
                  ends_y: tuple[str, str], dtype, smoothing: int = 2, coarse_sweeps: int | None = None,
-                 min_cells: int = 4):
+                 min_cells: int = 4, direct_cells: int = 0):
         self.L = launcher
         dev = launcher.device
         self.smoothing = smoothing
@@ -274,6 +296,8 @@ class Multigrid:
                 lvl["b"] = wp.zeros(op.shape, dtype=dtype, device=dev)
             lvl["r"] = wp.zeros(op.shape, dtype=dtype, device=dev)
             self.levels.append(lvl)
+            if op.shape[0] * op.shape[1] <= direct_cells:
+                break
             cx = coarsen_axis(gx) if gx.n > min_cells else None
             cy = coarsen_axis(gy) if gy.n > min_cells else None
             if cx is None and cy is None:
@@ -294,9 +318,15 @@ class Multigrid:
             gx = cx if cx is not None else gx
             gy = cy if cy is not None else gy
         self._scratch = wp.zeros(1, dtype=wp.float64, device=dev)
-        coarse = self.levels[-1]["op"].shape
+        coarse_op = self.levels[-1]["op"]
+        coarse = coarse_op.shape
         # symmetric Gauss-Seidel sweeps in one thread on <= 4x4 cells: cheap, so solve it well
         self.coarse_sweeps = coarse_sweeps or max(40, 8 * max(coarse))
+        self.coarse_inverse = None
+        if coarse[0] * coarse[1] <= direct_cells:
+            null_space = "dirichlet" not in ends_x + ends_y
+            inv = dense_inverse(coarse_op.dense(), null_space)
+            self.coarse_inverse = wp.array(inv, dtype=dtype, device=dev)
 
     @property
     def depth(self) -> int:
@@ -318,7 +348,11 @@ class Multigrid:
             lv = self.levels[k]
             op = lv["op"]
             if k == nlev - 1:
-                L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
+                if self.coarse_inverse is not None:
+                    L.threads(K.dense_coarse_solve, op.shape[0] * op.shape[1], [self.coarse_inverse, bs[k], xs[k]],
+                              traffic=self.coarse_inverse.size + 2 * op.shape[0] * op.shape[1])
+                else:
+                    L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
             self.pre_smooth(k, xs[k], bs[k])
             L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
@@ -343,6 +377,25 @@ class Multigrid:
     def post_smooth(self, k: int, x, b) -> None:
         """Smoothing on level k after the coarse correction (black-red: the V-cycle stays symmetric)."""
         self._smooth(self.levels[k]["op"], x, b, (1, 0), self.smoothing)
+
+
+def dense_inverse(a: np.ndarray, null_space: bool) -> np.ndarray:
+    """Inverse of a symmetric operator matrix; with ``null_space`` (the constants: all-Neumann Poisson) the
+    inverse on the range, which is what a consistent right-hand side needs. Rows without a diagonal
+    (no unknown) map to zero."""
+    a = np.array(a, dtype=np.float64)
+    empty = np.diag(a) == 0.0
+    a[empty, empty] = 1.0
+    if null_space:  # A + s e e^T / n is regular and agrees with A on the range (orthogonal to e = 1)
+        n = a.shape[0]
+        shift = float(np.mean(np.diag(a)))
+        inv = np.linalg.inv(a + shift / n * np.ones((n, n)))
+        inv -= np.full((n, n), 1.0 / (shift * n))  # remove the 1/s e e^T / n it adds on e
+    else:
+        inv = np.linalg.inv(a)
+    inv[empty, :] = 0.0
+    inv[:, empty] = 0.0
+    return 0.5 * (inv + inv.T)  # exactly symmetric: the V-cycle must stay a symmetric preconditioner
 
 
 class JacobiSolver(IterativeSolver):
@@ -401,7 +454,9 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
 
             # one line sweep in each direction and colour before and after the coarse correction
             line_solver = None if settings.line_solver == "auto" else settings.line_solver
-            pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver)
+            pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver,
+                                direct_cells=settings.direct_cells_on(dev))
         else:
-            pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing)
+            pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing,
+                            direct_cells=settings.direct_cells_on(dev))
     return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

@@ -73,7 +73,8 @@ def test_float32_cylinder_grid():
 
 
 def test_parallel_cyclic_reduction_matches_thomas():
-    """The GPU line solver (PCR) gives the same V-cycle as the CPU one (Thomas): same iterations and solution."""
+    """The GPU line solvers (PCR in log2 n launches, and in one launch per sweep with a thread block per
+    line) give the same V-cycle as the CPU one (Thomas): same iterations and solution."""
     from rcfdem_warp.line_multigrid import LineMultigrid
     from rcfdem_warp.linsolve import CGSolver, Operator2D
     from rcfdem_warp.stencil import cell_axis
@@ -83,7 +84,7 @@ def test_parallel_cyclic_reduction_matches_thomas():
     ends = (("neumann", "dirichlet"), ("neumann", "neumann"))
     rhs = np.random.default_rng(2).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
     out = {}
-    for solver in ("thomas", "pcr"):
+    for solver in ("thomas", "pcr", "block"):
         x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
         b = wp.array(rhs, dtype=wp.float64)
         op = Operator2D(cell_axis(g.ax, *ends[0]), cell_axis(g.ay, *ends[1]), 1.0, 0.0, "cpu")
@@ -92,9 +93,11 @@ def test_parallel_cyclic_reduction_matches_thomas():
                       preconditioner=pre)
         cg.solve()
         out[solver] = (x.numpy(), cg.stats().iterations)
-    assert out["pcr"][1] == out["thomas"][1]
-    # the two eliminations differ only by rounding (diagonally dominant tridiagonal systems)
-    np.testing.assert_allclose(out["pcr"][0], out["thomas"][0], rtol=0, atol=1e-9 * np.abs(out["thomas"][0]).max())
+    for solver in ("pcr", "block"):
+        assert out[solver][1] == out["thomas"][1], solver
+        # the eliminations differ only by rounding (diagonally dominant tridiagonal systems)
+        np.testing.assert_allclose(out[solver][0], out["thomas"][0], rtol=0,
+                                   atol=1e-9 * np.abs(out["thomas"][0]).max())
 
 
 def test_auto_smoother_picks_line_relaxation_only_on_strongly_stretched_grids():
@@ -130,5 +133,6 @@ def test_line_solver_setting_reaches_the_line_multigrid():
 
     assert pre().line_solver == "thomas"  # auto on the CPU
     assert pre(line_solver="pcr").line_solver == "pcr"
+    assert pre(line_solver="block").line_solver == "block"
     with pytest.raises(Exception, match="line_solver"):
         SolverSettings(line_solver="lu")

@@ -120,3 +120,61 @@ def test_multigrid_levels_on_odd_and_stretched_grids():
     shapes = [lv["op"].shape for lv in mg.levels]
     assert shapes[0] == (g.nx, 45) and max(shapes[-1]) <= 4
     assert all(a[0] >= b[0] and a[1] >= b[1] for a, b in zip(shapes, shapes[1:]))
+
+
+@pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
+                                  (("neumann", "dirichlet"), ("neumann", "neumann")),
+                                  (("periodic", "periodic"), ("dirichlet", "dirichlet"))])
+def test_direct_coarsest_level_gives_the_same_solution_in_as_many_iterations(ends):
+    """The dense coarsest-level solve (the CUDA default, fewer launches) is a drop-in for the coarsening to
+    a few cells: the coarsest inverse is exact (pseudo-inverse on the range for all-Neumann) and the
+    MGPCG solution and iteration count are those of the deep V-cycle."""
+    from rcfdem_warp.linsolve import dense_inverse
+
+    g = Grid(GridSpec(x=StretchedAxis(lo=0, hi=4, core_lo=1, core_hi=3, h=1 / 32, max_ratio=1.08),
+                      y=UniformAxis(lo=0, hi=1, cells=48)), periodic_x=ends[0][0] == "periodic")
+    rng = np.random.default_rng(5)
+    rhs = rng.standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
+    null_space = "dirichlet" not in ends[0] + ends[1]
+    if null_space:
+        rhs -= rhs.mean()
+    out = {}
+    for cells in (0, 256):
+        x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
+        s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg", tol=1e-10, max_iter=200,
+                                                                 smoother="point", direct_coarse_cells=cells),
+                                 g.ax, g.ay, *ends, x, wp.array(rhs, dtype=wp.float64), wp.float64)
+        s.solve()
+        mg = s.preconditioner
+        out[cells] = (x.numpy(), s.stats(), mg)
+    deep, direct = out[0][2], out[256][2]
+    coarse = direct.levels[-1]["op"]
+    assert direct.coarse_inverse is not None and coarse.shape[0] * coarse.shape[1] <= 256 < \
+        direct.levels[-2]["op"].shape[0] * direct.levels[-2]["op"].shape[1]
+    assert deep.coarse_inverse is None and direct.depth < deep.depth
+    # the coarse inverse solves consistent coarse problems exactly
+    a = coarse.dense()
+    z = rng.standard_normal(a.shape[0])
+    r = a @ z
+    sol = dense_inverse(a, null_space) @ r
+    if null_space:
+        sol += z.mean() - sol.mean()
+    np.testing.assert_allclose(sol, z, rtol=0, atol=1e-9 * np.abs(z).max())
+    assert out[0][1].converged and out[256][1].converged
+    # exact vs 40 symmetric Gauss-Seidel sweeps on 3x3 cells: the V-cycles differ by rounding-level
+    # amounts, so CG needs the same number of iterations, +-1
+    assert abs(out[0][1].iterations - out[256][1].iterations) <= 1, (out[0][1].iterations, out[256][1].iterations)
+    scale = np.abs(out[0][0]).max()
+    xa, xb = out[0][0], out[256][0]
+    if null_space:
+        xa, xb = xa - xa.mean(), xb - xb.mean()
+    np.testing.assert_allclose(xb, xa, rtol=0, atol=1e-7 * scale)
+
+
+def test_direct_coarse_cells_setting():
+    assert SolverSettings().direct_cells_on("cpu") == 0  # auto: deep V-cycle on the CPU
+    assert SolverSettings(direct_coarse_cells=64).direct_cells_on("cpu") == 64
+    with pytest.raises(Exception, match="direct_coarse_cells"):
+        SolverSettings(direct_coarse_cells=-1)
+    with pytest.raises(Exception, match="direct_coarse_cells"):
+        SolverSettings(direct_coarse_cells=100000)
