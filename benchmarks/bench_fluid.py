@@ -37,7 +37,7 @@ def copy_bandwidth(device, nbytes: int = 1 << 28) -> float:
     return 2 * n * 4 * reps / (time.perf_counter() - t0)
 
 
-def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, precision: str):
+def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, precision: str, layout=None):
     from rcfdem_warp.linsolve import SolverSettings, TOTAL_ITERS
     from rcfdem_warp.scene import TimeSettings
     from rcfdem_warp.scenes.fluid import lid_driven_cavity
@@ -50,6 +50,8 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
                                                 pressure=SolverSettings(kind=solver, tol=tol, max_iter=max_iter)),
                          time=TimeSettings(end_time=1.0))
     st = FluidStepper(sc, device)
+    if layout is not None:  # columns per thread and threads per block of the row kernels (launch.Launcher)
+        st.fluid.L.chunk, st.fluid.L.block_dim = layout
     dt = 0.5 / n
     t = 0.0
     for k in range(warmup):  # develop a flow so the pressure solves are not trivial
@@ -81,7 +83,8 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
     its = (int(ps.ctl.numpy()[TOTAL_ITERS]) - it0) / steps
     stats = ps.stats()
     # the counted step's iterations may differ from the timed mean: scale the pressure part roughly
-    return {"n": n, "solver": solver, "time_per_step": el, "cell_steps_per_s": n * n / el,
+    return {"n": n, "solver": solver, "layout": f"{st.fluid.L.chunk or 'auto'}x{st.fluid.L.block_dim}",
+            "time_per_step": el, "cell_steps_per_s": n * n / el,
             "pressure_iterations": its, "bytes_per_step": bytes_per_step, "bandwidth": bytes_per_step / el,
             "converged": stats.converged, "failed_solves": stats.failed_solves}
 
@@ -97,6 +100,9 @@ def main(argv=None):
     p.add_argument("--precision", default="float32")
     p.add_argument("--max-cells-jacobi", type=int, default=128 * 128, help="skip Jacobi above this many cells")
     p.add_argument("--max-cells-cg", type=int, default=2048 * 2048)
+    p.add_argument("--layouts", nargs="+", metavar="CHUNKxBLOCK",
+                   help="row-kernel layouts to compare (columns per thread x threads per block, e.g. 4x256); "
+                        "default: the Launcher's own choice")
     p.add_argument("--markdown")
     p.add_argument("--json")
     args = p.parse_args(argv)
@@ -105,6 +111,7 @@ def main(argv=None):
     name = device.name if not device.is_cpu else "CPU"
     print(f"device {device} ({name}), measured copy bandwidth {bw / 1e9:.1f} GB/s", flush=True)
     rows = []
+    layouts = [None] if not args.layouts else [tuple(int(v) for v in lay.split("x")) for lay in args.layouts]
     for n in args.sizes:
         for solver in args.solvers:
             if solver == "jacobi" and n * n > args.max_cells_jacobi:
@@ -117,18 +124,19 @@ def main(argv=None):
             warmup = args.warmup if n <= 1024 else 5
             if solver == "jacobi":  # thousands of sweeps per step: a few steps suffice
                 steps, warmup = min(steps, 3), min(warmup, 3)
-            r = bench(n, solver, device, steps, warmup, args.tol, args.precision)
-            r["fraction_of_copy_bw"] = r["bandwidth"] / bw
-            rows.append(r)
-            print(f"{n:5d}^2 {solver:7s} {r['time_per_step'] * 1e3:9.3f} ms/step  {r['cell_steps_per_s']:.3e} cell-steps/s  "
-                  f"p-it {r['pressure_iterations']:7.1f}  {r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
-                  f"{'' if r['converged'] else '  NOT CONVERGED'}", flush=True)
+            for layout in layouts:
+                r = bench(n, solver, device, steps, warmup, args.tol, args.precision, layout)
+                r["fraction_of_copy_bw"] = r["bandwidth"] / bw
+                rows.append(r)
+                print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} {r['time_per_step'] * 1e3:9.3f} ms/step  {r['cell_steps_per_s']:.3e} cell-steps/s  "
+                      f"p-it {r['pressure_iterations']:7.1f}  {r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
+                      f"{'' if r['converged'] else '  NOT CONVERGED'}", flush=True)
     header = (f"Device: {name} ({device}); copy bandwidth {bw / 1e9:.1f} GB/s; float32 unless noted; "
               f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (Jacobi-PCG), "
               "step replayed from a captured graph.\n\n"
-              "| grid | solver | ms/step | cell-steps/s | pressure it/step | MB/step | GB/s | % of copy BW |\n"
-              "|---|---|---|---|---|---|---|---|\n")
-    lines = [f"| {r['n']}² | {r['solver']} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
+              "| grid | solver | layout | ms/step | cell-steps/s | pressure it/step | MB/step | GB/s | % of copy BW |\n"
+              "|---|---|---|---|---|---|---|---|---|\n")
+    lines = [f"| {r['n']}² | {r['solver']} | {r['layout']} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
              f"{r['pressure_iterations']:.1f}{'' if r['converged'] else ' (cap)'} | {r['bytes_per_step'] / 1e6:.1f} | "
              f"{r['bandwidth'] / 1e9:.1f} | {100 * r['fraction_of_copy_bw']:.0f} |" for r in rows]
     table = header + "\n".join(lines) + "\n"

@@ -11,7 +11,8 @@ cylinder scene at D/RES). VARIANTS, joined by ``+``: ``point`` (point-smoother m
 or ``block`` (line smoother with that tridiagonal solver; by default the smoother is chosen by the cell
 aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``deep`` (multigrid coarsened
 to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
-cells; the CUDA default), ``chunkN`` (N columns per thread in the row kernels; 1 by default).
+cells; the CUDA default), ``chunkN`` (N columns per thread in the row kernels; 1 by default), ``blockN``
+(N threads per block in the row kernels; 256 by default).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def build(case: str, device: str):
         dt = 0.3 / res
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N or cylinder:RES[:point|thomas|pcr]")
-    change, chunk = {}, None  # the pressure solver's settings (linsolve.SolverSettings) to change
+    change, chunk, block = {}, None, None  # the pressure solver's settings (linsolve.SolverSettings) to change
     for v in variants:
         if v == "point":
             change["smoother"] = "point"
@@ -53,15 +54,17 @@ def build(case: str, device: str):
             change["direct_coarse_cells"] = 0 if v == "deep" else 1024
         elif v.startswith("chunk"):
             chunk = int(v[5:])
+        elif v.startswith("block"):
+            block = int(v[5:])
         else:
             raise SystemExit(f"unknown variant {v!r} of {case!r}")
     if change:
         num = sc.numerics
         sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, **change)))
     st = build_stepper(sc, device)
-    if chunk:
-        for lau in {id(o): o for o in _launchers(st)}.values():
-            lau.chunk = chunk
+    for lau in {id(o): o for o in _launchers(st)}.values():
+        lau.chunk = chunk or lau.chunk
+        lau.block_dim = block or lau.block_dim
     return st, dt
 
 

@@ -538,18 +538,19 @@ def coarse_solve(
 
 @wp.kernel
 def dense_coarse_solve(inverse: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), x: wp.array2d(dtype=Any)):
-    """x = inverse b on the coarsest grid, cells in row-major order. The inverse is symmetric, so thread
-    k reads column k of each row m: neighbouring threads read neighbouring addresses."""
-    k = wp.tid()
+    """x = inverse b on the coarsest grid, cells in row-major order: thread block k forms row k's dot
+    product (its threads read neighbouring entries of the row, then combine; one thread per row on the CPU)."""
+    k, lane = wp.tid()
     nj = x.shape[1]
     n = x.shape[0] * nj
-    if k < n:
-        s = wp.float64(0.0)
-        for m in range(n):
-            mi = m // nj
-            s += wp.float64(inverse[m, k]) * wp.float64(b[mi, m - mi * nj])
+    s = wp.float64(0.0)
+    for m in range(lane, n, wp.block_dim()):
+        mi = m // nj
+        s += wp.float64(inverse[k, m]) * wp.float64(b[mi, m - mi * nj])
+    total = wp.tile_sum(wp.tile(s))
+    if lane == 0:
         ki = k // nj
-        x[ki, k - ki * nj] = x.dtype(s)
+        x[ki, k - ki * nj] = x.dtype(total[0])
 
 
 @wp.kernel

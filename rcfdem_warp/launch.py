@@ -72,12 +72,13 @@ class Launcher:
             self.traffic += TRAFFIC.get(kernel.key, 0) * shape[0] * shape[1] * _itemsize(args)
         wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
 
-    def threads(self, kernel, n: int, inputs: list, traffic: float = 0.0) -> None:
-        """A plain 1D launch of n threads; ``traffic``: its compulsory traffic in array elements."""
+    def blocks(self, kernel, n: int, inputs: list, traffic: float = 0.0) -> None:
+        """n thread blocks of a tiled kernel (a block of 256 threads on CUDA, one thread on the CPU);
+        ``traffic``: its compulsory traffic in array elements."""
         if self.traffic is not None:
             self.traffic += traffic * _itemsize(inputs)
-        wp.launch(kernel, dim=n, inputs=[_f64(a) for a in inputs], device=self.device,
-                  block_dim=1 if self.is_cpu else 128)
+        wp.launch_tiled(kernel, dim=n, inputs=[_f64(a) for a in inputs], device=self.device,
+                        block_dim=1 if self.is_cpu else 256)
 
     def single(self, kernel, inputs: list) -> None:
         """A one-thread control kernel."""
