@@ -125,7 +125,11 @@ def main(argv=None):
             if solver == "jacobi":  # thousands of sweeps per step: a few steps suffice
                 steps, warmup = min(steps, 3), min(warmup, 3)
             for layout in layouts:
-                r = bench(n, solver, device, steps, warmup, args.tol, args.precision, layout)
+                try:
+                    r = bench(n, solver, device, steps, warmup, args.tol, args.precision, layout)
+                except Exception as e:  # e.g. a block too large for a kernel's registers: keep the others
+                    print(f"{n:5d}^2 {solver:7s} layout {layout}: ERROR {type(e).__name__}: {e}", flush=True)
+                    continue
                 r["fraction_of_copy_bw"] = r["bandwidth"] / bw
                 rows.append(r)
                 print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} {r['time_per_step'] * 1e3:9.3f} ms/step  {r['cell_steps_per_s']:.3e} cell-steps/s  "

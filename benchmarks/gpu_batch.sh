@@ -59,7 +59,9 @@ for part in $parts; do
           --warmup 5 --layouts 1x256 4x256 8x256 16x256 4x512 8x512 16x512 32x512 \
           --markdown "$OUT/fluid_layouts_cuda.md" --json "$OUT/fluid_layouts_cuda.json"
       run "profile" 120 python3 benchmarks/profile_step.py --device cuda cavity:128 cavity:2048:chunk8+block512 \
-          cylinder:20 cylinder:40 cylinder:80 ;;
+          cylinder:20 cylinder:40 cylinder:80
+      run "bench_ibm" ${IBM_BUDGET:-260} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+          --resolutions 20 40 --variants-at 0 --budget $(( ${IBM_BUDGET:-260} - 20 )) ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
