@@ -70,7 +70,7 @@ def momentum_rhs_u(
 ):
     """rhs = dt * (-AB2(H) - dp/dx + f_b [+ nu L u^n with Crank-Nicolson]) on the unknown u-faces."""
     tid = wp.tid()
-    a, b0, b1 = row_range(tid, nb, chunk, rhs.shape[1])
+    a, b0, b1, js = row_range(tid, nb, chunk, rhs.shape[1])
     if a < rhs.shape[0]:
         I = a + off_x
         dt = clock[1]
@@ -79,7 +79,7 @@ def momentum_rhs_u(
         dxc_e = gx.dxc[I]
         dxc_w = gx.dxc[I - 1]
         wxv = wp.float64(0.5) * dxc_w / dxf  # weight of v[I] at the face position between centres I-1, I
-        for bcol in range(b0, b1):
+        for bcol in range(b0, b1, js):
             J = bcol + off_y
             uC = wp.float64(u[I, J])
             uE = wp.float64(u[I + 1, J])
@@ -139,7 +139,7 @@ def momentum_rhs_v(
 ):
     """rhs = dt * (-AB2(H) - dp/dy + f_b [+ nu L v^n]) on the unknown v-faces."""
     tid = wp.tid()
-    a, b0, b1 = row_range(tid, nb, chunk, rhs.shape[1])
+    a, b0, b1, js = row_range(tid, nb, chunk, rhs.shape[1])
     if a < rhs.shape[0]:
         I = a + off_x
         dt = clock[1]
@@ -149,7 +149,7 @@ def momentum_rhs_v(
         dxf_w = gx.dxf[I]
         we = wp.float64(0.5) * dxc / dxf_e
         ww = wp.float64(0.5) * gx.dxc[I - 1] / dxf_w
-        for bcol in range(b0, b1):
+        for bcol in range(b0, b1, js):
             J = bcol + off_y
             vC = wp.float64(v[I, J])
             vN = wp.float64(v[I, J + 1])
@@ -204,10 +204,10 @@ def weight_rhs(
 ):
     """b = V (rhs + dt f), x0 = rhs + dt f: right-hand side and initial guess of the momentum solve."""
     tid = wp.tid()
-    a, b0, b1 = row_range(tid, nb, chunk, rhs.shape[1])
+    a, b0, b1, js = row_range(tid, nb, chunk, rhs.shape[1])
     if a < rhs.shape[0]:
         dt = clock[1]
-        for c in range(b0, b1):
+        for c in range(b0, b1, js):
             val = wp.float64(rhs[a, c])
             if use_force != 0:
                 val = val + dt * wp.float64(force[a + off_x, c + off_y])
@@ -229,10 +229,10 @@ def add_increment(
 ):
     """field += inc (+ dt f): applies the momentum increment to the unknown faces."""
     tid = wp.tid()
-    a, b0, b1 = row_range(tid, nb, chunk, inc.shape[1])
+    a, b0, b1, js = row_range(tid, nb, chunk, inc.shape[1])
     if a < inc.shape[0]:
         dt = clock[1]
-        for c in range(b0, b1):
+        for c in range(b0, b1, js):
             val = wp.float64(inc[a, c])
             if use_force != 0:
                 val = val + dt * wp.float64(force[a + off_x, c + off_y])
@@ -252,12 +252,12 @@ def divergence_rhs(
 ):
     """b = -(net outward volume flux of each cell) / dt: the right-hand side of M phi = b."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, b.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, b.shape[1])
     if i < b.shape[0]:
         I = i + G
         inv_dt = wp.float64(1.0) / clock[1]
         dx = gx.dxc[I]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             J = j + G
             flux = (wp.float64(u[I + 1, J]) - wp.float64(u[I, J])) * gy.dxc[J] + (
                 wp.float64(v[I, J + 1]) - wp.float64(v[I, J])
@@ -279,13 +279,13 @@ def project_u(
 ):
     """u -= dt dphi/dx on faces first_face..last_face (the faces the projection corrects)."""
     tid = wp.tid()
-    a, j0, j1 = row_range(tid, nb, chunk, ny)
+    a, j0, j1, js = row_range(tid, nb, chunk, ny)
     nf = last_face - first_face + 1
     if a < nf:
         I = a + first_face + G
         dt = clock[1]
         inv = dt / gx.dxf[I]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             J = j + G
             u[I, J] = u.dtype(wp.float64(u[I, J]) - inv * (wp.float64(phi[I, J]) - wp.float64(phi[I - 1, J])))
 
@@ -304,11 +304,11 @@ def project_v(
 ):
     """v -= dt dphi/dy on y-faces first_face..last_face."""
     tid = wp.tid()
-    i, b0, b1 = row_range(tid, nb, chunk, last_face - first_face + 1)
+    i, b0, b1, js = row_range(tid, nb, chunk, last_face - first_face + 1)
     if i < nx:
         I = i + G
         dt = clock[1]
-        for bb in range(b0, b1):
+        for bb in range(b0, b1, js):
             J = bb + first_face + G
             v[I, J] = v.dtype(wp.float64(v[I, J]) - dt / gy.dxf[J] * (wp.float64(phi[I, J]) - wp.float64(phi[I, J - 1])))
 
@@ -327,11 +327,11 @@ def update_pressure(
 ):
     """p += phi - rotational * div(u*)  (div u* = -b dt / V; rotational = nu/2 with Crank-Nicolson)."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, b.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, b.shape[1])
     if i < b.shape[0]:
         I = i + G
         dt = clock[1]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             J = j + G
             div = -wp.float64(b[i, j]) * dt / (gx.dxc[I] * gy.dxc[J])
             p[I, J] = p.dtype(wp.float64(p[I, J]) + wp.float64(phi[I, J]) - rotational * div)
@@ -407,7 +407,7 @@ def flow_stats(
     """acc[0] = max(|u_c|/dx + |v_c|/dy) (CFL rate); acc[1] += number of non-finite velocities;
     acc[2] += kinetic energy (per unit density); acc[3] = max speed; acc[4] = max |div u|."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, ny)
+    i, j0, j1, js = row_range(tid, nb, chunk, ny)
     rate = wp.float64(0.0)
     bad = wp.float64(0.0)
     ke = wp.float64(0.0)
@@ -416,7 +416,7 @@ def flow_stats(
     if i < nx:
         I = i + G
         dx = gx.dxc[I]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             J = j + G
             dy = gy.dxc[J]
             uw = wp.float64(u[I, J])

@@ -224,10 +224,10 @@ def compose_velocity(
 ):
     """out = base + dt force over the whole (ghosted) array: u* = u*_K + dt f."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, out.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, out.shape[1])
     if i < out.shape[0]:
         dt = clock[1]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             out[i, j] = out.dtype(wp.float64(base[i, j]) + dt * wp.float64(force[i, j]))
 
 

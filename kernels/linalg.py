@@ -14,9 +14,10 @@ conditions are folded into ``dg``/``cm``/``cp`` and periodicity into the neighbo
 kernels have no branches on boundary kinds.
 
 Launch layout ("rows"): a 1D launch of ``ni * nb`` threads; thread ``tid`` handles row
-``i = tid // nb`` and the ``chunk`` of columns starting at ``(tid % nb) * chunk``. On the CPU
-``nb = 1`` and ``chunk = nj`` (one thread per row: Warp's CPU backend pays several ns per thread);
-on CUDA ``chunk`` is small. Reductions accumulate in float64 and combine per block with tiles.
+``i = tid // nb`` and the columns ``tid % nb + k nb`` (see row_range). On the CPU ``nb = 1`` (one
+thread per row: Warp's CPU backend pays several ns per thread); on CUDA each thread takes a few
+columns (rcfdem_warp/launch.py). Reductions accumulate in float64 and combine per block with tiles,
+then one atomic add per block.
 """
 
 from typing import Any
@@ -38,9 +39,11 @@ class Stencil1D:
 
 @wp.func
 def row_range(tid: int, nb: int, chunk: int, nj: int):
+    """Row i of thread tid and its columns range(j0, nj, step): the nb threads of a row interleave (thread
+    jb takes columns jb, jb + nb, ...), so that neighbouring threads read neighbouring addresses however
+    many columns each takes (about ``chunk``: the launcher sets nb = ceil(nj / chunk)). CPU: nb = 1."""
     i = tid // nb
-    j0 = (tid - i * nb) * chunk
-    return i, j0, wp.min(j0 + chunk, nj)
+    return i, tid - i * nb, nj, nb
 
 
 @wp.func
@@ -107,11 +110,11 @@ def apply_operator(
     """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
     tid = wp.tid()
     ni = x.shape[0]
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             val = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             y[i, j] = y.dtype(val)
             s += val * wp.float64(x[i, j])
@@ -135,11 +138,11 @@ def residual(
     """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
     tid = wp.tid()
     ni = x.shape[0]
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             val = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             r[i, j] = r.dtype(val)
             s += val * val
@@ -163,11 +166,11 @@ def jacobi_sweep(
 ):
     """x_out = x + weight (b - A x) / diag(A); acc[RR] += |b - A x|^2 when ``reduce`` is non-zero."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             res = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
             d = row_diag(sy, alpha, bw, aw, dgx, j)
             upd = wp.float64(0.0)
@@ -182,10 +185,10 @@ def jacobi_sweep(
 @wp.kernel
 def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.float64), slot: int):
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
     s = wp.float64(0.0)
     if i < a.shape[0]:
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             s += wp.float64(a[i, j]) * wp.float64(b[i, j])
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
@@ -193,10 +196,10 @@ def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, chunk: int,
 @wp.kernel
 def total(a: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.float64), slot: int):
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
     s = wp.float64(0.0)
     if i < a.shape[0]:
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             s += wp.float64(a[i, j])
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
@@ -205,10 +208,10 @@ def total(a: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.
 def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64, nb: int, chunk: int):
     """a -= acc[slot] / count (removes the constant null-space component)."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
     if i < a.shape[0]:
         m = a.dtype(acc[slot] / count)
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             a[i, j] = a[i, j] - m
 
 
@@ -224,7 +227,7 @@ def cg_step(
 ):
     """alpha = rz / pq;  x += alpha p;  r -= alpha q;  acc[RR] += r.r"""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
         pq = acc[1]
@@ -232,7 +235,7 @@ def cg_step(
         if pq != wp.float64(0.0):
             a64 = acc[0] / pq
         a = x.dtype(a64)
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             x[i, j] = x[i, j] + a * p[i, j]
             rn = r[i, j] - a * q[i, j]
             r[i, j] = rn
@@ -257,7 +260,7 @@ def cg_step_jacobi(
     """cg_step fused with the Jacobi preconditioner: x += a p; r -= a q; z = r / diag;
     acc[RR] += r.r; acc[RZ_NEW] += r.z (one pass instead of two)."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     srr = wp.float64(0.0)
     srz = wp.float64(0.0)
     if i < x.shape[0]:
@@ -270,7 +273,7 @@ def cg_step_jacobi(
         bw = ab[1] * sx.w[i]
         aw = alpha * sx.w[i]
         dgx = sx.dg[i]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             x[i, j] = x[i, j] + a * p[i, j]
             rn = r[i, j] - a * q[i, j]
             r[i, j] = rn
@@ -299,14 +302,14 @@ def jacobi_precondition(
 ):
     """z = r / diag(A);  acc[RZ_NEW] += r.z"""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, r.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, r.shape[1])
     s = wp.float64(0.0)
     if i < r.shape[0]:
         alpha = ab[0]
         bw = ab[1] * sx.w[i]
         aw = alpha * sx.w[i]
         dgx = sx.dg[i]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             d = row_diag(sy, alpha, bw, aw, dgx, j)
             zv = wp.float64(0.0)
             if d > wp.float64(0.0):
@@ -320,13 +323,13 @@ def jacobi_precondition(
 def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, chunk: int):
     """p = z + beta p with beta = rz_new / rz (acc[4] / acc[0])."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, p.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, p.shape[1])
     if i < p.shape[0]:
         b64 = wp.float64(0.0)
         if acc[0] != wp.float64(0.0):
             b64 = acc[4] / acc[0]
         b = p.dtype(b64)
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             p[i, j] = z[i, j] + b * p[i, j]
 
 
@@ -334,27 +337,27 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.arr
 def add2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, chunk: int):
     """dst += src"""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, src.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, src.shape[1])
     if i < src.shape[0]:
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             dst[i, j] = dst[i, j] + src[i, j]
 
 
 @wp.kernel
 def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, chunk: int):
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, src.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, src.shape[1])
     if i < src.shape[0]:
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             dst[i, j] = src[i, j]
 
 
 @wp.kernel
 def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int, chunk: int):
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
     if i < a.shape[0]:
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             a[i, j] = a.dtype(value)
 
 
@@ -458,12 +461,12 @@ def rbgs_sweep(
 ):
     """Gauss-Seidel update of the cells with (i + j) % 2 == color."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         nj = x.shape[1]
-        start = j0 + ((i + j0 + color) % 2)
-        for j in range(start, j1, 2):
+        # the cells of this colour are j = (i + color) % 2 + 2 m; the row's threads interleave over m
+        for j in range((i + color) % 2 + 2 * j0, j1, 2 * js):
             d = row_diag(sy, alpha, bw, aw, dgx, j)
             if d > wp.float64(0.0):
                 jm, jp = neighbours_y(sy, j, nj)
@@ -486,13 +489,13 @@ def rbgs_first_sweep(
     """The red sweep of Gauss-Seidel from a zero initial guess: x = b / diag on red cells, 0 on black
     (replaces zero-filling x and a red sweep: one pass instead of two)."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
     if i < x.shape[0]:
         alpha = ab[0]
         bw = ab[1] * sx.w[i]
         aw = alpha * sx.w[i]
         dgx = sx.dg[i]
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             val = wp.float64(0.0)
             if (i + j) % 2 == 0:
                 d = row_diag(sy, alpha, bw, aw, dgx, j)
@@ -566,9 +569,9 @@ def restrict_residual(
 ):
     """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation)."""
     tid = wp.tid()
-    I, j0, j1 = row_range(tid, nb, chunk, bc.shape[1])
+    I, j0, j1, js = row_range(tid, nb, chunk, bc.shape[1])
     if I < bc.shape[0]:
-        for J in range(j0, j1):
+        for J in range(j0, j1, js):
             s = wp.float64(0.0)
             for a in range(4):
                 wa = wx[I, a]
@@ -594,13 +597,13 @@ def prolong_add(
 ):
     """xf[i, j] += bilinear interpolation of the coarse correction (weights pxw to pxa, 1-pxw to pxb)."""
     tid = wp.tid()
-    i, j0, j1 = row_range(tid, nb, chunk, xf.shape[1])
+    i, j0, j1, js = row_range(tid, nb, chunk, xf.shape[1])
     if i < xf.shape[0]:
         ia = pxa[i]
         ib = pxb[i]
         wa = pxw[i]
         wb = wp.float64(1.0) - wa
-        for j in range(j0, j1):
+        for j in range(j0, j1, js):
             ja = pya[j]
             jb = pyb[j]
             va = pyw[j]
