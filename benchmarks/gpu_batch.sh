@@ -62,6 +62,12 @@ for part in $parts; do
           cylinder:20 cylinder:40 cylinder:80
       run "bench_ibm" ${IBM_BUDGET:-260} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 40 --variants-at 0 --budget $(( ${IBM_BUDGET:-260} - 20 )) ;;
+    final)  # the step table with the auto layout, the reduction diagnostic, then IBM D/80 (~6 min)
+      run "bench_fluid" 60 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      run "bench_reduction" 40 python3 benchmarks/bench_reduction.py --device cuda --n 2048
+      run "bench_ibm" ${IBM_BUDGET:-440} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+          --resolutions 80 --variants-at 0 --budget 60 ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re

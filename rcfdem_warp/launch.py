@@ -54,16 +54,28 @@ class Launcher:
         self.device = wp.get_device(device)
         self.is_cpu = self.device.is_cpu
         self.block_dim = block_dim or (1 if self.is_cpu else 256)
-        self.chunk = chunk or 1
+        self.chunk = chunk  # None: auto_chunk of each launch's size
         self.traffic: float | None = None  # bytes counted while not None (benchmarks)
+
+    @staticmethod
+    def auto_chunk(cells: int) -> int:
+        """Columns per CUDA thread: one up to 2^19 cells, then more (a power of two, at most 8) so that
+        fewer blocks each add their partial sums to the reductions' one address. Measured on an H100
+        (bench_fluid --layouts, docs/benchmarks.md): the 2048² step 32.6 ms with 1 column per thread,
+        22.5 ms with 8; 512² equal with 1 and 4, slower with 8."""
+        c = 1
+        while c < 8 and cells >= (c * 2) << 19:
+            c *= 2
+        return c
 
     def rows(self, ni: int, nj: int) -> tuple[int, int, int]:
         if self.is_cpu:
             return ni, 1, nj
-        nb = max(1, math.ceil(nj / self.chunk))
+        chunk = self.chunk or self.auto_chunk(ni * nj)
+        nb = max(1, math.ceil(nj / chunk))
         n = ni * nb
         dim = math.ceil(n / self.block_dim) * self.block_dim
-        return dim, nb, self.chunk
+        return dim, nb, chunk
 
     def launch(self, kernel, shape: tuple[int, int], inputs: list) -> None:
         dim, nb, chunk = self.rows(shape[0], shape[1])
