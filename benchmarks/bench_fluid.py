@@ -89,29 +89,25 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
             "converged": stats.converged, "failed_solves": stats.failed_solves}
 
 
-def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--sizes", type=int, nargs="+", default=[128, 256, 512])
-    p.add_argument("--solvers", nargs="+", default=["mgpcg", "cg", "jacobi"])
-    p.add_argument("--steps", type=int, default=None, help="timed steps (default: by size)")
-    p.add_argument("--warmup", type=int, default=20)
-    p.add_argument("--tol", type=float, default=1e-6)
-    p.add_argument("--precision", default="float32")
-    p.add_argument("--max-cells-jacobi", type=int, default=128 * 128, help="skip Jacobi above this many cells")
-    p.add_argument("--max-cells-cg", type=int, default=2048 * 2048)
-    p.add_argument("--layouts", nargs="+", metavar="CHUNKxBLOCK",
-                   help="row-kernel layouts to compare (columns per thread x threads per block, e.g. 4x256); "
-                        "default: the Launcher's own choice")
-    p.add_argument("--markdown")
-    p.add_argument("--json")
-    args = p.parse_args(argv)
-    device = wp.get_device(args.device)
-    bw = copy_bandwidth(device)
-    name = device.name if not device.is_cpu else "CPU"
-    print(f"device {device} ({name}), measured copy bandwidth {bw / 1e9:.1f} GB/s", flush=True)
-    rows = []
-    layouts = [None] if not args.layouts else [tuple(int(v) for v in lay.split("x")) for lay in args.layouts]
+def register_cap() -> int:
+    """The register cap per thread of the solver kernels (0: none)."""
+    from rcfdem_warp.kernels import fluid, linalg
+
+    return int(wp.get_module_options(linalg).get("cuda_max_registers") or 0)
+
+
+def set_register_cap(cap: int) -> None:
+    """Recompile the solver kernels with at most ``cap`` registers per thread (0: no cap)."""
+    from rcfdem_warp.kernels import fluid, linalg
+
+    for mod in (linalg, fluid):
+        opts = wp.get_module_options(mod)
+        opts.pop("cuda_max_registers", None)
+        wp.set_module_options({"cuda_max_registers": cap} if cap else {}, module=mod)
+
+
+def run_sizes(args, device, bw, layouts):
+    """The step table rows of one configuration of the solver modules."""
     for n in args.sizes:
         for solver in args.solvers:
             if solver == "jacobi" and n * n > args.max_cells_jacobi:
@@ -131,16 +127,51 @@ def main(argv=None):
                     print(f"{n:5d}^2 {solver:7s} layout {layout}: ERROR {type(e).__name__}: {e}", flush=True)
                     continue
                 r["fraction_of_copy_bw"] = r["bandwidth"] / bw
-                rows.append(r)
-                print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} {r['time_per_step'] * 1e3:9.3f} ms/step  {r['cell_steps_per_s']:.3e} cell-steps/s  "
-                      f"p-it {r['pressure_iterations']:7.1f}  {r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
+                print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} {r['time_per_step'] * 1e3:9.3f} ms/step  "
+                      f"{r['cell_steps_per_s']:.3e} cell-steps/s  p-it {r['pressure_iterations']:7.1f}  "
+                      f"{r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
                       f"{'' if r['converged'] else '  NOT CONVERGED'}", flush=True)
+                yield r
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--sizes", type=int, nargs="+", default=[128, 256, 512])
+    p.add_argument("--solvers", nargs="+", default=["mgpcg", "cg", "jacobi"])
+    p.add_argument("--steps", type=int, default=None, help="timed steps (default: by size)")
+    p.add_argument("--warmup", type=int, default=20)
+    p.add_argument("--tol", type=float, default=1e-6)
+    p.add_argument("--precision", default="float32")
+    p.add_argument("--max-cells-jacobi", type=int, default=128 * 128, help="skip Jacobi above this many cells")
+    p.add_argument("--max-cells-cg", type=int, default=2048 * 2048)
+    p.add_argument("--layouts", nargs="+", metavar="CHUNKxBLOCK",
+                   help="row-kernel layouts to compare (columns per thread x threads per block, e.g. 4x256); "
+                        "default: the Launcher's own choice")
+    p.add_argument("--max-registers", type=int, nargs="+", metavar="N",
+                   help="CUDA register caps per thread of the solver kernels to compare (kernels/linalg.py, "
+                        "kernels/fluid.py; 0: none); default: the modules' own setting")
+    p.add_argument("--markdown")
+    p.add_argument("--json")
+    args = p.parse_args(argv)
+    device = wp.get_device(args.device)
+    bw = copy_bandwidth(device)
+    name = device.name if not device.is_cpu else "CPU"
+    print(f"device {device} ({name}), measured copy bandwidth {bw / 1e9:.1f} GB/s", flush=True)
+    rows = []
+    layouts = [None] if not args.layouts else [tuple(int(v) for v in lay.split("x")) for lay in args.layouts]
+    for cap in args.max_registers or [None]:
+        if cap is not None:
+            set_register_cap(cap)
+        for r in run_sizes(args, device, bw, layouts):
+            r["max_registers"] = register_cap()
+            rows.append(r)
     header = (f"Device: {name} ({device}); copy bandwidth {bw / 1e9:.1f} GB/s; float32 unless noted; "
               f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (Jacobi-PCG), "
               "step replayed from a captured graph.\n\n"
-              "| grid | solver | layout | ms/step | cell-steps/s | pressure it/step | MB/step | GB/s | % of copy BW |\n"
-              "|---|---|---|---|---|---|---|---|---|\n")
-    lines = [f"| {r['n']}² | {r['solver']} | {r['layout']} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
+              "| grid | solver | layout | register cap | ms/step | cell-steps/s | pressure it/step | MB/step | GB/s | % of copy BW |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = [f"| {r['n']}² | {r['solver']} | {r['layout']} | {r['max_registers'] or 'none'} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
              f"{r['pressure_iterations']:.1f}{'' if r['converged'] else ' (cap)'} | {r['bytes_per_step'] / 1e6:.1f} | "
              f"{r['bandwidth'] / 1e9:.1f} | {100 * r['fraction_of_copy_bw']:.0f} |" for r in rows]
     table = header + "\n".join(lines) + "\n"

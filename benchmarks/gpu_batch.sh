@@ -68,6 +68,10 @@ for part in $parts; do
       run "bench_reduction" 40 python3 benchmarks/bench_reduction.py --device cuda --n 2048
       run "bench_ibm" ${IBM_BUDGET:-440} python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 80 --variants-at 0 --budget 60 ;;
+    registers)  # register caps of the solver kernels (occupancy) on the step table
+      run "bench_fluid" 240 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --max-registers 0 64 48 40 32 --markdown "$OUT/fluid_registers_cuda.md" \
+          --json "$OUT/fluid_registers_cuda.json" ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
