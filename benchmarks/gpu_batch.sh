@@ -72,6 +72,13 @@ for part in $parts; do
       run "bench_fluid" 240 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
           --warmup 5 --max-registers 0 64 48 40 32 --markdown "$OUT/fluid_registers_cuda.md" \
           --json "$OUT/fluid_registers_cuda.json" ;;
+    wake80)  # the Re 150 and 200 wakes at D/80 (Re 100 D/80 is bench_ibm's), ~3.5 min each on an H100
+      for re in 150 200; do
+        run "cylinder re $re D/80" 270 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda \
+            -p resolutions=80 -p progress=log --out /tmp/cyl$re
+        cp /tmp/cyl$re/report.md "$OUT/cylinder_re${re}_d80_cuda.md" 2>/dev/null
+        cp /tmp/cyl$re/report.json "$OUT/cylinder_re${re}_d80_cuda.json" 2>/dev/null
+      done ;;
     steady)  # the steady cylinder wakes at D/40 on CUDA (a second call on the warm machine)
       for re in 40 20; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
