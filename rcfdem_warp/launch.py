@@ -59,10 +59,10 @@ class Launcher:
 
     @staticmethod
     def auto_chunk(cells: int) -> int:
-        """Columns per CUDA thread: one up to 2^19 cells, then more (a power of two, at most 8) so that
-        fewer blocks each add their partial sums to the reductions' one address. Measured on an H100
-        (bench_fluid --layouts, docs/benchmarks.md): the 2048² step 32.6 ms with 1 column per thread,
-        22.5 ms with 8; 512² equal with 1 and 4, slower with 8."""
+        """Columns per CUDA thread: one below 2^20 cells, two from 2^20, four from 2^21, eight from 2^22
+        (fewer, longer threads: fewer blocks each add their partial sums to a reduction's one address).
+        Measured on an H100 (bench_fluid --layouts, docs/benchmarks.md): the 2048² step takes 32.6 ms
+        with 1 column per thread, 22.5 ms with 8; 512² the same with 1 and 4, slower with 8."""
         c = 1
         while c < 8 and cells >= (c * 2) << 19:
             c *= 2

@@ -1,0 +1,75 @@
+"""The CUDA launch layout of the row kernels, exercised on the CPU: the threads of a row interleave over
+its columns (kernels/linalg.py row_range), which the CPU's one-thread-per-row layout never does.
+Each test runs the same work in both layouts and compares."""
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+
+from rcfdem_warp.grid import Grid, GridSpec, StretchedAxis, UniformAxis
+from rcfdem_warp.launch import Launcher
+from rcfdem_warp.linsolve import SolverSettings, make_pressure_solver
+
+wp.config.quiet = True
+
+COLUMNS_PER_THREAD = 3  # odd, and not a divisor of the row lengths: partial last threads and both colour parities
+
+
+def _interleaved_rows(self, ni, nj):
+    """Launcher.rows as on CUDA (block_dim stays 1 on the CPU)."""
+    nb = max(1, math.ceil(nj / COLUMNS_PER_THREAD))
+    return ni * nb, nb, COLUMNS_PER_THREAD
+
+
+def _cavity_step_fields(steps=3):
+    from rcfdem_warp.scenes.fluid import lid_driven_cavity
+    from rcfdem_warp.steppers import FluidStepper
+
+    sc = lid_driven_cavity(re=100, n=24, precision="float64")
+    st = FluidStepper(sc, "cpu")
+    dt, t = 0.5 / 24, 0.0
+    for k in range(steps):
+        st.prepare(t, dt, dt if k else 0.0)
+        st.step()
+        t += dt
+    f = st.fluid
+    return f.u.numpy(), f.v.numpy(), f.p.numpy()
+
+
+def test_fluid_step_is_the_same_in_the_cuda_layout(monkeypatch):
+    """Momentum (Jacobi-PCG), pressure (MGPCG, red-black smoother) and projection kernels: the same
+    fields after three cavity steps in float64; only the reductions' summation order differs."""
+    ref = _cavity_step_fields()
+    monkeypatch.setattr(Launcher, "rows", _interleaved_rows)
+    got = _cavity_step_fields()
+    for a, b in zip(ref, got):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-11 * max(1.0, np.abs(a).max()))
+
+
+@pytest.mark.parametrize("smoother", ["point", "line"])
+def test_pressure_solve_is_the_same_in_the_cuda_layout(monkeypatch, smoother):
+    g = Grid(GridSpec(x=StretchedAxis(lo=0, hi=6, core_lo=2, core_hi=3, h=1 / 16, max_ratio=1.1),
+                      y=UniformAxis(lo=0, hi=1, cells=23)))
+    rhs = np.random.default_rng(3).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
+
+    def solve():
+        x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
+        s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg", tol=1e-10, max_iter=100,
+                                                                 smoother=smoother),
+                                 g.ax, g.ay, ("neumann", "dirichlet"), ("neumann", "neumann"), x,
+                                 wp.array(rhs, dtype=wp.float64), wp.float64)
+        s.solve()
+        return x.numpy(), s.stats()
+
+    xa, sa = solve()
+    monkeypatch.setattr(Launcher, "rows", _interleaved_rows)
+    xb, sb = solve()
+    assert sa.converged and sb.converged and sa.iterations == sb.iterations
+    np.testing.assert_allclose(xb, xa, rtol=0, atol=1e-9 * np.abs(xa).max())
+
+
+def test_auto_columns_per_thread():
+    # one column per thread up to 2^20 cells, then 2, 4, 8 (at most), as measured on an H100
+    assert [Launcher.auto_chunk(n * n) for n in (128, 512, 1023, 1024, 1448, 2048, 4096)] == [1, 1, 1, 2, 2, 8, 8]
