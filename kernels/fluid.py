@@ -14,7 +14,10 @@ from typing import Any
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward-only kernels: half the compile time
+# forward-only kernels: half the compile time. CUDA: at most 64 registers per thread, measured on an H100
+# (bench_fluid --max-registers, docs/benchmarks.md): 4 % faster steps at 2048² and 4096² than no cap;
+# 48, 40 and 32 spill and are slower.
+wp.set_module_options({"enable_backward": False, "cuda_max_registers": 64})
 
 from .linalg import row_range
 
