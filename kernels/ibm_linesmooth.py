@@ -237,6 +237,35 @@ def pcr_setup(
         cd[i, j] = r
 
 
+@wp.func
+def _identity_neighbours():
+    """The off-diagonal and right-hand-side entries of two identity rows (a = c = d = 0)."""
+    return wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(0.0)
+
+
+@wp.func
+def _reduce_row(a0: wp.float64, b0: wp.float64, c0: wp.float64, d0: wp.float64,
+                am: wp.float64, bm: wp.float64, cm: wp.float64, dm: wp.float64,
+                ap: wp.float64, bp: wp.float64, cp: wp.float64, dp: wp.float64):
+    """One PCR step of row (a0, b0, c0, d0): eliminate its couplings to the rows m (k - stride) and
+    p (k + stride), given as identity rows (a = c = d = 0, b = 1) where they are past a line's end."""
+    na = wp.float64(0.0)
+    nc = wp.float64(0.0)
+    nb = b0
+    nd = d0
+    if bm != wp.float64(0.0):
+        al = -a0 / bm
+        na = al * am
+        nb = nb + al * cm
+        nd = nd + al * dm
+    if bp != wp.float64(0.0):
+        ga = -c0 / bp
+        nc = ga * cp
+        nb = nb + ga * ap
+        nd = nd + ga * dp
+    return na, nb, nc, nd
+
+
 @wp.kernel
 def pcr_step(
     direction: int,
@@ -260,40 +289,25 @@ def pcr_step(
     if direction == 1:
         n = n_j
     if i < n_i and j < n_j:
-        a0 = ca[i, j]
-        b0 = cb[i, j]
-        c0 = cc[i, j]
-        d0 = cd[i, j]
-        na = wp.float64(0.0)
-        nc = wp.float64(0.0)
-        nb = b0
-        nd = d0
+        di = stride
+        dj = 0
+        if direction == 1:
+            di = 0
+            dj = stride
+        am, cm, dm, ap, cp, dp = _identity_neighbours()  # identity rows beyond the line's ends
+        bm = wp.float64(1.0)
+        bp = wp.float64(1.0)
         if k - stride >= 0:
-            im = i
-            jm = j
-            if direction == 0:
-                im = i - stride
-            else:
-                jm = j - stride
-            bm = cb[im, jm]
-            if bm != wp.float64(0.0):
-                al = -a0 / bm
-                na = al * ca[im, jm]
-                nb = nb + al * cc[im, jm]
-                nd = nd + al * cd[im, jm]
+            am = ca[i - di, j - dj]
+            bm = cb[i - di, j - dj]
+            cm = cc[i - di, j - dj]
+            dm = cd[i - di, j - dj]
         if k + stride < n:
-            ip = i
-            jp = j
-            if direction == 0:
-                ip = i + stride
-            else:
-                jp = j + stride
-            bp = cb[ip, jp]
-            if bp != wp.float64(0.0):
-                ga = -c0 / bp
-                nc = ga * cc[ip, jp]
-                nb = nb + ga * ca[ip, jp]
-                nd = nd + ga * cd[ip, jp]
+            ap = ca[i + di, j + dj]
+            bp = cb[i + di, j + dj]
+            cp = cc[i + di, j + dj]
+            dp = cd[i + di, j + dj]
+        na, nb, nc, nd = _reduce_row(ca[i, j], cb[i, j], cc[i, j], cd[i, j], am, bm, cm, dm, ap, bp, cp, dp)
         oa[i, j] = na
         ob[i, j] = nb
         oc[i, j] = nc
@@ -370,24 +384,20 @@ def pcr_block_lines(
     wp.tile_scatter_masked(td, lane, rhs, True)
     stride = int(1)
     for _s in range(steps):
-        na = wp.float64(0.0)
-        nc = wp.float64(0.0)
-        nb = dg
-        nd = rhs
-        if k - stride >= 0:  # rows of one segment only: the rows past a line's end are identity rows
+        am, cm, dm, ap, cp, dp = _identity_neighbours()  # identity rows past the segment's ends
+        bm = wp.float64(1.0)
+        bp = wp.float64(1.0)
+        if k - stride >= 0:  # rows of one segment only (the rows past a line's end are identity rows)
+            am = ta[lane - stride]
             bm = tb[lane - stride]
-            if bm != wp.float64(0.0):
-                al = -lo / bm
-                na = al * ta[lane - stride]
-                nb = nb + al * tc[lane - stride]
-                nd = nd + al * td[lane - stride]
+            cm = tc[lane - stride]
+            dm = td[lane - stride]
         if k + stride < segment:
+            ap = ta[lane + stride]
             bp = tb[lane + stride]
-            if bp != wp.float64(0.0):
-                ga = -up / bp
-                nc = ga * tc[lane + stride]
-                nb = nb + ga * ta[lane + stride]
-                nd = nd + ga * td[lane + stride]
+            cp = tc[lane + stride]
+            dp = td[lane + stride]
+        na, nb, nc, nd = _reduce_row(lo, dg, up, rhs, am, bm, cm, dm, ap, bp, cp, dp)
         _block_barrier(ta)  # every row has read its neighbours before any is overwritten
         lo = na
         dg = nb
