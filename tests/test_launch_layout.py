@@ -73,3 +73,26 @@ def test_pressure_solve_is_the_same_in_the_cuda_layout(monkeypatch, smoother):
 def test_auto_columns_per_thread():
     # one column per thread up to 2^20 cells, then 2, 4, 8 (at most), as measured on an H100
     assert [Launcher.auto_chunk(n * n) for n in (128, 512, 1023, 1024, 1448, 2048, 4096)] == [1, 1, 1, 2, 2, 8, 8]
+
+
+def test_ibm_step_is_the_same_in_the_cuda_layout(monkeypatch):
+    """The IBM stepper's row kernels (velocity composition, forcing field) and the line-smoothed
+    pressure solve of the cylinder grid, in both layouts."""
+    from rcfdem_warp.scenes.cylinder import cylinder
+    from rcfdem_warp.steppers import build_stepper
+
+    def fields():
+        st = build_stepper(cylinder(re=100.0, resolution=10, end_time=1.0, precision="float64"), "cpu")
+        dt, t = 0.02, 0.0
+        for k in range(3):
+            st.prepare(t, dt, dt if k else 0.0)
+            st.step()
+            t += dt
+        f = st.fluid
+        return f.u.numpy(), f.v.numpy(), f.p.numpy(), f.force_u.numpy()
+
+    ref = fields()
+    monkeypatch.setattr(Launcher, "rows", _interleaved_rows)
+    got = fields()
+    for a, b in zip(ref, got):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()))
