@@ -6,6 +6,9 @@ rcfdem_warp/launch.py TRAFFIC), achieved bandwidth and its fraction of the devic
 bandwidth. The step is replayed from a captured graph (CUDA graph on GPUs, APIC on the CPU).
 
     python benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 --markdown out.md
+
+Variants in the same run: ``--layouts 1x256 8x256`` (columns per thread x threads per block of the row
+kernels) and ``--max-registers 0 64 48`` (CUDA register caps of the solver kernels).
 """
 
 from __future__ import annotations

@@ -11,8 +11,8 @@ cylinder scene at D/RES). VARIANTS, joined by ``+``: ``point`` (point-smoother m
 or ``block`` (line smoother with that tridiagonal solver; by default the smoother is chosen by the cell
 aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``deep`` (multigrid coarsened
 to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
-cells; the CUDA default), ``chunkN`` (N columns per thread in the row kernels; 1 by default), ``blockN``
-(N threads per block in the row kernels; 256 by default).
+cells; the CUDA default), ``chunkN`` (N columns per thread in the row kernels; by default
+``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def build(case: str, device: str):
         sc = cylinder(re=100.0, resolution=res, end_time=1.0)
         dt = 0.3 / res
     else:
-        raise SystemExit(f"unknown case {case!r}: cavity:N or cylinder:RES[:point|thomas|pcr]")
+        raise SystemExit(f"unknown case {case!r}: cavity:N[:VARIANTS] or cylinder:RES[:VARIANTS]")
     change, chunk, block = {}, None, None  # the pressure solver's settings (linsolve.SolverSettings) to change
     for v in variants:
         if v == "point":
