@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
-# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|perf|steady ...]
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady ...]
 # $OUT gets at most 8 files: log.txt plus the markdown/json tables.
 set -u
 export PYTHONUNBUFFERED=1
