@@ -67,13 +67,12 @@ def momentum_rhs_u(
     off_x: int,
     off_y: int,
     nb: int,
-    chunk: int,
     conv: wp.array2d(dtype=Any),
     rhs: wp.array2d(dtype=Any),
 ):
     """rhs = dt * (-AB2(H) - dp/dx + f_b [+ nu L u^n with Crank-Nicolson]) on the unknown u-faces."""
     tid = wp.tid()
-    a, b0, b1, js = row_range(tid, nb, chunk, rhs.shape[1])
+    a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
         I = a + off_x
         dt = clock[1]
@@ -136,13 +135,12 @@ def momentum_rhs_v(
     off_x: int,
     off_y: int,
     nb: int,
-    chunk: int,
     conv: wp.array2d(dtype=Any),
     rhs: wp.array2d(dtype=Any),
 ):
     """rhs = dt * (-AB2(H) - dp/dy + f_b [+ nu L v^n]) on the unknown v-faces."""
     tid = wp.tid()
-    a, b0, b1, js = row_range(tid, nb, chunk, rhs.shape[1])
+    a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
         I = a + off_x
         dt = clock[1]
@@ -201,13 +199,12 @@ def weight_rhs(
     off_x: int,
     off_y: int,
     nb: int,
-    chunk: int,
     b: wp.array2d(dtype=Any),
     x0: wp.array2d(dtype=Any),
 ):
     """b = V (rhs + dt f), x0 = rhs + dt f: right-hand side and initial guess of the momentum solve."""
     tid = wp.tid()
-    a, b0, b1, js = row_range(tid, nb, chunk, rhs.shape[1])
+    a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
         dt = clock[1]
         for c in range(b0, b1, js):
@@ -228,11 +225,10 @@ def add_increment(
     off_x: int,
     off_y: int,
     nb: int,
-    chunk: int,
 ):
     """field += inc (+ dt f): applies the momentum increment to the unknown faces."""
     tid = wp.tid()
-    a, b0, b1, js = row_range(tid, nb, chunk, inc.shape[1])
+    a, b0, b1, js = row_range(tid, nb, inc.shape[1])
     if a < inc.shape[0]:
         dt = clock[1]
         for c in range(b0, b1, js):
@@ -250,12 +246,11 @@ def divergence_rhs(
     gy: Axis,
     clock: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     b: wp.array2d(dtype=Any),
 ):
     """b = -(net outward volume flux of each cell) / dt: the right-hand side of M phi = b."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, b.shape[1])
+    i, j0, j1, js = row_range(tid, nb, b.shape[1])
     if i < b.shape[0]:
         I = i + G
         inv_dt = wp.float64(1.0) / clock[1]
@@ -278,11 +273,10 @@ def project_u(
     last_face: int,
     ny: int,
     nb: int,
-    chunk: int,
 ):
     """u -= dt dphi/dx on faces first_face..last_face (the faces the projection corrects)."""
     tid = wp.tid()
-    a, j0, j1, js = row_range(tid, nb, chunk, ny)
+    a, j0, j1, js = row_range(tid, nb, ny)
     nf = last_face - first_face + 1
     if a < nf:
         I = a + first_face + G
@@ -303,11 +297,10 @@ def project_v(
     last_face: int,
     nx: int,
     nb: int,
-    chunk: int,
 ):
     """v -= dt dphi/dy on y-faces first_face..last_face."""
     tid = wp.tid()
-    i, b0, b1, js = row_range(tid, nb, chunk, last_face - first_face + 1)
+    i, b0, b1, js = row_range(tid, nb, last_face - first_face + 1)
     if i < nx:
         I = i + G
         dt = clock[1]
@@ -326,11 +319,10 @@ def update_pressure(
     clock: wp.array(dtype=wp.float64),
     rotational: wp.float64,
     nb: int,
-    chunk: int,
 ):
     """p += phi - rotational * div(u*)  (div u* = -b dt / V; rotational = nu/2 with Crank-Nicolson)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, b.shape[1])
+    i, j0, j1, js = row_range(tid, nb, b.shape[1])
     if i < b.shape[0]:
         I = i + G
         dt = clock[1]
@@ -402,7 +394,6 @@ def flow_stats(
     gx: Axis,
     gy: Axis,
     nb: int,
-    chunk: int,
     nx: int,
     ny: int,
     acc: wp.array(dtype=wp.float64),
@@ -410,7 +401,7 @@ def flow_stats(
     """acc[0] = max(|u_c|/dx + |v_c|/dy) (CFL rate); acc[1] += number of non-finite velocities;
     acc[2] += kinetic energy (per unit density); acc[3] = max speed; acc[4] = max |div u|."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, ny)
+    i, j0, j1, js = row_range(tid, nb, ny)
     rate = wp.float64(0.0)
     bad = wp.float64(0.0)
     ke = wp.float64(0.0)

@@ -219,12 +219,11 @@ def compose_velocity(
     force: wp.array2d(dtype=Any),
     clock: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     out: wp.array2d(dtype=Any),
 ):
     """out = base + dt force over the whole (ghosted) array: u* = u*_K + dt f."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, out.shape[1])
+    i, j0, j1, js = row_range(tid, nb, out.shape[1])
     if i < out.shape[0]:
         dt = clock[1]
         for j in range(j0, j1, js):

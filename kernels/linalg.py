@@ -41,10 +41,10 @@ class Stencil1D:
 
 
 @wp.func
-def row_range(tid: int, nb: int, chunk: int, nj: int):
+def row_range(tid: int, nb: int, nj: int):
     """Row i of thread tid and its columns range(j0, nj, step): the nb threads of a row interleave (thread
     jb takes columns jb, jb + nb, ...), so that neighbouring threads read neighbouring addresses however
-    many columns each takes (about ``chunk``: the launcher sets nb = ceil(nj / chunk)). CPU: nb = 1."""
+    many columns each takes (the launcher sets nb = ceil(nj / columns per thread)). CPU: nb = 1."""
     i = tid // nb
     return i, tid - i * nb, nj, nb
 
@@ -105,7 +105,6 @@ def apply_operator(
     sy: Stencil1D,
     ab: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     y: wp.array2d(dtype=Any),
     acc: wp.array(dtype=wp.float64),
     slot: int,
@@ -113,7 +112,7 @@ def apply_operator(
     """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
     tid = wp.tid()
     ni = x.shape[0]
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
@@ -132,7 +131,6 @@ def residual(
     sy: Stencil1D,
     ab: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     r: wp.array2d(dtype=Any),
     acc: wp.array(dtype=wp.float64),
     slot: int,
@@ -141,7 +139,7 @@ def residual(
     """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
     tid = wp.tid()
     ni = x.shape[0]
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < ni:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
@@ -162,14 +160,13 @@ def jacobi_sweep(
     ab: wp.array(dtype=wp.float64),
     weight: wp.float64,
     nb: int,
-    chunk: int,
     x_out: wp.array2d(dtype=Any),
     acc: wp.array(dtype=wp.float64),
     reduce: int,
 ):
     """x_out = x + weight (b - A x) / diag(A); acc[RR] += |b - A x|^2 when ``reduce`` is non-zero."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
@@ -186,9 +183,9 @@ def jacobi_sweep(
 
 
 @wp.kernel
-def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.float64), slot: int):
+def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, a.shape[1])
     s = wp.float64(0.0)
     if i < a.shape[0]:
         for j in range(j0, j1, js):
@@ -197,9 +194,9 @@ def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, chunk: int,
 
 
 @wp.kernel
-def total(a: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.float64), slot: int):
+def total(a: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, a.shape[1])
     s = wp.float64(0.0)
     if i < a.shape[0]:
         for j in range(j0, j1, js):
@@ -208,10 +205,10 @@ def total(a: wp.array2d(dtype=Any), nb: int, chunk: int, acc: wp.array(dtype=wp.
 
 
 @wp.kernel
-def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64, nb: int, chunk: int):
+def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64, nb: int):
     """a -= acc[slot] / count (removes the constant null-space component)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, a.shape[1])
     if i < a.shape[0]:
         m = a.dtype(acc[slot] / count)
         for j in range(j0, j1, js):
@@ -226,11 +223,10 @@ def cg_step(
     q: wp.array2d(dtype=Any),
     acc: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
 ):
     """alpha = rz / pq;  x += alpha p;  r -= alpha q;  acc[RR] += r.r"""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
         pq = acc[1]
@@ -257,13 +253,12 @@ def cg_step_jacobi(
     ab: wp.array(dtype=wp.float64),
     acc: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     z: wp.array2d(dtype=Any),
 ):
     """cg_step fused with the Jacobi preconditioner: x += a p; r -= a q; z = r / diag;
     acc[RR] += r.r; acc[RZ_NEW] += r.z (one pass instead of two)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     srr = wp.float64(0.0)
     srz = wp.float64(0.0)
     if i < x.shape[0]:
@@ -299,13 +294,12 @@ def jacobi_precondition(
     sy: Stencil1D,
     ab: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     z: wp.array2d(dtype=Any),
     acc: wp.array(dtype=wp.float64),
 ):
     """z = r / diag(A);  acc[RZ_NEW] += r.z"""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, r.shape[1])
+    i, j0, j1, js = row_range(tid, nb, r.shape[1])
     s = wp.float64(0.0)
     if i < r.shape[0]:
         alpha = ab[0]
@@ -323,10 +317,10 @@ def jacobi_precondition(
 
 
 @wp.kernel
-def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, chunk: int):
+def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int):
     """p = z + beta p with beta = rz_new / rz (acc[4] / acc[0])."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, p.shape[1])
+    i, j0, j1, js = row_range(tid, nb, p.shape[1])
     if i < p.shape[0]:
         b64 = wp.float64(0.0)
         if acc[0] != wp.float64(0.0):
@@ -337,28 +331,28 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.arr
 
 
 @wp.kernel
-def add2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, chunk: int):
+def add2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
     """dst += src"""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, src.shape[1])
+    i, j0, j1, js = row_range(tid, nb, src.shape[1])
     if i < src.shape[0]:
         for j in range(j0, j1, js):
             dst[i, j] = dst[i, j] + src[i, j]
 
 
 @wp.kernel
-def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, chunk: int):
+def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, src.shape[1])
+    i, j0, j1, js = row_range(tid, nb, src.shape[1])
     if i < src.shape[0]:
         for j in range(j0, j1, js):
             dst[i, j] = src[i, j]
 
 
 @wp.kernel
-def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int, chunk: int):
+def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int):
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, a.shape[1])
+    i, j0, j1, js = row_range(tid, nb, a.shape[1])
     if i < a.shape[0]:
         for j in range(j0, j1, js):
             a[i, j] = a.dtype(value)
@@ -460,11 +454,10 @@ def rbgs_sweep(
     ab: wp.array(dtype=wp.float64),
     color: int,
     nb: int,
-    chunk: int,
 ):
     """Gauss-Seidel update of the cells with (i + j) % 2 == color."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         nj = x.shape[1]
@@ -487,12 +480,11 @@ def rbgs_first_sweep(
     sy: Stencil1D,
     ab: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
 ):
     """The red sweep of Gauss-Seidel from a zero initial guess: x = b / diag on red cells, 0 on black
     (replaces zero-filling x and a red sweep: one pass instead of two)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, x.shape[1])
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
         alpha = ab[0]
         bw = ab[1] * sx.w[i]
@@ -567,12 +559,11 @@ def restrict_residual(
     ky: wp.array2d(dtype=wp.int32),
     wy: wp.array2d(dtype=wp.float64),
     nb: int,
-    chunk: int,
     bc: wp.array2d(dtype=Any),
 ):
     """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation)."""
     tid = wp.tid()
-    I, j0, j1, js = row_range(tid, nb, chunk, bc.shape[1])
+    I, j0, j1, js = row_range(tid, nb, bc.shape[1])
     if I < bc.shape[0]:
         for J in range(j0, j1, js):
             s = wp.float64(0.0)
@@ -595,12 +586,11 @@ def prolong_add(
     pyb: wp.array(dtype=wp.int32),
     pyw: wp.array(dtype=wp.float64),
     nb: int,
-    chunk: int,
     xf: wp.array2d(dtype=Any),
 ):
     """xf[i, j] += bilinear interpolation of the coarse correction (weights pxw to pxa, 1-pxw to pxb)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, chunk, xf.shape[1])
+    i, j0, j1, js = row_range(tid, nb, xf.shape[1])
     if i < xf.shape[0]:
         ia = pxa[i]
         ib = pxb[i]

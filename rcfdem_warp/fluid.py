@@ -37,7 +37,7 @@ from .boundary import (CODE_DIRICHLET, CODE_OUTFLOW, CODE_PERIODIC, CODE_SLIP, S
                        inlet_profile)
 from .errors import ConfigError, require
 from .grid import GHOST, AxisGeometry, Grid
-from .launch import CHUNK, NB, Launcher
+from .launch import NB, Launcher
 from .linsolve import CGSolver, Operator2D, SolverSettings, make_pressure_solver
 from .stencil import cell_axis, face_axis
 
@@ -305,10 +305,10 @@ class FluidSolver:
         fbx, fby = self.body_force
         L.launch(KF.momentum_rhs_u, self.rhs_u.shape,
                  [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, fbx, scheme, imp,
-                  self.su_x.offset, self.su_y.offset, NB, CHUNK, self.conv_u, self.rhs_u])
+                  self.su_x.offset, self.su_y.offset, NB, self.conv_u, self.rhs_u])
         L.launch(KF.momentum_rhs_v, self.rhs_v.shape,
                  [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, fby, scheme, imp,
-                  self.sv_x.offset, self.sv_y.offset, NB, CHUNK, self.conv_v, self.rhs_v])
+                  self.sv_x.offset, self.sv_y.offset, NB, self.conv_v, self.rhs_v])
 
     def advance_momentum(self) -> None:
         """Steps 3-4: u* = u^n + du with the forcing in force_u/force_v (when use_force is set)."""
@@ -316,33 +316,33 @@ class FluidSolver:
         uf = self.use_force
         if self.implicit:
             L.launch(KF.weight_rhs, self.rhs_u.shape, [self.rhs_u, self.force_u, uf, self.wu[0], self.wu[1], self.clock,
-                                                       self.su_x.offset, self.su_y.offset, NB, CHUNK, self.bu, self.du])
+                                                       self.su_x.offset, self.su_y.offset, NB, self.bu, self.du])
             L.launch(KF.weight_rhs, self.rhs_v.shape, [self.rhs_v, self.force_v, uf, self.wv[0], self.wv[1], self.clock,
-                                                       self.sv_x.offset, self.sv_y.offset, NB, CHUNK, self.bv, self.dv])
+                                                       self.sv_x.offset, self.sv_y.offset, NB, self.bv, self.dv])
             self.momentum_solver.solve()
             L.launch(KF.add_increment, self.du.shape, [self.u, self.du, self.force_u, 0, self.clock,
-                                                        self.su_x.offset, self.su_y.offset, NB, CHUNK])
+                                                        self.su_x.offset, self.su_y.offset, NB])
             L.launch(KF.add_increment, self.dv.shape, [self.v, self.dv, self.force_v, 0, self.clock,
-                                                        self.sv_x.offset, self.sv_y.offset, NB, CHUNK])
+                                                        self.sv_x.offset, self.sv_y.offset, NB])
         else:
             L.launch(KF.add_increment, self.rhs_u.shape, [self.u, self.rhs_u, self.force_u, uf, self.clock,
-                                                           self.su_x.offset, self.su_y.offset, NB, CHUNK])
+                                                           self.su_x.offset, self.su_y.offset, NB])
             L.launch(KF.add_increment, self.rhs_v.shape, [self.v, self.rhs_v, self.force_v, uf, self.clock,
-                                                           self.sv_x.offset, self.sv_y.offset, NB, CHUNK])
+                                                           self.sv_x.offset, self.sv_y.offset, NB])
         self.fill_velocity_ghosts()
 
     def project(self) -> None:
         """Step 5: pressure solve, velocity correction, pressure update."""
         L, g = self.L, self.grid
-        L.launch(KF.divergence_rhs, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, self.clock, NB, CHUNK, self.div_b])
+        L.launch(KF.divergence_rhs, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, self.clock, NB, self.div_b])
         self.pressure_solver.solve()
         self.fill_scalar_ghosts(self.phi)
         f0, f1 = self.u_faces
-        L.launch(KF.project_u, (f1 - f0 + 1, g.ny), [self.u, self.phi, self.gx, self.clock, f0, f1, g.ny, NB, CHUNK])
+        L.launch(KF.project_u, (f1 - f0 + 1, g.ny), [self.u, self.phi, self.gx, self.clock, f0, f1, g.ny, NB])
         f0, f1 = self.v_faces
-        L.launch(KF.project_v, (g.nx, f1 - f0 + 1), [self.v, self.phi, self.gy, self.clock, f0, f1, g.nx, NB, CHUNK])
+        L.launch(KF.project_v, (g.nx, f1 - f0 + 1), [self.v, self.phi, self.gy, self.clock, f0, f1, g.nx, NB])
         L.launch(KF.update_pressure, (g.nx, g.ny), [self.p, self.phi, self.div_b, self.gx, self.gy, self.clock,
-                                                     self.rotational, NB, CHUNK])
+                                                     self.rotational, NB])
         self.fill_scalar_ghosts(self.p)
         self.fill_velocity_ghosts()
 
@@ -357,7 +357,7 @@ class FluidSolver:
     def compute_stats(self) -> None:
         g = self.grid
         wp.launch(KL.clear_slots, dim=1, inputs=[self.stats_acc, 0, 8], device=self.device)
-        self.L.launch(KF.flow_stats, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, NB, CHUNK, g.nx, g.ny, self.stats_acc])
+        self.L.launch(KF.flow_stats, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, NB, g.nx, g.ny, self.stats_acc])
 
     def stats(self) -> dict:
         self.compute_stats()

@@ -6,8 +6,7 @@ import math
 
 import warp as wp
 
-NB = object()  # placeholder for the number of column blocks per row
-CHUNK = object()  # placeholder for the columns handled by one thread
+NB = object()  # placeholder for the number of threads per row (kernels/linalg.py row_range)
 
 
 def _f64(a):
@@ -47,7 +46,8 @@ class Launcher:
     """Launches row-layout kernels on one device.
 
     On the CPU one thread handles a whole row (Warp's CPU backend pays per thread); on CUDA a
-    thread handles ``chunk`` columns and blocks of ``block_dim`` threads combine reductions.
+    thread handles about ``chunk`` interleaved columns of its row and blocks of ``block_dim`` threads
+    combine reductions.
     """
 
     def __init__(self, device, chunk: int | None = None, block_dim: int | None = None):
@@ -68,18 +68,19 @@ class Launcher:
             c *= 2
         return c
 
-    def rows(self, ni: int, nj: int) -> tuple[int, int, int]:
+    def rows(self, ni: int, nj: int) -> tuple[int, int]:
+        """Launch size and threads per row (nb) of the row layout for an ni x nj array."""
         if self.is_cpu:
-            return ni, 1, nj
+            return ni, 1
         chunk = self.chunk or self.auto_chunk(ni * nj)
         nb = max(1, math.ceil(nj / chunk))
         n = ni * nb
         dim = math.ceil(n / self.block_dim) * self.block_dim
-        return dim, nb, chunk
+        return dim, nb
 
     def launch(self, kernel, shape: tuple[int, int], inputs: list) -> None:
-        dim, nb, chunk = self.rows(shape[0], shape[1])
-        args = [nb if a is NB else chunk if a is CHUNK else _f64(a) for a in inputs]
+        dim, nb = self.rows(shape[0], shape[1])
+        args = [nb if a is NB else _f64(a) for a in inputs]
         if self.traffic is not None:
             self.traffic += TRAFFIC.get(kernel.key, 0) * shape[0] * shape[1] * _itemsize(args)
         wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)

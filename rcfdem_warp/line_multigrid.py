@@ -23,7 +23,7 @@ from rcfdem_warp.kernels import linalg as K
 
 from .errors import ConfigError
 from .grid import AxisGeometry
-from .launch import CHUNK, NB, Launcher
+from .launch import NB, Launcher
 from .linsolve import Multigrid
 
 __all__ = ["LineMultigrid"]
@@ -52,7 +52,9 @@ class LineMultigrid(Multigrid):
         self.pcr_min = pcr_min
         for lv in self.levels:
             shape = lv["op"].shape
-            lv["cs"] = wp.zeros(shape, dtype=wp.float64, device=dev)
+            if self.line_solver == "block":
+                continue  # no scratch: the block kernel keeps its lines in shared memory
+            lv["cs"] = wp.zeros(shape, dtype=wp.float64, device=dev)  # Thomas elimination coefficients
             lv["ds"] = wp.zeros(shape, dtype=wp.float64, device=dev)
             if self.line_solver == "pcr" and max(shape) > pcr_min:
                 lv["pcr"] = [wp.zeros(shape, dtype=wp.float64, device=dev) for _ in range(8)]
@@ -95,7 +97,7 @@ class LineMultigrid(Multigrid):
     POST = ((1, 1), (1, 0), (0, 1), (0, 0))
 
     def pre_smooth(self, k: int, x, b) -> None:
-        self.L.launch(K.fill2d, self.levels[k]["op"].shape, [x, 0.0, NB, CHUNK])
+        self.L.launch(K.fill2d, self.levels[k]["op"].shape, [x, 0.0, NB])
         for _ in range(self.smoothing):
             self._lines(k, x, b, self.PRE)
 

@@ -20,7 +20,7 @@ from rcfdem_warp.kernels import linalg as K
 
 from .errors import ConfigError, require
 from .grid import AxisGeometry
-from .launch import CHUNK, NB, Launcher, loop_flag
+from .launch import NB, Launcher, loop_flag
 from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
 
 # acc slots
@@ -207,43 +207,43 @@ class CGSolver(IterativeSolver):
         if self.preconditioner == "jacobi":
             for bk in self.blocks:
                 op = bk.op
-                L.launch(K.jacobi_precondition, op.shape, [bk.r, op.sx, op.sy, op.ab, NB, CHUNK, bk.z, self.acc])
+                L.launch(K.jacobi_precondition, op.shape, [bk.r, op.sx, op.sy, op.ab, NB, bk.z, self.acc])
         else:
             bk = self.blocks[0]
             self.preconditioner.vcycle(bk.r, bk.z)
-            L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, CHUNK, self.acc, RZ_NEW])
+            L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, self.acc, RZ_NEW])
 
     def _project_rhs(self) -> None:
         bk = self.blocks[0]
         L = self.L
         L.single(K.clear_slots, [self.acc, SUM, 1])
-        L.launch(K.total, bk.op.shape, [bk.b, NB, CHUNK, self.acc, SUM])
-        L.launch(K.subtract_mean, bk.op.shape, [bk.b, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB, CHUNK])
+        L.launch(K.total, bk.op.shape, [bk.b, NB, self.acc, SUM])
+        L.launch(K.subtract_mean, bk.op.shape, [bk.b, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB])
 
     def _remove_mean(self) -> None:
         bk = self.blocks[0]
         L = self.L
         L.single(K.clear_slots, [self.acc, SUM, 1])
-        L.launch(K.total, bk.op.shape, [bk.x, NB, CHUNK, self.acc, SUM])
-        L.launch(K.subtract_mean, bk.op.shape, [bk.x, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB, CHUNK])
+        L.launch(K.total, bk.op.shape, [bk.x, NB, self.acc, SUM])
+        L.launch(K.subtract_mean, bk.op.shape, [bk.x, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB])
 
     def _iteration(self) -> None:
         L, acc = self.L, self.acc
         for bk in self.blocks:
             op = bk.op
-            L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, CHUNK, bk.q, acc, PQ])
+            L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, acc, PQ])
         if self.preconditioner == "jacobi":  # update and precondition in one pass
             for bk in self.blocks:
                 op = bk.op
-                L.launch(K.cg_step_jacobi, op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, CHUNK, bk.z])
+                L.launch(K.cg_step_jacobi, op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, bk.z])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         else:
             for bk in self.blocks:
-                L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB, CHUNK])
+                L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
             self._precondition()
         for bk in self.blocks:
-            L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB, CHUNK])
+            L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB])
         L.single(K.cg_next, [acc])
 
     # -- solve ----------------------------------------------------------------------------------
@@ -255,11 +255,11 @@ class CGSolver(IterativeSolver):
         L.single(K.clear_slots, [acc, 0, 5])
         for bk in self.blocks:
             op = bk.op
-            L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, CHUNK, bk.r, acc, RR, 1])
-            L.launch(K.dot, op.shape, [bk.b, bk.b, NB, CHUNK, acc, BB])
+            L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, acc, RR, 1])
+            L.launch(K.dot, op.shape, [bk.b, bk.b, NB, acc, BB])
         self._precondition()
         for bk in self.blocks:
-            L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB, CHUNK])
+            L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.ctl])
@@ -336,7 +336,7 @@ class Multigrid:
     def _smooth(self, op: Operator2D, x, b, order: tuple[int, int], sweeps: int) -> None:
         for _ in range(sweeps):
             for color in order:
-                self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB, CHUNK])
+                self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
 
     def vcycle(self, r: wp.array, z: wp.array) -> None:
         """z = V-cycle approximation of A^-1 r (zero initial guess)."""
@@ -356,22 +356,22 @@ class Multigrid:
                     L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
             self.pre_smooth(k, xs[k], bs[k])
-            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, CHUNK, lv["r"],
+            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"],
                                             self._scratch, 0, 0])
             nxt = self.levels[k + 1]["op"]
-            L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, CHUNK, bs[k + 1]])
+            L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1]])
         # upward
         for k in range(nlev - 2, -1, -1):
             lv = self.levels[k]
             op = lv["op"]
-            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, CHUNK, xs[k]])
+            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, xs[k]])
             self.post_smooth(k, xs[k], bs[k])
 
     def pre_smooth(self, k: int, x, b) -> None:
         """Smoothing on level k before the coarse correction, from x = 0 (red-black order)."""
         op = self.levels[k]["op"]
         # first sweep from zero: red = b / d, black = 0; then black, and the remaining pairs
-        self.L.launch(K.rbgs_first_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, NB, CHUNK])
+        self.L.launch(K.rbgs_first_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, NB])
         self._smooth(op, x, b, (1,), 1)
         self._smooth(op, x, b, (0, 1), self.smoothing - 1)
 
@@ -418,7 +418,7 @@ class JacobiSolver(IterativeSolver):
         for s in range(self.check_every):
             src, dst = (self.x, self.t) if s % 2 == 0 else (self.t, self.x)
             last = 1 if s == self.check_every - 1 else 0
-            L.launch(K.jacobi_sweep, op.shape, [src, self.b, op.sx, op.sy, op.ab, w, NB, CHUNK, dst,
+            L.launch(K.jacobi_sweep, op.shape, [src, self.b, op.sx, op.sy, op.ab, w, NB, dst,
                                                 self.acc, last])
         L.single(K.jacobi_check, [self.acc, self.ctl, self.settings.tol, self.settings.max_iter, self.check_every])
 
@@ -428,8 +428,8 @@ class JacobiSolver(IterativeSolver):
             self._cg._project_rhs()
         L.single(K.clear_slots, [acc, 0, 8])
         L.launch(K.residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
-                                             NB, CHUNK, self._cg.blocks[0].r, acc, RR, 1])
-        L.launch(K.dot, self.op.shape, [self.b, self.b, NB, CHUNK, acc, BB])
+                                             NB, self._cg.blocks[0].r, acc, RR, 1])
+        L.launch(K.dot, self.op.shape, [self.b, self.b, NB, acc, BB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.ctl])

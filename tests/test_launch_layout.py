@@ -20,7 +20,7 @@ COLUMNS_PER_THREAD = 3  # odd, and not a divisor of the row lengths: partial las
 def _interleaved_rows(self, ni, nj):
     """Launcher.rows as on CUDA (block_dim stays 1 on the CPU)."""
     nb = max(1, math.ceil(nj / COLUMNS_PER_THREAD))
-    return ni * nb, nb, COLUMNS_PER_THREAD
+    return ni * nb, nb
 
 
 def _cavity_step_fields(steps=3):

@@ -13,13 +13,13 @@ from rcfdem_warp.validation.poisson import solve_mms
 
 def _apply(op: Operator2D, x: np.ndarray) -> np.ndarray:
     from rcfdem_warp.kernels import linalg as K
-    from rcfdem_warp.launch import CHUNK, NB
+    from rcfdem_warp.launch import NB
 
     L = Launcher("cpu")
     xw = wp.array(x, dtype=wp.float64)
     yw = wp.zeros_like(xw)
     acc = wp.zeros(8, dtype=wp.float64)
-    L.launch(K.apply_operator, op.shape, [xw, op.sx, op.sy, op.ab, NB, CHUNK, yw, acc, 1])
+    L.launch(K.apply_operator, op.shape, [xw, op.sx, op.sy, op.ab, NB, yw, acc, 1])
     return yw.numpy()
 
 

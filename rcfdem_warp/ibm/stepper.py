@@ -38,7 +38,7 @@ from ..errors import ConfigError
 from ..fluid import FluidProperties, FluidSettings, FluidSolver
 from ..grid import GHOST, Grid, GridSpec
 from ..io.vtk import Snapshot
-from ..launch import CHUNK, NB, loop_flag
+from ..launch import NB, loop_flag
 from .bodies import BodyState, IBMBodies, body_outline
 from .settings import DELTA_CODE, INTERNAL_CODE, IBMSettings, InternalMomentum
 
@@ -201,8 +201,8 @@ class IBMStepper:
         wp.launch(KI.reset_loop, dim=1, inputs=[self.ctl_inner, self.acc], device=d)
         self._residual_and_check()
         wp.capture_while(self.inner_flag, self._inner_iteration)
-        L.launch(KI.compose_velocity, fl.u.shape, [self.uK, fl.force_u, fl.clock, NB, CHUNK, fl.u])
-        L.launch(KI.compose_velocity, fl.v.shape, [self.vK, fl.force_v, fl.clock, NB, CHUNK, fl.v])
+        L.launch(KI.compose_velocity, fl.u.shape, [self.uK, fl.force_u, fl.clock, NB, fl.u])
+        L.launch(KI.compose_velocity, fl.v.shape, [self.vK, fl.force_v, fl.clock, NB, fl.v])
         fl.fill_velocity_ghosts()
         fl.project()
         wp.launch(KI.outer_residual, dim=m.marker_count,
