@@ -94,7 +94,7 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
 
 def register_cap() -> int:
     """The register cap per thread of the solver kernels (0: none)."""
-    from rcfdem_warp.kernels import fluid, linalg
+    from rcfdem_warp.kernels import linalg
 
     return int(wp.get_module_options(linalg).get("cuda_max_registers") or 0)
 

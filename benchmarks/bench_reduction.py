@@ -15,19 +15,9 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})
 
 
-@wp.kernel
-def copy_rows(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dtype=wp.float32)):
-    tid = wp.tid()
-    i = tid // nb
-    if i < x.shape[0]:
-        for j in range(tid - i * nb, x.shape[1], nb):
-            y[i, j] = x[i, j]
-
-
-@wp.kernel
-def copy_rows_tile64(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dtype=wp.float32),
-                     acc: wp.array(dtype=wp.float64)):
-    tid = wp.tid()
+@wp.func
+def copy_row(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dtype=wp.float32), tid: int):
+    """y = x on the interleaved columns of thread tid; returns their sum of squares (float64)."""
     i = tid // nb
     s = wp.float64(0.0)
     if i < x.shape[0]:
@@ -35,20 +25,19 @@ def copy_rows_tile64(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dty
             v = x[i, j]
             y[i, j] = v
             s += wp.float64(v) * wp.float64(v)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=0)
+    return s
 
 
 @wp.kernel
-def copy_rows_tile32(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dtype=wp.float32),
-                     acc: wp.array(dtype=wp.float32)):
-    tid = wp.tid()
-    i = tid // nb
-    s = float(0.0)
-    if i < x.shape[0]:
-        for j in range(tid - i * nb, x.shape[1], nb):
-            v = x[i, j]
-            y[i, j] = v
-            s += v * v
+def copy_rows(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dtype=wp.float32)):
+    copy_row(x, nb, y, wp.tid())
+
+
+@wp.kernel
+def copy_rows_tile_sum(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dtype=wp.float32),
+                       acc: wp.array(dtype=wp.float64)):
+    """The CG kernels' reduction: a block sum, then one float64 atomic per block."""
+    s = copy_row(x, nb, y, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=0)
 
 
@@ -57,14 +46,7 @@ def copy_rows_spread(x: wp.array2d(dtype=wp.float32), nb: int, y: wp.array2d(dty
                      acc: wp.array(dtype=wp.float64)):
     """Per-thread float64 atomics spread over acc's slots (no tile): the atomics' own cost."""
     tid = wp.tid()
-    i = tid // nb
-    s = wp.float64(0.0)
-    if i < x.shape[0]:
-        for j in range(tid - i * nb, x.shape[1], nb):
-            v = x[i, j]
-            y[i, j] = v
-            s += wp.float64(v) * wp.float64(v)
-    wp.atomic_add(acc, tid % acc.shape[0], s)
+    wp.atomic_add(acc, tid % acc.shape[0], copy_row(x, nb, y, tid))
 
 
 def main():
@@ -78,7 +60,6 @@ def main():
     x = wp.ones((n, n), dtype=wp.float32, device=dev)
     y = wp.zeros((n, n), dtype=wp.float32, device=dev)
     acc64 = wp.zeros(4096, dtype=wp.float64, device=dev)
-    acc32 = wp.zeros(8, dtype=wp.float32, device=dev)
     print(f"device {dev}, {n}x{n} float32, 2 arrays moved per launch ({2 * n * n * 4 / 1e6:.1f} MB)")
     print("| kernel | columns/thread | threads/block | us/launch | GB/s |")
     print("|---|---:|---:|---:|---:|")
@@ -86,8 +67,7 @@ def main():
         for block in (256, 512):
             nb = max(1, -(-n // chunk))
             dim = -(-(n * nb) // block) * block
-            for name, k, extra in (("copy", copy_rows, []), ("copy + tile_sum f64", copy_rows_tile64, [acc64]),
-                                   ("copy + tile_sum f32", copy_rows_tile32, [acc32]),
+            for name, k, extra in (("copy", copy_rows, []), ("copy + tile_sum f64", copy_rows_tile_sum, [acc64]),
                                    ("copy + spread atomics f64", copy_rows_spread, [acc64])):
                 args = [x, nb, y] + extra
                 try:
