@@ -345,7 +345,7 @@ def _block_barrier(t: Any):
     wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
 
 
-@wp.kernel(launch_bounds=1024)  # = LINE_BLOCK: caps the registers so that a block of 1024 threads can launch
+@wp.kernel(launch_bounds=LINE_BLOCK)  # caps the registers so that a block of LINE_BLOCK threads can launch
 def pcr_block_lines(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
