@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
-# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady ...]
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady|kernels ...]
 # $OUT gets at most 8 files: log.txt plus the markdown/json tables.
 set -u
 export PYTHONUNBUFFERED=1
@@ -84,6 +84,14 @@ for part in $parts; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
         cp /tmp/cyl$re/report.md "$OUT/cylinder_re${re}_cuda.md" 2>/dev/null
       done ;;
+    kernels)  # session 5: confirm the refactors (graph capture, cavity, IBM D/20), the step table, and the
+      # CG kernels' memory-level parallelism variants (bench_cg_kernels.py)
+      run "bench_cg_kernels" 90 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048
+      run "validate" 70 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
+      run "bench_fluid" 70 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      run "bench_ibm" 60 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
+          --resolutions 20 --variants-at 0 --budget 50 ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
       run "validate" 100 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity
       run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 \
