@@ -208,7 +208,8 @@ def main():
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--n", type=int, default=2048)
     ap.add_argument("--reps", type=int, default=40)
-    ap.add_argument("--chunks", type=int, nargs="+", default=[4, 8, 16])
+    ap.add_argument("--chunks", type=int, nargs="+", default=[1, 2, 4, 8, 16])
+    ap.add_argument("--blocks", type=int, nargs="+", default=[256], help="threads per block")
     a = ap.parse_args()
     dev = wp.get_device(a.device)
     st = FluidStepper(lid_driven_cavity(re=100, n=a.n), dev)
@@ -236,16 +237,16 @@ def main():
         ("cg_direction pair", cg_direction_pair, [p, z, acc, "NB"], 3),
     ]
     print(f"device {dev} ({dev.name}), {shape[0]}x{shape[1]} float32 ({mb:.1f} MB per array)")
-    print("| kernel | columns/thread | us/launch | GB/s |")
-    print("|---|---:|---:|---:|")
+    print("| kernel | columns/thread | threads/block | us/launch | GB/s |")
+    print("|---|---:|---:|---:|---:|")
     wp.launch(copy_flat, dim=shape, inputs=[x, z], device=dev)
     with wp.ScopedCapture(device=dev) as cap:
         for _ in range(a.reps):
             wp.launch(copy_flat, dim=shape, inputs=[x, z], device=dev)
     us = time_graph(cap.graph, dev, a.reps)
-    print(f"| copy (one cell per thread, 2D launch) | 1 | {us:.1f} | {2 * mb / us * 1e3:.0f} |", flush=True)
-    for chunk in a.chunks:
-        L = Launcher(dev, chunk=chunk)
+    print(f"| copy (one cell per thread, 2D launch) | 1 | 256 | {us:.1f} | {2 * mb / us * 1e3:.0f} |", flush=True)
+    for chunk, block in [(c, b) for b in a.blocks for c in a.chunks]:
+        L = Launcher(dev, chunk=chunk, block_dim=block)
         dim, nb = L.rows(*shape)
         for name, kern, inputs, arrays in cases:
             args = [nb if v == "NB" else v for v in inputs]
@@ -256,9 +257,9 @@ def main():
                         wp.launch(kern, dim=dim, inputs=args, device=dev, block_dim=L.block_dim)
                 us = time_graph(cap.graph, dev, a.reps)
             except Exception as e:  # a variant that fails to compile or launch: report, go on
-                print(f"| {name} | {chunk} | ERROR {type(e).__name__}: {e} | |", flush=True)
+                print(f"| {name} | {chunk} | {block} | ERROR {type(e).__name__}: {e} | |", flush=True)
                 continue
-            print(f"| {name} | {chunk} | {us:.1f} | {arrays * mb / us * 1e3:.0f} |", flush=True)
+            print(f"| {name} | {chunk} | {block} | {us:.1f} | {arrays * mb / us * 1e3:.0f} |", flush=True)
 
 
 def time_graph(graph, dev, reps: int) -> float:

@@ -86,7 +86,7 @@ for part in $parts; do
       done ;;
     kernels)  # session 5: confirm the refactors (graph capture, cavity, IBM D/20), the step table, and the
       # CG kernels' memory-level parallelism variants (bench_cg_kernels.py)
-      run "bench_cg_kernels" 90 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048
+      run "bench_cg_kernels" 90 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048 --blocks 128 256
       run "validate" 70 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
       run "bench_fluid" 70 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
           --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
