@@ -88,8 +88,8 @@ for part in $parts; do
       # CG kernels' memory-level parallelism variants (bench_cg_kernels.py)
       run "bench_cg_kernels" 90 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048 --blocks 128 256
       run "validate" 70 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
-      run "bench_fluid" 70 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
-          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      run "bench_fluid" 100 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --kernel-sets pair single --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
       run "bench_ibm" 60 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 --variants-at 0 --budget 50 ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target

@@ -358,6 +358,239 @@ def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int):
             a[i, j] = a.dtype(value)
 
 
+# ---- two columns per loop step (experiment, session 5) ---------------------------------------
+# Each step of a thread's column loop issues the loads of columns j and j + js before any store: the
+# compiler cannot move a step's loads above the previous step's stores (the arrays might alias), so a
+# one-column loop keeps only one column's loads in flight per thread.
+
+
+@wp.func
+def partner_column(j: int, js: int, nj: int):
+    """The second column of a two-column loop step, and 1 if it exists (else j again, so that its loads
+    stay in bounds; its stores are skipped)."""
+    jb = j + js
+    if jb < nj:
+        return jb, 1
+    return j, 0
+
+
+@wp.kernel
+def apply_operator_pair(
+    x: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    y: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            vb = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
+            xa = wp.float64(x[i, j])
+            xb = wp.float64(x[i, jb])
+            y[i, j] = y.dtype(va)
+            s += va * xa
+            if has_b != 0:
+                y[i, jb] = y.dtype(vb)
+                s += vb * xb
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def residual_pair(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    r: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+    reduce: int,
+):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            vb = wp.float64(b[i, jb]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
+            r[i, j] = r.dtype(va)
+            s += va * va
+            if has_b != 0:
+                r[i, jb] = r.dtype(vb)
+                s += vb * vb
+    if reduce != 0:
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def cg_step_pair(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        pq = acc[1]
+        a64 = wp.float64(0.0)
+        if pq != wp.float64(0.0):
+            a64 = acc[0] / pq
+        a = x.dtype(a64)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            xa = x[i, j] + a * p[i, j]
+            xb = x[i, jb] + a * p[i, jb]
+            ra = r[i, j] - a * q[i, j]
+            rb = r[i, jb] - a * q[i, jb]
+            x[i, j] = xa
+            r[i, j] = ra
+            s += wp.float64(ra) * wp.float64(ra)
+            if has_b != 0:
+                x[i, jb] = xb
+                r[i, jb] = rb
+                s += wp.float64(rb) * wp.float64(rb)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
+
+
+@wp.func
+def jacobi_z(sy: Stencil1D, alpha: wp.float64, bw: wp.float64, aw: wp.float64, dgx: wp.float64, j: int, r: wp.float64):
+    """r / diag(A) at column j (0 where the diagonal vanishes)."""
+    d = row_diag(sy, alpha, bw, aw, dgx, j)
+    z = wp.float64(0.0)
+    if d > wp.float64(0.0):
+        z = r / d
+    return z
+
+
+@wp.kernel
+def cg_step_jacobi_pair(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+    z: wp.array2d(dtype=Any),
+):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    srr = wp.float64(0.0)
+    srz = wp.float64(0.0)
+    if i < x.shape[0]:
+        pq = acc[1]
+        a64 = wp.float64(0.0)
+        if pq != wp.float64(0.0):
+            a64 = acc[0] / pq
+        a = x.dtype(a64)
+        alpha = ab[0]
+        bw = ab[1] * sx.w[i]
+        aw = alpha * sx.w[i]
+        dgx = sx.dg[i]
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            xa = x[i, j] + a * p[i, j]
+            xb = x[i, jb] + a * p[i, jb]
+            ra = r[i, j] - a * q[i, j]
+            rb = r[i, jb] - a * q[i, jb]
+            za = jacobi_z(sy, alpha, bw, aw, dgx, j, wp.float64(ra))
+            zb = jacobi_z(sy, alpha, bw, aw, dgx, jb, wp.float64(rb))
+            x[i, j] = xa
+            r[i, j] = ra
+            z[i, j] = z.dtype(za)
+            srr += wp.float64(ra) * wp.float64(ra)
+            srz += wp.float64(ra) * za
+            if has_b != 0:
+                x[i, jb] = xb
+                r[i, jb] = rb
+                z[i, jb] = z.dtype(zb)
+                srr += wp.float64(rb) * wp.float64(rb)
+                srz += wp.float64(rb) * zb
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srz)), offset=4)
+
+
+@wp.kernel
+def cg_direction_pair(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, p.shape[1])
+    if i < p.shape[0]:
+        b64 = wp.float64(0.0)
+        if acc[0] != wp.float64(0.0):
+            b64 = acc[4] / acc[0]
+        b = p.dtype(b64)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = z[i, j] + b * p[i, j]
+            vb = z[i, jb] + b * p[i, jb]
+            p[i, j] = va
+            if has_b != 0:
+                p[i, jb] = vb
+
+
+@wp.func
+def rbgs_value(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sy: Stencil1D, alpha: wp.float64, bw: wp.float64,
+               aw: wp.float64, dgx: wp.float64, cmx: wp.float64, cpx: wp.float64, im: int, ip: int, i: int, j: int,
+               nj: int):
+    """The Gauss-Seidel value of cell (i, j) from its neighbours (the cell's own value if its diagonal vanishes)."""
+    d = row_diag(sy, alpha, bw, aw, dgx, j)
+    jm, jp = neighbours_y(sy, j, nj)
+    wyj = sy.w[j]
+    off = alpha * wyj * (cmx * wp.float64(x[im, j]) + cpx * wp.float64(x[ip, j])) + aw * (
+        sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
+    v = wp.float64(x[i, j])
+    if d > wp.float64(0.0):
+        v = (wp.float64(b[i, j]) + off) / d
+    return v
+
+
+@wp.kernel
+def rbgs_sweep_pair(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Stencil1D,
+    sy: Stencil1D,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    nb: int,
+):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        nj = x.shape[1]
+        # same-colour cells only read the other colour, so the two cells of a step are independent
+        for j in range((i + color) % 2 + 2 * j0, j1, 4 * js):
+            jb, has_b = partner_column(j, 2 * js, j1)
+            va = rbgs_value(x, b, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j, nj)
+            vb = rbgs_value(x, b, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb, nj)
+            da = row_diag(sy, alpha, bw, aw, dgx, j)
+            db = row_diag(sy, alpha, bw, aw, dgx, jb)
+            if da > wp.float64(0.0):
+                x[i, j] = x.dtype(va)
+            if has_b != 0 and db > wp.float64(0.0):
+                x[i, jb] = x.dtype(vb)
+
+
 # ---- scalar control kernels (one thread) -------------------------------------------------------
 # acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch
 # ctl slots: 0 continue flag, 1 iterations of this solve, 2 converged (this solve),

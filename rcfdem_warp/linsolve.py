@@ -25,6 +25,14 @@ from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, rest
 
 # acc slots
 RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH = 0, 1, 2, 3, 4, 5, 6, 7
+# Experiment (session 5): the row kernels that load two columns per loop step (kernels/linalg.py "_pair")
+PAIRED = True
+
+
+def _k(name: str):
+    return getattr(K, name + "_pair") if PAIRED and hasattr(K, name + "_pair") else getattr(K, name)
+
+
 # ctl slots
 CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS = 0, 1, 2, 3, 4, 5
 
@@ -231,19 +239,19 @@ class CGSolver(IterativeSolver):
         L, acc = self.L, self.acc
         for bk in self.blocks:
             op = bk.op
-            L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, acc, PQ])
+            L.launch(_k("apply_operator"), op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, acc, PQ])
         if self.preconditioner == "jacobi":  # update and precondition in one pass
             for bk in self.blocks:
                 op = bk.op
-                L.launch(K.cg_step_jacobi, op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, bk.z])
+                L.launch(_k("cg_step_jacobi"), op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, bk.z])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         else:
             for bk in self.blocks:
-                L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
+                L.launch(_k("cg_step"), bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
             self._precondition()
         for bk in self.blocks:
-            L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB])
+            L.launch(_k("cg_direction"), bk.op.shape, [bk.p, bk.z, acc, NB])
         L.single(K.cg_next, [acc])
 
     # -- solve ----------------------------------------------------------------------------------
@@ -255,7 +263,7 @@ class CGSolver(IterativeSolver):
         L.single(K.clear_slots, [acc, 0, 5])
         for bk in self.blocks:
             op = bk.op
-            L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, acc, RR, 1])
+            L.launch(_k("residual"), op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, acc, RR, 1])
             L.launch(K.dot, op.shape, [bk.b, bk.b, NB, acc, BB])
         self._precondition()
         for bk in self.blocks:
@@ -336,7 +344,7 @@ class Multigrid:
     def _smooth(self, op: Operator2D, x, b, order: tuple[int, int], sweeps: int) -> None:
         for _ in range(sweeps):
             for color in order:
-                self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
+                self.L.launch(_k("rbgs_sweep"), op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
 
     def vcycle(self, r: wp.array, z: wp.array) -> None:
         """z = V-cycle approximation of A^-1 r (zero initial guess)."""
@@ -356,7 +364,7 @@ class Multigrid:
                     L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
             self.pre_smooth(k, xs[k], bs[k])
-            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"],
+            L.launch(_k("residual"), op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"],
                                             self._scratch, 0, 0])
             nxt = self.levels[k + 1]["op"]
             L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1]])
@@ -427,7 +435,7 @@ class JacobiSolver(IterativeSolver):
         if self.null_space:
             self._cg._project_rhs()
         L.single(K.clear_slots, [acc, 0, 8])
-        L.launch(K.residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
+        L.launch(_k("residual"), self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
                                              NB, self._cg.blocks[0].r, acc, RR, 1])
         L.launch(K.dot, self.op.shape, [self.b, self.b, NB, acc, BB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
