@@ -91,7 +91,8 @@ for part in $parts; do
       run "bench_fluid" 100 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
           --warmup 5 --kernel-sets pair single --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
       run "bench_ibm" 60 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
-          --resolutions 20 --variants-at 0 --budget 50 ;;
+          --resolutions 20 --variants-at 0 --budget 50
+      run "profile" 60 python3 benchmarks/profile_step.py --device cuda cavity:2048 ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
       run "validate" 100 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity
       run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 \
