@@ -591,6 +591,47 @@ def rbgs_sweep_pair(
                 x[i, jb] = x.dtype(vb)
 
 
+@wp.func
+def prolong_value(xc: wp.array2d(dtype=Any), ia: int, ib: int, wa: wp.float64, pya: wp.array(dtype=wp.int32),
+                  pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=wp.float64), j: int):
+    """The bilinear interpolation of the coarse correction at fine column j (rows ia, ib with weights wa, 1 - wa)."""
+    ja = pya[j]
+    jb = pyb[j]
+    va = pyw[j]
+    vb = wp.float64(1.0) - va
+    return wa * (va * wp.float64(xc[ia, ja]) + vb * wp.float64(xc[ia, jb])) + (wp.float64(1.0) - wa) * (
+        va * wp.float64(xc[ib, ja]) + vb * wp.float64(xc[ib, jb]))
+
+
+@wp.kernel
+def prolong_add_pair(
+    xc: wp.array2d(dtype=Any),
+    pxa: wp.array(dtype=wp.int32),
+    pxb: wp.array(dtype=wp.int32),
+    pxw: wp.array(dtype=wp.float64),
+    pya: wp.array(dtype=wp.int32),
+    pyb: wp.array(dtype=wp.int32),
+    pyw: wp.array(dtype=wp.float64),
+    nb: int,
+    xf: wp.array2d(dtype=Any),
+):
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, xf.shape[1])
+    if i < xf.shape[0]:
+        ia = pxa[i]
+        ib = pxb[i]
+        wa = pxw[i]
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            ea = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, j)
+            eb = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jb)
+            xa = xf[i, j]
+            xb = xf[i, jb]
+            xf[i, j] = xa + xf.dtype(ea)
+            if has_b != 0:
+                xf[i, jb] = xb + xf.dtype(eb)
+
+
 # ---- scalar control kernels (one thread) -------------------------------------------------------
 # acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch
 # ctl slots: 0 continue flag, 1 iterations of this solve, 2 converged (this solve),

@@ -372,7 +372,7 @@ class Multigrid:
         for k in range(nlev - 2, -1, -1):
             lv = self.levels[k]
             op = lv["op"]
-            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, xs[k]])
+            L.launch(_k("prolong_add"), op.shape, [xs[k + 1], *lv["prolong"], NB, xs[k]])
             self.post_smooth(k, xs[k], bs[k])
 
     def pre_smooth(self, k: int, x, b) -> None:
