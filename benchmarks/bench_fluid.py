@@ -154,8 +154,6 @@ def main(argv=None):
     p.add_argument("--max-registers", type=int, nargs="+", metavar="N",
                    help="CUDA register caps per thread of the solver kernels to compare (kernels/linalg.py, "
                         "kernels/fluid.py; 0: none); default: the modules' own setting")
-    p.add_argument("--kernel-sets", nargs="+", default=["pair"], choices=["pair", "single"],
-                   help="experiment: solver row kernels loading two columns per loop step, or one")
     p.add_argument("--markdown")
     p.add_argument("--json")
     args = p.parse_args(argv)
@@ -165,17 +163,12 @@ def main(argv=None):
     print(f"device {device} ({name}), measured copy bandwidth {bw / 1e9:.1f} GB/s", flush=True)
     rows = []
     layouts = [None] if not args.layouts else [tuple(int(v) for v in lay.split("x")) for lay in args.layouts]
-    from rcfdem_warp import linsolve
-
     for cap in args.max_registers or [None]:
         if cap is not None:
             set_register_cap(cap)
-        for kset in args.kernel_sets:
-            linsolve.PAIRED = kset == "pair"
-            for r in run_sizes(args, device, bw, layouts):
-                r["max_registers"] = register_cap()
-                r["layout"] += f" {kset}"
-                rows.append(r)
+        for r in run_sizes(args, device, bw, layouts):
+            r["max_registers"] = register_cap()
+            rows.append(r)
     header = (f"Device: {name} ({device}); copy bandwidth {bw / 1e9:.1f} GB/s; float32 unless noted; "
               f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (Jacobi-PCG), "
               "step replayed from a captured graph.\n\n"

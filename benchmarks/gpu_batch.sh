@@ -84,12 +84,12 @@ for part in $parts; do
         run "cylinder re $re" 120 python3 -m rcfdem_warp.cli validate cylinder --re $re --device cuda -p resolutions=40 --out /tmp/cyl$re
         cp /tmp/cyl$re/report.md "$OUT/cylinder_re${re}_cuda.md" 2>/dev/null
       done ;;
-    kernels)  # session 5: the step table with the two-column kernels against the one-column ones, the
-      # refactor checks (graph capture, cavity, IBM D/20), the CG kernel variants, the 2048² profile
-      run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
-          --warmup 5 --kernel-sets pair single --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+    kernels)  # session 5: the step table (float32 arithmetic on float32 data, two columns per loop step), the
+      # refactor checks (graph capture, cavity, IBM D/20), the kernels against their session-4 forms, the profile
+      run "bench_fluid" 80 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
       run "validate" 70 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
-      run "bench_cg_kernels" 70 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048 --blocks 128 256
+      run "bench_cg_kernels" 60 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048
       run "bench_ibm" 60 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 --variants-at 0 --budget 50
       run "profile" 60 python3 benchmarks/profile_step.py --device cuda cavity:2048 ;;

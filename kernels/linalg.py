@@ -2,7 +2,7 @@
 red-black Gauss-Seidel, multigrid transfers.
 
 All operators act on *compact* 2D arrays of unknowns (no ghost layers). An operator is described
-per axis by a :class:`Stencil1D` (see ``rcfdem_warp/stencil.py``) and applied as::
+per axis by a stencil struct (see ``rcfdem_warp/stencil.py``) and applied as::
 
     y = ab[1] * wx[i] wy[j] x  +  ab[0] * ( wy[j] (dgx[i] x - cmx[i] x[imx[i]] - cpx[i] x[ipx[i]])
                                          + wx[i] (dgy[j] x - cmy[j] x[imy[j]] - cpy[j] x[ipy[j]]) )
@@ -13,11 +13,19 @@ they change with the time step. Boundary
 conditions are folded into ``dg``/``cm``/``cp`` and periodicity into the neighbour indices, so the
 kernels have no branches on boundary kinds.
 
+Precision: the operator kernels compute in the precision of the unknowns (the stencil struct comes
+in both, :class:`Stencil1D` and :class:`Stencil1D32`), and every reduction accumulates in float64.
+Measured on an H200 (bench_cg_kernels.py, docs/benchmarks.md): float64 arithmetic on float32 data
+made the stencil kernels compute-bound (float64 conversions and coefficient loads), at a third of the
+bandwidth of a copy.
+
 Launch layout ("rows"): a 1D launch of ``ni * nb`` threads; thread ``tid`` handles row
 ``i = tid // nb`` and the columns ``tid % nb + k nb`` (see row_range). On the CPU ``nb = 1`` (one
 thread per row: Warp's CPU backend pays several ns per thread); on CUDA each thread takes a few
-columns (rcfdem_warp/launch.py). Reductions accumulate in float64 and combine per block with tiles,
-then one atomic add per block.
+columns (rcfdem_warp/launch.py). The hot kernels take two columns per loop step and issue both
+columns' loads before any store: the compiler cannot move a step's loads above the previous step's
+stores (the arrays might alias), so a one-column loop keeps only one column's loads in flight.
+Reductions combine per block with tiles, then one atomic add per block.
 """
 
 from typing import Any
@@ -40,6 +48,21 @@ class Stencil1D:
     ip: wp.array(dtype=wp.int32)  # index of the upper neighbour
 
 
+@wp.struct
+class Stencil1D32:
+    """Stencil1D for float32 unknowns (the same coefficients, rounded)."""
+
+    w: wp.array(dtype=wp.float32)
+    cm: wp.array(dtype=wp.float32)
+    cp: wp.array(dtype=wp.float32)
+    dg: wp.array(dtype=wp.float32)
+    im: wp.array(dtype=wp.int32)
+    ip: wp.array(dtype=wp.int32)
+
+
+STENCIL_TYPES = {wp.float32: Stencil1D32, wp.float64: Stencil1D}
+
+
 @wp.func
 def row_range(tid: int, nb: int, nj: int):
     """Row i of thread tid and its columns range(j0, nj, step): the nb threads of a row interleave (thread
@@ -50,7 +73,17 @@ def row_range(tid: int, nb: int, nj: int):
 
 
 @wp.func
-def neighbours_y(sy: Stencil1D, j: int, nj: int):
+def partner_column(j: int, js: int, nj: int):
+    """The second column of a two-column loop step, and 1 if it exists (else j again, so that its loads
+    stay in bounds; its stores are skipped)."""
+    jb = j + js
+    if jb < nj:
+        return jb, 1
+    return j, 0
+
+
+@wp.func
+def neighbours_y(sy: Any, j: int, nj: int):
     # direct j -/+ 1 inside the row (no indirect load), the stencil's wrap/clamp at the ends
     jm = j - 1
     jp = j + 1
@@ -62,47 +95,45 @@ def neighbours_y(sy: Stencil1D, j: int, nj: int):
 
 
 @wp.func
-def row_constants(sx: Stencil1D, ab: wp.array(dtype=wp.float64), i: int):
-    """The row-i constants of the operator, loaded once per row (see row_apply)."""
-    alpha = ab[0]
-    return alpha, ab[1] * sx.w[i], alpha * sx.w[i], sx.dg[i], sx.cm[i], sx.cp[i], sx.im[i], sx.ip[i]
+def row_constants(sx: Any, ab: wp.array(dtype=wp.float64), i: int):
+    """The row-i constants of the operator in the stencil's precision, loaded once per row (see row_apply)."""
+    alpha = sx.w.dtype(ab[0])
+    return alpha, sx.w.dtype(ab[1]) * sx.w[i], alpha * sx.w[i], sx.dg[i], sx.cm[i], sx.cp[i], sx.im[i], sx.ip[i]
 
 
 @wp.func
-def row_apply(
-    x: wp.array2d(dtype=Any),
-    sy: Stencil1D,
-    alpha: wp.float64,
-    bw: wp.float64,
-    aw: wp.float64,
-    dgx: wp.float64,
-    cmx: wp.float64,
-    cpx: wp.float64,
-    im: int,
-    ip: int,
-    i: int,
-    j: int,
-):
-    """apply_at with the row's constants hoisted (the compiler cannot hoist them itself: the output
+def row_apply(x: wp.array2d(dtype=Any), sy: Any, alpha: Any, bw: Any, aw: Any, dgx: Any, cmx: Any, cpx: Any,
+              im: int, ip: int, i: int, j: int):
+    """(A x)[i, j] with the row's constants hoisted (the compiler cannot hoist them itself: the output
     array might alias the stencil arrays). bw = beta wx[i], aw = alpha wx[i]."""
     jm, jp = neighbours_y(sy, j, x.shape[1])
-    xc = wp.float64(x[i, j])
+    xc = x[i, j]
     wyj = sy.w[j]
-    lap_x = dgx * xc - cmx * wp.float64(x[im, j]) - cpx * wp.float64(x[ip, j])
-    lap_y = sy.dg[j] * xc - sy.cm[j] * wp.float64(x[i, jm]) - sy.cp[j] * wp.float64(x[i, jp])
+    lap_x = dgx * xc - cmx * x[im, j] - cpx * x[ip, j]
+    lap_y = sy.dg[j] * xc - sy.cm[j] * x[i, jm] - sy.cp[j] * x[i, jp]
     return bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
 
 
 @wp.func
-def row_diag(sy: Stencil1D, alpha: wp.float64, bw: wp.float64, aw: wp.float64, dgx: wp.float64, j: int):
+def row_diag(sy: Any, alpha: Any, bw: Any, aw: Any, dgx: Any, j: int):
     return bw * sy.w[j] + alpha * sy.w[j] * dgx + aw * sy.dg[j]
+
+
+@wp.func
+def jacobi_z(sy: Any, alpha: Any, bw: Any, aw: Any, dgx: Any, j: int, r: Any):
+    """r / diag(A) at column j (0 where the diagonal vanishes: no unknown)."""
+    d = row_diag(sy, alpha, bw, aw, dgx, j)
+    z = type(d)(0.0)
+    if d > type(d)(0.0):
+        z = r / d
+    return z
 
 
 @wp.kernel
 def apply_operator(
     x: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     nb: int,
     y: wp.array2d(dtype=Any),
@@ -111,15 +142,21 @@ def apply_operator(
 ):
     """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
     tid = wp.tid()
-    ni = x.shape[0]
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
-    if i < ni:
+    if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1, js):
-            val = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            y[i, j] = y.dtype(val)
-            s += val * wp.float64(x[i, j])
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            vb = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
+            xa = x[i, j]
+            xb = x[i, jb]
+            y[i, j] = va
+            s += wp.float64(va * xa)
+            if has_b != 0:
+                y[i, jb] = vb
+                s += wp.float64(vb * xb)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 
@@ -127,8 +164,8 @@ def apply_operator(
 def residual(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     nb: int,
     r: wp.array2d(dtype=Any),
@@ -138,15 +175,19 @@ def residual(
 ):
     """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
     tid = wp.tid()
-    ni = x.shape[0]
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
-    if i < ni:
+    if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1, js):
-            val = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            r[i, j] = r.dtype(val)
-            s += val * val
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = b[i, j] - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            vb = b[i, jb] - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
+            r[i, j] = va
+            s += wp.float64(va * va)
+            if has_b != 0:
+                r[i, jb] = vb
+                s += wp.float64(vb * vb)
     if reduce != 0:
         wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
@@ -155,8 +196,8 @@ def residual(
 def jacobi_sweep(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     weight: wp.float64,
     nb: int,
@@ -170,14 +211,11 @@ def jacobi_sweep(
     s = wp.float64(0.0)
     if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        w = x.dtype(weight)
         for j in range(j0, j1, js):
-            res = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            d = row_diag(sy, alpha, bw, aw, dgx, j)
-            upd = wp.float64(0.0)
-            if d > wp.float64(0.0):
-                upd = weight * res / d
-            x_out[i, j] = x_out.dtype(wp.float64(x[i, j]) + upd)
-            s += res * res
+            res = b[i, j] - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            x_out[i, j] = x[i, j] + w * jacobi_z(sy, alpha, bw, aw, dgx, j, res)
+            s += wp.float64(res * res)
     if reduce != 0:
         wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
 
@@ -215,6 +253,15 @@ def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slo
             a[i, j] = a[i, j] - m
 
 
+@wp.func
+def step_length(acc: wp.array(dtype=wp.float64)):
+    """CG's alpha = rz / pq (acc[0] / acc[1]; 0 if pq vanishes), in float64."""
+    a = wp.float64(0.0)
+    if acc[1] != wp.float64(0.0):
+        a = acc[0] / acc[1]
+    return a
+
+
 @wp.kernel
 def cg_step(
     x: wp.array2d(dtype=Any),
@@ -229,16 +276,20 @@ def cg_step(
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
-        pq = acc[1]
-        a64 = wp.float64(0.0)
-        if pq != wp.float64(0.0):
-            a64 = acc[0] / pq
-        a = x.dtype(a64)
-        for j in range(j0, j1, js):
-            x[i, j] = x[i, j] + a * p[i, j]
-            rn = r[i, j] - a * q[i, j]
-            r[i, j] = rn
-            s += wp.float64(rn) * wp.float64(rn)
+        a = x.dtype(step_length(acc))
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            xa = x[i, j] + a * p[i, j]
+            xb = x[i, jb] + a * p[i, jb]
+            ra = r[i, j] - a * q[i, j]
+            rb = r[i, jb] - a * q[i, jb]
+            x[i, j] = xa
+            r[i, j] = ra
+            s += wp.float64(ra * ra)
+            if has_b != 0:
+                x[i, jb] = xb
+                r[i, jb] = rb
+                s += wp.float64(rb * rb)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
 
 
@@ -248,8 +299,8 @@ def cg_step_jacobi(
     r: wp.array2d(dtype=Any),
     p: wp.array2d(dtype=Any),
     q: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     acc: wp.array(dtype=wp.float64),
     nb: int,
@@ -262,27 +313,27 @@ def cg_step_jacobi(
     srr = wp.float64(0.0)
     srz = wp.float64(0.0)
     if i < x.shape[0]:
-        pq = acc[1]
-        a64 = wp.float64(0.0)
-        if pq != wp.float64(0.0):
-            a64 = acc[0] / pq
-        a = x.dtype(a64)
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
-        for j in range(j0, j1, js):
-            x[i, j] = x[i, j] + a * p[i, j]
-            rn = r[i, j] - a * q[i, j]
-            r[i, j] = rn
-            r64 = wp.float64(rn)
-            d = row_diag(sy, alpha, bw, aw, dgx, j)
-            zv = wp.float64(0.0)
-            if d > wp.float64(0.0):
-                zv = r64 / d
-            z[i, j] = z.dtype(zv)
-            srr += r64 * r64
-            srz += r64 * zv
+        a = x.dtype(step_length(acc))
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            xa = x[i, j] + a * p[i, j]
+            xb = x[i, jb] + a * p[i, jb]
+            ra = r[i, j] - a * q[i, j]
+            rb = r[i, jb] - a * q[i, jb]
+            za = jacobi_z(sy, alpha, bw, aw, dgx, j, ra)
+            zb = jacobi_z(sy, alpha, bw, aw, dgx, jb, rb)
+            x[i, j] = xa
+            r[i, j] = ra
+            z[i, j] = za
+            srr += wp.float64(ra * ra)
+            srz += wp.float64(ra * za)
+            if has_b != 0:
+                x[i, jb] = xb
+                r[i, jb] = rb
+                z[i, jb] = zb
+                srr += wp.float64(rb * rb)
+                srz += wp.float64(rb * zb)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srz)), offset=4)
 
@@ -290,8 +341,8 @@ def cg_step_jacobi(
 @wp.kernel
 def jacobi_precondition(
     r: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     nb: int,
     z: wp.array2d(dtype=Any),
@@ -302,17 +353,12 @@ def jacobi_precondition(
     i, j0, j1, js = row_range(tid, nb, r.shape[1])
     s = wp.float64(0.0)
     if i < r.shape[0]:
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, js):
-            d = row_diag(sy, alpha, bw, aw, dgx, j)
-            zv = wp.float64(0.0)
-            if d > wp.float64(0.0):
-                zv = wp.float64(r[i, j]) / d
-            z[i, j] = z.dtype(zv)
-            s += zv * wp.float64(r[i, j])
+            rv = r[i, j]
+            zv = jacobi_z(sy, alpha, bw, aw, dgx, j, rv)
+            z[i, j] = zv
+            s += wp.float64(zv * rv)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
 
 
@@ -326,8 +372,13 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.arr
         if acc[0] != wp.float64(0.0):
             b64 = acc[4] / acc[0]
         b = p.dtype(b64)
-        for j in range(j0, j1, js):
-            p[i, j] = z[i, j] + b * p[i, j]
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = z[i, j] + b * p[i, j]
+            vb = z[i, jb] + b * p[i, jb]
+            p[i, j] = va
+            if has_b != 0:
+                p[i, jb] = vb
 
 
 @wp.kernel
@@ -356,280 +407,6 @@ def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int):
     if i < a.shape[0]:
         for j in range(j0, j1, js):
             a[i, j] = a.dtype(value)
-
-
-# ---- two columns per loop step (experiment, session 5) ---------------------------------------
-# Each step of a thread's column loop issues the loads of columns j and j + js before any store: the
-# compiler cannot move a step's loads above the previous step's stores (the arrays might alias), so a
-# one-column loop keeps only one column's loads in flight per thread.
-
-
-@wp.func
-def partner_column(j: int, js: int, nj: int):
-    """The second column of a two-column loop step, and 1 if it exists (else j again, so that its loads
-    stay in bounds; its stores are skipped)."""
-    jb = j + js
-    if jb < nj:
-        return jb, 1
-    return j, 0
-
-
-@wp.kernel
-def apply_operator_pair(
-    x: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
-    ab: wp.array(dtype=wp.float64),
-    nb: int,
-    y: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-    slot: int,
-):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    s = wp.float64(0.0)
-    if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1, 2 * js):
-            jb, has_b = partner_column(j, js, j1)
-            va = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            vb = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
-            xa = wp.float64(x[i, j])
-            xb = wp.float64(x[i, jb])
-            y[i, j] = y.dtype(va)
-            s += va * xa
-            if has_b != 0:
-                y[i, jb] = y.dtype(vb)
-                s += vb * xb
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
-
-
-@wp.kernel
-def residual_pair(
-    x: wp.array2d(dtype=Any),
-    b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
-    ab: wp.array(dtype=wp.float64),
-    nb: int,
-    r: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-    slot: int,
-    reduce: int,
-):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    s = wp.float64(0.0)
-    if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1, 2 * js):
-            jb, has_b = partner_column(j, js, j1)
-            va = wp.float64(b[i, j]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            vb = wp.float64(b[i, jb]) - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
-            r[i, j] = r.dtype(va)
-            s += va * va
-            if has_b != 0:
-                r[i, jb] = r.dtype(vb)
-                s += vb * vb
-    if reduce != 0:
-        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
-
-
-@wp.kernel
-def cg_step_pair(
-    x: wp.array2d(dtype=Any),
-    r: wp.array2d(dtype=Any),
-    p: wp.array2d(dtype=Any),
-    q: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-    nb: int,
-):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    s = wp.float64(0.0)
-    if i < x.shape[0]:
-        pq = acc[1]
-        a64 = wp.float64(0.0)
-        if pq != wp.float64(0.0):
-            a64 = acc[0] / pq
-        a = x.dtype(a64)
-        for j in range(j0, j1, 2 * js):
-            jb, has_b = partner_column(j, js, j1)
-            xa = x[i, j] + a * p[i, j]
-            xb = x[i, jb] + a * p[i, jb]
-            ra = r[i, j] - a * q[i, j]
-            rb = r[i, jb] - a * q[i, jb]
-            x[i, j] = xa
-            r[i, j] = ra
-            s += wp.float64(ra) * wp.float64(ra)
-            if has_b != 0:
-                x[i, jb] = xb
-                r[i, jb] = rb
-                s += wp.float64(rb) * wp.float64(rb)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
-
-
-@wp.func
-def jacobi_z(sy: Stencil1D, alpha: wp.float64, bw: wp.float64, aw: wp.float64, dgx: wp.float64, j: int, r: wp.float64):
-    """r / diag(A) at column j (0 where the diagonal vanishes)."""
-    d = row_diag(sy, alpha, bw, aw, dgx, j)
-    z = wp.float64(0.0)
-    if d > wp.float64(0.0):
-        z = r / d
-    return z
-
-
-@wp.kernel
-def cg_step_jacobi_pair(
-    x: wp.array2d(dtype=Any),
-    r: wp.array2d(dtype=Any),
-    p: wp.array2d(dtype=Any),
-    q: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
-    ab: wp.array(dtype=wp.float64),
-    acc: wp.array(dtype=wp.float64),
-    nb: int,
-    z: wp.array2d(dtype=Any),
-):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    srr = wp.float64(0.0)
-    srz = wp.float64(0.0)
-    if i < x.shape[0]:
-        pq = acc[1]
-        a64 = wp.float64(0.0)
-        if pq != wp.float64(0.0):
-            a64 = acc[0] / pq
-        a = x.dtype(a64)
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
-        for j in range(j0, j1, 2 * js):
-            jb, has_b = partner_column(j, js, j1)
-            xa = x[i, j] + a * p[i, j]
-            xb = x[i, jb] + a * p[i, jb]
-            ra = r[i, j] - a * q[i, j]
-            rb = r[i, jb] - a * q[i, jb]
-            za = jacobi_z(sy, alpha, bw, aw, dgx, j, wp.float64(ra))
-            zb = jacobi_z(sy, alpha, bw, aw, dgx, jb, wp.float64(rb))
-            x[i, j] = xa
-            r[i, j] = ra
-            z[i, j] = z.dtype(za)
-            srr += wp.float64(ra) * wp.float64(ra)
-            srz += wp.float64(ra) * za
-            if has_b != 0:
-                x[i, jb] = xb
-                r[i, jb] = rb
-                z[i, jb] = z.dtype(zb)
-                srr += wp.float64(rb) * wp.float64(rb)
-                srz += wp.float64(rb) * zb
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srz)), offset=4)
-
-
-@wp.kernel
-def cg_direction_pair(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, p.shape[1])
-    if i < p.shape[0]:
-        b64 = wp.float64(0.0)
-        if acc[0] != wp.float64(0.0):
-            b64 = acc[4] / acc[0]
-        b = p.dtype(b64)
-        for j in range(j0, j1, 2 * js):
-            jb, has_b = partner_column(j, js, j1)
-            va = z[i, j] + b * p[i, j]
-            vb = z[i, jb] + b * p[i, jb]
-            p[i, j] = va
-            if has_b != 0:
-                p[i, jb] = vb
-
-
-@wp.func
-def rbgs_value(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sy: Stencil1D, alpha: wp.float64, bw: wp.float64,
-               aw: wp.float64, dgx: wp.float64, cmx: wp.float64, cpx: wp.float64, im: int, ip: int, i: int, j: int,
-               nj: int):
-    """The Gauss-Seidel value of cell (i, j) from its neighbours (the cell's own value if its diagonal vanishes)."""
-    d = row_diag(sy, alpha, bw, aw, dgx, j)
-    jm, jp = neighbours_y(sy, j, nj)
-    wyj = sy.w[j]
-    off = alpha * wyj * (cmx * wp.float64(x[im, j]) + cpx * wp.float64(x[ip, j])) + aw * (
-        sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
-    v = wp.float64(x[i, j])
-    if d > wp.float64(0.0):
-        v = (wp.float64(b[i, j]) + off) / d
-    return v
-
-
-@wp.kernel
-def rbgs_sweep_pair(
-    x: wp.array2d(dtype=Any),
-    b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
-    ab: wp.array(dtype=wp.float64),
-    color: int,
-    nb: int,
-):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        nj = x.shape[1]
-        # same-colour cells only read the other colour, so the two cells of a step are independent
-        for j in range((i + color) % 2 + 2 * j0, j1, 4 * js):
-            jb, has_b = partner_column(j, 2 * js, j1)
-            va = rbgs_value(x, b, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j, nj)
-            vb = rbgs_value(x, b, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb, nj)
-            da = row_diag(sy, alpha, bw, aw, dgx, j)
-            db = row_diag(sy, alpha, bw, aw, dgx, jb)
-            if da > wp.float64(0.0):
-                x[i, j] = x.dtype(va)
-            if has_b != 0 and db > wp.float64(0.0):
-                x[i, jb] = x.dtype(vb)
-
-
-@wp.func
-def prolong_value(xc: wp.array2d(dtype=Any), ia: int, ib: int, wa: wp.float64, pya: wp.array(dtype=wp.int32),
-                  pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=wp.float64), j: int):
-    """The bilinear interpolation of the coarse correction at fine column j (rows ia, ib with weights wa, 1 - wa)."""
-    ja = pya[j]
-    jb = pyb[j]
-    va = pyw[j]
-    vb = wp.float64(1.0) - va
-    return wa * (va * wp.float64(xc[ia, ja]) + vb * wp.float64(xc[ia, jb])) + (wp.float64(1.0) - wa) * (
-        va * wp.float64(xc[ib, ja]) + vb * wp.float64(xc[ib, jb]))
-
-
-@wp.kernel
-def prolong_add_pair(
-    xc: wp.array2d(dtype=Any),
-    pxa: wp.array(dtype=wp.int32),
-    pxb: wp.array(dtype=wp.int32),
-    pxw: wp.array(dtype=wp.float64),
-    pya: wp.array(dtype=wp.int32),
-    pyb: wp.array(dtype=wp.int32),
-    pyw: wp.array(dtype=wp.float64),
-    nb: int,
-    xf: wp.array2d(dtype=Any),
-):
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, xf.shape[1])
-    if i < xf.shape[0]:
-        ia = pxa[i]
-        ib = pxb[i]
-        wa = pxw[i]
-        for j in range(j0, j1, 2 * js):
-            jb, has_b = partner_column(j, js, j1)
-            ea = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, j)
-            eb = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jb)
-            xa = xf[i, j]
-            xb = xf[i, jb]
-            xf[i, j] = xa + xf.dtype(ea)
-            if has_b != 0:
-                xf[i, jb] = xb + xf.dtype(eb)
 
 
 # ---- scalar control kernels (one thread) -------------------------------------------------------
@@ -719,12 +496,21 @@ def clear_slots(acc: wp.array(dtype=wp.float64), first: int, count: int):
 # ---- multigrid ---------------------------------------------------------------------------------
 
 
+@wp.func
+def gauss_seidel_value(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sy: Any, alpha: Any, aw: Any, cmx: Any,
+                       cpx: Any, d: Any, im: int, ip: int, i: int, j: int, nj: int):
+    """The Gauss-Seidel value of cell (i, j) from its neighbours (d: its diagonal, > 0)."""
+    jm, jp = neighbours_y(sy, j, nj)
+    off = alpha * sy.w[j] * (cmx * x[im, j] + cpx * x[ip, j]) + aw * (sy.cm[j] * x[i, jm] + sy.cp[j] * x[i, jp])
+    return (b[i, j] + off) / d
+
+
 @wp.kernel
 def rbgs_sweep(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     color: int,
     nb: int,
@@ -735,23 +521,27 @@ def rbgs_sweep(
     if i < x.shape[0]:
         alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         nj = x.shape[1]
-        # the cells of this colour are j = (i + color) % 2 + 2 m; the row's threads interleave over m
-        for j in range((i + color) % 2 + 2 * j0, j1, 2 * js):
-            d = row_diag(sy, alpha, bw, aw, dgx, j)
-            if d > wp.float64(0.0):
-                jm, jp = neighbours_y(sy, j, nj)
-                wyj = sy.w[j]
-                off = alpha * wyj * (cmx * wp.float64(x[im, j]) + cpx * wp.float64(x[ip, j])) + aw * (
-                    sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
-                x[i, j] = x.dtype((wp.float64(b[i, j]) + off) / d)
+        zero = x.dtype(0.0)
+        # the cells of this colour are j = (i + color) % 2 + 2 m; the row's threads interleave over m, two
+        # cells per loop step (same-colour cells only read the other colour, so the two are independent)
+        for j in range((i + color) % 2 + 2 * j0, j1, 4 * js):
+            jb, has_b = partner_column(j, 2 * js, j1)
+            da = row_diag(sy, alpha, bw, aw, dgx, j)
+            db = row_diag(sy, alpha, bw, aw, dgx, jb)
+            va = gauss_seidel_value(x, b, sy, alpha, aw, cmx, cpx, da, im, ip, i, j, nj)
+            vb = gauss_seidel_value(x, b, sy, alpha, aw, cmx, cpx, db, im, ip, i, jb, nj)
+            if da > zero:
+                x[i, j] = va
+            if has_b != 0 and db > zero:
+                x[i, jb] = vb
 
 
 @wp.kernel
 def rbgs_first_sweep(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     nb: int,
 ):
@@ -760,25 +550,20 @@ def rbgs_first_sweep(
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
-        alpha = ab[0]
-        bw = ab[1] * sx.w[i]
-        aw = alpha * sx.w[i]
-        dgx = sx.dg[i]
+        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, js):
-            val = wp.float64(0.0)
+            val = x.dtype(0.0)
             if (i + j) % 2 == 0:
-                d = row_diag(sy, alpha, bw, aw, dgx, j)
-                if d > wp.float64(0.0):
-                    val = wp.float64(b[i, j]) / d
-            x[i, j] = x.dtype(val)
+                val = jacobi_z(sy, alpha, bw, aw, dgx, j, b[i, j])
+            x[i, j] = val
 
 
 @wp.kernel
 def coarse_solve(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
-    sx: Stencil1D,
-    sy: Stencil1D,
+    sx: Any,
+    sy: Any,
     ab: wp.array(dtype=wp.float64),
     sweeps: int,
 ):
@@ -786,10 +571,10 @@ def coarse_solve(
     thread: one launch instead of two per sweep."""
     ni = x.shape[0]
     nj = x.shape[1]
-    alpha = ab[0]
+    zero = x.dtype(0.0)
     for i in range(ni):
         for j in range(nj):
-            x[i, j] = x.dtype(0.0)
+            x[i, j] = zero
     for s in range(2 * sweeps):
         for k in range(ni * nj):
             kk = k
@@ -797,15 +582,10 @@ def coarse_solve(
                 kk = ni * nj - 1 - k
             i = kk // nj
             j = kk - i * nj
-            bw = ab[1] * sx.w[i]
-            aw = alpha * sx.w[i]
-            d = row_diag(sy, alpha, bw, aw, sx.dg[i], j)
-            if d > wp.float64(0.0):
-                jm, jp = neighbours_y(sy, j, nj)
-                wyj = sy.w[j]
-                off = alpha * wyj * (sx.cm[i] * wp.float64(x[sx.im[i], j]) + sx.cp[i] * wp.float64(x[sx.ip[i], j])) + aw * (
-                    sy.cm[j] * wp.float64(x[i, jm]) + sy.cp[j] * wp.float64(x[i, jp]))
-                x[i, j] = x.dtype((wp.float64(b[i, j]) + off) / d)
+            alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
+            if d > zero:
+                x[i, j] = gauss_seidel_value(x, b, sy, alpha, aw, cmx, cpx, d, im, ip, i, j, nj)
 
 
 @wp.kernel
@@ -850,6 +630,18 @@ def restrict_residual(
             bc[I, J] = bc.dtype(s)
 
 
+@wp.func
+def prolong_value(xc: wp.array2d(dtype=Any), ia: int, ib: int, wa: wp.float64, pya: wp.array(dtype=wp.int32),
+                  pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=wp.float64), j: int):
+    """The bilinear interpolation of the coarse correction at fine column j (rows ia, ib with weights wa, 1 - wa)."""
+    ja = pya[j]
+    jb = pyb[j]
+    va = pyw[j]
+    vb = wp.float64(1.0) - va
+    return wa * (va * wp.float64(xc[ia, ja]) + vb * wp.float64(xc[ia, jb])) + (wp.float64(1.0) - wa) * (
+        va * wp.float64(xc[ib, ja]) + vb * wp.float64(xc[ib, jb]))
+
+
 @wp.kernel
 def prolong_add(
     xc: wp.array2d(dtype=Any),
@@ -869,18 +661,17 @@ def prolong_add(
         ia = pxa[i]
         ib = pxb[i]
         wa = pxw[i]
-        wb = wp.float64(1.0) - wa
-        for j in range(j0, j1, js):
-            ja = pya[j]
-            jb = pyb[j]
-            va = pyw[j]
-            vb = wp.float64(1.0) - va
-            e = wa * (va * wp.float64(xc[ia, ja]) + vb * wp.float64(xc[ia, jb])) + wb * (
-                va * wp.float64(xc[ib, ja]) + vb * wp.float64(xc[ib, jb])
-            )
-            xf[i, j] = xf[i, j] + xf.dtype(e)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            ea = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, j)
+            eb = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jb)
+            xa = xf[i, j]
+            xb = xf[i, jb]
+            xf[i, j] = xa + xf.dtype(ea)
+            if has_b != 0:
+                xf[i, jb] = xb + xf.dtype(eb)
 
 
 from ._generic import register_float_overloads  # noqa: E402
 
-register_float_overloads(globals())
+register_float_overloads(globals(), STENCIL_TYPES)

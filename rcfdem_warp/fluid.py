@@ -177,8 +177,8 @@ class FluidSolver:
             self.dv = wp.zeros(shape_v, dtype=dtype, device=dev)
             self.bu = wp.zeros(shape_u, dtype=dtype, device=dev)
             self.bv = wp.zeros(shape_v, dtype=dtype, device=dev)
-            self.op_u = Operator2D(self.su_x, self.su_y, 0.0, 1.0, dev)
-            self.op_v = Operator2D(self.sv_x, self.sv_y, 0.0, 1.0, dev)
+            self.op_u = Operator2D(self.su_x, self.su_y, 0.0, 1.0, dev, dtype)
+            self.op_v = Operator2D(self.sv_x, self.sv_y, 0.0, 1.0, dev, dtype)
             self.op_v.ab = self.op_u.ab  # one device array of coefficients [nu dt / 2, 1] for both
             mom = SolverSettings(kind="cg", tol=settings.momentum_tol, max_iter=settings.momentum_max_iter)
             self.momentum_solver = CGSolver(self.L, mom, [(self.op_u, self.du, self.bu), (self.op_v, self.dv, self.bv)],

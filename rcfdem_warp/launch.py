@@ -26,7 +26,6 @@ TRAFFIC = {
     "momentum_rhs_u": 6, "momentum_rhs_v": 6, "weight_rhs": 3, "add_increment": 3, "divergence_rhs": 3,
     "project_u": 3, "project_v": 3, "update_pressure": 4,
 }
-TRAFFIC.update({k + "_pair": v for k, v in list(TRAFFIC.items())})  # experiment: the two-column kernels
 
 
 def loop_flag(ctl: wp.array) -> wp.array:

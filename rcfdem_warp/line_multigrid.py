@@ -72,12 +72,12 @@ class LineMultigrid(Multigrid):
                 steps = segment.bit_length() - 1
                 per_block = KL.LINE_BLOCK // segment
                 wp.launch_tiled(KL.pcr_block_lines, dim=(n_lines + per_block - 1) // per_block,
-                                inputs=[x, b, op.sx, op.sy, op.ab, direction, color, segment, steps, n_lines],
+                                inputs=[x, b, op.sx64, op.sy64, op.ab, direction, color, segment, steps, n_lines],
                                 block_dim=KL.LINE_BLOCK, device=dev)
             elif "pcr" in lv and length > self.pcr_min:
                 w = lv["pcr"]
                 src, dst = w[:4], w[4:]
-                wp.launch(KL.pcr_setup, dim=(length, n_lines), inputs=[x, b, op.sx, op.sy, op.ab, direction, color, *src],
+                wp.launch(KL.pcr_setup, dim=(length, n_lines), inputs=[x, b, op.sx64, op.sy64, op.ab, direction, color, *src],
                           device=dev)
                 stride = 1
                 while stride < length:
@@ -87,10 +87,10 @@ class LineMultigrid(Multigrid):
                     stride *= 2
                 wp.launch(KL.pcr_finish, dim=(length, n_lines), inputs=[direction, color, src[1], src[3], x], device=dev)
             elif direction == 0:
-                wp.launch(KL.line_gs_x, dim=n_lines, inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]],
+                wp.launch(KL.line_gs_x, dim=n_lines, inputs=[x, b, op.sx64, op.sy64, op.ab, color, lv["cs"], lv["ds"]],
                           device=dev)
             else:
-                wp.launch(KL.line_gs_y, dim=n_lines, inputs=[x, b, op.sx, op.sy, op.ab, color, lv["cs"], lv["ds"]],
+                wp.launch(KL.line_gs_y, dim=n_lines, inputs=[x, b, op.sx64, op.sy64, op.ab, color, lv["cs"], lv["ds"]],
                           device=dev)
 
     PRE = ((0, 0), (0, 1), (1, 0), (1, 1))

@@ -25,14 +25,6 @@ from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, rest
 
 # acc slots
 RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH = 0, 1, 2, 3, 4, 5, 6, 7
-# Experiment (session 5): the row kernels that load two columns per loop step (kernels/linalg.py "_pair")
-PAIRED = True
-
-
-def _k(name: str):
-    return getattr(K, name + "_pair") if PAIRED and hasattr(K, name + "_pair") else getattr(K, name)
-
-
 # ctl slots
 CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS = 0, 1, 2, 3, 4, 5
 
@@ -134,10 +126,14 @@ class SolveStats:
 class Operator2D:
     """``beta * V x - alpha * Laplacian x`` on a compact array, from two axis stencils."""
 
-    def __init__(self, sx: AxisStencil, sy: AxisStencil, alpha: float, beta: float, device):
+    def __init__(self, sx: AxisStencil, sy: AxisStencil, alpha: float, beta: float, device, dtype=wp.float64):
         self.host_x, self.host_y = sx, sy
-        self.sx = sx.to_device(device)
-        self.sy = sy.to_device(device)
+        # float64 stencils for the line smoother's tridiagonal solves; the row kernels compute in the
+        # precision of the unknowns (kernels/linalg.py), with stencils in it
+        self.sx64 = sx.to_device(device)
+        self.sy64 = sy.to_device(device)
+        self.sx = self.sx64 if dtype == wp.float64 else sx.to_device(device, dtype)
+        self.sy = self.sy64 if dtype == wp.float64 else sy.to_device(device, dtype)
         self.alpha = float(alpha)
         self.beta = float(beta)
         self.ab = wp.array([self.alpha, self.beta], dtype=wp.float64, device=device)
@@ -239,19 +235,19 @@ class CGSolver(IterativeSolver):
         L, acc = self.L, self.acc
         for bk in self.blocks:
             op = bk.op
-            L.launch(_k("apply_operator"), op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, acc, PQ])
+            L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, acc, PQ])
         if self.preconditioner == "jacobi":  # update and precondition in one pass
             for bk in self.blocks:
                 op = bk.op
-                L.launch(_k("cg_step_jacobi"), op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, bk.z])
+                L.launch(K.cg_step_jacobi, op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, bk.z])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         else:
             for bk in self.blocks:
-                L.launch(_k("cg_step"), bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
+                L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
             self._precondition()
         for bk in self.blocks:
-            L.launch(_k("cg_direction"), bk.op.shape, [bk.p, bk.z, acc, NB])
+            L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB])
         L.single(K.cg_next, [acc])
 
     # -- solve ----------------------------------------------------------------------------------
@@ -263,7 +259,7 @@ class CGSolver(IterativeSolver):
         L.single(K.clear_slots, [acc, 0, 5])
         for bk in self.blocks:
             op = bk.op
-            L.launch(_k("residual"), op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, acc, RR, 1])
+            L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, acc, RR, 1])
             L.launch(K.dot, op.shape, [bk.b, bk.b, NB, acc, BB])
         self._precondition()
         for bk in self.blocks:
@@ -298,7 +294,7 @@ class Multigrid:
         while True:
             sx = cell_axis(gx, *ends_x)
             sy = cell_axis(gy, *ends_y)
-            op = Operator2D(sx, sy, 1.0, 0.0, dev)
+            op = Operator2D(sx, sy, 1.0, 0.0, dev, dtype)
             lvl = {"op": op, "gx": gx, "gy": gy}
             if self.levels:
                 lvl["x"] = wp.zeros(op.shape, dtype=dtype, device=dev)
@@ -344,7 +340,7 @@ class Multigrid:
     def _smooth(self, op: Operator2D, x, b, order: tuple[int, int], sweeps: int) -> None:
         for _ in range(sweeps):
             for color in order:
-                self.L.launch(_k("rbgs_sweep"), op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
+                self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
 
     def vcycle(self, r: wp.array, z: wp.array) -> None:
         """z = V-cycle approximation of A^-1 r (zero initial guess)."""
@@ -364,7 +360,7 @@ class Multigrid:
                     L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
             self.pre_smooth(k, xs[k], bs[k])
-            L.launch(_k("residual"), op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"],
+            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"],
                                             self._scratch, 0, 0])
             nxt = self.levels[k + 1]["op"]
             L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1]])
@@ -372,7 +368,7 @@ class Multigrid:
         for k in range(nlev - 2, -1, -1):
             lv = self.levels[k]
             op = lv["op"]
-            L.launch(_k("prolong_add"), op.shape, [xs[k + 1], *lv["prolong"], NB, xs[k]])
+            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, xs[k]])
             self.post_smooth(k, xs[k], bs[k])
 
     def pre_smooth(self, k: int, x, b) -> None:
@@ -435,7 +431,7 @@ class JacobiSolver(IterativeSolver):
         if self.null_space:
             self._cg._project_rhs()
         L.single(K.clear_slots, [acc, 0, 8])
-        L.launch(_k("residual"), self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
+        L.launch(K.residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
                                              NB, self._cg.blocks[0].r, acc, RR, 1])
         L.launch(K.dot, self.op.shape, [self.b, self.b, NB, acc, BB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
@@ -449,7 +445,7 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
                          ends_x: tuple[str, str], ends_y: tuple[str, str], x: wp.array, b: wp.array, dtype):
     """Build the pressure solver of the chosen kind for the Poisson operator on (ax, ay)."""
     dev = launcher.device
-    op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev)
+    op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev, dtype)
     null_space = "dirichlet" not in ends_x + ends_y
     if settings.kind == PressureSolverKind.JACOBI:
         return JacobiSolver(launcher, settings, op, x, b, dtype, null_space=null_space)

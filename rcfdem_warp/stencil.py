@@ -42,12 +42,13 @@ class AxisStencil:
     def n(self) -> int:
         return len(self.w)
 
-    def to_device(self, device) -> K.Stencil1D:
-        s = K.Stencil1D()
-        s.w = wp.array(self.w, dtype=wp.float64, device=device)
-        s.cm = wp.array(self.cm, dtype=wp.float64, device=device)
-        s.cp = wp.array(self.cp, dtype=wp.float64, device=device)
-        s.dg = wp.array(self.dg, dtype=wp.float64, device=device)
+    def to_device(self, device, dtype=wp.float64):
+        """The device stencil struct in ``dtype`` (kernels/linalg.py STENCIL_TYPES)."""
+        s = K.STENCIL_TYPES[dtype]()
+        s.w = wp.array(self.w, dtype=dtype, device=device)
+        s.cm = wp.array(self.cm, dtype=dtype, device=device)
+        s.cp = wp.array(self.cp, dtype=dtype, device=device)
+        s.dg = wp.array(self.dg, dtype=dtype, device=device)
         s.im = wp.array(self.im.astype(np.int32), dtype=wp.int32, device=device)
         s.ip = wp.array(self.ip.astype(np.int32), dtype=wp.int32, device=device)
         return s

@@ -11,12 +11,12 @@ from rcfdem_warp.stencil import cell_axis, coarsen_axis, face_axis, prolongation
 from rcfdem_warp.validation.poisson import solve_mms
 
 
-def _apply(op: Operator2D, x: np.ndarray) -> np.ndarray:
+def _apply(op: Operator2D, x: np.ndarray, dtype=wp.float64) -> np.ndarray:
     from rcfdem_warp.kernels import linalg as K
     from rcfdem_warp.launch import NB
 
     L = Launcher("cpu")
-    xw = wp.array(x, dtype=wp.float64)
+    xw = wp.array(x, dtype=dtype)
     yw = wp.zeros_like(xw)
     acc = wp.zeros(8, dtype=wp.float64)
     L.launch(K.apply_operator, op.shape, [xw, op.sx, op.sy, op.ab, NB, yw, acc, 1])
@@ -34,6 +34,37 @@ def test_operator_matches_dense_and_is_symmetric(ends):
     assert np.all(np.linalg.eigvalsh(A) > 0)  # beta > 0: positive definite
     x = np.random.default_rng(0).standard_normal(op.shape)
     np.testing.assert_allclose(_apply(op, x).ravel(), A @ x.ravel(), rtol=1e-12, atol=1e-12)
+
+
+def test_float32_operator_matches_dense():
+    """float32 unknowns: the kernels compute in float32 with float32 stencils (kernels/linalg.py)."""
+    faces = np.cumsum(np.r_[0.0, 0.1 * 1.1 ** np.arange(7)])
+    ax = AxisGeometry(faces)
+    ay = AxisGeometry(np.linspace(0, 1, 6))
+    op = Operator2D(cell_axis(ax, "dirichlet", "neumann"), cell_axis(ay, "dirichlet", "neumann", quadratic_walls=True),
+                    0.3, 1.7, "cpu", wp.float32)
+    A = op.dense()
+    x = np.random.default_rng(1).standard_normal(op.shape).astype(np.float32)
+    y = _apply(op, x, wp.float32).ravel()
+    # float32 arithmetic (eps 6e-8) over ~10 terms, and float32 coefficients: within 1e-6 of the size of
+    # the terms (|A| |x|); a kernel computing the wrong operator is off by O(1)
+    scale = np.abs(A) @ np.abs(x.ravel().astype(np.float64))
+    assert np.all(np.abs(y - A @ x.ravel()) <= 1e-6 * scale)
+    assert np.max(np.abs(y - A @ x.ravel()) / scale) > 1e-9  # really float32 arithmetic (not float64)
+
+
+@pytest.mark.parametrize("kind", ["cg", "mgpcg"])
+def test_float32_solves_converge_to_the_float64_solution(kind):
+    """A float32 solve to 1e-5 lands on the float64 solution: their difference is far below the
+    discretisation error (n = 32, stretched, mixed walls)."""
+    ends = (("neumann", "dirichlet"), ("neumann", "neumann"))
+    e64, st64, _, _ = solve_mms(kind, *ends, 32, True, 0, "cpu", tol=1e-5)
+    e32, st32, _, _ = solve_mms(kind, *ends, 32, True, 0, "cpu", tol=1e-5, dtype=wp.float32)
+    assert st32.converged and st64.converged
+    # a float32 solve's error (cond ~ n² times eps32 ~ 1e-4 relative at most) is ~1 % of the
+    # discretisation error here; more than 5 % means the float32 path is inaccurate
+    assert abs(e32 - e64) <= 0.05 * e64
+    assert st32.iterations <= st64.iterations + 2  # float32 rounding must not stall the convergence
 
 
 def test_face_axis_periodic_and_walls():

@@ -39,7 +39,8 @@ def _axis(n: int, stretched: bool, level: int):
     return StretchedAxis(lo=0.0, hi=1.0, core_lo=0.3, core_hi=0.7, h=0.4 / (n // 2), max_ratio=1.0 + 0.16 / 2**level)
 
 
-def solve_mms(kind: str, ends_x, ends_y, n: int, stretched: bool, level: int, device: str, tol: float = 1e-10):
+def solve_mms(kind: str, ends_x, ends_y, n: int, stretched: bool, level: int, device: str, tol: float = 1e-10,
+              dtype=wp.float64):
     spec = GridSpec(x=_axis(n, stretched, level), y=_axis(n, stretched and ends_y[0] != "periodic", level))
     g = Grid(spec, periodic_x=ends_x[0] == "periodic", periodic_y=ends_y[0] == "periodic")
     X, Y = np.meshgrid(g.ax.centres, g.ay.centres, indexing="ij")
@@ -51,7 +52,6 @@ def solve_mms(kind: str, ends_x, ends_y, n: int, stretched: bool, level: int, de
     if null_space:
         phi = phi - phi.mean()
     L = Launcher(device)
-    dtype = wp.float64
     xw = wp.zeros(b.shape, dtype=dtype, device=L.device)
     bw = wp.array(b, dtype=dtype, device=L.device)
     settings = SolverSettings(kind=kind, tol=tol, max_iter=200000 if kind == "jacobi" else 2000)
