@@ -44,6 +44,7 @@ class Stencil1D:
     cm: wp.array(dtype=wp.float64)  # coefficient towards the lower neighbour (0 if not an unknown)
     cp: wp.array(dtype=wp.float64)  # coefficient towards the upper neighbour
     dg: wp.array(dtype=wp.float64)  # diagonal contribution (includes Dirichlet boundary terms)
+    ex: wp.array(dtype=wp.float64)  # dg - cm - cp: the boundary terms alone (0 inside and at Neumann ends)
     im: wp.array(dtype=wp.int32)  # index of the lower neighbour (wrapped when periodic)
     ip: wp.array(dtype=wp.int32)  # index of the upper neighbour
 
@@ -56,6 +57,7 @@ class Stencil1D32:
     cm: wp.array(dtype=wp.float32)
     cp: wp.array(dtype=wp.float32)
     dg: wp.array(dtype=wp.float32)
+    ex: wp.array(dtype=wp.float32)
     im: wp.array(dtype=wp.int32)
     ip: wp.array(dtype=wp.int32)
 
@@ -98,19 +100,25 @@ def neighbours_y(sy: Any, j: int, nj: int):
 def row_constants(sx: Any, ab: wp.array(dtype=wp.float64), i: int):
     """The row-i constants of the operator in the stencil's precision, loaded once per row (see row_apply)."""
     alpha = sx.w.dtype(ab[0])
-    return alpha, sx.w.dtype(ab[1]) * sx.w[i], alpha * sx.w[i], sx.dg[i], sx.cm[i], sx.cp[i], sx.im[i], sx.ip[i]
+    return (alpha, sx.w.dtype(ab[1]) * sx.w[i], alpha * sx.w[i], sx.dg[i], sx.ex[i], sx.cm[i], sx.cp[i], sx.im[i],
+            sx.ip[i])
 
 
 @wp.func
-def row_apply(x: wp.array2d(dtype=Any), sy: Any, alpha: Any, bw: Any, aw: Any, dgx: Any, cmx: Any, cpx: Any,
+def row_apply(x: wp.array2d(dtype=Any), sy: Any, alpha: Any, bw: Any, aw: Any, exx: Any, cmx: Any, cpx: Any,
               im: int, ip: int, i: int, j: int):
     """(A x)[i, j] with the row's constants hoisted (the compiler cannot hoist them itself: the output
-    array might alias the stencil arrays). bw = beta wx[i], aw = alpha wx[i]."""
+    array might alias the stencil arrays). bw = beta wx[i], aw = alpha wx[i].
+
+    Difference form, cm (x - x_m) + cp (x - x_p) + ex x: in float32 arithmetic the operator still
+    annihilates constants exactly where ex = 0, which the all-Neumann pressure solve needs (the
+    form dg x - cm x_m - cp x_p leaves rounding noise proportional to the constant, and the
+    multigrid-preconditioned CG stalled at 128² and up)."""
     jm, jp = neighbours_y(sy, j, x.shape[1])
     xc = x[i, j]
     wyj = sy.w[j]
-    lap_x = dgx * xc - cmx * x[im, j] - cpx * x[ip, j]
-    lap_y = sy.dg[j] * xc - sy.cm[j] * x[i, jm] - sy.cp[j] * x[i, jp]
+    lap_x = cmx * (xc - x[im, j]) + cpx * (xc - x[ip, j]) + exx * xc
+    lap_y = sy.cm[j] * (xc - x[i, jm]) + sy.cp[j] * (xc - x[i, jp]) + sy.ex[j] * xc
     return bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
 
 
@@ -145,11 +153,11 @@ def apply_operator(
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, 2 * js):
             jb, has_b = partner_column(j, js, j1)
-            va = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            vb = row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
+            va = row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, j)
+            vb = row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, jb)
             xa = x[i, j]
             xb = x[i, jb]
             y[i, j] = va
@@ -178,11 +186,11 @@ def residual(
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, 2 * js):
             jb, has_b = partner_column(j, js, j1)
-            va = b[i, j] - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
-            vb = b[i, jb] - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, jb)
+            va = b[i, j] - row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, j)
+            vb = b[i, jb] - row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, jb)
             r[i, j] = va
             s += wp.float64(va * va)
             if has_b != 0:
@@ -210,10 +218,10 @@ def jacobi_sweep(
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         w = x.dtype(weight)
         for j in range(j0, j1, js):
-            res = b[i, j] - row_apply(x, sy, alpha, bw, aw, dgx, cmx, cpx, im, ip, i, j)
+            res = b[i, j] - row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, j)
             x_out[i, j] = x[i, j] + w * jacobi_z(sy, alpha, bw, aw, dgx, j, res)
             s += wp.float64(res * res)
     if reduce != 0:
@@ -314,7 +322,7 @@ def cg_step_jacobi(
     srz = wp.float64(0.0)
     if i < x.shape[0]:
         a = x.dtype(step_length(acc))
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, 2 * js):
             jb, has_b = partner_column(j, js, j1)
             xa = x[i, j] + a * p[i, j]
@@ -353,7 +361,7 @@ def jacobi_precondition(
     i, j0, j1, js = row_range(tid, nb, r.shape[1])
     s = wp.float64(0.0)
     if i < r.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, js):
             rv = r[i, j]
             zv = jacobi_z(sy, alpha, bw, aw, dgx, j, rv)
@@ -519,7 +527,7 @@ def rbgs_sweep(
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         nj = x.shape[1]
         zero = x.dtype(0.0)
         # the cells of this colour are j = (i + color) % 2 + 2 m; the row's threads interleave over m, two
@@ -550,7 +558,7 @@ def rbgs_first_sweep(
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
-        alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, js):
             val = x.dtype(0.0)
             if (i + j) % 2 == 0:
@@ -582,7 +590,7 @@ def coarse_solve(
                 kk = ni * nj - 1 - k
             i = kk // nj
             j = kk - i * nj
-            alpha, bw, aw, dgx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+            alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
             d = row_diag(sy, alpha, bw, aw, dgx, j)
             if d > zero:
                 x[i, j] = gauss_seidel_value(x, b, sy, alpha, aw, cmx, cpx, d, im, ip, i, j, nj)

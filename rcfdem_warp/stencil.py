@@ -49,9 +49,17 @@ class AxisStencil:
         s.cm = wp.array(self.cm, dtype=dtype, device=device)
         s.cp = wp.array(self.cp, dtype=dtype, device=device)
         s.dg = wp.array(self.dg, dtype=dtype, device=device)
+        s.ex = wp.array(self.boundary_terms(), dtype=dtype, device=device)
         s.im = wp.array(self.im.astype(np.int32), dtype=wp.int32, device=device)
         s.ip = wp.array(self.ip.astype(np.int32), dtype=wp.int32, device=device)
         return s
+
+    def boundary_terms(self) -> np.ndarray:
+        """dg - cm - cp: the diagonal's boundary (Dirichlet, known-face) terms, exactly 0 elsewhere (the
+        kernels' difference form of the operator relies on it; kernels/linalg.py row_apply)."""
+        ex = self.dg - self.cm - self.cp
+        ex[np.abs(ex) <= 1e-12 * np.abs(self.dg)] = 0.0  # rounding of dg = cm + cp
+        return ex
 
     def matrix(self) -> np.ndarray:
         """Dense 1D operator (for tests): (dg x - cm x[im] - cp x[ip])."""

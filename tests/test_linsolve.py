@@ -53,15 +53,30 @@ def test_float32_operator_matches_dense():
     assert np.max(np.abs(y - A @ x.ravel()) / scale) > 1e-9  # really float32 arithmetic (not float64)
 
 
-@pytest.mark.parametrize("kind", ["cg", "mgpcg"])
-def test_float32_solves_converge_to_the_float64_solution(kind):
+def test_float32_operator_annihilates_constants():
+    """The all-Neumann Poisson operator maps constants to exactly 0 in float32 arithmetic too (the
+    difference form of kernels/linalg.py row_apply). With the form dg x - cm x_m - cp x_p it did not,
+    and the multigrid-preconditioned CG of the cavity stalled (104 iterations per solve at 256²)."""
+    faces = np.cumsum(np.r_[0.0, 0.1 * 1.1 ** np.arange(9)])  # stretched: dg = cm + cp does not round exactly
+    op = Operator2D(cell_axis(AxisGeometry(faces), "neumann", "neumann"),
+                    cell_axis(AxisGeometry(np.linspace(0, 1, 8)), "neumann", "neumann"), 1.0, 0.0, "cpu", wp.float32)
+    y = _apply(op, np.full(op.shape, 1234.5, dtype=np.float32), wp.float32)
+    assert np.all(y == 0.0)
+
+
+@pytest.mark.parametrize("kind, ends, n, stretched", [
+    ("cg", (("neumann", "dirichlet"), ("neumann", "neumann")), 32, True),
+    ("mgpcg", (("neumann", "dirichlet"), ("neumann", "neumann")), 32, True),
+    ("cg", (("neumann", "neumann"), ("neumann", "neumann")), 64, True),
+    ("mgpcg", (("neumann", "neumann"), ("neumann", "neumann")), 128, False),  # stalled before the difference form
+])
+def test_float32_solves_converge_to_the_float64_solution(kind, ends, n, stretched):
     """A float32 solve to 1e-5 lands on the float64 solution: their difference is far below the
-    discretisation error (n = 32, stretched, mixed walls)."""
-    ends = (("neumann", "dirichlet"), ("neumann", "neumann"))
-    e64, st64, _, _ = solve_mms(kind, *ends, 32, True, 0, "cpu", tol=1e-5)
-    e32, st32, _, _ = solve_mms(kind, *ends, 32, True, 0, "cpu", tol=1e-5, dtype=wp.float32)
+    discretisation error, in the same number of iterations (within 2)."""
+    e64, st64, _, _ = solve_mms(kind, *ends, n, stretched, 0, "cpu", tol=1e-5)
+    e32, st32, _, _ = solve_mms(kind, *ends, n, stretched, 0, "cpu", tol=1e-5, dtype=wp.float32)
     assert st32.converged and st64.converged
-    # a float32 solve's error (cond ~ n² times eps32 ~ 1e-4 relative at most) is ~1 % of the
+    # a float32 solve's error (cond ~ n² times eps32, ~1e-4 relative at most) is ~1 % of the
     # discretisation error here; more than 5 % means the float32 path is inaccurate
     assert abs(e32 - e64) <= 0.05 * e64
     assert st32.iterations <= st64.iterations + 2  # float32 rounding must not stall the convergence
