@@ -270,6 +270,13 @@ def step_length(acc: wp.array(dtype=wp.float64)):
     return a
 
 
+@wp.func
+def cg_updates(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any),
+               q: wp.array2d(dtype=Any), a: Any, i: int, j: int, jb: int):
+    """x + a p and r - a q at columns j and jb of row i (all loads of a two-column step, before its stores)."""
+    return x[i, j] + a * p[i, j], x[i, jb] + a * p[i, jb], r[i, j] - a * q[i, j], r[i, jb] - a * q[i, jb]
+
+
 @wp.kernel
 def cg_step(
     x: wp.array2d(dtype=Any),
@@ -287,10 +294,7 @@ def cg_step(
         a = x.dtype(step_length(acc))
         for j in range(j0, j1, 2 * js):
             jb, has_b = partner_column(j, js, j1)
-            xa = x[i, j] + a * p[i, j]
-            xb = x[i, jb] + a * p[i, jb]
-            ra = r[i, j] - a * q[i, j]
-            rb = r[i, jb] - a * q[i, jb]
+            xa, xb, ra, rb = cg_updates(x, r, p, q, a, i, j, jb)
             x[i, j] = xa
             r[i, j] = ra
             s += wp.float64(ra * ra)
@@ -325,10 +329,7 @@ def cg_step_jacobi(
         alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
         for j in range(j0, j1, 2 * js):
             jb, has_b = partner_column(j, js, j1)
-            xa = x[i, j] + a * p[i, j]
-            xb = x[i, jb] + a * p[i, jb]
-            ra = r[i, j] - a * q[i, j]
-            rb = r[i, jb] - a * q[i, jb]
+            xa, xb, ra, rb = cg_updates(x, r, p, q, a, i, j, jb)
             za = jacobi_z(sy, alpha, bw, aw, dgx, j, ra)
             zb = jacobi_z(sy, alpha, bw, aw, dgx, jb, rb)
             x[i, j] = xa
