@@ -7,7 +7,8 @@ per axis by a stencil struct (see ``rcfdem_warp/stencil.py``) and applied as::
     y = ab[1] * wx[i] wy[j] x  +  ab[0] * ( wy[j] (dgx[i] x - cmx[i] x[imx[i]] - cpx[i] x[ipx[i]])
                                          + wx[i] (dgy[j] x - cmy[j] x[imy[j]] - cpy[j] x[ipy[j]]) )
 
-which is the volume-weighted (hence symmetric) form of ``beta x - alpha Laplacian(x)``. The
+which is the volume-weighted (hence symmetric) form of ``beta x - alpha Laplacian(x)``, evaluated in
+the difference form ``cm (x - x[im]) + cp (x - x[ip]) + ex x`` with ``ex = dg - cm - cp`` (row_apply). The
 coefficients ``ab = [alpha, beta]`` live in a device array so that a captured graph stays valid when
 they change with the time step. Boundary
 conditions are folded into ``dg``/``cm``/``cp`` and periodicity into the neighbour indices, so the
