@@ -86,8 +86,9 @@ for part in $parts; do
       done ;;
     kernels)  # session 5: the step table (float32 arithmetic on float32 data, two columns per loop step), the
       # refactor checks (graph capture, cavity, IBM D/20), the kernels against their session-4 forms, the profile
-      run "bench_fluid" 80 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
-          --warmup 5 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
+      # register caps: the two-column kernels want 72-96 registers uncapped (docs/notes/next-session.md)
+      run "bench_fluid" 150 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 --solvers mgpcg \
+          --warmup 5 --max-registers 64 96 0 --markdown "$OUT/fluid_cuda.md" --json "$OUT/fluid_cuda.json"
       run "validate" 70 python3 benchmarks/gpu_validate.py --device cuda graph-capture cavity
       run "bench_cg_kernels" 60 python3 benchmarks/bench_cg_kernels.py --device cuda --n 2048
       run "bench_ibm" 60 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
