@@ -619,37 +619,40 @@ def dense_coarse_solve(inverse: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any),
 def restrict_residual(
     r: wp.array2d(dtype=Any),
     kx: wp.array2d(dtype=wp.int32),
-    wx: wp.array2d(dtype=wp.float64),
+    wx: wp.array2d(dtype=Any),
     ky: wp.array2d(dtype=wp.int32),
-    wy: wp.array2d(dtype=wp.float64),
+    wy: wp.array2d(dtype=Any),
     nb: int,
     bc: wp.array2d(dtype=Any),
 ):
-    """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation)."""
+    """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation), in the
+    precision of the unknowns (a sum of at most 16 terms)."""
     tid = wp.tid()
     I, j0, j1, js = row_range(tid, nb, bc.shape[1])
     if I < bc.shape[0]:
+        zero = bc.dtype(0.0)
         for J in range(j0, j1, js):
-            s = wp.float64(0.0)
+            s = zero
             for a in range(4):
                 wa = wx[I, a]
-                if wa != wp.float64(0.0):
+                if wa != zero:
                     ka = kx[I, a]
                     for c in range(4):
-                        s += wa * wy[J, c] * wp.float64(r[ka, ky[J, c]])
-            bc[I, J] = bc.dtype(s)
+                        s += wa * wy[J, c] * r[ka, ky[J, c]]
+            bc[I, J] = s
 
 
 @wp.func
-def prolong_value(xc: wp.array2d(dtype=Any), ia: int, ib: int, wa: wp.float64, pya: wp.array(dtype=wp.int32),
-                  pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=wp.float64), j: int):
-    """The bilinear interpolation of the coarse correction at fine column j (rows ia, ib with weights wa, 1 - wa)."""
+def prolong_value(xc: wp.array2d(dtype=Any), ia: int, ib: int, wa: Any, pya: wp.array(dtype=wp.int32),
+                  pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=Any), j: int):
+    """The bilinear interpolation of the coarse correction at fine column j (rows ia, ib with weights wa, 1 - wa),
+    in the precision of the unknowns."""
     ja = pya[j]
     jb = pyb[j]
     va = pyw[j]
-    vb = wp.float64(1.0) - va
-    return wa * (va * wp.float64(xc[ia, ja]) + vb * wp.float64(xc[ia, jb])) + (wp.float64(1.0) - wa) * (
-        va * wp.float64(xc[ib, ja]) + vb * wp.float64(xc[ib, jb]))
+    one = xc.dtype(1.0)
+    vb = one - va
+    return wa * (va * xc[ia, ja] + vb * xc[ia, jb]) + (one - wa) * (va * xc[ib, ja] + vb * xc[ib, jb])
 
 
 @wp.kernel
@@ -657,10 +660,10 @@ def prolong_add(
     xc: wp.array2d(dtype=Any),
     pxa: wp.array(dtype=wp.int32),
     pxb: wp.array(dtype=wp.int32),
-    pxw: wp.array(dtype=wp.float64),
+    pxw: wp.array(dtype=Any),
     pya: wp.array(dtype=wp.int32),
     pyb: wp.array(dtype=wp.int32),
-    pyw: wp.array(dtype=wp.float64),
+    pyw: wp.array(dtype=Any),
     nb: int,
     xf: wp.array2d(dtype=Any),
 ):
@@ -677,9 +680,9 @@ def prolong_add(
             eb = prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jb)
             xa = xf[i, j]
             xb = xf[i, jb]
-            xf[i, j] = xa + xf.dtype(ea)
+            xf[i, j] = xa + ea
             if has_b != 0:
-                xf[i, jb] = xb + xf.dtype(eb)
+                xf[i, jb] = xb + eb
 
 
 from ._generic import register_float_overloads  # noqa: E402

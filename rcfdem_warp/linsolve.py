@@ -314,12 +314,13 @@ class Multigrid:
             ncy = cy.n if cy is not None else gy.n
             kx, wx = restriction_1d(pxa, pxb, pxw, ncx)
             ky, wy = restriction_1d(pya, pyb, pyw, ncy)
+            # weights in the precision of the unknowns: the transfer kernels compute in it
             lvl["prolong"] = [wp.array(pxa.astype(np.int32), device=dev), wp.array(pxb.astype(np.int32), device=dev),
-                              wp.array(pxw, dtype=wp.float64, device=dev),
+                              wp.array(pxw, dtype=dtype, device=dev),
                               wp.array(pya.astype(np.int32), device=dev), wp.array(pyb.astype(np.int32), device=dev),
-                              wp.array(pyw, dtype=wp.float64, device=dev)]
-            lvl["restrict"] = [wp.array(kx, dtype=wp.int32, device=dev), wp.array(wx, dtype=wp.float64, device=dev),
-                               wp.array(ky, dtype=wp.int32, device=dev), wp.array(wy, dtype=wp.float64, device=dev)]
+                              wp.array(pyw, dtype=dtype, device=dev)]
+            lvl["restrict"] = [wp.array(kx, dtype=wp.int32, device=dev), wp.array(wx, dtype=dtype, device=dev),
+                               wp.array(ky, dtype=wp.int32, device=dev), wp.array(wy, dtype=dtype, device=dev)]
             gx = cx if cx is not None else gx
             gy = cy if cy is not None else gy
         self._scratch = wp.zeros(1, dtype=wp.float64, device=dev)
