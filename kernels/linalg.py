@@ -392,16 +392,6 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.arr
 
 
 @wp.kernel
-def add2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
-    """dst += src"""
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, src.shape[1])
-    if i < src.shape[0]:
-        for j in range(j0, j1, js):
-            dst[i, j] = dst[i, j] + src[i, j]
-
-
-@wp.kernel
 def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, src.shape[1])

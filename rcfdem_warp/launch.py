@@ -18,7 +18,7 @@ def _f64(a):
 # (stencil neighbours come from cache). Used by the benchmarks to report achieved bandwidth.
 TRAFFIC = {
     "apply_operator": 2, "residual": 3, "dot": 2, "total": 1, "subtract_mean": 2, "cg_step": 6, "cg_step_jacobi": 7,
-    "jacobi_precondition": 2, "cg_direction": 3, "copy2d": 2, "add2d": 3, "fill2d": 1, "jacobi_sweep": 3,
+    "jacobi_precondition": 2, "cg_direction": 3, "copy2d": 2, "fill2d": 1, "jacobi_sweep": 3,
     "rbgs_sweep": 2,  # one colour: all of x (neighbours), half of b, half of x written
     "rbgs_first_sweep": 1.5,  # half of b read, x written
     "restrict_residual": 5,  # launched on the coarse shape: 4 fine values read, 1 written

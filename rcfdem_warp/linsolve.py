@@ -49,6 +49,11 @@ point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of do
 39, 76), where the line smoother needs 5-6."""
 
 
+def pure_neumann(ends_x: tuple[str, str], ends_y: tuple[str, str]) -> bool:
+    """No Dirichlet end: the Poisson operator has the constants as its null space."""
+    return "dirichlet" not in ends_x + ends_y
+
+
 def max_cell_aspect(ax: AxisGeometry, ay: AxisGeometry) -> float:
     """Largest aspect ratio of a cell of the tensor grid (ax, ay)."""
     dx, dy = ax.widths, ay.widths
@@ -330,8 +335,7 @@ class Multigrid:
         self.coarse_sweeps = coarse_sweeps or max(40, 8 * max(coarse))
         self.coarse_inverse = None
         if coarse[0] * coarse[1] <= direct_cells:
-            null_space = "dirichlet" not in ends_x + ends_y
-            inv = dense_inverse(coarse_op.dense(), null_space)
+            inv = dense_inverse(coarse_op.dense(), pure_neumann(ends_x, ends_y))
             self.coarse_inverse = wp.array(inv, dtype=dtype, device=dev)
 
     @property
@@ -447,7 +451,7 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
     """Build the pressure solver of the chosen kind for the Poisson operator on (ax, ay)."""
     dev = launcher.device
     op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev, dtype)
-    null_space = "dirichlet" not in ends_x + ends_y
+    null_space = pure_neumann(ends_x, ends_y)
     if settings.kind == PressureSolverKind.JACOBI:
         return JacobiSolver(launcher, settings, op, x, b, dtype, null_space=null_space)
     pre = "jacobi"

@@ -10,7 +10,7 @@ import warp as wp
 
 from ..grid import Grid, GridSpec, StretchedAxis, UniformAxis
 from ..launch import Launcher
-from ..linsolve import SolverSettings, make_pressure_solver
+from ..linsolve import SolverSettings, make_pressure_solver, pure_neumann
 from .report import Report, observed_orders
 
 # exact 1D factors phi(s) on [0, 1] and -phi'' for each pair of ends
@@ -48,7 +48,7 @@ def solve_mms(kind: str, ends_x, ends_y, n: int, stretched: bool, level: int, de
     fy, ky = _FACTORS[ends_y]
     phi = fx(X) * fy(Y)
     b = (kx + ky) * phi * g.cell_areas()  # M phi = -V lap(phi) with M the volume-weighted operator
-    null_space = "dirichlet" not in ends_x + ends_y
+    null_space = pure_neumann(ends_x, ends_y)
     if null_space:
         phi = phi - phi.mean()
     L = Launcher(device)
