@@ -73,8 +73,8 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
     with wp.ScopedCapture(device=st.device) as cap:
         st.step()
     graph = cap.graph
-    ps = st.fluid.pressure_solver
-    it0 = int(ps.ctl.numpy()[TOTAL_ITERS])
+    ps, ms = st.fluid.pressure_solver, st.fluid.momentum_solver
+    it0, mit0 = int(ps.ctl.numpy()[TOTAL_ITERS]), int(ms.ctl.numpy()[TOTAL_ITERS])
     wp.synchronize_device(st.device)
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -84,11 +84,12 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
     wp.synchronize_device(st.device)
     el = (time.perf_counter() - t0) / steps
     its = (int(ps.ctl.numpy()[TOTAL_ITERS]) - it0) / steps
+    momentum_its = (int(ms.ctl.numpy()[TOTAL_ITERS]) - mit0) / steps
     stats = ps.stats()
     # the counted step's iterations may differ from the timed mean: scale the pressure part roughly
     return {"n": n, "solver": solver, "layout": f"{st.fluid.L.chunk or 'auto'}x{st.fluid.L.block_dim}",
             "time_per_step": el, "cell_steps_per_s": n * n / el,
-            "pressure_iterations": its, "bytes_per_step": bytes_per_step, "bandwidth": bytes_per_step / el,
+            "pressure_iterations": its, "momentum_iterations": momentum_its, "bytes_per_step": bytes_per_step, "bandwidth": bytes_per_step / el,
             "converged": stats.converged, "failed_solves": stats.failed_solves}
 
 
@@ -132,6 +133,7 @@ def run_sizes(args, device, bw, layouts):
                 r["fraction_of_copy_bw"] = r["bandwidth"] / bw
                 print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} {r['time_per_step'] * 1e3:9.3f} ms/step  "
                       f"{r['cell_steps_per_s']:.3e} cell-steps/s  p-it {r['pressure_iterations']:7.1f}  "
+                      f"m-it {r['momentum_iterations']:5.1f}  "
                       f"{r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
                       f"{'' if r['converged'] else '  NOT CONVERGED'}", flush=True)
                 yield r
@@ -172,10 +174,10 @@ def main(argv=None):
     header = (f"Device: {name} ({device}); copy bandwidth {bw / 1e9:.1f} GB/s; float32 unless noted; "
               f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (Jacobi-PCG), "
               "step replayed from a captured graph.\n\n"
-              "| grid | solver | layout | register cap | ms/step | cell-steps/s | pressure it/step | MB/step | GB/s | % of copy BW |\n"
-              "|---|---|---|---|---|---|---|---|---|---|\n")
+              "| grid | solver | layout | register cap | ms/step | cell-steps/s | pressure it/step | momentum it/step | MB/step | GB/s | "
+              "% of copy BW |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
     lines = [f"| {r['n']}² | {r['solver']} | {r['layout']} | {r['max_registers'] or 'none'} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
-             f"{r['pressure_iterations']:.1f}{'' if r['converged'] else ' (cap)'} | {r['bytes_per_step'] / 1e6:.1f} | "
+             f"{r['pressure_iterations']:.1f}{'' if r['converged'] else ' (cap)'} | {r['momentum_iterations']:.1f} | {r['bytes_per_step'] / 1e6:.1f} | "
              f"{r['bandwidth'] / 1e9:.1f} | {100 * r['fraction_of_copy_bw']:.0f} |" for r in rows]
     table = header + "\n".join(lines) + "\n"
     print(table)

@@ -199,10 +199,13 @@ def weight_rhs(
     off_x: int,
     off_y: int,
     nb: int,
+    correction: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
     x0: wp.array2d(dtype=Any),
 ):
-    """b = V (rhs + dt f), x0 = rhs + dt f: right-hand side and initial guess of the momentum solve."""
+    """b = V (rhs + dt f): the right-hand side of the momentum solve; its initial guess x0 = rhs + dt f +
+    the previous step's implicit correction (solution minus explicit increment, store_increment), which
+    changes slowly from step to step, so the solve starts closer to its answer."""
     tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
@@ -211,7 +214,7 @@ def weight_rhs(
             val = wp.float64(rhs[a, c])
             if use_force != 0:
                 val = val + dt * wp.float64(force[a + off_x, c + off_y])
-            x0[a, c] = x0.dtype(val)
+            x0[a, c] = x0.dtype(val + wp.float64(correction[a, c]))
             b[a, c] = b.dtype(wx[a] * wy[c] * val)
 
 
@@ -236,6 +239,34 @@ def add_increment(
             if use_force != 0:
                 val = val + dt * wp.float64(force[a + off_x, c + off_y])
             field[a + off_x, c + off_y] = field.dtype(wp.float64(field[a + off_x, c + off_y]) + val)
+
+
+@wp.kernel
+def apply_implicit_increment(
+    field: wp.array2d(dtype=Any),
+    inc: wp.array2d(dtype=Any),
+    rhs: wp.array2d(dtype=Any),
+    force: wp.array2d(dtype=Any),
+    use_force: int,
+    clock: wp.array(dtype=wp.float64),
+    off_x: int,
+    off_y: int,
+    nb: int,
+    correction: wp.array2d(dtype=Any),
+):
+    """field += inc (the momentum solve's solution) and correction = inc - (rhs + dt f), the implicit
+    part of the increment, kept as the next step's initial guess (weight_rhs)."""
+    tid = wp.tid()
+    a, b0, b1, js = row_range(tid, nb, inc.shape[1])
+    if a < inc.shape[0]:
+        dt = clock[1]
+        for c in range(b0, b1, js):
+            d = wp.float64(inc[a, c])
+            explicit = wp.float64(rhs[a, c])
+            if use_force != 0:
+                explicit = explicit + dt * wp.float64(force[a + off_x, c + off_y])
+            correction[a, c] = correction.dtype(d - explicit)
+            field[a + off_x, c + off_y] = field.dtype(wp.float64(field[a + off_x, c + off_y]) + d)
 
 
 @wp.kernel

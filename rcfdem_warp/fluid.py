@@ -177,6 +177,9 @@ class FluidSolver:
             self.dv = wp.zeros(shape_v, dtype=dtype, device=dev)
             self.bu = wp.zeros(shape_u, dtype=dtype, device=dev)
             self.bv = wp.zeros(shape_v, dtype=dtype, device=dev)
+            # implicit part of the last increment: the next momentum solve's initial guess (weight_rhs)
+            self.corr_u = wp.zeros(shape_u, dtype=dtype, device=dev)
+            self.corr_v = wp.zeros(shape_v, dtype=dtype, device=dev)
             self.op_u = Operator2D(self.su_x, self.su_y, 0.0, 1.0, dev, dtype)
             self.op_v = Operator2D(self.sv_x, self.sv_y, 0.0, 1.0, dev, dtype)
             self.op_v.ab = self.op_u.ab  # one device array of coefficients [nu dt / 2, 1] for both
@@ -315,15 +318,17 @@ class FluidSolver:
         L = self.L
         uf = self.use_force
         if self.implicit:
-            L.launch(KF.weight_rhs, self.rhs_u.shape, [self.rhs_u, self.force_u, uf, self.wu[0], self.wu[1], self.clock,
-                                                       self.su_x.offset, self.su_y.offset, NB, self.bu, self.du])
-            L.launch(KF.weight_rhs, self.rhs_v.shape, [self.rhs_v, self.force_v, uf, self.wv[0], self.wv[1], self.clock,
-                                                       self.sv_x.offset, self.sv_y.offset, NB, self.bv, self.dv])
+            for rhs, f, w, s_x, s_y, b, d, corr in (
+                    (self.rhs_u, self.force_u, self.wu, self.su_x, self.su_y, self.bu, self.du, self.corr_u),
+                    (self.rhs_v, self.force_v, self.wv, self.sv_x, self.sv_y, self.bv, self.dv, self.corr_v)):
+                L.launch(KF.weight_rhs, rhs.shape, [rhs, f, uf, w[0], w[1], self.clock, s_x.offset, s_y.offset, NB,
+                                                    corr, b, d])
             self.momentum_solver.solve()
-            L.launch(KF.add_increment, self.du.shape, [self.u, self.du, self.force_u, 0, self.clock,
-                                                        self.su_x.offset, self.su_y.offset, NB])
-            L.launch(KF.add_increment, self.dv.shape, [self.v, self.dv, self.force_v, 0, self.clock,
-                                                        self.sv_x.offset, self.sv_y.offset, NB])
+            for field, rhs, f, s_x, s_y, d, corr in (
+                    (self.u, self.rhs_u, self.force_u, self.su_x, self.su_y, self.du, self.corr_u),
+                    (self.v, self.rhs_v, self.force_v, self.sv_x, self.sv_y, self.dv, self.corr_v)):
+                L.launch(KF.apply_implicit_increment, d.shape, [field, d, rhs, f, uf, self.clock, s_x.offset,
+                                                                s_y.offset, NB, corr])
         else:
             L.launch(KF.add_increment, self.rhs_u.shape, [self.u, self.rhs_u, self.force_u, uf, self.clock,
                                                            self.su_x.offset, self.su_y.offset, NB])

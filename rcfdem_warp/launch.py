@@ -23,7 +23,8 @@ TRAFFIC = {
     "rbgs_first_sweep": 1.5,  # half of b read, x written
     "restrict_residual": 5,  # launched on the coarse shape: 4 fine values read, 1 written
     "prolong_add": 2.25,  # fine x read and written, a quarter-size coarse array read
-    "momentum_rhs_u": 6, "momentum_rhs_v": 6, "weight_rhs": 3, "add_increment": 3, "divergence_rhs": 3,
+    "momentum_rhs_u": 6, "momentum_rhs_v": 6, "weight_rhs": 4, "add_increment": 3, "apply_implicit_increment": 5,
+    "divergence_rhs": 3,
     "project_u": 3, "project_v": 3, "update_pressure": 4,
 }
 
