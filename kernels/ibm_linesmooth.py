@@ -144,7 +144,7 @@ def line_gs_y(
 # Parallel cyclic reduction (Hockney 1965) of the same line systems, for the GPU: a Thomas solve is a
 # chain of n dependent steps per thread (latency-bound on a GPU, with only a few hundred lines per
 # sweep); PCR takes ceil(log2 n) fully parallel steps over all cells of the lines of one colour.
-# Rows beyond a line's ends act as identity rows (a = c = 0, b = 1, d = 0).
+# Rows beyond a line's ends act as identity rows (a = c = 0, b = 1, d = 0): the elimination skips them.
 
 
 @wp.func
@@ -238,9 +238,10 @@ def pcr_setup(
 
 
 @wp.func
-def _identity_neighbours():
-    """The off-diagonal and right-hand-side entries of two identity rows (a = c = d = 0)."""
-    return wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(0.0)
+def _absent_neighbours():
+    """a, b, c, d of two absent neighbour rows (past a line's end): b = 0 makes _reduce_row skip them."""
+    z = wp.float64(0.0)
+    return z, z, z, z, z, z, z, z
 
 
 @wp.func
@@ -248,7 +249,9 @@ def _reduce_row(a0: wp.float64, b0: wp.float64, c0: wp.float64, d0: wp.float64,
                 am: wp.float64, bm: wp.float64, cm: wp.float64, dm: wp.float64,
                 ap: wp.float64, bp: wp.float64, cp: wp.float64, dp: wp.float64):
     """One PCR step of row (a0, b0, c0, d0): eliminate its couplings to the rows m (k - stride) and
-    p (k + stride), given as identity rows (a = c = d = 0, b = 1) where they are past a line's end."""
+    p (k + stride). A row with b = 0 is absent (past a line's end) and skipped: no division, and whole
+    warps skip the work at the large strides. (Absent rows given as identity rows, b = 1, made the block
+    kernel 7 % slower than session 4's inline form on an H100; skipping them leaves it 4 % slower.)"""
     na = wp.float64(0.0)
     nc = wp.float64(0.0)
     nb = b0
@@ -294,9 +297,7 @@ def pcr_step(
         if direction == 1:
             di = 0
             dj = stride
-        am, cm, dm, ap, cp, dp = _identity_neighbours()  # identity rows beyond the line's ends
-        bm = wp.float64(1.0)
-        bp = wp.float64(1.0)
+        am, bm, cm, dm, ap, bp, cp, dp = _absent_neighbours()  # rows beyond the line's ends
         if k - stride >= 0:
             am = ca[i - di, j - dj]
             bm = cb[i - di, j - dj]
@@ -384,10 +385,8 @@ def pcr_block_lines(
     wp.tile_scatter_masked(td, lane, rhs, True)
     stride = int(1)
     for _s in range(steps):
-        am, cm, dm, ap, cp, dp = _identity_neighbours()  # identity rows past the segment's ends
-        bm = wp.float64(1.0)
-        bp = wp.float64(1.0)
-        if k - stride >= 0:  # rows of one segment only (the rows past a line's end are identity rows)
+        am, bm, cm, dm, ap, bp, cp, dp = _absent_neighbours()  # rows past the segment's ends
+        if k - stride >= 0:  # rows of one segment only
             am = ta[lane - stride]
             bm = tb[lane - stride]
             cm = tc[lane - stride]
