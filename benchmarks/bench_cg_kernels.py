@@ -6,6 +6,10 @@ column per loop step. The current kernels (kernels/linalg.py) compute in the unk
 issue the loads of two columns before any store (the compiler cannot move a step's loads above the
 previous step's stores, since the arrays might alias).
 
+The last rows time an experiment, `apply_operator_walk`. Each thread walks down one column, so that
+rows i - 1 and i + 1 are not fetched again from L2 for every row. It is checked against
+`apply_operator` (the max difference is printed), and it is not used by the solvers.
+
     python benchmarks/bench_cg_kernels.py --device cuda --n 2048
 """
 
@@ -17,7 +21,7 @@ import time
 import warp as wp
 
 from rcfdem_warp.kernels import linalg as K
-from rcfdem_warp.kernels.linalg import Stencil1D, neighbours_y, row_range
+from rcfdem_warp.kernels.linalg import Stencil1D, Stencil1D32, neighbours_y, row_range
 
 wp.set_module_options({"enable_backward": False, "cuda_max_registers": 64})
 F = wp.float32
@@ -117,6 +121,79 @@ def rbgs_sweep_f64(x: wp.array2d(dtype=F), b: wp.array2d(dtype=F), sx: Stencil1D
                 x[i, j] = F((F64(b[i, j]) + off) / d)
 
 
+# ---- an experiment: a column walk (one thread takes one column over `rows` consecutive rows) ---------
+# The row layout's 256-thread block with 8 columns per thread covers exactly one row of a 2048² array,
+# so every block reads rows i - 1 and i + 1 again from L2. Walking down a column keeps x(i - 1), x(i),
+# x(i + 1) in registers: each row is read once, and the column's stencil coefficients are loaded once.
+@wp.kernel
+def apply_operator_walk(x: wp.array2d(dtype=F), sx: Stencil1D32, sy: Stencil1D32, ab: wp.array(dtype=F64),
+                        rows: int, width: int, y: wp.array2d(dtype=F), acc: wp.array(dtype=F64), slot: int):
+    """y = A x and acc[slot] += x . y, as K.apply_operator; thread (strip, j) walks rows strip * rows + ...
+    of column j (width: the column count rounded up to a warp)."""
+    tid = wp.tid()
+    strip = tid // width
+    j = tid - strip * width
+    ni = x.shape[0]
+    nj = x.shape[1]
+    i0 = strip * rows
+    s = F64(0.0)
+    if j < nj and i0 < ni:
+        jm, jp = neighbours_y(sy, j, nj)
+        wyj = sy.w[j]
+        cmy = sy.cm[j]
+        cpy = sy.cp[j]
+        exy = sy.ex[j]
+        i1 = wp.min(i0 + rows, ni)
+        xc = x[i0, j]
+        xprev = xc  # x at row i - 1 once i > i0
+        for i in range(i0, i1):
+            alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = K.row_constants(sx, ab, i)
+            xm = xprev
+            if i == i0 or im != i - 1:
+                xm = x[im, j]
+            xp = x[ip, j]
+            lap_x = cmx * (xc - xm) + cpx * (xc - xp) + exx * xc
+            lap_y = cmy * (xc - x[i, jm]) + cpy * (xc - x[i, jp]) + exy * xc
+            v = bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
+            y[i, j] = v
+            s += F64(v * xc)
+            xprev = xc
+            if ip == i + 1:
+                xc = xp
+            elif i + 1 < i1:
+                xc = x[i + 1, j]
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+def walk_cases(dev, op, q, acc, mb, reps, block):
+    """Time apply_operator_walk for several strip heights, after checking it against apply_operator."""
+    from rcfdem_warp.launch import Launcher
+
+    import numpy as np
+
+    shape = op.shape
+    p = wp.array(np.random.default_rng(1).uniform(-1.0, 1.0, shape).astype(np.float32), device=dev)
+    ref = wp.zeros(shape, dtype=F, device=dev)
+    L = Launcher(dev)
+    dim, nb = L.rows(*shape)
+    wp.launch(K.apply_operator, dim=dim, inputs=[p, op.sx, op.sy, op.ab, nb, ref, acc, 7], device=dev,
+              block_dim=L.block_dim)
+    width = (shape[1] + 31) // 32 * 32
+    for rows in (4, 8, 16, 32):
+        strips = (shape[0] + rows - 1) // rows
+        dim = (strips * width + block - 1) // block * block
+        args = [p, op.sx, op.sy, op.ab, rows, width, q, acc, 7]
+        q.zero_()
+        wp.launch(apply_operator_walk, dim=dim, inputs=args, device=dev, block_dim=block)
+        err = float(abs(q.numpy() - ref.numpy()).max())
+        with wp.ScopedCapture(device=dev) as cap:
+            for _ in range(reps):
+                wp.launch(apply_operator_walk, dim=dim, inputs=args, device=dev, block_dim=block)
+        us = time_graph(cap.graph, dev, reps)
+        print(f"| apply_operator, column walk of {rows} rows (max diff {err:.1e}) | 1 | {block} | {us:.1f} | "
+              f"{2 * mb / us * 1e3:.0f} |", flush=True)
+
+
 @wp.kernel
 def copy_flat(x: wp.array2d(dtype=F), y: wp.array2d(dtype=F)):
     i, j = wp.tid()
@@ -193,6 +270,8 @@ def main():
                 print(f"| {name} | {chunk} | {block} | ERROR {type(e).__name__}: {e} | |", flush=True)
                 continue
             print(f"| {name} | {chunk} | {block} | {us:.1f} | {arrays * mb / us * 1e3:.0f} |", flush=True)
+    for block in a.blocks:
+        walk_cases(dev, op, arrs["q"], acc, mb, a.reps, block)
 
 
 if __name__ == "__main__":
