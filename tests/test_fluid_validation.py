@@ -67,3 +67,41 @@ def test_scheme_variants_converge_at_second_order(convection, diffusion):
         errs.append(np.abs(f.interior("u") + np.cos(X) * np.sin(Y) * math.exp(-2 * 0.01 * sim.t)).max())
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert orders[-1] >= 1.9, orders  # measured: QUICK ~3 (TG's convective error cancels), explicit ~2
+
+
+def test_momentum_warm_start_saves_iterations_not_accuracy():
+    """The Crank-Nicolson momentum solve starts from the previous step's implicit correction
+    (FluidSolver.corr_u / corr_v). Against a cold start (corrections zeroed before every step) it must
+    take fewer iterations once the flow has developed and give the same velocities to the solver's
+    tolerance."""
+    import numpy as np
+
+    from rcfdem_warp.linsolve import TOTAL_ITERS
+    from rcfdem_warp.scenes.fluid import lid_driven_cavity
+    from rcfdem_warp.steppers import FluidStepper
+
+    def run(cold: bool):
+        n = 64
+        st = FluidStepper(lid_driven_cavity(re=10, n=n, precision="float64"), "cpu")  # nu dt / h^2 = 3.2
+        f, dt, t, its, seen = st.fluid, 0.5 / n, 0.0, [], 0
+        for k in range(60):
+            if cold:
+                f.corr_u.zero_()
+                f.corr_v.zero_()
+            st.prepare(t, dt, dt if k else 0.0)
+            st.step()
+            t += dt
+            total = int(f.momentum_solver.ctl.numpy()[TOTAL_ITERS])
+            its.append(total - seen)
+            seen = total
+        return np.array(its), f.interior("u"), f.interior("v")
+
+    warm_its, uw, vw = run(False)
+    cold_its, uc, vc = run(True)
+    assert warm_its[0] == cold_its[0]  # the first step has no correction yet: the same guess
+    # measured 16 vs 20 per step over the last 10 steps (developed flow)
+    assert warm_its[-10:].sum() <= 0.9 * cold_its[-10:].sum(), (warm_its, cold_its)
+    # Both solves stop at a residual of 1e-6 ||b||. With |du| ~ 1e-2 per step and a condition number of
+    # ~15, 60 steps allow differences up to ~1e-5. Measured: 5e-9. The bound of 1e-6 catches a warm start
+    # that changes the answer by more than the tolerance.
+    assert max(np.abs(uw - uc).max(), np.abs(vw - vc).max()) < 1e-6
