@@ -188,6 +188,21 @@ def momentum_rhs_v(
             rhs[a, bcol] = rhs.dtype(dt * val)
 
 
+@wp.func
+def explicit_increment(rhs: wp.array2d(dtype=Any), force: wp.array2d(dtype=Any), use_force: int, dt: wp.float64,
+                       a: int, c: int, off_x: int, off_y: int):
+    """rhs + dt f at unknown (a, c) (f on the ghosted face (a + off_x, c + off_y), when use_force is set)."""
+    val = wp.float64(rhs[a, c])
+    if use_force != 0:
+        val = val + dt * wp.float64(force[a + off_x, c + off_y])
+    return val
+
+
+@wp.func
+def add_to_face(field: wp.array2d(dtype=Any), i: int, j: int, val: wp.float64):
+    field[i, j] = field.dtype(wp.float64(field[i, j]) + val)
+
+
 @wp.kernel
 def weight_rhs(
     rhs: wp.array2d(dtype=Any),
@@ -211,9 +226,7 @@ def weight_rhs(
     if a < rhs.shape[0]:
         dt = clock[1]
         for c in range(b0, b1, js):
-            val = wp.float64(rhs[a, c])
-            if use_force != 0:
-                val = val + dt * wp.float64(force[a + off_x, c + off_y])
+            val = explicit_increment(rhs, force, use_force, dt, a, c, off_x, off_y)
             x0[a, c] = x0.dtype(val + wp.float64(correction[a, c]))
             b[a, c] = b.dtype(wx[a] * wy[c] * val)
 
@@ -235,10 +248,7 @@ def add_increment(
     if a < inc.shape[0]:
         dt = clock[1]
         for c in range(b0, b1, js):
-            val = wp.float64(inc[a, c])
-            if use_force != 0:
-                val = val + dt * wp.float64(force[a + off_x, c + off_y])
-            field[a + off_x, c + off_y] = field.dtype(wp.float64(field[a + off_x, c + off_y]) + val)
+            add_to_face(field, a + off_x, c + off_y, explicit_increment(inc, force, use_force, dt, a, c, off_x, off_y))
 
 
 @wp.kernel
@@ -262,11 +272,8 @@ def apply_implicit_increment(
         dt = clock[1]
         for c in range(b0, b1, js):
             d = wp.float64(inc[a, c])
-            explicit = wp.float64(rhs[a, c])
-            if use_force != 0:
-                explicit = explicit + dt * wp.float64(force[a + off_x, c + off_y])
-            correction[a, c] = correction.dtype(d - explicit)
-            field[a + off_x, c + off_y] = field.dtype(wp.float64(field[a + off_x, c + off_y]) + d)
+            correction[a, c] = correction.dtype(d - explicit_increment(rhs, force, use_force, dt, a, c, off_x, off_y))
+            add_to_face(field, a + off_x, c + off_y, d)
 
 
 @wp.kernel
