@@ -73,8 +73,13 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
     with wp.ScopedCapture(device=st.device) as cap:
         st.step()
     graph = cap.graph
-    ps, ms = st.fluid.pressure_solver, st.fluid.momentum_solver
-    it0, mit0 = int(ps.ctl.numpy()[TOTAL_ITERS]), int(ms.ctl.numpy()[TOTAL_ITERS])
+    ps = st.fluid.pressure_solver
+    ms = getattr(st.fluid, "momentum_solver", None)  # none with explicit diffusion
+
+    def momentum_total() -> int:
+        return int(ms.ctl.numpy()[TOTAL_ITERS]) if ms is not None else 0
+
+    it0, mit0 = int(ps.ctl.numpy()[TOTAL_ITERS]), momentum_total()
     wp.synchronize_device(st.device)
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -84,12 +89,13 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
     wp.synchronize_device(st.device)
     el = (time.perf_counter() - t0) / steps
     its = (int(ps.ctl.numpy()[TOTAL_ITERS]) - it0) / steps
-    momentum_its = (int(ms.ctl.numpy()[TOTAL_ITERS]) - mit0) / steps
+    momentum_its = (momentum_total() - mit0) / steps
     stats = ps.stats()
     # the counted step's iterations may differ from the timed mean: scale the pressure part roughly
     return {"n": n, "solver": solver, "layout": f"{st.fluid.L.chunk or 'auto'}x{st.fluid.L.block_dim}",
             "time_per_step": el, "cell_steps_per_s": n * n / el,
-            "pressure_iterations": its, "momentum_iterations": momentum_its, "bytes_per_step": bytes_per_step, "bandwidth": bytes_per_step / el,
+            "pressure_iterations": its, "momentum_iterations": momentum_its, "bytes_per_step": bytes_per_step,
+            "bandwidth": bytes_per_step / el,
             "converged": stats.converged, "failed_solves": stats.failed_solves}
 
 

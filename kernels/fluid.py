@@ -218,9 +218,9 @@ def weight_rhs(
     b: wp.array2d(dtype=Any),
     x0: wp.array2d(dtype=Any),
 ):
-    """b = V (rhs + dt f): the right-hand side of the momentum solve; its initial guess x0 = rhs + dt f +
-    the previous step's implicit correction (solution minus explicit increment, store_increment), which
-    changes slowly from step to step, so the solve starts closer to its answer."""
+    """b = V (rhs + dt f): the right-hand side of the momentum solve. Its initial guess is x0 = rhs + dt f
+    plus the previous step's implicit correction (the solution minus the explicit increment, stored by
+    apply_implicit_increment), which changes slowly from step to step."""
     tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
