@@ -152,9 +152,7 @@ def apply_operator_walk(x: wp.array2d(dtype=F), sx: Stencil1D32, sy: Stencil1D32
             if i == i0 or im != i - 1:
                 xm = x[im, j]
             xp = x[ip, j]
-            lap_x = cmx * (xc - xm) + cpx * (xc - xp) + exx * xc
-            lap_y = cmy * (xc - x[i, jm]) + cpy * (xc - x[i, jp]) + exy * xc
-            v = bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
+            v = K.operator_value(xc, xm, xp, x[i, jm], x[i, jp], wyj, cmy, cpy, exy, alpha, bw, aw, exx, cmx, cpx)
             y[i, j] = v
             s += F64(v * xc)
             xprev = xc

@@ -106,6 +106,16 @@ def row_constants(sx: Any, ab: wp.array(dtype=wp.float64), i: int):
 
 
 @wp.func
+def operator_value(xc: Any, xm: Any, xp: Any, xjm: Any, xjp: Any, wyj: Any, cmy: Any, cpy: Any, exy: Any,
+                   alpha: Any, bw: Any, aw: Any, exx: Any, cmx: Any, cpx: Any):
+    """(A x) at a cell from its value, its four neighbours' (x: m/p, y: jm/jp) and the coefficients
+    (row_apply's difference form)."""
+    lap_x = cmx * (xc - xm) + cpx * (xc - xp) + exx * xc
+    lap_y = cmy * (xc - xjm) + cpy * (xc - xjp) + exy * xc
+    return bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
+
+
+@wp.func
 def row_apply(x: wp.array2d(dtype=Any), sy: Any, alpha: Any, bw: Any, aw: Any, exx: Any, cmx: Any, cpx: Any,
               im: int, ip: int, i: int, j: int):
     """(A x)[i, j] with the row's constants hoisted (the compiler cannot hoist them itself: the output
@@ -116,11 +126,8 @@ def row_apply(x: wp.array2d(dtype=Any), sy: Any, alpha: Any, bw: Any, aw: Any, e
     form dg x - cm x_m - cp x_p leaves rounding noise proportional to the constant, and the
     multigrid-preconditioned CG stalled at 128² and up)."""
     jm, jp = neighbours_y(sy, j, x.shape[1])
-    xc = x[i, j]
-    wyj = sy.w[j]
-    lap_x = cmx * (xc - x[im, j]) + cpx * (xc - x[ip, j]) + exx * xc
-    lap_y = sy.cm[j] * (xc - x[i, jm]) + sy.cp[j] * (xc - x[i, jp]) + sy.ex[j] * xc
-    return bw * wyj * xc + alpha * wyj * lap_x + aw * lap_y
+    return operator_value(x[i, j], x[im, j], x[ip, j], x[i, jm], x[i, jp], sy.w[j], sy.cm[j], sy.cp[j], sy.ex[j],
+                          alpha, bw, aw, exx, cmx, cpx)
 
 
 @wp.func
