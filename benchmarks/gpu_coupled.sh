@@ -11,13 +11,13 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/log
 V="python3 benchmarks/gpu_validate.py --device cuda --full --out $OUT"
 case $part in
   first)  # about 5 minutes: the seed resolutions of the three cases, side by side (small grids do not fill the GPU)
-    timeout 40 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
-    (timeout 250 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
-    (timeout 250 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
-    (timeout 250 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
+    timeout 90 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
+    (timeout 240 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
+    (timeout 240 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+    (timeout 240 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
   short)  # about 3 minutes: the CUDA checks, sedimentation D/48 and DKT D/25.6 side by side
-    timeout 40 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
+    timeout 90 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
     (timeout 140 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
     (timeout 140 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
     wait ;;
@@ -29,4 +29,4 @@ case $part in
 esac
 tail -n 40 "$OUT"/log_*.txt
 # at most 8 files come back: everything in one archive
-(cd "$OUT" && tar -czf ../results.tgz . && rm -rf ./* && mv ../results.tgz .)
+tar -czf /tmp/results.tgz -C "$OUT" . && rm -rf "$OUT"/* && mv /tmp/results.tgz "$OUT"/
