@@ -56,6 +56,7 @@ DKT = {"diameter": 0.002, "density": 1010.0, "fluid_density": 1000.0, "viscosity
        "box": ((0.0, 0.0), (0.02, 0.08)), "lower": (0.01, 0.068), "upper": (0.01, 0.072), "stiffness": 2e7}
 """The seed's DKT set-up (section 3.4; SI units)."""
 GRAVITY = (0.0, -9.81)
+RETRACTION = 0.0
 
 
 def _coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
@@ -66,9 +67,9 @@ def _coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol,
                             position_tol=position_tol, repulsion=rep, domain_walls=domain_walls)
 
 
-def _ibm(inner_iterations, outer_iterations, internal_momentum, reference_velocity=None) -> IBMSettings:
+def _ibm(inner_iterations, outer_iterations, internal_momentum, retraction) -> IBMSettings:
     return IBMSettings(inner_iterations=int(inner_iterations), outer_iterations=int(outer_iterations),
-                       internal_momentum=internal_momentum, reference_velocity=reference_velocity)
+                       internal_momentum=internal_momentum, retraction=float(retraction))
 
 
 def viv(resolution: int = 40, end_time: float | None = None, release: float = 60.0, re: float = VIV["re"],
@@ -77,7 +78,7 @@ def viv(resolution: int = 40, end_time: float | None = None, release: float = 60
         relaxation: str = "aitken", relaxation_factor: float | None = None, max_iterations: int = 10,
         velocity_tol: float | None = None, force_tol: float | None = None, position_tol: float | None = None,
         inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations,
-        internal_momentum: str = "auto", precision: str = "float32", cfl: float = 0.5,
+        internal_momentum: str = "auto", retraction: float = RETRACTION, precision: str = "float32", cfl: float = 0.5,
         vtk_interval: float | None = None, diagnostics_every: int = 20, **cylinder_params) -> Scene:
     """Vortex-induced vibration of a cylinder on springs in x and y (see the module docstring)."""
     for name, val in (("re", re), ("reduced_velocity", reduced_velocity), ("mass_ratio", mass_ratio)):
@@ -108,7 +109,7 @@ def viv(resolution: int = 40, end_time: float | None = None, release: float = 60
               reference="seed paper section 3.2; Blackburn & Karniadakis 1993; shared/reference/VALIDATION.md")
     return base.with_changes(
         name=f"viv-re{re:g}-d{resolution}", bodies=(body,),
-        ibm=_ibm(inner_iterations, outer_iterations, internal_momentum),
+        ibm=_ibm(inner_iterations, outer_iterations, internal_momentum, retraction),
         coupling=_coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
                            False, 2.0, None, domain_walls=False),
         metadata=md)
@@ -130,7 +131,7 @@ def sedimentation(resolution: int = 24, end_time: float = 1.0, density: float = 
                   max_iterations: int = 10, velocity_tol: float | None = None, force_tol: float | None = None,
                   position_tol: float | None = None, repulsion: bool = False, repulsion_range: float = 2.0,
                   repulsion_strength: float | None = None, inner_iterations: int = IBMSettings.inner_iterations,
-                  outer_iterations: int = IBMSettings.outer_iterations, internal_momentum: str = "auto",
+                  outer_iterations: int = IBMSettings.outer_iterations, internal_momentum: str = "auto", retraction: float = RETRACTION,
                   precision: str = "float64", cfl: float = 0.5, vtk_interval: float | None = 0.05,
                   diagnostics_every: int = 10) -> Scene:
     """One disk settling (or, lighter than the fluid, rising) in a closed box (see the module docstring).
@@ -154,7 +155,7 @@ def sedimentation(resolution: int = 24, end_time: float = 1.0, density: float = 
         numerics=FluidSettings(pressure=SolverSettings(kind="mgpcg", tol=1e-6, max_iter=200)),
         time=TimeSettings(end_time=float(end_time), cfl=cfl),
         precision=precision, bodies=(body,),
-        ibm=_ibm(inner_iterations, outer_iterations, internal_momentum),
+        ibm=_ibm(inner_iterations, outer_iterations, internal_momentum, retraction),
         dem=DEMSettings(contact=ContactParams(kn=float(kn), restitution=float(restitution))),
         coupling=_coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
                            repulsion, repulsion_range, repulsion_strength),
@@ -173,7 +174,7 @@ def dkt(resolution: float = 25.6, end_time: float = 4.0, sides: str = "wall", of
         force_tol: float | None = None, position_tol: float | None = None, repulsion: bool = False,
         repulsion_range: float = 2.0, repulsion_strength: float | None = None,
         inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations,
-        internal_momentum: str = "auto", precision: str = "float64", cfl: float = 0.5,
+        internal_momentum: str = "auto", retraction: float = RETRACTION, precision: str = "float64", cfl: float = 0.5,
         vtk_interval: float | None = 0.1, diagnostics_every: int = 10) -> Scene:
     """Two disks falling one above the other (see the module docstring). ``resolution``: cells per
     diameter (the seed: 25.6, i.e. 256 x 1024 cells; 12.8 is the coarse row). Contacts: the seed's
@@ -198,7 +199,7 @@ def dkt(resolution: float = 25.6, end_time: float = 4.0, sides: str = "wall", of
         numerics=FluidSettings(pressure=SolverSettings(kind="mgpcg", tol=1e-6, max_iter=200)),
         time=TimeSettings(end_time=float(end_time), cfl=cfl),
         precision=precision, bodies=bodies,
-        ibm=_ibm(inner_iterations, outer_iterations, internal_momentum),
+        ibm=_ibm(inner_iterations, outer_iterations, internal_momentum, retraction),
         dem=DEMSettings(contact=contact),
         coupling=_coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
                            repulsion, repulsion_range, repulsion_strength),
