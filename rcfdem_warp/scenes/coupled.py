@@ -56,7 +56,10 @@ DKT = {"diameter": 0.002, "density": 1010.0, "fluid_density": 1000.0, "viscosity
        "box": ((0.0, 0.0), (0.02, 0.08)), "lower": (0.01, 0.068), "upper": (0.01, 0.072), "stiffness": 2e7}
 """The seed's DKT set-up (section 3.4; SI units)."""
 GRAVITY = (0.0, -9.81)
-RETRACTION = 0.0
+RETRACTION = 0.3
+"""Markers retracted 0.3 h into moving bodies (Breugem 2012): the diffuse interface otherwise makes a body
+look ~h/2 larger (added mass +13.7 % at D/20, +3.8 % retracted; sedimentation Re max grid-converged
+at D/12 instead of rising 13.75 -> 14.01 from D/12 to D/48; docs/coupling.md)."""
 
 
 def _coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
