@@ -191,7 +191,8 @@ class Body:
         if self.motion is Motion.PRESCRIBED and not isinstance(self.prescribed, PrescribedMotion):
             raise ConfigError(f"{label}: motion = 'prescribed' needs prescribed=PrescribedMotion(...)")
         if self.motion is Motion.MOUNTED and not isinstance(self.mount, ElasticMount):
-            raise ConfigError(f"{label}: motion = 'mounted' needs mount=ElasticMount(...)")
+            raise ConfigError(f"{label}: motion = 'mounted' needs a mount (ElasticMount, or a "
+                              "mount = {stiffness = ..., anchor = ...} table in TOML)")
         if self.motion is Motion.MOUNTED and max(self.mount.stiffness) <= 0.0:
             raise ConfigError(f"{label}: mount.stiffness = {self.mount.stiffness} is not allowed for motion = 'mounted': "
                               "at least one spring constant must be > 0 (Pa); use motion = 'free' for no spring")
@@ -252,9 +253,15 @@ def body_from_dict(d: dict, where: str = "bodies[0]") -> Body:
         shape = make(d)
     except KeyError as exc:
         raise ConfigError(f"{where} ({kind}) needs {exc.args[0]!r}") from None
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
     kw = {k: d[k] for k in _BODY_KEYS - {"type"} if k in d}
     if "prescribed" in kw:
         kw["prescribed"] = dataclass_from(PrescribedMotion, kw["prescribed"], f"{where}.prescribed")
     if "mount" in kw:
         kw["mount"] = dataclass_from(ElasticMount, kw["mount"], f"{where}.mount")
-    return Body(shape=shape, **kw)
+    try:
+        return Body(shape=shape, **kw)
+    except ConfigError as exc:  # name the table, not the generic 'body'
+        msg = str(exc)
+        raise ConfigError(f"{where}: {msg[len('body: '):] if msg.startswith('body: ') else msg}") from None

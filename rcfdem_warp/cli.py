@@ -9,6 +9,7 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
 
 
@@ -42,7 +43,7 @@ def _load_scene(name: str | None, params: dict):
 
     if name is None:
         return make_builtin(DEFAULT_SCENE, **params)
-    if name.endswith((".toml", ".py")) or os.path.sep in name:
+    if name.endswith((".toml", ".py")) or os.path.sep in name or os.path.isdir(name):
         if params:
             raise ConfigError("--param applies to built-in scenes; edit the scene file instead")
         return load_scene_file(name)
@@ -64,6 +65,8 @@ def cmd_run(args) -> int:
     summary = sim.run()
     print(f"{scene.name}: {summary.message}; t = {summary.time:.6g} after {summary.iterations} steps in "
           f"{summary.wall_time:.1f} s on {summary.device}; outputs in {summary.output_dir}")
+    if summary.status == "interrupted":  # the shell's convention: 128 + the signal number
+        return 128 + int(getattr(signal, sim.interrupted, signal.SIGINT))
     return 0
 
 

@@ -5,10 +5,19 @@ class ConfigError(ValueError):
     """Bad user input: names the parameter, the value given and what is allowed."""
 
 
+def show(value) -> str:
+    """A value as the user wrote it: numpy scalars as plain numbers, not ``np.float64(10.0)``."""
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():
+        value = value.item()
+    elif isinstance(value, (tuple, list)):
+        return "(" + ", ".join(show(v) for v in value) + ("," if len(value) == 1 else "") + ")"
+    return repr(value)
+
+
 def require(condition: bool, parameter: str, value, allowed: str) -> None:
     """Raise a ConfigError unless ``condition`` holds."""
     if not condition:
-        raise ConfigError(f"{parameter} = {value!r} is not allowed: {allowed}")
+        raise ConfigError(f"{parameter} = {show(value)} is not allowed: {allowed}")
 
 
 class SimulationError(RuntimeError):

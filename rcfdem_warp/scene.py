@@ -284,6 +284,9 @@ def load_scene_file(path: str) -> Scene:
     """A scene from a .toml file, or from a .py file defining ``scene`` or ``make_scene()``."""
     import os
 
+    if os.path.isdir(path):
+        raise ConfigError(f"scene file {path!r} is a directory: give a .toml or .py scene file, or a built-in "
+                          "scene name (rcfdem list)")
     if not os.path.isfile(path):
         raise ConfigError(f"scene file {path!r} does not exist")
     stem = os.path.splitext(os.path.basename(path))[0]

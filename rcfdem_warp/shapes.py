@@ -23,6 +23,7 @@ Errors are :class:`rcfdem_warp.errors.ConfigError` naming the parameter and the 
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -30,6 +31,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import ConfigError
+
+log = logging.getLogger("rcfdem_warp")
 
 __all__ = [
     "Disk",
@@ -405,7 +408,8 @@ class Polygon(Shape):
         if abs(signed) <= _REL_TOL * size * size:
             raise ConfigError(f"vertices = {v.tolist()!r} is not allowed: the polygon has zero area")
         self._input_vertices = _readonly(v.copy())
-        if signed < 0.0:
+        if signed < 0.0:  # clockwise input: reordered, and the user told so
+            log.warning("polygon vertices given clockwise: reordered counter-clockwise")
             v = v[::-1].copy()
         area, c, _ = _area_centroid_moment(v)
         v = v - c

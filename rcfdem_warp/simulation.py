@@ -12,7 +12,9 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -37,8 +39,8 @@ LANDING_STEPS = 8
 
 def resolve_device(device: str | None) -> wp.context.Device:
     """The Warp device for a name ('cpu', 'cuda', 'cuda:N'), with a clear error if it does not exist."""
-    name = device or "cpu"
-    if name not in ("cpu", "cuda") and not (name.startswith("cuda:") and name[5:].isdigit()):
+    name = "cpu" if device is None else device
+    if not isinstance(name, str) or name not in ("cpu", "cuda") and not (name.startswith("cuda:") and name[5:].isdigit()):
         raise ConfigError(f"device = {name!r} is not allowed: 'cpu', 'cuda' or 'cuda:N'")
     wp.init()
     if name.startswith("cuda"):
@@ -50,6 +52,42 @@ def resolve_device(device: str | None) -> wp.context.Device:
             raise ConfigError(f"device = {name!r} does not exist: this machine has {n} CUDA device(s), cuda:0..cuda:{n - 1}")
         name = f"cuda:{idx}"
     return wp.get_device(name)
+
+
+BYTES_PER_CELL_WORDS = 48
+"""Device arrays per grid cell, in words of the scene's precision: measured 32 (fluid), 46 (fixed
+cylinder), 41 (a coupled scene), plus headroom; bodies, markers and DEM arrays are small beside them."""
+
+
+def estimated_memory(scene: Scene) -> int:
+    """Bytes the run will allocate on its device (an estimate from the cell count)."""
+    if scene.grid is None:  # a dry DEM scene: bodies only
+        return 0
+    itemsize = 8 if scene.precision == "float64" else 4
+    return int(scene.grid.nx * scene.grid.ny) * BYTES_PER_CELL_WORDS * itemsize
+
+
+def available_memory(device) -> int | None:
+    """Free memory of the device in bytes (CPU: MemAvailable of /proc/meminfo), None if unknown."""
+    try:
+        if device.is_cuda:
+            return int(device.free_memory)
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, AttributeError, ValueError):
+        return None
+    return None
+
+
+def check_memory(scene: Scene, device) -> None:
+    """Refuse a grid that cannot fit before anything is allocated, with the estimate."""
+    need, free = estimated_memory(scene), available_memory(device)
+    if free is not None and need > 0.9 * free:
+        raise ConfigError(f"grid = {scene.grid.nx} x {scene.grid.ny} cells is not allowed on {device}: it needs about "
+                          f"{need / 2**30:.3g} GiB ({BYTES_PER_CELL_WORDS} words per cell, {scene.precision}) and "
+                          f"{free / 2**30:.3g} GiB are free; use fewer cells or another device")
 
 
 def prepare_output_dir(directory: str | None, scene_name: str, overwrite: bool) -> str:
@@ -84,7 +122,7 @@ class Callback:
 
 @dataclass
 class RunSummary:
-    status: str  # "completed", "steady", "failed"
+    status: str  # "completed", "steady", "stopped", "interrupted", "failed"
     message: str
     time: float
     iterations: int
@@ -149,6 +187,7 @@ class Simulation:
         if capture and not self.capture:
             log.warning("this CUDA driver has no conditional graph nodes: steps run without graph capture")
         self.progress_mode = progress
+        check_memory(scene, self.device)
         self.stepper = build_stepper(scene, self.device)  # every check of the scene, before any output
         if write_outputs:
             self.out_dir = prepare_output_dir(out_dir or scene.outputs.directory, scene.name, overwrite)
@@ -158,6 +197,7 @@ class Simulation:
         self.iteration = 0
         self.callbacks: list[Callback] = []
         self.stop_requested: str | None = None
+        self.interrupted: str | None = None  # the signal's name once SIGINT/SIGTERM arrived
         self._graph = None
         self._wall0 = time.perf_counter()
         self._series = None
@@ -288,10 +328,44 @@ class Simulation:
                 log.warning("could not write VTK of the last good state: %s", exc)
             if self._series is not None:
                 self._series.flush()
-        raise SimulationError(f"{message} (at t = {self._fail_time:.6g}, step {self._fail_iteration}); the last good "
-                              f"state (t = {self.t:.6g}) was written to {self.out_dir or '(no output)'}")
+        text = (f"{message} (at t = {self._fail_time:.6g}, step {self._fail_iteration}); the last good "
+                f"state (t = {self.t:.6g}) was written to {self.out_dir or '(no output)'}")
+        self._write_summary(RunSummary(status="failed", message=text, time=self.t, iterations=self.iteration,
+                                       wall_time=time.perf_counter() - self._wall0, output_dir=self.out_dir,
+                                       device=str(self.device), final=self.last_diagnostics))
+        raise SimulationError(text)
+
+    def _write_summary(self, summary: "RunSummary") -> None:
+        if not self.write_outputs:
+            return
+        info = summary.to_dict()
+        info.update(scene=self.scene.to_dict(), rcfdem_warp=__version__, warp=wp.__version__,
+                    cells=(self.stepper.grid.cells if hasattr(self.stepper, "grid") else 0))
+        write_text(os.path.join(self.out_dir, "summary.json"), json.dumps(info, indent=2, default=str))
+
+    def _catch_signals(self):
+        """SIGINT/SIGTERM end the run after the current step, with every output written (a second
+        signal stops at once). Only the main thread may install handlers; elsewhere nothing changes."""
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+
+        def handler(signum, frame):
+            if self.interrupted:
+                raise KeyboardInterrupt
+            self.interrupted = signal.Signals(signum).name
+            self.stop_requested = f"interrupted by {self.interrupted}"
+
+        return {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
 
     def run(self) -> RunSummary:
+        previous = self._catch_signals()
+        try:
+            return self._run()
+        finally:
+            for sig, h in previous.items():
+                signal.signal(sig, h)
+
+    def _run(self) -> RunSummary:
         scene = self.scene
         wall0 = self._wall0 = time.perf_counter()
         out = scene.outputs
@@ -331,8 +405,10 @@ class Simulation:
             if progress is not None:
                 progress.update(self)
             if self.stop_requested:
-                status = "steady" if self.stop_requested == "steady" else "stopped"
-                message = ("steady state reached" if status == "steady" else f"stopped: {self.stop_requested}")
+                status = ("interrupted" if self.interrupted else
+                          "steady" if self.stop_requested == "steady" else "stopped")
+                message = ("steady state reached" if status == "steady" else self.stop_requested if self.interrupted
+                           else f"stopped: {self.stop_requested}")
                 break
         wp.synchronize_device(self.device)
         problems = self.stepper.health()
@@ -352,8 +428,5 @@ class Simulation:
                              output_dir=self.out_dir, device=str(self.device), final=self.last_diagnostics)
         if self.write_outputs:
             self._series.flush()
-            info = summary.to_dict()
-            info.update(scene=self.scene.to_dict(), rcfdem_warp=__version__, warp=wp.__version__,
-                        cells=(self.stepper.grid.cells if hasattr(self.stepper, "grid") else 0))
-            write_text(os.path.join(self.out_dir, "summary.json"), json.dumps(info, indent=2, default=str))
+        self._write_summary(summary)
         return summary

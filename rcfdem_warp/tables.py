@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import fields
 
-from .errors import ConfigError
+from .errors import ConfigError, show
 
 
 def check_keys(table, allowed: set[str], where: str) -> None:
@@ -26,6 +26,16 @@ def dataclass_from(cls, table, where: str, convert: dict | None = None):
     for k, fn in (convert or {}).items():
         if k in kwargs:
             kwargs[k] = fn(kwargs[k])
+    for f in fields(cls):  # a number where the field is a number, named before the dataclass sees it
+        ann = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+        if f.name in kwargs and ann.replace(" ", "") in ("float", "int", "float|None", "int|None"):
+            v = kwargs[f.name]
+            if v is None and "None" in ann:
+                continue
+            wrong_int = ann.startswith("int") and isinstance(v, float)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or wrong_int:
+                what = "an integer" if ann.startswith("int") else "a number"
+                raise ConfigError(f"{where}.{f.name} = {show(v)} is not allowed: {what}")
     try:
         return cls(**kwargs)
     except TypeError as exc:

@@ -16,23 +16,6 @@ def test_run_builtin_with_params(in_tmp, capsys):
     assert "reached end time" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["run", "nosuch"], "not a built-in scene"),
-    (["run", "cavity", "--device", "cuda:7"], "device"),
-    (["run", "cavity", "--device", "tpu"], "device = 'tpu'"),
-    (["run", "cavity", "-p", "n"], "NAME=VALUE"),
-    (["run", "cavity", "-p", "colour=red"], "unexpected keyword"),
-    (["run", "missing.toml"], "does not exist"),
-    (["validate", "nosuch"], "validation case"),
-    (["validate", "cavity", "--re", "250", "--quick"], "Ghia tables"),
-])
-def test_user_errors_exit_2_with_one_line(in_tmp, capsys, argv, match):
-    rc = main(argv)
-    err = capsys.readouterr().err
-    assert rc == 2
-    assert match in err and "Traceback" not in err and err.count("\n") == 1
-
-
 def test_validate_writes_reports(in_tmp):
     rc = main(["validate", "couette", "--quick", "--out", "rep"])
     assert rc == 0

@@ -67,6 +67,11 @@ def test_divergence_stops_with_last_good_state(in_tmp):
     with h5py.File("diverge/last_good_state.h5") as h:
         assert np.all(np.isfinite(h["u"][:]))
         assert h.attrs["time"] < 5.0
+    import json
+
+    with open("diverge/summary.json") as f:  # the summary says what happened
+        info = json.load(f)
+    assert info["status"] == "failed" and "last good state" in info["message"]
 
 
 def test_existing_output_directory_is_not_overwritten(in_tmp):
@@ -179,3 +184,28 @@ def test_output_settings_schedules_from_tables():
     assert o.vtk.kind == "time" and o.diagnostics.kind == "wall"
     with pytest.raises(ConfigError, match="outputs.vtk"):
         OutputSettings(vtk={"every": 3})
+
+
+def test_sigint_finishes_the_step_and_writes_every_output(in_tmp):
+    import json
+    import signal
+    import subprocess
+    import sys
+
+    import h5py
+
+    proc = subprocess.Popen([sys.executable, "-m", "rcfdem_warp.cli", "run", "cavity", "-p", "n=32", "-p",
+                             "steady_tolerance=none", "--end-time", "1000", "--out", "out", "--progress", "log"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for line in proc.stdout:  # the first progress line comes after step 1: the run is under way
+        if line.startswith("t = "):
+            break
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGINT, rest
+    with open("out/summary.json") as f:
+        info = json.load(f)
+    assert info["status"] == "interrupted" and "SIGINT" in info["message"]
+    assert 0 < info["time"] < 1000
+    with h5py.File("out/timeseries.h5") as f:  # the diagnostics up to the last step, readable
+        assert len(f["time"]) >= 1 and f["time"][-1] <= info["time"]

@@ -403,6 +403,10 @@ class DemSolver:
             if rel.max() > tol:
                 b, w = np.unravel_index(int(np.argmax(rel)), rel.shape)
                 wall = m.walls[w].name or f"wall {w}"
+                if ov[b, w] > r[b]:  # the centre is on the wrong side of the wall
+                    side = wall if wall.endswith("wall") else f"{wall} wall"
+                    raise ConfigError(f"{m.body_label(int(b))} lies outside the {side} at the start (its centre is "
+                                      f"{ov[b, w] - r[b]:.4g} m beyond it): place it inside the walls")
                 raise ConfigError(
                     f"{m.body_label(int(b))} overlaps {wall} by {ov[b, w]:.4g} m at the start "
                     f"({rel[b, w]:.3g} of its bounding radius); max_initial_overlap = {tol:g} allows less"

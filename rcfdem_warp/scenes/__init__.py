@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import importlib
+import inspect
+import math
 
-from ..errors import ConfigError
+from ..errors import ConfigError, show
 
 # name -> (module, factory, one-line description)
 BUILTIN_SCENES: dict[str, tuple[str, str, str]] = {
@@ -39,10 +41,69 @@ def make_builtin(name: str, **params):
                           f"{sorted(BUILTIN_SCENES)}; files end in .toml or .py")
     module, factory, _ = BUILTIN_SCENES[name]
     fn = getattr(importlib.import_module(module), factory)
+    params = check_params(name, fn, params)
     try:
         return fn(**params)
     except TypeError as exc:
         raise ConfigError(f"scene {name!r}: {exc}") from None
+    except ArithmeticError as exc:  # a value the factory's own checks missed
+        raise ConfigError(f"scene {name!r} with {params_text(params)}: the parameters do not make a scene "
+                          f"({type(exc).__name__}: {exc})") from None
+
+
+def scene_parameters(fn) -> dict[str, inspect.Parameter]:
+    """The named parameters of a scene factory (those ``-p`` may set)."""
+    return {k: p for k, p in inspect.signature(fn).parameters.items()
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def params_text(params: dict) -> str:
+    return ", ".join(f"{k}={show(v)}" for k, v in params.items())
+
+
+def _expected(p: inspect.Parameter) -> set[str]:
+    """The value kinds a parameter takes, from its annotation (a string: ``from __future__ import annotations``)."""
+    ann = p.annotation if isinstance(p.annotation, str) else getattr(p.annotation, "__name__", "")
+    kinds = {k for k in ("bool", "int", "float", "str", "None") if k in ann.replace("NoneType", "None")}
+    if not kinds and p.default is not inspect.Parameter.empty and p.default is not None:
+        kinds = {type(p.default).__name__}
+    return kinds
+
+
+def check_params(name: str, fn, params: dict) -> dict:
+    """Each ``-p`` value checked against the factory's signature: unknown names list the scene's
+    parameters with their defaults; a number where a number is due, true/false for a switch."""
+    accepted = scene_parameters(fn)
+    forwards = any(p.kind is p.VAR_KEYWORD for p in inspect.signature(fn).parameters.values())
+    out = {}
+    for key, value in params.items():
+        if key not in accepted and forwards:  # passed on to another factory, which checks it
+            out[key] = value
+            continue
+        if key not in accepted:
+            listing = ", ".join(f"{k}={show(p.default)}" if p.default is not inspect.Parameter.empty else k
+                                for k, p in accepted.items())
+            raise ConfigError(f"scene {name!r} has no parameter {key!r}; its parameters (with defaults): {listing}")
+        kinds = _expected(accepted[key])
+        if isinstance(value, str) and value.lower() == "none" and "None" in kinds:
+            value = None
+        elif "bool" in kinds and not (kinds & {"int", "float", "str"}):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{key} = {show(value)} is not allowed for scene {name!r}: true or false")
+        elif "float" in kinds:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                if not ("str" in kinds and isinstance(value, str)):
+                    raise ConfigError(f"{key} = {show(value)} is not allowed for scene {name!r}: a finite number")
+        elif "int" in kinds:
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            if isinstance(value, bool) or not isinstance(value, int):
+                if not ("str" in kinds and isinstance(value, str)):
+                    raise ConfigError(f"{key} = {show(value)} is not allowed for scene {name!r}: an integer")
+        elif kinds == {"str"} and not isinstance(value, str):
+            value = str(value)
+        out[key] = value
+    return out
 
 
 def list_builtin() -> dict[str, str]:
