@@ -10,13 +10,12 @@ part=${1:-first}
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/log_gpu.txt" 2>&1
 V="python3 benchmarks/gpu_validate.py --device cuda --full --out $OUT"
 case $part in
-  first)  # about 6 minutes: the seed resolutions of the three cases side by side (small grids do not fill
-          # the GPU), with the markers retracted 0.3 h (Breugem 2012) and VIV also without retraction
-    timeout 90 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
-    (timeout 300 $V "sedimentation:resolutions=48;retraction=0.3" > "$OUT/log_a.txt" 2>&1) &
-    (timeout 300 $V "dkt:resolutions=25.6;retraction=0.3" > "$OUT/log_b.txt" 2>&1) &
-    (timeout 300 $V "viv:resolutions=40;end_time=150;retraction=0.3" > "$OUT/log_c.txt" 2>&1) &
-    (timeout 300 $V "viv:resolutions=40;end_time=150;retraction=0" > "$OUT/log_d.txt" 2>&1) &
+  first)  # about 4 minutes: the seed resolutions of the three cases side by side (small grids do not fill
+          # the GPU), the CUDA checks alongside
+    (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    (timeout 230 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
+    (timeout 230 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+    (timeout 230 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
   short)  # about 3 minutes: the CUDA checks, sedimentation D/48 and DKT D/25.6 side by side
     timeout 90 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
