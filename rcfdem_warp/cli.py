@@ -53,15 +53,29 @@ def _load_scene(name: str | None, params: dict):
 def cmd_run(args) -> int:
     from dataclasses import replace
 
+    from .errors import ConfigError
+    from .io import checkpoint
     from .scene import TimeSettings
-    from .simulation import Simulation
+    from .simulation import Simulation, resume_checkpoint_path
 
-    scene = _load_scene(args.scene, _params(args.param))
+    source = {"scene": args.scene, "params": args.param or []}
+    if args.resume:
+        if args.scene is not None or args.param:
+            raise ConfigError("--resume takes the scene and its parameters from the checkpoint: give no scene or -p")
+        info = checkpoint.read_info(resume_checkpoint_path(args.resume))
+        source = info.get("source") or {}
+        if "scene" not in source:
+            raise ConfigError(f"resume = {args.resume!r}: the checkpoint does not say which scene it ran (written from "
+                              "the Python API); resume it with Simulation(scene, resume=...)")
+        if args.end_time is None:
+            args.end_time = source.get("end_time")
+    scene = _load_scene(source["scene"], _params(source["params"]))
     if args.end_time is not None:
         scene = scene.with_changes(time=replace(scene.time, end_time=args.end_time))
         TimeSettings.__post_init__(scene.time)
     sim = Simulation(scene, device=args.device, out_dir=args.out, progress=args.progress, capture=not args.no_capture,
-                     overwrite=args.overwrite)
+                     overwrite=args.overwrite, resume=args.resume)
+    sim.source = {**source, "end_time": args.end_time}
     summary = sim.run()
     print(f"{scene.name}: {summary.message}; t = {summary.time:.6g} after {summary.iterations} steps in "
           f"{summary.wall_time:.1f} s on {summary.device}; outputs in {summary.output_dir}")
@@ -112,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--end-time", type=float, help="override the scene's end time [s]")
     r.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress display")
     r.add_argument("--no-capture", action="store_true", help="launch kernels one by one instead of a captured graph")
+    r.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR (or a checkpoint file) from its "
+                   "checkpoint, into the same folder (--end-time may extend it)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="run a validation case and write report.json / report.md")
     v.add_argument("case", help="validation case (rcfdem list)")

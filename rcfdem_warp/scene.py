@@ -75,9 +75,12 @@ class OutputSettings:
     """Write VTK at the end of the run."""
     health_interval: int | None = None
     """Steps between NaN/solver checks (default: 10 on the CPU, 20 on CUDA)."""
+    checkpoint: Schedule | None = None
+    """When to write ``checkpoint.h5`` (``{time|iteration|wall = ...}``); one is also written at the end
+    and on SIGINT/SIGTERM. ``rcfdem run --resume RUN_DIR`` continues from it."""
 
     def __post_init__(self):
-        for name in ("vtk", "diagnostics"):
+        for name in ("vtk", "diagnostics", "checkpoint"):
             val = getattr(self, name)
             if val is not None and not isinstance(val, Schedule):
                 object.__setattr__(self, name, schedule_from(val, f"outputs.{name}"))

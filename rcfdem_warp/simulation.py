@@ -24,6 +24,7 @@ import warp as wp
 
 from . import __version__
 from .errors import ConfigError, SimulationError
+from .io import checkpoint as ckpt
 from .io.atomic import write_text
 from .io.hdf5 import TimeSeriesWriter, write_state
 from .io.vtk import VTKSeries
@@ -88,6 +89,15 @@ def check_memory(scene: Scene, device) -> None:
         raise ConfigError(f"grid = {scene.grid.nx} x {scene.grid.ny} cells is not allowed on {device}: it needs about "
                           f"{need / 2**30:.3g} GiB ({BYTES_PER_CELL_WORDS} words per cell, {scene.precision}) and "
                           f"{free / 2**30:.3g} GiB are free; use fewer cells or another device")
+
+
+def resume_checkpoint_path(resume: str) -> str:
+    """The checkpoint file of a run folder (or the file itself), with a clear error if there is none."""
+    path = os.path.join(resume, "checkpoint.h5") if os.path.isdir(resume) else resume
+    if not os.path.isfile(path):
+        raise ConfigError(f"resume = {resume!r} is not allowed: no checkpoint.h5 there (runs write one at the end, "
+                          "on SIGINT/SIGTERM and as [outputs] checkpoint schedules)")
+    return path
 
 
 def prepare_output_dir(directory: str | None, scene_name: str, overwrite: bool) -> str:
@@ -175,7 +185,7 @@ class Simulation:
 
     def __init__(self, scene: Scene, device: str | None = "cpu", out_dir: str | None = None,
                  progress: str | None = None, capture: bool = True, overwrite: bool = False,
-                 write_outputs: bool = True):
+                 write_outputs: bool = True, resume: str | None = None):
         if not isinstance(scene, Scene):
             raise ConfigError(f"scene = {scene!r} is not allowed: a Scene")
         self.scene = scene
@@ -189,6 +199,13 @@ class Simulation:
         self.progress_mode = progress
         check_memory(scene, self.device)
         self.stepper = build_stepper(scene, self.device)  # every check of the scene, before any output
+        self._resume_info = None
+        if resume is not None:  # continue a run in its own folder
+            self._resume_path = resume_checkpoint_path(resume)
+            self._resume_info = ckpt.read_info(self._resume_path)
+            self._check_resumable(self._resume_info)
+            out_dir = out_dir or os.path.dirname(os.path.abspath(self._resume_path))
+            overwrite = True
         if write_outputs:
             self.out_dir = prepare_output_dir(out_dir or scene.outputs.directory, scene.name, overwrite)
         self.t = 0.0
@@ -198,6 +215,7 @@ class Simulation:
         self.callbacks: list[Callback] = []
         self.stop_requested: str | None = None
         self.interrupted: str | None = None  # the signal's name once SIGINT/SIGTERM arrived
+        self.source: dict | None = None  # how the command line built the scene (stored in checkpoints)
         self._graph = None
         self._wall0 = time.perf_counter()
         self._series = None
@@ -343,6 +361,67 @@ class Simulation:
                     cells=(self.stepper.grid.cells if hasattr(self.stepper, "grid") else 0))
         write_text(os.path.join(self.out_dir, "summary.json"), json.dumps(info, indent=2, default=str))
 
+    # -- checkpoints ------------------------------------------------------------------------------
+    def _scene_key(self) -> str:
+        """The scene as a checkpoint compares it: the end time and the output folder may change."""
+        d = self.scene.to_dict()
+        d.get("time", {}).pop("end_time", None)
+        d.get("outputs", {}).pop("directory", None)
+        return json.dumps(d, sort_keys=True, default=str)
+
+    def _check_resumable(self, info: dict) -> None:
+        if info.get("rcfdem_warp") != __version__:
+            raise ConfigError(f"resume: the checkpoint was written by rcfdem_warp {info.get('rcfdem_warp')}, this is "
+                              f"{__version__}; resume with that version")
+        if info.get("scene") != self._scene_key():
+            raise ConfigError("resume: the checkpoint was written for another scene (only end_time and the output "
+                              "directory may change between a run and its resumption)")
+        if info["time"] >= self.scene.time.end_time * (1 - 1e-12):
+            raise ConfigError(f"resume: the checkpoint is at t = {info['time']:.6g}, not before end_time = "
+                              f"{self.scene.time.end_time:g}; raise --end-time to go on")
+
+    def write_checkpoint(self) -> str | None:
+        """Write ``checkpoint.h5`` (atomically) with everything the next step reads; skipped (with a
+        warning) when the state fails its health check, so a checkpoint always holds a good state."""
+        if not self.write_outputs:
+            return None
+        wp.synchronize_device(self.device)
+        problems = self.stepper.health()
+        if problems:
+            log.warning("checkpoint skipped at t = %.6g: %s", self.t, "; ".join(problems))
+            return None
+        self.drain_step_records()
+        self._series.flush()
+        self._last_flush = time.perf_counter()
+        info = {"scene": self._scene_key(), "rcfdem_warp": __version__, "time": self.t, "iteration": self.iteration,
+                "dt": self.dt, "dt_prev": self.dt_prev, "dt_nominal": self._dt_nominal,
+                "good_time": list(self._good_time), "last_diag": list(self._last_diag) if self._last_diag else None,
+                "schedules": {cb.name: cb.state.next_time for cb in self.callbacks},
+                "series_rows": self._series.count, "vtk_entries": self._vtk.entries, "vtk_count": self._vtk.count,
+                "source": self.source}
+        path = os.path.join(self.out_dir, "checkpoint.h5")
+        ckpt.write(path, self.stepper, info)
+        return path
+
+    def _resume(self) -> None:
+        """Restore the stepper, the clock, the schedules and the outputs written up to the checkpoint."""
+        info = self._resume_info
+        self.stepper.save_state()  # allocates the last-good-state copies the checkpoint holds
+        ckpt.restore(self._resume_path, self.stepper)
+        self.t, self.iteration, self.dt, self.dt_prev = info["time"], info["iteration"], info["dt"], info["dt_prev"]
+        self._dt_nominal = info["dt_nominal"]
+        self._good_time = tuple(info["good_time"])
+        self._last_diag = tuple(info["last_diag"]) if info["last_diag"] else None
+        for cb in self.callbacks:
+            if cb.name in info["schedules"]:
+                cb.state.next_time = info["schedules"][cb.name]
+        if self.write_outputs:
+            self._series.load(info["series_rows"], self.iteration)
+            for key, values in self._series.steps.items():
+                self._records[key] = list(values)
+            self._vtk.entries = [tuple(e) for e in info["vtk_entries"]]
+            self._vtk.count = info["vtk_count"]
+
     def _catch_signals(self):
         """SIGINT/SIGTERM end the run after the current step, with every output written (a second
         signal stops at once). Only the main thread may install handlers; elsewhere nothing changes."""
@@ -379,12 +458,18 @@ class Simulation:
         for cb in self.callbacks:
             cb.state = ScheduleState(cb.schedule, self.t, 0.0)
         progress = Progress(scene.time.end_time, mode=self.progress_mode) if self.progress_mode else None
-        if self.write_outputs and out.vtk_initial:
-            self.write_vtk()
-        self.record_diagnostics()
-        self.stepper.save_state()
-        self._good_time = (self.t, self.iteration)
+        if out.checkpoint is not None and self.write_outputs:
+            self.add_callback("checkpoint", lambda s: s.write_checkpoint(), out.checkpoint)
+            self.callbacks[-1].state = ScheduleState(out.checkpoint, self.t, 0.0)
         self._dt_nominal = 0.0
+        if self._resume_info is not None:
+            self._resume()
+        else:
+            if self.write_outputs and out.vtk_initial:
+                self.write_vtk()
+            self.record_diagnostics()
+            self.stepper.save_state()
+            self._good_time = (self.t, self.iteration)
         status, message = "completed", f"reached end time {scene.time.end_time:g}"
         end = scene.time.end_time
         while self.t < end * (1 - 1e-12):
@@ -416,6 +501,9 @@ class Simulation:
         if problems:
             self._fail_time, self._fail_iteration = self.t, self.iteration
             self._fail("; ".join(problems))
+        # the end (or the interrupt): a run can always be resumed from here. Written before the final
+        # row and frame, which a resumed run drops (a run in one go has neither at this step).
+        self.write_checkpoint()
         self.record_diagnostics()
         if self.write_outputs and out.vtk_final:
             last = self._vtk.entries[-1][0] if self._vtk.entries else None

@@ -24,6 +24,20 @@ class TimeSeriesWriter:
         self.count = 0
         self.steps: dict[str, list[np.ndarray]] = {}
 
+    def load(self, rows: int, steps: int) -> None:
+        """Continue an existing file (a resumed run): its first ``rows`` diagnostics rows and ``steps``
+        per-step rows; anything written after the checkpoint is dropped."""
+        import h5py
+
+        with h5py.File(self.path, "r") as f:
+            for key, ds in f.items():
+                if isinstance(ds, h5py.Dataset):
+                    self.rows[key] = list(ds[:rows])
+            if "steps" in f:
+                for key, ds in f["steps"].items():
+                    self.steps[key] = [ds[:steps]]
+        self.count = rows
+
     def extend_steps(self, records: dict[str, np.ndarray]) -> None:
         """Append per-step records (equal-length arrays, one row per step)."""
         for key, values in records.items():

@@ -85,7 +85,9 @@ def check_params(name: str, fn, params: dict) -> dict:
                                 for k, p in accepted.items())
             raise ConfigError(f"scene {name!r} has no parameter {key!r}; its parameters (with defaults): {listing}")
         kinds = _expected(accepted[key])
-        if isinstance(value, str) and value.lower() == "none" and "None" in kinds:
+        if value is None or (isinstance(value, str) and value.lower() == "none"):
+            if "None" not in kinds and kinds:
+                raise ConfigError(f"{key} = {show(value)} is not allowed for scene {name!r}: a value is needed")
             value = None
         elif "bool" in kinds and not (kinds & {"int", "float", "str"}):
             if not isinstance(value, bool):

@@ -1,0 +1,96 @@
+"""Checkpoints and resumption: a run stopped at step K and resumed from its checkpoint must equal the
+same run in one go bit for bit (fields, bodies, diagnostics, per-step records) on the CPU, for a
+fluid, an immersed-boundary, a dry DEM and a coupled scene."""
+
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+from coupling_helpers import box_scene
+
+from rcfdem_warp.cli import main
+from rcfdem_warp.errors import ConfigError
+from rcfdem_warp.scenes import make_builtin
+from rcfdem_warp.scenes.cylinder import cylinder
+from rcfdem_warp.schedule import Schedule
+from rcfdem_warp.simulation import Simulation
+
+
+def _scenes():
+    return {
+        "fluid": make_builtin("cavity", n=16, end_time=0.6, steady_tolerance=None),
+        "ibm": cylinder(re=100.0, resolution=8, end_time=1.2, length=20.0, width=12.0, upstream=5.0,
+                        core=(-1.5, 2.5, 1.5)),
+        "dem": make_builtin("dry-pour", n_disks=12, n_squares=6, end_time=0.05, vtk_interval=0.02),
+        "coupled": box_scene(end_time=0.05),
+    }
+
+
+def _series(path):
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(lambda k, d: out.__setitem__(k, d[()]) if isinstance(d, h5py.Dataset) else None)
+    out.pop("wall_time", None)  # the only column that depends on the machine's speed
+    return out
+
+
+def _stop_at(k):
+    def stop(sim):
+        sim.request_stop(f"test stop at step {k}")
+    return stop
+
+
+@pytest.mark.parametrize("kind", ["fluid", "ibm", "dem", "coupled"])
+def test_stop_and_resume_equals_one_run(in_tmp, kind):
+    scene = _scenes()[kind]
+    whole = Simulation(scene, out_dir="whole")
+    whole.run()
+    k = whole.iteration // 2 + 1
+    k += k % 10 == 0  # not a multiple of the health or diagnostics intervals
+    assert k < whole.iteration
+    first = Simulation(scene, out_dir="split")
+    first.add_callback("stop", _stop_at(k), Schedule.every_iterations(k))
+    assert first.run().status == "stopped" and first.iteration == k
+    resumed = Simulation(scene, out_dir="split", resume="split")
+    resumed.run()
+    assert resumed.iteration == whole.iteration and resumed.t == whole.t
+    a, b = whole.stepper.state_arrays(), resumed.stepper.state_arrays()
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(np.asarray(a[name]), np.asarray(b[name]), equal_nan=True), name
+    sa, sb = _series("whole/timeseries.h5"), _series("split/timeseries.h5")
+    assert sa.keys() == sb.keys()
+    for name in sa:
+        assert np.array_equal(sa[name], sb[name], equal_nan=True), name
+    with open("whole/series.pvd") as fa, open("split/series.pvd") as fb:
+        assert fa.read() == fb.read()
+
+
+def test_checkpoint_of_another_scene_is_refused(in_tmp):
+    Simulation(make_builtin("cavity", n=16, end_time=0.05), out_dir="run").run()
+    with pytest.raises(ConfigError, match="another scene"):
+        Simulation(make_builtin("cavity", n=16, re=50.0, end_time=0.1), resume="run")
+    with pytest.raises(ConfigError, match="not before end_time"):
+        Simulation(make_builtin("cavity", n=16, end_time=0.05), resume="run")
+    with pytest.raises(ConfigError, match="no checkpoint.h5"):
+        Simulation(make_builtin("cavity", n=16, end_time=0.1), resume="nowhere")
+    with h5py.File("run/checkpoint.h5", "r+") as f:
+        f.attrs["format_version"] = 99
+    with pytest.raises(ConfigError, match="format version 99"):
+        Simulation(make_builtin("cavity", n=16, end_time=0.1), resume="run")
+
+
+def test_cli_resume_extends_a_run(in_tmp, capsys):
+    assert main(["run", "cavity", "-p", "n=16", "-p", "steady_tolerance=none", "--end-time", "0.2",
+                 "--out", "c"]) == 0
+    assert main(["run", "--resume", "c", "--end-time", "0.4"]) == 0
+    with open("c/summary.json") as f:
+        info = json.load(f)
+    assert info["status"] == "completed" and info["time"] == pytest.approx(0.4)
+    t = _series("c/timeseries.h5")["time"]
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(0.4)  # no row twice, none missing at the end
+    assert os.path.exists("c/checkpoint.h5")
+    assert main(["run", "cavity", "--resume", "c"]) == 2  # the scene comes from the checkpoint
+    assert "give no scene" in capsys.readouterr().err
