@@ -17,10 +17,10 @@ case $part in
     (timeout 230 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
     (timeout 230 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
-  short)  # about 3 minutes: the CUDA checks, sedimentation D/48 and DKT D/25.6 side by side
-    timeout 90 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
-    (timeout 140 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
-    (timeout 140 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+  short)  # about 2.5 minutes: the CUDA checks, sedimentation D/48 and DKT D/25.6 side by side
+    (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    (timeout 150 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
+    (timeout 150 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
     wait ;;
   more)
     (timeout 540 $V "viv:resolutions=20,80" > "$OUT/log_a.txt" 2>&1) &

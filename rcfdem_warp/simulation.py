@@ -91,6 +91,14 @@ def check_memory(scene: Scene, device) -> None:
                           f"{free / 2**30:.3g} GiB are free; use fewer cells or another device")
 
 
+CFL_LIMIT = 4.0
+"""A run stops as diverging when the CFL number (dt times max |u|/dx + |v|/dy) passes this: the
+adaptive step keeps it near time.cfl (0.5); explicit advection is unstable well before 4."""
+SPEED_LIMIT = 10.0
+"""... or when the largest speed passes this many times the scene's velocity scale (boundary and
+body speeds, the initial field, the coupled scenes' reference velocity)."""
+
+
 def resume_checkpoint_path(resume: str) -> str:
     """The checkpoint file of a run folder (or the file itself), with a clear error if there is none."""
     path = os.path.join(resume, "checkpoint.h5") if os.path.isdir(resume) else resume
@@ -361,6 +369,41 @@ class Simulation:
                     cells=(self.stepper.grid.cells if hasattr(self.stepper, "grid") else 0))
         write_text(os.path.join(self.out_dir, "summary.json"), json.dumps(info, indent=2, default=str))
 
+    # -- divergence guard ------------------------------------------------------------------------
+    def _start_guard(self) -> None:
+        """The velocity scale and the stable step at the start; a fixed dt above it warns and has the
+        state checked after every step, so the run stops before the field blows up."""
+        fluid = getattr(self.stepper, "fluid", None)
+        self._u_scale = self._stable_start = None
+        if fluid is None:
+            return
+        scales = [fluid.stats()["max_speed"], float(getattr(self.stepper, "u_ref", 0.0) or 0.0)]
+        if hasattr(self.stepper, "reference_speed"):
+            scales.append(float(self.stepper.reference_speed()))
+        self._u_scale = max(scales) if max(scales) > 0 else None
+        self._stable_start = self.stepper.stable_dt(0.5)
+        dt = self.scene.time.dt
+        if dt is not None and math.isfinite(self._stable_start) and dt > 2.0 * self._stable_start:
+            log.warning("time.dt = %.4g is above the stable step (about %.4g at CFL 1 from the velocity scale %.4g): "
+                        "the run may diverge; its state is checked after every step", dt, 2.0 * self._stable_start,
+                        self._u_scale or 0.0)
+            self.health_interval = 1
+
+    def _guard(self) -> list[str]:
+        fluid = getattr(self.stepper, "fluid", None)
+        if fluid is None:
+            return []
+        st = fluid.stats()
+        cfl, fixed = st["cfl_rate"] * self.dt, self.scene.time.dt is not None
+        advice = (f"time.dt is fixed at {self.dt:.4g}: a stable step is about {self._stable_start:.4g} (CFL 0.5 at "
+                  "the start)" if fixed else "reduce time.cfl or time.max_dt_growth")
+        if cfl > CFL_LIMIT:
+            return [f"the run is diverging: the CFL number reached {cfl:.3g} (limit {CFL_LIMIT:g}); {advice}"]
+        if self._u_scale is not None and st["max_speed"] > SPEED_LIMIT * self._u_scale:
+            return [f"the run is diverging: the largest speed {st['max_speed']:.4g} is over {SPEED_LIMIT:g} times the "
+                    f"scene's velocity scale {self._u_scale:.4g}; {advice}"]
+        return []
+
     # -- checkpoints ------------------------------------------------------------------------------
     def _scene_key(self) -> str:
         """The scene as a checkpoint compares it: the end time and the output folder may change."""
@@ -462,6 +505,7 @@ class Simulation:
             self.add_callback("checkpoint", lambda s: s.write_checkpoint(), out.checkpoint)
             self.callbacks[-1].state = ScheduleState(out.checkpoint, self.t, 0.0)
         self._dt_nominal = 0.0
+        self._start_guard()
         if self._resume_info is not None:
             self._resume()
         else:
@@ -477,7 +521,7 @@ class Simulation:
             self._advance()
             wall = time.perf_counter() - wall0
             if self.iteration % self.health_interval == 0 or self.t >= end * (1 - 1e-12):
-                problems = self.stepper.health()
+                problems = self.stepper.health() or self._guard()
                 self.drain_step_records()
                 if problems:
                     self._fail_time, self._fail_iteration = self.t, self.iteration

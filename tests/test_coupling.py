@@ -61,10 +61,12 @@ def test_coupling_loop_converges_to_its_tolerances():
 
 
 def test_strong_coupling_iterates_and_explicit_makes_one_pass():
-    _, strong = run(box_scene(end_time=0.03))
-    _, tight = run(box_scene(end_time=0.03, coupling=CouplingSettings(velocity_tol=1e-9, force_tol=1e-9,
-                                                                        position_tol=1e-12, max_iterations=30)))
-    _, explicit = run(box_scene(end_time=0.03, coupling=CouplingSettings(mode="explicit")))
+    # t = 0.012: the explicit step is unstable at this density ratio (1.25) and the divergence guard
+    # stops it near t = 0.03 (CFL 5), so compare before it grows
+    _, strong = run(box_scene(end_time=0.012))
+    _, tight = run(box_scene(end_time=0.012, coupling=CouplingSettings(velocity_tol=1e-9, force_tol=1e-9,
+                                                                         position_tol=1e-12, max_iterations=30)))
+    _, explicit = run(box_scene(end_time=0.012, coupling=CouplingSettings(mode="explicit")))
     assert np.all(explicit["coupling_iterations"] == 1)
     assert strong["coupling_iterations"].mean() > 1
     vs, vt, ve = (r["body_velocity"][-1, 0, 1] for r in (strong, tight, explicit))

@@ -61,7 +61,7 @@ def test_divergence_stops_with_last_good_state(in_tmp):
     sc = base.with_changes(numerics=FluidSettings(diffusion="explicit"), time=TimeSettings(end_time=5.0, dt=0.2),
                            fluid=base.fluid.__class__(density=1.0, viscosity=1.0))
     sim = Simulation(sc, out_dir="diverge")
-    with pytest.raises(SimulationError, match="non-finite|did not converge") as info:
+    with pytest.raises(SimulationError, match="diverging|non-finite|did not converge") as info:
         sim.run()
     assert "last good state" in str(info.value)
     with h5py.File("diverge/last_good_state.h5") as h:
@@ -209,3 +209,25 @@ def test_sigint_finishes_the_step_and_writes_every_output(in_tmp):
     assert 0 < info["time"] < 1000
     with h5py.File("out/timeseries.h5") as f:  # the diagnostics up to the last step, readable
         assert len(f["time"]) >= 1 and f["time"][-1] <= info["time"]
+
+
+def test_fixed_dt_far_above_the_cfl_limit_stops_before_the_field_blows_up(in_tmp, caplog):
+    import json
+    import logging
+
+    # CFL ~16 at the lid speed: unstable; the start warns and the state is checked every step
+    base = make_builtin("cavity", n=64, end_time=3.0)
+    sc = base.with_changes(time=TimeSettings(end_time=3.0, dt=0.25))
+    with caplog.at_level(logging.WARNING, logger="rcfdem_warp"):
+        with pytest.raises(SimulationError, match="CFL number reached .* a stable step is about 0.0078"):
+            Simulation(sc, out_dir="cfl16").run()
+    assert "above the stable step" in caplog.text
+    with h5py.File("cfl16/last_good_state.h5") as h:  # finite and bounded by the lid speed
+        assert np.all(np.isfinite(h["u"][:])) and np.abs(h["u"][:]).max() <= 1.0
+    with open("cfl16/summary.json") as f:
+        assert json.load(f)["status"] == "failed"
+    # CFL ~2: runs (viscosity keeps this coarse cavity stable) but says so at the start
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="rcfdem_warp"):
+        Simulation(base.with_changes(time=TimeSettings(end_time=0.5, dt=0.03125)), out_dir="cfl2").run()
+    assert "above the stable step" in caplog.text
