@@ -521,6 +521,48 @@ def pressure_at_step_end(
 
 
 @wp.kernel
+def node_velocity(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    nx: int,
+    ny: int,
+    periodic_x: int,
+    periodic_y: int,
+    out: wp.array3d(dtype=wp.float32),
+):
+    """Velocity at the grid nodes (out[k, i, j], i <= nx, j <= ny), from the faces either side:
+    linear inside; on a non-periodic side the quadratic through the ghost and the two faces inside,
+    which is exact for the wall ghosts (``boundary.wall_ghost``): a wall node gets the wall's velocity,
+    which cell-centre output never shows."""
+    i, j = wp.tid()
+    if i <= nx and j <= ny:
+        I = i + G
+        J = j + G
+        if periodic_y == 0 and j == 0:
+            out[0, i, j] = wp.float32((wp.float64(3.0) * wp.float64(u[I, J - 1]) + wp.float64(6.0) * wp.float64(u[I, J])
+                                       - wp.float64(u[I, J + 1])) / wp.float64(8.0))
+        elif periodic_y == 0 and j == ny:
+            out[0, i, j] = wp.float32((wp.float64(3.0) * wp.float64(u[I, J]) + wp.float64(6.0) * wp.float64(u[I, J - 1])
+                                       - wp.float64(u[I, J - 2])) / wp.float64(8.0))
+        else:
+            ws = gy.dxc[J - 1]
+            wn = gy.dxc[J]
+            out[0, i, j] = wp.float32((wp.float64(u[I, J - 1]) * wn + wp.float64(u[I, J]) * ws) / (ws + wn))
+        if periodic_x == 0 and i == 0:
+            out[1, i, j] = wp.float32((wp.float64(3.0) * wp.float64(v[I - 1, J]) + wp.float64(6.0) * wp.float64(v[I, J])
+                                       - wp.float64(v[I + 1, J])) / wp.float64(8.0))
+        elif periodic_x == 0 and i == nx:
+            out[1, i, j] = wp.float32((wp.float64(3.0) * wp.float64(v[I, J]) + wp.float64(6.0) * wp.float64(v[I - 1, J])
+                                       - wp.float64(v[I - 2, J])) / wp.float64(8.0))
+        else:
+            ww = gx.dxc[I - 1]
+            we = gx.dxc[I]
+            out[1, i, j] = wp.float32((wp.float64(v[I - 1, J]) * we + wp.float64(v[I, J]) * ww) / (ww + we))
+
+
+@wp.kernel
 def cell_centre_fields(
     u: wp.array2d(dtype=Any),
     v: wp.array2d(dtype=Any),

@@ -417,9 +417,11 @@ def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int):
 
 
 # ---- scalar control kernels (one thread) -------------------------------------------------------
-# acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch
+# acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch,
+#            8 relative residual of the last failed solve
 # ctl slots: 0 continue flag, 1 iterations of this solve, 2 converged (this solve),
-#            3 failed solves (sticky count), 4 largest iteration count since reset, 5 total iterations
+#            3 failed solves (sticky count), 4 largest iteration count since reset, 5 total iterations,
+#            6 iterations of the last failed solve
 
 
 @wp.kernel
@@ -487,9 +489,14 @@ def cg_next(acc: wp.array(dtype=wp.float64)):
 
 
 @wp.kernel
-def cg_finish(ctl: wp.array(dtype=wp.int32)):
-    if ctl[2] == 0:
+def cg_finish(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32)):
+    if ctl[2] == 0:  # keep what the failed solve reached: a later solve of the step may converge
         ctl[3] = ctl[3] + 1
+        ctl[6] = ctl[1]
+        if acc[3] > wp.float64(0.0):
+            acc[8] = wp.sqrt(acc[6] / acc[3])
+        else:
+            acc[8] = wp.sqrt(acc[6])
     if ctl[1] > ctl[4]:
         ctl[4] = ctl[1]
 

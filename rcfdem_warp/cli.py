@@ -92,7 +92,15 @@ def cmd_validate(args) -> int:
     if args.re is not None:
         params["re"] = args.re
     resolve_device(args.device)  # a clear error before any work
-    report = run_case(args.case, device=args.device, quick=args.quick, **params)
+    before = os.environ.get("RCFDEM_PROGRESS")
+    os.environ["RCFDEM_PROGRESS"] = args.progress  # each run of the case shows its progress
+    try:
+        report = run_case(args.case, device=args.device, quick=args.quick, **params)
+    finally:
+        if before is None:
+            os.environ.pop("RCFDEM_PROGRESS", None)
+        else:
+            os.environ["RCFDEM_PROGRESS"] = before
     out = args.out or os.path.join("validation", args.case + (f"-re{args.re:g}" if args.re is not None else ""))
     pj, pm = report.write(out)
     print(report.markdown())
@@ -101,12 +109,19 @@ def cmd_validate(args) -> int:
 
 
 def cmd_list(args) -> int:
-    from .scenes import list_builtin
+    import textwrap
+
+    from .scenes import describe_builtin, list_builtin
     from .validation import list_cases
 
-    print("built-in scenes (rcfdem run NAME):")
-    for k, v in list_builtin().items():
-        print(f"  {k:18s} {v}")
+    print("built-in scenes (rcfdem run NAME -p PARAM=VALUE):")
+    for k in list_builtin():
+        description, params, cost = describe_builtin(k)
+        print(f"  {k:18s} {description}")
+        if cost:
+            print(f"  {'':18s} cost: {cost}")
+        print(textwrap.fill(f"parameters: {params}", width=110, initial_indent=" " * 21,
+                            subsequent_indent=" " * 33))
     print("validation cases (rcfdem validate CASE):")
     for k, v in list_cases().items():
         print(f"  {k:18s} {v}")
@@ -136,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", help="report directory (default validation/<case>)")
     v.add_argument("--quick", action="store_true", help="coarse, short version (as in the test suite)")
     v.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
+    v.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
     v.set_defaults(func=cmd_validate)
     ls = sub.add_parser("list", help="list built-in scenes and validation cases")
     ls.set_defaults(func=cmd_list)
@@ -144,6 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if args.verbose:
+        os.environ["RCFDEM_VERBOSE"] = "1"
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(name)s: %(message)s")
     try:
         import warp as wp

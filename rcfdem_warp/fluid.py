@@ -207,6 +207,7 @@ class FluidSolver:
         self.stats_acc = wp.zeros(8, dtype=wp.float64, device=dev)
         self.outflow_acc = wp.zeros(4, dtype=wp.float64, device=dev)
         self.centre_out = None
+        self.node_out = None
         self.fill_velocity_ghosts()  # boundary values of t = 0 in place
 
     # ---------------------------------------------------------------------------------------------
@@ -370,6 +371,28 @@ class FluidSolver:
         return {"cfl_rate": float(a[0]), "nonfinite": int(a[1]), "kinetic_energy": float(a[2] * self.props.density),
                 "max_speed": float(a[3]), "max_divergence": float(a[4])}
 
+    def health(self, failed_seen: dict) -> list[str]:
+        """What went wrong since the last check (every stepper with a fluid reports this): solves that
+        did not converge, with the iterations and the residual the failed one reached (not those of a
+        later solve that converged), and non-finite velocities. ``failed_seen`` (the caller's) keeps
+        the count of failed solves already reported."""
+        msgs = []
+        solvers = [("pressure", self.pressure_solver)] + ([("momentum", self.momentum_solver)] if self.implicit else [])
+        for name, solver in solvers:
+            st = solver.stats()
+            new = st.failed_solves - failed_seen.get(name, 0)
+            if new > 0:
+                failed_seen[name] = st.failed_solves
+                knob = "pressure.max_iter" if name == "pressure" else "momentum_max_iter"
+                msgs.append(f"{new} {name} solve(s) did not converge (the last stopped after {st.failed_iterations} "
+                            f"iterations at relative residual {st.failed_residual:.3g}, tol {solver.settings.tol:g}); "
+                            f"raise numerics.{knob} or reduce dt")
+        nonfinite = self.stats()["nonfinite"]
+        if nonfinite > 0:
+            msgs.append(f"the velocity field has {nonfinite} non-finite values (the run diverged; reduce the time "
+                        "step / CFL number or use convection = 'quick')")
+        return msgs
+
     def stable_dt(self, cfl: float, rate: float | None = None) -> float:
         """Largest dt allowed by the CFL number (and the explicit viscous limit)."""
         if rate is None:
@@ -392,6 +415,16 @@ class FluidSolver:
                           wp.float64(self.rotational), g.nx, g.ny, self.centre_out], device=self.device)
         a = self.centre_out.numpy()
         return {"u": a[0], "v": a[1], "p": a[2], "vorticity": a[3], "divergence": a[4]}
+
+    def node_velocity(self) -> np.ndarray:
+        """Velocity at the grid nodes, boundary values included (host array (nx + 1, ny + 1, 2))."""
+        g = self.grid
+        if self.node_out is None:
+            self.node_out = wp.zeros((2, g.nx + 1, g.ny + 1), dtype=wp.float32, device=self.device)
+        wp.launch(KF.node_velocity, dim=(g.nx + 1, g.ny + 1), inputs=[self.u, self.v, self.gx, self.gy, g.nx, g.ny,
+                                                                      int(g.ax.periodic), int(g.ay.periodic),
+                                                                      self.node_out], device=self.device)
+        return np.moveaxis(self.node_out.numpy(), 0, -1)
 
     def pressure_at_step_end(self) -> np.ndarray:
         """Pressure at t^{n+1} (host array (nx, ny)); the stored p is centred at t^{n+1/2}."""

@@ -89,12 +89,13 @@ class StretchedAxis:
         for name, length in (("core_lo - lo", self.core_lo - self.lo), ("hi - core_hi", self.hi - self.core_hi)):
             require(length == 0 or length >= self.h * (1 - 1e-9), name, length,
                     f"0 or at least one core cell (h = {self.h})")
+        self.faces()  # the stretched parts must fit with cells no smaller than h (a clear error now)
 
     @property
     def cells(self) -> int:
         return len(self.faces()) - 1
 
-    def _stretch(self, length: float) -> np.ndarray:
+    def _stretch(self, length: float, name: str = "stretched length") -> np.ndarray:
         """Widths of the stretched cells covering ``length``, growing away from the core."""
         if length <= 0:
             return np.zeros(0)
@@ -106,10 +107,15 @@ class StretchedAxis:
             total += h * rmax**m
         # ratio r <= rmax with h * sum_{k=1..m} r^k == length (bisection; the sum grows with r)
         lo_r, hi_r = 1.0, rmax
-        if h * m >= length:  # uniform cells already fill it: shrink the last one instead
-            widths = np.full(m, h)
-            widths[-1] = length - h * (m - 1)
-            return widths
+        if h * m > length * (1 + 1e-9):
+            # m cells of at least h overfill it and m - 1 growing by at most max_ratio cannot reach it: a
+            # last cell below h would follow (finer than the core it should coarsen from); refuse instead
+            reach = h * sum(rmax**k for k in range(1, m))
+            raise ConfigError(f"{name} = {length:.6g} is not allowed with h = {h:g} and max_ratio = {rmax:g}: "
+                              f"cells no smaller than h cover at most {reach:.6g} with {m - 1} cells and at least "
+                              f"{h * m:.6g} with {m}; move the core end or the domain end (or raise max_ratio)")
+        if h * m >= length:  # exactly m core-sized cells
+            return np.full(m, length / m)
         for _ in range(200):
             r = 0.5 * (lo_r + hi_r)
             s = h * sum(r**k for k in range(1, m + 1))
@@ -125,8 +131,8 @@ class StretchedAxis:
         n_core = int(round((self.core_hi - self.core_lo) / self.h))
         core = self.core_lo + self.h * np.arange(n_core + 1)
         core[-1] = self.core_hi
-        left = self._stretch(self.core_lo - self.lo)
-        right = self._stretch(self.hi - self.core_hi)
+        left = self._stretch(self.core_lo - self.lo, "core_lo - lo")
+        right = self._stretch(self.hi - self.core_hi, "hi - core_hi")
         left_faces = self.core_lo - np.cumsum(left)[::-1]
         right_faces = self.core_hi + np.cumsum(right)
         f = np.concatenate([left_faces, core, right_faces])

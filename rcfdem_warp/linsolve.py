@@ -24,9 +24,9 @@ from .launch import NB, Launcher, loop_flag
 from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
 
 # acc slots
-RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH = 0, 1, 2, 3, 4, 5, 6, 7
+RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH, FAILED_RES = 0, 1, 2, 3, 4, 5, 6, 7, 8
 # ctl slots
-CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS = 0, 1, 2, 3, 4, 5
+CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS, FAILED_ITERS = 0, 1, 2, 3, 4, 5, 6
 
 
 class PressureSolverKind(str, Enum):
@@ -126,6 +126,10 @@ class SolveStats:
     failed_solves: int
     max_iterations: int
     total_iterations: int
+    failed_iterations: int = 0
+    """Iterations of the last solve that did not converge (a later solve may have converged)."""
+    failed_residual: float = 0.0
+    """Its relative residual (nan: it diverged)."""
 
 
 class Operator2D:
@@ -169,7 +173,7 @@ class IterativeSolver:
         self.L = launcher
         self.settings = settings
         dev = launcher.device
-        self.acc = wp.zeros(8, dtype=wp.float64, device=dev)
+        self.acc = wp.zeros(9, dtype=wp.float64, device=dev)
         self.ctl = wp.zeros(8, dtype=wp.int32, device=dev)
         self.loop_flag = loop_flag(self.ctl)
 
@@ -180,7 +184,8 @@ class IterativeSolver:
         res = float(np.sqrt(acc[LAST_RR] / bb)) if bb > 0 else 0.0
         return SolveStats(iterations=int(ctl[ITERS]), residual=res, converged=bool(ctl[CONVERGED]),
                           failed_solves=int(ctl[FAILED]), max_iterations=int(ctl[MAX_ITERS]),
-                          total_iterations=int(ctl[TOTAL_ITERS]))
+                          total_iterations=int(ctl[TOTAL_ITERS]), failed_iterations=int(ctl[FAILED_ITERS]),
+                          failed_residual=float(acc[FAILED_RES]))
 
     def reset_counters(self) -> None:
         c = self.ctl.numpy()
@@ -271,7 +276,7 @@ class CGSolver(IterativeSolver):
             L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         wp.capture_while(self.loop_flag, self._iteration)
-        L.single(K.cg_finish, [self.ctl])
+        L.single(K.cg_finish, [self.acc, self.ctl])
         if self.null_space:
             self._remove_mean()
 
@@ -441,7 +446,7 @@ class JacobiSolver(IterativeSolver):
         L.launch(K.dot, self.op.shape, [self.b, self.b, NB, acc, BB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         wp.capture_while(self.loop_flag, self._iteration)
-        L.single(K.cg_finish, [self.ctl])
+        L.single(K.cg_finish, [self.acc, self.ctl])
         if self.null_space:
             self._cg._remove_mean()
 

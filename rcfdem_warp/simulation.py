@@ -38,12 +38,30 @@ LANDING_STEPS = 8
 (n - 1)/n per landing instead of 1/2)."""
 
 
+def init_warp() -> None:
+    """``wp.init()`` without the CUDA-driver warning Warp's native library prints on a machine without a
+    GPU (it is written to the process's stderr, so the descriptor is muted for the call); with
+    RCFDEM_VERBOSE=1 (``rcfdem --verbose``) everything is shown."""
+    if os.environ.get("RCFDEM_VERBOSE"):
+        wp.init()
+        return
+    sys.stderr.flush()
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        wp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
 def resolve_device(device: str | None) -> wp.context.Device:
     """The Warp device for a name ('cpu', 'cuda', 'cuda:N'), with a clear error if it does not exist."""
     name = "cpu" if device is None else device
     if not isinstance(name, str) or name not in ("cpu", "cuda") and not (name.startswith("cuda:") and name[5:].isdigit()):
         raise ConfigError(f"device = {name!r} is not allowed: 'cpu', 'cuda' or 'cuda:N'")
-    wp.init()
+    init_warp()
     if name.startswith("cuda"):
         n = wp.get_cuda_device_count()
         idx = 0 if name == "cuda" else int(name[5:])
@@ -156,35 +174,42 @@ class RunSummary:
 class Progress:
     """A progress bar on a terminal, plain log lines otherwise."""
 
-    def __init__(self, end_time: float, stream=None, mode: str = "auto", log_every_wall: float = 10.0):
+    def __init__(self, end_time: float, stream=None, mode: str = "auto", log_every_wall: float = 10.0,
+                 label: str = ""):
         self.end_time = end_time
+        self.label = f"{label}: " if label else ""
         self.stream = stream or sys.stderr
         tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.mode = ("bar" if tty else "log") if mode == "auto" else mode
         self.log_every = log_every_wall
         self.last = -math.inf
         self.start = time.perf_counter()
+        self.ref = None  # (wall, t, iteration) at the first update: the rate leaves out the kernel compilation
 
     def update(self, sim: "Simulation", final: bool = False) -> None:
         now = time.perf_counter()
+        if self.ref is None:  # the first update comes after step 1, which compiled the kernels
+            self.ref = (now, sim.t, sim.iteration)
         if not final and now - self.last < (0.2 if self.mode == "bar" else self.log_every):
             return
         self.last = now
-        el = now - self.start
+        w0, t0, i0 = self.ref
+        el = now - w0
         frac = min(1.0, sim.t / self.end_time)
-        rate = sim.iteration / el if el > 0 else 0.0
-        eta = el * (1 - frac) / frac if frac > 0 else math.inf
+        rate = (sim.iteration - i0) / el if el > 0 else 0.0
+        eta = el * (self.end_time - sim.t) / (sim.t - t0) if sim.t > t0 and el > 0 else math.inf
         eta_s = "--:--" if not math.isfinite(eta) else f"{int(eta // 60):d}:{int(eta % 60):02d}"
+        rate_s = f"{rate:.1f} steps/s" if rate > 0 else "starting"
         if self.mode == "bar":
             width = 30
             filled = int(width * frac)
-            line = (f"\r[{'#' * filled}{'.' * (width - filled)}] t={sim.t:.4g}/{self.end_time:.4g}  "
-                    f"{rate:.0f} steps/s  ETA {eta_s}  ")
+            line = (f"\r{self.label}[{'#' * filled}{'.' * (width - filled)}] t={sim.t:.4g}/{self.end_time:.4g}  "
+                    f"{rate_s}  ETA {eta_s}\x1b[K")  # clear what a longer earlier line left
             self.stream.write(line + ("\n" if final else ""))
             self.stream.flush()
         elif self.mode == "log":
-            self.stream.write(f"t = {sim.t:.6g} / {self.end_time:.6g} ({100 * frac:.1f} %), step {sim.iteration}, "
-                              f"dt = {sim.dt:.3g}, {rate:.1f} steps/s, ETA {eta_s}\n")
+            self.stream.write(f"{self.label}t = {sim.t:.6g} / {self.end_time:.6g} ({100 * frac:.1f} %), step {sim.iteration}, "
+                              f"dt = {sim.dt:.3g}, {rate_s}, ETA {eta_s}\n")
             self.stream.flush()
 
 
@@ -204,7 +229,8 @@ class Simulation:
         self.capture = capture and (self.device.is_cpu or wp.is_conditional_graph_supported())
         if capture and not self.capture:
             log.warning("this CUDA driver has no conditional graph nodes: steps run without graph capture")
-        self.progress_mode = progress
+        # validate (and other drivers) show progress through RCFDEM_PROGRESS when the caller passes none
+        self.progress_mode = progress or os.environ.get("RCFDEM_PROGRESS") or None
         check_memory(scene, self.device)
         self.stepper = build_stepper(scene, self.device)  # every check of the scene, before any output
         self._resume_info = None
@@ -500,7 +526,8 @@ class Simulation:
             self.add_callback("diagnostics", lambda s: s.record_diagnostics(), out.diagnostics)
         for cb in self.callbacks:
             cb.state = ScheduleState(cb.schedule, self.t, 0.0)
-        progress = Progress(scene.time.end_time, mode=self.progress_mode) if self.progress_mode else None
+        progress = (Progress(scene.time.end_time, mode=self.progress_mode, label=scene.name)
+                    if self.progress_mode else None)
         if out.checkpoint is not None and self.write_outputs:
             self.add_callback("checkpoint", lambda s: s.write_checkpoint(), out.checkpoint)
             self.callbacks[-1].state = ScheduleState(out.checkpoint, self.t, 0.0)

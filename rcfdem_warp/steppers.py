@@ -86,25 +86,7 @@ class FluidStepper:
         return dt
 
     def health(self) -> list[str]:
-        msgs = []
-        for name, solver in self._solvers():
-            st = solver.stats()
-            if st.failed_solves > self._failed_seen[name]:
-                self._failed_seen[name] = st.failed_solves
-                msgs.append(f"the {name} solve did not converge ({st.iterations} iterations, relative residual "
-                            f"{st.residual:.3g} > tol {solver.settings.tol:g}); raise numerics."
-                            f"{'pressure.max_iter' if name == 'pressure' else 'momentum_max_iter'} or reduce dt")
-        st = self.fluid.stats()
-        if st["nonfinite"] > 0:
-            msgs.append(f"the velocity field has {st['nonfinite']} non-finite values (the run diverged; reduce the "
-                        f"time step / CFL number or use convection = 'quick')")
-        return msgs
-
-    def _solvers(self):
-        out = [("pressure", self.fluid.pressure_solver)]
-        if self.fluid.implicit:
-            out.append(("momentum", self.fluid.momentum_solver))
-        return out
+        return self.fluid.health(self._failed_seen)
 
     def diagnostics(self) -> dict:
         st = self.fluid.stats()
@@ -122,7 +104,8 @@ class FluidStepper:
         f = self.fluid.centre_fields()
         fields = {"velocity": np.stack([f["u"], f["v"]], axis=-1), "u": f["u"], "v": f["v"], "p": f["p"],
                   "vorticity": f["vorticity"], "divergence": f["divergence"]}
-        return Snapshot(fields=fields, x_faces=self.grid.ax.faces, y_faces=self.grid.ay.faces)
+        return Snapshot(fields=fields, x_faces=self.grid.ax.faces, y_faces=self.grid.ay.faces,
+                        node_fields={"velocity": self.fluid.node_velocity()})
 
     def _state(self):
         f = self.fluid

@@ -63,3 +63,17 @@ def test_axis_from_dict_rejects_mixed_keys():
 def test_gridspec_type_check():
     with pytest.raises(ConfigError, match="grid.x"):
         GridSpec(x=4, y=UniformAxis(lo=0, hi=1, cells=4))
+
+
+def test_stretched_cells_are_never_smaller_than_the_core_spacing():
+    import pytest
+
+    from rcfdem_warp.errors import ConfigError
+    from rcfdem_warp.grid import StretchedAxis
+
+    # 1.8 h beyond the core: one cell of 1.8 h grows too fast, two would need one below h
+    with pytest.raises(ConfigError, match=r"hi - core_hi = 0.0225 is not allowed"):
+        StretchedAxis(lo=0.0, hi=0.3725, core_lo=0.1, core_hi=0.35, h=0.0125)
+    for hi in (0.375, 0.4, 0.5, 0.77, 1.0):
+        w = np.diff(StretchedAxis(lo=0.0, hi=hi, core_lo=0.1, core_hi=0.35, h=0.0125).faces())
+        assert w.min() >= 0.0125 * (1 - 1e-9) and np.all(w[1:] / w[:-1] <= 1.05 + 1e-9), hi

@@ -52,3 +52,13 @@ def test_cylinder_at_d40(re):
 @pytest.mark.slow
 def test_towed_cylinder_at_d20():
     _assert_passed(run_case("cylinder-towed"))
+
+
+def test_force_coefficients_need_their_reference_values():
+    from rcfdem_warp.errors import ConfigError
+    from rcfdem_warp.scenes.cylinder import cylinder
+    from rcfdem_warp.validation.cylinder import run_scene
+
+    sc = cylinder(re=100.0, resolution=8, end_time=0.3, length=20.0, width=12.0, upstream=5.0, core=(-1.5, 2.5, 1.5))
+    with pytest.raises(ConfigError, match=r"metadata needs \['speed'\]"):
+        run_scene(sc.with_changes(metadata={k: v for k, v in sc.metadata.items() if k != "speed"}))

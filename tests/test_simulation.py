@@ -1,5 +1,6 @@
 """The simulation loop: outputs, schedules, stopping on divergence with the last good state, bad input."""
 
+import glob
 import json
 import math
 import os
@@ -198,7 +199,7 @@ def test_sigint_finishes_the_step_and_writes_every_output(in_tmp):
                              "steady_tolerance=none", "--end-time", "1000", "--out", "out", "--progress", "log"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     for line in proc.stdout:  # the first progress line comes after step 1: the run is under way
-        if line.startswith("t = "):
+        if " t = " in line:
             break
     proc.send_signal(signal.SIGINT)
     rest, _ = proc.communicate(timeout=120)
@@ -231,3 +232,35 @@ def test_fixed_dt_far_above_the_cfl_limit_stops_before_the_field_blows_up(in_tmp
     with caplog.at_level(logging.WARNING, logger="rcfdem_warp"):
         Simulation(base.with_changes(time=TimeSettings(end_time=0.5, dt=0.03125)), out_dir="cfl2").run()
     assert "above the stable step" in caplog.text
+
+
+def test_vtk_node_velocity_shows_the_boundary_values(in_tmp):
+    import pyvista as pv
+
+    sim = Simulation(make_builtin("cavity", n=16, end_time=0.5), out_dir="nodes")
+    sim.run()
+    g = pv.read(sorted(glob.glob("nodes/fields_*.vtr"))[-1])
+    vel, pts = g.point_data["velocity"], g.points
+    top = np.isclose(pts[:, 1], 1.0) & (pts[:, 0] > 0) & (pts[:, 0] < 1)
+    walls = np.isclose(pts[:, 1], 0.0) | np.isclose(pts[:, 0], 0.0) | np.isclose(pts[:, 0], 1.0)
+    assert np.allclose(vel[top, 0], 1.0, atol=1e-6)  # the lid speed, which no cell centre carries
+    assert np.abs(vel[walls & ~top]).max() < 1e-6  # no slip on the other walls (float32 output)
+    # inside: the mean of the two faces either side (uniform grid)
+    u = sim.stepper.fluid.interior("u")  # (nx + 1, ny) faces
+    node_u = vel[:, 0].reshape(17, 17, order="F")
+    assert np.allclose(node_u[:, 1:-1], 0.5 * (u[:, :-1] + u[:, 1:]), atol=1e-6)
+
+
+def test_a_failed_solve_is_reported_with_what_it_reached(in_tmp):
+    import re
+
+    from rcfdem_warp.linsolve import SolverSettings
+
+    base = make_builtin("cavity", n=32, end_time=0.2)
+    sc = base.with_changes(numerics=FluidSettings(pressure=SolverSettings(kind="cg", tol=1e-10, max_iter=2)))
+    with pytest.raises(SimulationError, match="pressure solve") as info:
+        Simulation(sc, write_outputs=False).run()
+    m = re.search(r"stopped after (\d+) iterations at relative residual ([0-9.e+-]+)", str(info.value))
+    assert m, str(info.value)
+    # the failed solve's own numbers: its 2 iterations and a residual above the tolerance (not 0 of a later one)
+    assert int(m.group(1)) == 2 and float(m.group(2)) > 1e-10

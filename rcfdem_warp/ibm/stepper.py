@@ -159,6 +159,7 @@ class IBMStepper:
         self.internal = INTERNAL_CODE[self.internal_momentum]
         self.inv_h2 = 1.0 / m.h**2
         self._backup = None
+        self._failed_seen: dict[str, int] = {}  # failed solves already reported
         self.hist = wp.zeros((self.history_capacity, 1 + 3 * nb), dtype=wp.float64, device=d)
         self.hist_counter = wp.zeros(1, dtype=wp.int32, device=d)
         self._hist_read = 0
@@ -354,17 +355,7 @@ class IBMStepper:
         force = self.state.fluid_force.numpy()
         if not np.all(np.isfinite(force)):
             msgs.append("IBM: body forces are not finite")
-        st = self.fluid.stats()
-        if st["nonfinite"]:
-            msgs.append(f"fluid: {st['nonfinite']} non-finite velocities")
-        ps = self.fluid.pressure_solver.stats()
-        if ps.failed_solves:
-            msgs.append(f"fluid: {ps.failed_solves} pressure solves did not converge (last residual {ps.residual:.3g})")
-        if self.fluid.implicit:
-            ms = self.fluid.momentum_solver.stats()
-            if ms.failed_solves:
-                msgs.append(f"fluid: {ms.failed_solves} momentum solves did not converge")
-        return msgs
+        return msgs + self.fluid.health(self._failed_seen)
 
     def diagnostics(self) -> dict:
         out = dict(self.fluid.stats())
@@ -407,6 +398,7 @@ class IBMStepper:
         force, torque = self.body_forces()
         mf = self.m_force.numpy() * (-self.rho * m.marker_weight_np[:, None])  # force on the body from each marker
         return Snapshot(fields=fields, x_faces=self.grid.ax.faces, y_faces=self.grid.ay.faces, bodies=outlines,
+                        node_fields={"velocity": self.fluid.node_velocity()},
                         body_data={"body_id": np.arange(m.count), "force": force, "torque": torque,
                                    "velocity": self.state.v.numpy(), "angular_velocity": self.state.omega.numpy()},
                         markers=self.m_pos.numpy(),

@@ -21,6 +21,7 @@ class Snapshot:
     """Host data of one output time (see docs/notes/stepper-protocol.md)."""
 
     fields: dict[str, np.ndarray] | None = None  # name -> (nx, ny) cell-centre values, or (nx, ny, 2) vectors
+    node_fields: dict[str, np.ndarray] = field(default_factory=dict)  # (nx + 1, ny + 1[, 2]) at the grid nodes
     x_faces: np.ndarray | None = None
     y_faces: np.ndarray | None = None
     bodies: list[np.ndarray] | None = None  # outline polygons (n_k, 2)
@@ -47,15 +48,16 @@ def _vec3(a: np.ndarray) -> np.ndarray:
 def write_fields(path: str, snap: Snapshot) -> None:
     pv = _pv()
     grid = pv.RectilinearGrid(np.asarray(snap.x_faces, float), np.asarray(snap.y_faces, float), np.array([0.0]))
-    for name, arr in snap.fields.items():
-        a = np.asarray(arr)
-        if a.ndim == 3:  # vector (nx, ny, 2) -> (ncells, 3) in VTK order (x fastest)
-            comps = [a[..., k].ravel(order="F") for k in range(a.shape[2])]
-            while len(comps) < 3:
-                comps.append(np.zeros_like(comps[0]))
-            grid.cell_data[name] = np.column_stack(comps)
-        else:
-            grid.cell_data[name] = a.ravel(order="F")
+    for data, values in ((grid.cell_data, snap.fields), (grid.point_data, snap.node_fields)):
+        for name, arr in values.items():
+            a = np.asarray(arr)
+            if a.ndim == 3:  # vector (n1, n2, 2) -> (n1 n2, 3) in VTK order (x fastest)
+                comps = [a[..., k].ravel(order="F") for k in range(a.shape[2])]
+                while len(comps) < 3:
+                    comps.append(np.zeros_like(comps[0]))
+                data[name] = np.column_stack(comps)
+            else:
+                data[name] = a.ravel(order="F")
     with atomic_path(path) as tmp:
         grid.save(tmp)
 

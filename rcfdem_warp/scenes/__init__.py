@@ -108,6 +108,32 @@ def check_params(name: str, fn, params: dict) -> dict:
     return out
 
 
+TYPICAL_COST: dict[str, str] = {
+    "cavity": "~5 s on one CPU core (64 x 64, to steady state near t = 15)",
+    "taylor-green": "~1 s on one CPU core (64 x 64, t = 1)",
+    "poiseuille": "~1 s on one CPU core",
+    "couette": "~1 s on one CPU core",
+    "cylinder": "~5.5 min on one CPU core at D/40 (134,596 cells, t = 110); 60 s on an H100",
+    "cylinder-towed": "~1 min on one CPU core (D/20, t = 20)",
+    "cylinder-oscillating": "~1 min on one CPU core (D/20, 4 periods)",
+    "dry-pour": "~1 min on one CPU core (300 bodies, t = 1.5)",
+    "sedimentation": "~5 min on one CPU core (D/24, t = 1); D/12: ~35 s",
+    "dkt": "~30 min on one CPU core (D/25.6, t = 4); D/12.8: ~3.5 min",
+    "viv": "~2.5 h on one CPU core (D/40, t = 160; estimated from D/20: 19 min)",
+}
+"""Wall time of each built-in scene with its defaults (docs/benchmarks.md, docs/validation.md)."""
+
+
+def describe_builtin(name: str) -> tuple[str, str, str]:
+    """(description, parameters with their defaults, typical cost) of a built-in scene."""
+    _load_plugins()
+    module, factory, description = BUILTIN_SCENES[name]
+    fn = getattr(importlib.import_module(module), factory)
+    params = ", ".join(f"{k}={show(p.default)}" if p.default is not inspect.Parameter.empty else k
+                       for k, p in scene_parameters(fn).items())
+    return description, params, TYPICAL_COST.get(name, "")
+
+
 def list_builtin() -> dict[str, str]:
     _load_plugins()
     return {k: v[2] for k, v in sorted(BUILTIN_SCENES.items())}

@@ -42,6 +42,8 @@ def lid_driven_cavity(re: float = 100.0, n: int = 64, end_time: float | None = N
     _end(end_time)
     if end_time is None:
         end_time = 15.0 if re <= 100 else (30.0 if re <= 400 else 60.0)
+    if vtk_interval is None:  # enough frames to animate (the run may stop earlier, at steady state)
+        vtk_interval = max(end_time / 30.0, 0.1)  # 0.5 for the default 15 (in units of L / U)
     return Scene(
         name=f"cavity-re{re:g}",
         grid=GridSpec.uniform(n, n),

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..ibm.diagnostics import force_coefficients, recirculation_length, separation_angle, steady_value, wake_statistics
 from ..schedule import Schedule
 from ..scenes.cylinder import STEADY_RE_LIMIT, cylinder as cylinder_scene, cylinder_oscillating as oscillating_scene
@@ -73,6 +74,11 @@ def run_scene(scene, device: str = "cpu", output_dir: str | None = None, drain_e
               progress: str | None = None) -> dict:
     """Run a cylinder scene through the Simulation; return the per-step force coefficients, the final
     fields and the cost."""
+    md = scene.metadata
+    missing = [k for k in ("diameter", "speed", "density") if k not in md]
+    if missing:  # no silent 1.0: a coefficient with a wrong reference reads plausible and is wrong
+        raise ConfigError(f"scene {scene.name!r}: metadata needs {missing} (the reference diameter, speed and "
+                          "density of cd = 2 F / (rho U^2 D)) to form force coefficients")
     sim = Simulation(scene, device=device, out_dir=output_dir, write_outputs=output_dir is not None,
                      progress=progress, overwrite=True)
     st = sim.stepper
@@ -90,9 +96,7 @@ def run_scene(scene, device: str = "cpu", output_dir: str | None = None, drain_e
     hist = np.concatenate([r for r in rows if len(r)]) if rows else np.zeros((0, 4))
     sh = np.concatenate([r for r in steps if len(r)]) if steps else np.zeros((0, 7))
     late = sh[sh[:, 0] >= 0.5 * sh[-1, 0]] if len(sh) else sh  # developed flow: the second half
-    md = scene.metadata
-    D, U, rho = md.get("diameter", 1.0), md.get("speed", 1.0), md.get("density", 1.0)
-    c = force_coefficients(hist[:, 1:3], rho, U, D)
+    c = force_coefficients(hist[:, 1:3], md["density"], md["speed"], md["diameter"])
     fields = st.fluid.centre_fields()
     ibm = st.ibm_stats()
     return {"t": hist[:, 0], "cd": c[:, 0], "cl": c[:, 1], "torque": hist[:, 3], "fields": fields,
@@ -128,8 +132,6 @@ def cylinder(device: str = "cpu", quick: bool = False, re: float = 100.0, resolu
     re_key = int(round(float(re)))
     steady = re < STEADY_RE_LIMIT
     if not steady and re_key not in TABLE1:
-        from ..errors import ConfigError
-
         raise ConfigError(f"re = {re!r} is not allowed for the cylinder validation: 20, 40 (steady) or 100, 150, 200")
     if steady and re_key not in STEADY:
         from ..errors import ConfigError
