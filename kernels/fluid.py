@@ -607,3 +607,46 @@ def cell_centre_fields(
 from ._generic import register_float_overloads  # noqa: E402
 
 register_float_overloads(globals())
+
+
+@wp.kernel
+def probe_sample(
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    rotational: wp.float64,
+    cell: wp.array2d(dtype=wp.int32),
+    weight: wp.array2d(dtype=wp.float64),
+    out: wp.array2d(dtype=wp.float64),
+):
+    """Bilinear samples at probe points: out[0] u, out[1] v (from their faces, ghosts included), out[2]
+    p at t^{n+1} (cell centres). cell[k] = (iu, ju, iv, jv, ip, jp): lower-left neighbours (padded
+    indices for u, v; physical for p); weight[k] = (ax, ay) for u, v, p in turn."""
+    k = wp.tid()
+    one = wp.float64(1.0)
+    iu = cell[k, 0]
+    ju = cell[k, 1]
+    ax = weight[k, 0]
+    ay = weight[k, 1]
+    out[0, k] = ((one - ax) * (one - ay) * wp.float64(u[iu, ju]) + ax * (one - ay) * wp.float64(u[iu + 1, ju])
+                 + (one - ax) * ay * wp.float64(u[iu, ju + 1]) + ax * ay * wp.float64(u[iu + 1, ju + 1]))
+    iv = cell[k, 2]
+    jv = cell[k, 3]
+    ax = weight[k, 2]
+    ay = weight[k, 3]
+    out[1, k] = ((one - ax) * (one - ay) * wp.float64(v[iv, jv]) + ax * (one - ay) * wp.float64(v[iv + 1, jv])
+                 + (one - ax) * ay * wp.float64(v[iv, jv + 1]) + ax * ay * wp.float64(v[iv + 1, jv + 1]))
+    ip = cell[k, 4]
+    jp = cell[k, 5]
+    ax = weight[k, 4]
+    ay = weight[k, 5]
+    p00 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip, jp)
+    p10 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip + 1, jp)
+    p01 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip, jp + 1)
+    p11 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip + 1, jp + 1)
+    out[2, k] = (one - ax) * (one - ay) * p00 + ax * (one - ay) * p10 + (one - ax) * ay * p01 + ax * ay * p11

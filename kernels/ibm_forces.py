@@ -81,14 +81,6 @@ def volume_fraction(shapes: BodyShapes, b: int, x: wp.vec2d, theta: wp.float64, 
 
 
 @wp.kernel
-def fraction_values(shapes: BodyShapes, b: int, x: wp.vec2d, theta: wp.float64, h: wp.float64,
-                    pts: wp.array(dtype=wp.vec2d), out: wp.array(dtype=wp.float64)):
-    """out[k] = volume fraction at world point pts[k] for body b at pose (x, theta) (tests, output)."""
-    k = wp.tid()
-    out[k] = volume_fraction(shapes, b, x, theta, pts[k], h)
-
-
-@wp.kernel
 def body_momentum(
     # Model:
     shapes: BodyShapes,

@@ -6,7 +6,6 @@ User errors (ConfigError) print one line and exit with status 2; failed runs (Si
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import signal
@@ -43,7 +42,11 @@ def _load_scene(name: str | None, params: dict):
 
     if name is None:
         return make_builtin(DEFAULT_SCENE, **params)
-    if name.endswith((".toml", ".py")) or os.path.sep in name or os.path.isdir(name):
+    from .scenes import BUILTIN_SCENES, _load_plugins
+
+    _load_plugins()
+    # a built-in name wins over a folder of that name in the working directory (a run's output, say)
+    if name.endswith((".toml", ".py")) or os.path.sep in name or (os.path.isdir(name) and name not in BUILTIN_SCENES):
         if params:
             raise ConfigError("--param applies to built-in scenes; edit the scene file instead")
         return load_scene_file(name)

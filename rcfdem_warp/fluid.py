@@ -14,7 +14,7 @@ One step from ``t^n`` to ``t^{n+1} = t^n + dt``:
    ``p^{n+1} = p^n + phi - (nu/2) div u*`` (rotational incremental form with Crank-Nicolson,
    ``p^n + phi`` otherwise).
 
-Second order in time and space on smooth grids (checked by tests/test_taylor_green.py). The time
+Second order in time and space on smooth grids (checked by tests/test_fluid_validation.py::test_taylor_green_second_order_in_space_and_time). The time
 ``t``, ``dt`` and the previous ``dt`` live in the device array ``clock``; ``set_clock`` writes it from
 the host before a step, so the step itself (``step``) allocates nothing and reads nothing back and
 can be captured in a graph.
@@ -31,14 +31,15 @@ import warp as wp
 
 from rcfdem_warp.kernels import boundary as KB
 from rcfdem_warp.kernels import fluid as KF
-from rcfdem_warp.kernels import linalg as KL
+from rcfdem_warp.kernels import linalg as K
 
 from .boundary import (CODE_DIRICHLET, CODE_OUTFLOW, CODE_PERIODIC, CODE_SLIP, SIDES, Boundaries, BoundaryKind,
                        inlet_profile)
 from .errors import ConfigError, require
 from .grid import GHOST, AxisGeometry, Grid
 from .launch import NB, Launcher
-from .linsolve import CGSolver, Operator2D, SolverSettings, make_pressure_solver
+from .linsolve import CGSolver, Operator2D, SolverSettings
+from .pressure import make_pressure_solver
 from .stencil import cell_axis, face_axis
 
 
@@ -289,7 +290,7 @@ class FluidSolver:
                 dist = float(g.ay.widths[0] if side == "bottom" else g.ay.widths[-1])
                 length = g.ax.length
             outward = -1.0 if side in ("left", "bottom") else 1.0
-            wp.launch(KL.clear_slots, dim=1, inputs=[self.outflow_acc, k, 1], device=L.device)
+            wp.launch(K.clear_slots, dim=1, inputs=[self.outflow_acc, k, 1], device=L.device)
             bd = L.block_dim
             n = int(math.ceil(n_along / bd) * bd)
             wp.launch(KF.side_flux, dim=n, inputs=[field, index, axis, n_along, w_along, self.outflow_acc, k],
@@ -362,7 +363,7 @@ class FluidSolver:
     # host-side helpers (read back: call on schedules only)
     def compute_stats(self) -> None:
         g = self.grid
-        wp.launch(KL.clear_slots, dim=1, inputs=[self.stats_acc, 0, 8], device=self.device)
+        wp.launch(K.clear_slots, dim=1, inputs=[self.stats_acc, 0, 8], device=self.device)
         self.L.launch(KF.flow_stats, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, NB, g.nx, g.ny, self.stats_acc])
 
     def stats(self) -> dict:
@@ -370,6 +371,38 @@ class FluidSolver:
         a = self.stats_acc.numpy()
         return {"cfl_rate": float(a[0]), "nonfinite": int(a[1]), "kinetic_energy": float(a[2] * self.props.density),
                 "max_speed": float(a[3]), "max_divergence": float(a[4])}
+
+    def set_initial_velocity(self, iv) -> None:
+        """None (rest), (u, v) constant, or a function(x, y) -> (u, v) evaluated on the face coordinates."""
+        if iv is None:
+            self.fill_velocity_ghosts()
+            return
+        (xu, yu), (xv, yv) = self.face_coordinates()
+        if callable(iv):
+            Xu, Yu = np.meshgrid(xu, yu, indexing="ij")
+            Xv, Yv = np.meshgrid(xv, yv, indexing="ij")
+            u = np.asarray(iv(Xu, Yu)[0], float) * np.ones_like(Xu)
+            v = np.asarray(iv(Xv, Yv)[1], float) * np.ones_like(Xv)
+        else:
+            u = np.full((len(xu), len(yu)), float(iv[0]))
+            v = np.full((len(xv), len(yv)), float(iv[1]))
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(v))):
+            raise ConfigError("initial_velocity gives non-finite values")
+        self.set_interior("u", u)
+        self.set_interior("v", v)
+
+    def diagnostics(self) -> dict:
+        """The fluid's row of the time series: energy, speed, divergence, CFL rate, solver iterations."""
+        st = self.stats()
+        row = {"kinetic_energy": st["kinetic_energy"], "max_speed": st["max_speed"],
+               "max_divergence": st["max_divergence"], "cfl_rate": st["cfl_rate"]}
+        ps = self.pressure_solver.stats()
+        row.update(pressure_iterations=ps.iterations, pressure_residual=ps.residual,
+                   pressure_max_iterations=ps.max_iterations)
+        if self.implicit:
+            ms = self.momentum_solver.stats()
+            row.update(momentum_iterations=ms.iterations, momentum_residual=ms.residual)
+        return row
 
     def health(self, failed_seen: dict) -> list[str]:
         """What went wrong since the last check (every stepper with a fluid reports this): solves that
@@ -392,6 +425,24 @@ class FluidSolver:
             msgs.append(f"the velocity field has {nonfinite} non-finite values (the run diverged; reduce the time "
                         "step / CFL number or use convection = 'quick')")
         return msgs
+
+    def stable_step(self, cfl: float, reference_speed: float, body_speed: float = 0.0,
+                    body_spacing: float | None = None) -> float:
+        """The adaptive step of every stepper with a fluid: the CFL limit of the flow and of moving
+        bodies (``body_speed`` over ``body_spacing``, a marker moves at most cfl * h); for a fluid at
+        rest that of ``reference_speed``; with nothing moving at all, a viscous time. nan if the flow
+        is not finite."""
+        rate = self.stats()["cfl_rate"]
+        if not (math.isfinite(rate) and math.isfinite(body_speed)):
+            return math.nan
+        h = self.grid.min_spacing
+        rate = max(rate, body_speed / (body_spacing or h))
+        if rate == 0.0:
+            rate = reference_speed / h if reference_speed > 0 else 0.0
+        dt = self.stable_dt(cfl, rate=rate)
+        if not math.isfinite(dt):
+            dt = 0.25 * h * h / self.nu
+        return dt
 
     def stable_dt(self, cfl: float, rate: float | None = None) -> float:
         """Largest dt allowed by the CFL number (and the explicit viscous limit)."""

@@ -7,18 +7,18 @@ h-independence there: on the D/20 cylinder grid MGPCG needs 75 iterations to 1e-
 grid of the same size), 47 with a stretching ratio of 1.02, and ~120 at D/40.
 
 :class:`LineMultigrid` keeps that multigrid's levels, transfers and coarsest solve and replaces the
-smoother by alternating zebra line Gauss-Seidel (kernels/ibm_linesmooth.py): x-lines (even, odd),
+smoother by alternating zebra line Gauss-Seidel (kernels/line_smooth.py): x-lines (even, odd),
 then y-lines (even, odd) before the coarse correction, the reverse order after it, so that the
 V-cycle stays a symmetric preconditioner for CG: 5-6 iterations on those grids. It is chosen by
 ``SolverSettings.smoother`` ("line", or "auto" on grids with cells of aspect ratio above
-``LINE_SMOOTHER_ASPECT``) in linsolve.make_pressure_solver.
+``LINE_SMOOTHER_ASPECT``) in pressure.make_pressure_solver.
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from rcfdem_warp.kernels import ibm_linesmooth as KL
+from rcfdem_warp.kernels import line_smooth as KLS
 from rcfdem_warp.kernels import linalg as K
 
 from .errors import ConfigError
@@ -41,11 +41,11 @@ class LineMultigrid(Multigrid):
         # lines longer than pcr_min (log2 n parallel steps instead of a chain of n dependent ones per thread)
         longest = max(max(lv["op"].shape) for lv in self.levels)
         if line_solver is None:
-            line_solver = "thomas" if dev.is_cpu else ("block" if longest <= KL.LINE_BLOCK else "pcr")
+            line_solver = "thomas" if dev.is_cpu else ("block" if longest <= KLS.LINE_BLOCK else "pcr")
         if line_solver == "block":
-            if longest > KL.LINE_BLOCK:
+            if longest > KLS.LINE_BLOCK:
                 raise ConfigError(f"solver line_solver = 'block' is not allowed for lines of {longest} cells: "
-                                  f"at most {KL.LINE_BLOCK} (use pcr or thomas)")
+                                  f"at most {KLS.LINE_BLOCK} (use pcr or thomas)")
             if dev.is_cpu:  # Warp runs a CPU thread block as one lane unless told to emulate its lanes
                 wp.config.enable_cpu_blocks = True
         self.line_solver = line_solver
@@ -70,27 +70,27 @@ class LineMultigrid(Multigrid):
             if self.line_solver == "block":
                 segment = 1 << max(0, (length - 1).bit_length())  # the power of two >= length
                 steps = segment.bit_length() - 1
-                per_block = KL.LINE_BLOCK // segment
-                wp.launch_tiled(KL.pcr_block_lines, dim=(n_lines + per_block - 1) // per_block,
+                per_block = KLS.LINE_BLOCK // segment
+                wp.launch_tiled(KLS.pcr_block_lines, dim=(n_lines + per_block - 1) // per_block,
                                 inputs=[x, b, op.sx64, op.sy64, op.ab, direction, color, segment, steps, n_lines],
-                                block_dim=KL.LINE_BLOCK, device=dev)
+                                block_dim=KLS.LINE_BLOCK, device=dev)
             elif "pcr" in lv and length > self.pcr_min:
                 w = lv["pcr"]
                 src, dst = w[:4], w[4:]
-                wp.launch(KL.pcr_setup, dim=(length, n_lines), inputs=[x, b, op.sx64, op.sy64, op.ab, direction, color, *src],
+                wp.launch(KLS.pcr_setup, dim=(length, n_lines), inputs=[x, b, op.sx64, op.sy64, op.ab, direction, color, *src],
                           device=dev)
                 stride = 1
                 while stride < length:
-                    wp.launch(KL.pcr_step, dim=(length, n_lines), inputs=[direction, color, stride, ni, nj, *src, *dst],
+                    wp.launch(KLS.pcr_step, dim=(length, n_lines), inputs=[direction, color, stride, ni, nj, *src, *dst],
                               device=dev)
                     src, dst = dst, src
                     stride *= 2
-                wp.launch(KL.pcr_finish, dim=(length, n_lines), inputs=[direction, color, src[1], src[3], x], device=dev)
+                wp.launch(KLS.pcr_finish, dim=(length, n_lines), inputs=[direction, color, src[1], src[3], x], device=dev)
             elif direction == 0:
-                wp.launch(KL.line_gs_x, dim=n_lines, inputs=[x, b, op.sx64, op.sy64, op.ab, color, lv["cs"], lv["ds"]],
+                wp.launch(KLS.line_gs_x, dim=n_lines, inputs=[x, b, op.sx64, op.sy64, op.ab, color, lv["cs"], lv["ds"]],
                           device=dev)
             else:
-                wp.launch(KL.line_gs_y, dim=n_lines, inputs=[x, b, op.sx64, op.sy64, op.ab, color, lv["cs"], lv["ds"]],
+                wp.launch(KLS.line_gs_y, dim=n_lines, inputs=[x, b, op.sx64, op.sy64, op.ab, color, lv["cs"], lv["ds"]],
                           device=dev)
 
     PRE = ((0, 0), (0, 1), (1, 0), (1, 1))

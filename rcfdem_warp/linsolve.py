@@ -187,10 +187,12 @@ class IterativeSolver:
                           total_iterations=int(ctl[TOTAL_ITERS]), failed_iterations=int(ctl[FAILED_ITERS]),
                           failed_residual=float(acc[FAILED_RES]))
 
-    def reset_counters(self) -> None:
-        c = self.ctl.numpy()
-        c[FAILED] = c[MAX_ITERS] = c[TOTAL_ITERS] = 0
-        self.ctl.assign(c)
+    def _subtract_mean(self, a: wp.array, shape) -> None:
+        """a -= mean(a) (the null space of an all-Neumann problem), on the device."""
+        L = self.L
+        L.single(K.clear_slots, [self.acc, SUM, 1])
+        L.launch(K.total, shape, [a, NB, self.acc, SUM])
+        L.launch(K.subtract_mean, shape, [a, self.acc, SUM, float(shape[0] * shape[1]), NB])
 
 
 class CGSolver(IterativeSolver):
@@ -229,17 +231,11 @@ class CGSolver(IterativeSolver):
 
     def _project_rhs(self) -> None:
         bk = self.blocks[0]
-        L = self.L
-        L.single(K.clear_slots, [self.acc, SUM, 1])
-        L.launch(K.total, bk.op.shape, [bk.b, NB, self.acc, SUM])
-        L.launch(K.subtract_mean, bk.op.shape, [bk.b, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB])
+        self._subtract_mean(bk.b, bk.op.shape)
 
     def _remove_mean(self) -> None:
         bk = self.blocks[0]
-        L = self.L
-        L.single(K.clear_slots, [self.acc, SUM, 1])
-        L.launch(K.total, bk.op.shape, [bk.x, NB, self.acc, SUM])
-        L.launch(K.subtract_mean, bk.op.shape, [bk.x, self.acc, SUM, float(bk.op.shape[0] * bk.op.shape[1]), NB])
+        self._subtract_mean(bk.x, bk.op.shape)
 
     def _iteration(self) -> None:
         L, acc = self.L, self.acc
@@ -423,8 +419,7 @@ class JacobiSolver(IterativeSolver):
         self.t = wp.zeros(op.shape, dtype=dtype, device=launcher.device)
         self.null_space = null_space
         self.check_every = max(2, check_every - check_every % 2)
-        self._cg = CGSolver(launcher, settings, [(op, x, b)], dtype, null_space=null_space)  # for projection helpers
-        self._cg.acc, self._cg.ctl, self._cg.loop_flag = self.acc, self.ctl, self.loop_flag
+        self.r = wp.zeros(op.shape, dtype=dtype, device=launcher.device)
 
     def _iteration(self) -> None:
         L, op = self.L, self.op
@@ -439,39 +434,13 @@ class JacobiSolver(IterativeSolver):
     def solve(self) -> None:
         L, acc = self.L, self.acc
         if self.null_space:
-            self._cg._project_rhs()
+            self._subtract_mean(self.b, self.op.shape)
         L.single(K.clear_slots, [acc, 0, 8])
         L.launch(K.residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
-                                             NB, self._cg.blocks[0].r, acc, RR, 1])
+                                             NB, self.r, acc, RR, 1])
         L.launch(K.dot, self.op.shape, [self.b, self.b, NB, acc, BB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.acc, self.ctl])
         if self.null_space:
-            self._cg._remove_mean()
-
-
-def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisGeometry, ay: AxisGeometry,
-                         ends_x: tuple[str, str], ends_y: tuple[str, str], x: wp.array, b: wp.array, dtype):
-    """Build the pressure solver of the chosen kind for the Poisson operator on (ax, ay)."""
-    dev = launcher.device
-    op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev, dtype)
-    null_space = pure_neumann(ends_x, ends_y)
-    if settings.kind == PressureSolverKind.JACOBI:
-        return JacobiSolver(launcher, settings, op, x, b, dtype, null_space=null_space)
-    pre = "jacobi"
-    if settings.kind == PressureSolverKind.MGPCG:
-        smoother = settings.smoother
-        if smoother == "auto":
-            smoother = "line" if max_cell_aspect(ax, ay) > LINE_SMOOTHER_ASPECT else "point"
-        if smoother == "line":
-            from .line_multigrid import LineMultigrid
-
-            # one line sweep in each direction and colour before and after the coarse correction
-            line_solver = None if settings.line_solver == "auto" else settings.line_solver
-            pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver,
-                                direct_cells=settings.direct_cells_on(dev))
-        else:
-            pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing,
-                            direct_cells=settings.direct_cells_on(dev))
-    return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)
+            self._subtract_mean(self.x, self.op.shape)

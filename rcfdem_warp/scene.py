@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -21,6 +21,15 @@ from .schedule import Schedule, schedule_from
 from .tables import check_keys, dataclass_from
 
 PRECISIONS = ("float32", "float64")
+
+if TYPE_CHECKING:  # the settings' own modules import this one: types only, no import at run time
+    from .bodies import Body
+    from .coupling.settings import CouplingSettings
+    from .dem.config import DEMSettings
+    from .ibm.settings import IBMSettings
+
+
+STEADY_WATCH = ("kinetic_energy", "body_forces", "probes")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,7 +51,10 @@ class TimeSettings:
     max_dt_growth: float = 1.2
     """Largest ratio between consecutive adaptive steps."""
     steady_tolerance: float | None = None
-    """Stop early when max |du/dt| / max|u| falls below this [1/s] (steady problems)."""
+    """Stop early when the relative rate of change of each watched quantity falls below this [1/s]."""
+    steady_watch: tuple[str, ...] = ("kinetic_energy",)
+    """What must be steady: ``kinetic_energy``, ``body_forces`` (every body's force and torque),
+    ``probes`` (every probe value); each at a relative rate below ``steady_tolerance``."""
 
     def __post_init__(self):
         require(isinstance(self.end_time, (int, float)) and math.isfinite(self.end_time) and self.end_time > 0,
@@ -57,6 +69,10 @@ class TimeSettings:
         require(isinstance(self.dt_update_interval, int) and self.dt_update_interval >= 1, "time.dt_update_interval",
                 self.dt_update_interval, "a positive integer")
         require(1.0 < self.max_dt_growth <= 2.0, "time.max_dt_growth", self.max_dt_growth, "a ratio in (1, 2]")
+        watch = self.steady_watch
+        require(isinstance(watch, (list, tuple)) and len(watch) >= 1 and all(w in STEADY_WATCH for w in watch),
+                "time.steady_watch", watch, f"a non-empty list of {STEADY_WATCH}")
+        object.__setattr__(self, "steady_watch", tuple(watch))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -75,6 +91,8 @@ class OutputSettings:
     """Write VTK at the end of the run."""
     health_interval: int | None = None
     """Steps between NaN/solver checks (default: 10 on the CPU, 20 on CUDA)."""
+    probes: tuple = ()
+    """Point probes (:class:`rcfdem_warp.probes.Probe`), TOML ``[[outputs.probes]]``."""
     checkpoint: Schedule | None = None
     """When to write ``checkpoint.h5`` (``{time|iteration|wall = ...}``); one is also written at the end
     and on SIGINT/SIGTERM. ``rcfdem run --resume RUN_DIR`` continues from it."""
@@ -113,13 +131,13 @@ class Scene:
     """Time stepping."""
     precision: str = "float32"
     """float32 (default) or float64 for the fluid fields."""
-    bodies: tuple = ()
+    bodies: tuple[Body, ...] = ()
     """Rigid bodies (see rcfdem_warp.dem / rcfdem_warp.ibm)."""
-    ibm: Any = None
+    ibm: IBMSettings | None = None
     """Immersed-boundary settings (rcfdem_warp.ibm.IBMSettings) or None for defaults."""
-    dem: Any = None
+    dem: DEMSettings | None = None
     """DEM settings (rcfdem_warp.dem) or None for defaults."""
-    coupling: Any = None
+    coupling: CouplingSettings | None = None
     """Fluid-solid coupling settings (rcfdem_warp.coupling.CouplingSettings) or None for defaults
     (used when a body is free or mounted)."""
     outputs: OutputSettings = field(default_factory=OutputSettings)
@@ -221,11 +239,7 @@ def _load_plugins() -> None:
     import importlib
 
     for mod in ("rcfdem_warp.ibm.config", "rcfdem_warp.dem.config", "rcfdem_warp.coupling"):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
+        importlib.import_module(mod)
 
 
 def scene_from_dict(d: dict, name: str | None = None) -> Scene:
@@ -263,7 +277,10 @@ def scene_from_dict(d: dict, name: str | None = None) -> Scene:
     else:
         raise ConfigError("a scene file needs a [time] table with end_time")
     if "outputs" in d:
-        kw["outputs"] = dataclass_from(OutputSettings, d["outputs"], "outputs")
+        from .probes import probe_from_dict
+
+        kw["outputs"] = dataclass_from(OutputSettings, d["outputs"], "outputs", convert={"probes": lambda lst: tuple(
+            probe_from_dict(t, f"outputs.probes[{k}]") for k, t in enumerate(lst))})
     if "bodies" in d:
         from .bodies import BODY_TYPES, body_from_dict
 

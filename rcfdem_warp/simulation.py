@@ -233,6 +233,13 @@ class Simulation:
         self.progress_mode = progress or os.environ.get("RCFDEM_PROGRESS") or None
         check_memory(scene, self.device)
         self.stepper = build_stepper(scene, self.device)  # every check of the scene, before any output
+        self.probes = None
+        if scene.outputs.probes:  # checked against the grid before any output
+            from .probes import ProbeSampler
+
+            if getattr(self.stepper, "fluid", None) is None:
+                raise ConfigError("outputs.probes need a fluid: this scene has none")
+            self.probes = ProbeSampler(scene.outputs.probes, self.stepper.grid, self.device)
         self._resume_info = None
         if resume is not None:  # continue a run in its own folder
             self._resume_path = resume_checkpoint_path(resume)
@@ -306,17 +313,49 @@ class Simulation:
             if time.perf_counter() - self._last_flush > 30.0:  # a killed run keeps its time series
                 self._series.flush()
                 self._last_flush = time.perf_counter()
+        self._check_steady(row)
+
+    def _watched(self, row: dict) -> dict:
+        """The quantities the steady-state stop watches, as flat arrays."""
+        out = {}
+        for what in self.scene.time.steady_watch:
+            if what == "kinetic_energy" and row.get("kinetic_energy") is not None:
+                out[what] = np.atleast_1d(float(row["kinetic_energy"]))
+            elif what == "body_forces" and row.get("body_force") is not None:
+                out[what] = np.concatenate([np.ravel(row["body_force"]), np.ravel(row.get("body_torque", []))])
+            elif what == "probes" and getattr(self, "last_probes", None):
+                out[what] = np.concatenate([np.ravel(v) for p in self.last_probes.values() for v in p.values()])
+        return out
+
+    def _check_steady(self, row: dict) -> None:
         steady = self.scene.time.steady_tolerance
-        ke = row.get("kinetic_energy")
-        if steady is not None and ke is not None and self._last_diag is not None:
-            t0, ke0 = self._last_diag
-            if self.t > t0 and ke > 0:
-                rate = abs(ke - ke0) / (self.t - t0) / ke
-                row["relative_energy_rate"] = rate
-                if rate < steady and self.iteration > 2 * self.scene.time.dt_update_interval:
+        now = self._watched(row)
+        if steady is not None and now and self._last_diag is not None:
+            t0, before = self._last_diag
+            if self.t > t0 and before.keys() == now.keys():
+                rates = {}
+                for k in now:  # relative to the quantity's size; one that is zero is not yet steady
+                    scale = float(np.max(np.abs(now[k])))
+                    change = float(np.max(np.abs(now[k] - before[k])))
+                    rates[k] = change / (self.t - t0) / scale if scale > 0 else math.inf
+                row["relative_energy_rate"] = rates.get("kinetic_energy", max(rates.values()))
+                if all(r < steady for r in rates.values()) and self.iteration > 2 * self.scene.time.dt_update_interval:
                     self.request_stop("steady")
-        if ke is not None:
-            self._last_diag = (self.t, ke)
+        if now:
+            self._last_diag = (self.t, now)
+
+    def sample_probes(self, names=None) -> dict:
+        """Sample the scene's probes now ({name: {field: values}}) and add them to the time series."""
+        if self.probes is None:
+            return {}
+        values = self.probes.sample(self.stepper.fluid, names)
+        if self._series is not None:
+            for p in self.probes.probes:
+                if p.name in values:
+                    self._series.add_probe_row(p.name, p.points, {"time": self.t, "iteration": self.iteration,
+                                                                  **values[p.name]})
+        self.last_probes = {**getattr(self, "last_probes", {}), **values}
+        return values
 
     # -- time step --------------------------------------------------------------------------------
     def _next_time_target(self) -> float:
@@ -464,9 +503,12 @@ class Simulation:
         self._last_flush = time.perf_counter()
         info = {"scene": self._scene_key(), "rcfdem_warp": __version__, "time": self.t, "iteration": self.iteration,
                 "dt": self.dt, "dt_prev": self.dt_prev, "dt_nominal": self._dt_nominal,
-                "good_time": list(self._good_time), "last_diag": list(self._last_diag) if self._last_diag else None,
+                "good_time": list(self._good_time),
+                "last_diag": ([self._last_diag[0], {k: v.tolist() for k, v in self._last_diag[1].items()}]
+                              if self._last_diag else None),
                 "schedules": {cb.name: cb.state.next_time for cb in self.callbacks},
                 "series_rows": self._series.count, "vtk_entries": self._vtk.entries, "vtk_count": self._vtk.count,
+                "probe_rows": {k: len(e["rows"].get("time", [])) for k, e in self._series.probes.items()},
                 "source": self.source}
         path = os.path.join(self.out_dir, "checkpoint.h5")
         ckpt.write(path, self.stepper, info)
@@ -480,12 +522,13 @@ class Simulation:
         self.t, self.iteration, self.dt, self.dt_prev = info["time"], info["iteration"], info["dt"], info["dt_prev"]
         self._dt_nominal = info["dt_nominal"]
         self._good_time = tuple(info["good_time"])
-        self._last_diag = tuple(info["last_diag"]) if info["last_diag"] else None
+        ld = info["last_diag"]
+        self._last_diag = (ld[0], {k: np.asarray(v, dtype=float) for k, v in ld[1].items()}) if ld else None
         for cb in self.callbacks:
             if cb.name in info["schedules"]:
                 cb.state.next_time = info["schedules"][cb.name]
         if self.write_outputs:
-            self._series.load(info["series_rows"], self.iteration)
+            self._series.load(info["series_rows"], self.iteration, info.get("probe_rows"))
             for key, values in self._series.steps.items():
                 self._records[key] = list(values)
             self._vtk.entries = [tuple(e) for e in info["vtk_entries"]]
@@ -524,6 +567,8 @@ class Simulation:
                 self.add_callback("vtk", lambda s: s.write_vtk(), out.vtk)
         if out.diagnostics is not None:
             self.add_callback("diagnostics", lambda s: s.record_diagnostics(), out.diagnostics)
+        for probe in out.probes if self.probes is not None else ():
+            self.add_callback(f"probe:{probe.name}", lambda s, n=probe.name: s.sample_probes([n]), probe.every)
         for cb in self.callbacks:
             cb.state = ScheduleState(cb.schedule, self.t, 0.0)
         progress = (Progress(scene.time.end_time, mode=self.progress_mode, label=scene.name)
@@ -539,6 +584,7 @@ class Simulation:
             if self.write_outputs and out.vtk_initial:
                 self.write_vtk()
             self.record_diagnostics()
+            self.sample_probes()
             self.stepper.save_state()
             self._good_time = (self.t, self.iteration)
         status, message = "completed", f"reached end time {scene.time.end_time:g}"

@@ -4,6 +4,7 @@ fluid, an immersed-boundary, a dry DEM and a coupled scene."""
 
 import json
 import os
+from dataclasses import replace
 
 import h5py
 import numpy as np
@@ -12,6 +13,7 @@ from coupling_helpers import box_scene
 
 from rcfdem_warp.cli import main
 from rcfdem_warp.errors import ConfigError
+from rcfdem_warp.probes import Probe
 from rcfdem_warp.scenes import make_builtin
 from rcfdem_warp.scenes.cylinder import cylinder
 from rcfdem_warp.schedule import Schedule
@@ -19,8 +21,10 @@ from rcfdem_warp.simulation import Simulation
 
 
 def _scenes():
+    cavity = make_builtin("cavity", n=16, end_time=0.6, steady_tolerance=None)
+    probe = Probe(name="centre", points=((0.5, 0.5), (0.5, 0.9)), every=Schedule.every_iterations(3))
     return {
-        "fluid": make_builtin("cavity", n=16, end_time=0.6, steady_tolerance=None),
+        "fluid": cavity.with_changes(outputs=replace(cavity.outputs, probes=(probe,))),  # probes continue too
         "ibm": cylinder(re=100.0, resolution=8, end_time=1.2, length=20.0, width=12.0, upstream=5.0,
                         core=(-1.5, 2.5, 1.5)),
         "dem": make_builtin("dry-pour", n_disks=12, n_squares=6, end_time=0.05, vtk_interval=0.02),

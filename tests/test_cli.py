@@ -4,7 +4,6 @@ import os
 import subprocess
 import sys
 
-import pytest
 
 from rcfdem_warp.cli import main
 
@@ -40,3 +39,8 @@ def test_uninstalled_checkout_says_how_to_install(tmp_path):
                           env={**os.environ, "PYTHONPATH": str(tmp_path), "PYTHONNOUSERSITE": "1"})
     assert proc.returncode != 0
     assert "pip install -e" in proc.stderr
+
+
+def test_a_folder_named_like_a_builtin_scene_does_not_shadow_it(in_tmp):
+    os.makedirs("cavity")  # e.g. the output of an earlier run
+    assert main(["run", "cavity", "-p", "n=8", "--end-time", "0.05", "--out", "c"]) == 0

@@ -10,7 +10,8 @@ import warp as wp
 
 from rcfdem_warp.grid import Grid, GridSpec, StretchedAxis, UniformAxis
 from rcfdem_warp.launch import Launcher
-from rcfdem_warp.linsolve import SolverSettings, make_pressure_solver
+from rcfdem_warp.linsolve import SolverSettings
+from rcfdem_warp.pressure import make_pressure_solver
 
 wp.config.quiet = True
 

@@ -6,7 +6,8 @@ import warp as wp
 
 from rcfdem_warp.grid import AxisGeometry, Grid, GridSpec, StretchedAxis, UniformAxis
 from rcfdem_warp.launch import Launcher
-from rcfdem_warp.linsolve import Multigrid, Operator2D, SolverSettings, make_pressure_solver
+from rcfdem_warp.linsolve import Multigrid, Operator2D, SolverSettings
+from rcfdem_warp.pressure import make_pressure_solver
 from rcfdem_warp.stencil import cell_axis, coarsen_axis, face_axis, prolongation_1d, restriction_1d
 from rcfdem_warp.validation.poisson import solve_mms
 

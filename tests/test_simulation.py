@@ -210,6 +210,16 @@ def test_sigint_finishes_the_step_and_writes_every_output(in_tmp):
     assert 0 < info["time"] < 1000
     with h5py.File("out/timeseries.h5") as f:  # the diagnostics up to the last step, readable
         assert len(f["time"]) >= 1 and f["time"][-1] <= info["time"]
+    # and the run goes on from its checkpoint to a later end, into the same folder
+    done = subprocess.run([sys.executable, "-m", "rcfdem_warp.cli", "run", "--resume", "out", "--end-time",
+                           str(info["time"] + 0.5)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    with open("out/summary.json") as f:
+        after = json.load(f)
+    assert after["status"] == "completed" and after["time"] == pytest.approx(info["time"] + 0.5)
+    assert after["iterations"] > info["iterations"]
+    with h5py.File("out/timeseries.h5") as f:
+        assert np.all(np.diff(f["time"][()]) > 0)  # no row twice
 
 
 def test_fixed_dt_far_above_the_cfl_limit_stops_before_the_field_blows_up(in_tmp, caplog):

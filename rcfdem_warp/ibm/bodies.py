@@ -23,7 +23,7 @@ import math
 import numpy as np
 import warp as wp
 
-from rcfdem_warp.kernels import ibm_forces as KF
+from rcfdem_warp.kernels import ibm_forces as KFo
 from rcfdem_warp.kernels.dem_integrate import Prescribed
 
 from ..bodies import MOTION_CODE, Body, Motion
@@ -229,7 +229,7 @@ class IBMBodies:
                 vstart.append(len(verts))
                 vcount.append(len(s.vertices))
                 verts.extend(np.asarray(s.vertices))
-        sh = KF.BodyShapes()
+        sh = KFo.BodyShapes()
         sh.kind = wp.array(np.array(kind, dtype=np.int32), dtype=wp.int32, device=d)
         sh.radius = wp.array(np.array(radius), dtype=wp.float64, device=d)
         sh.vert_start = wp.array(np.array(vstart, dtype=np.int32), dtype=wp.int32, device=d)

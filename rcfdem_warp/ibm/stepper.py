@@ -27,7 +27,6 @@ are kept on the device (``stats``) and read by ``diagnostics()``.
 from __future__ import annotations
 
 import logging
-import math
 import numpy as np
 import warp as wp
 
@@ -312,14 +311,7 @@ class IBMStepper:
     def stable_dt(self, cfl: float = 0.5) -> float:
         """CFL limit of the fluid (or, for a fluid at rest, of the reference speed) and of the bodies:
         a marker moves at most cfl * h per step."""
-        rate = self.fluid.stats()["cfl_rate"]
-        vb = self.body_speed()
-        if not (math.isfinite(rate) and math.isfinite(vb)):
-            return math.nan
-        rate = max(rate, vb / self.model.h)
-        if rate == 0.0:
-            rate = self.u_ref / self.grid.min_spacing
-        return self.fluid.stable_dt(cfl, rate=rate)
+        return self.fluid.stable_step(cfl, self.u_ref, self.body_speed(), self.model.h)
 
     def ibm_stats(self) -> dict:
         s = self.stats.numpy()
@@ -358,13 +350,7 @@ class IBMStepper:
         return msgs + self.fluid.health(self._failed_seen)
 
     def diagnostics(self) -> dict:
-        out = dict(self.fluid.stats())
-        out.pop("cfl_rate", None)
-        ps = self.fluid.pressure_solver.stats()
-        out["pressure_iterations"] = float(ps.iterations)
-        out["pressure_residual"] = float(ps.residual)
-        if self.fluid.implicit:
-            out["momentum_iterations"] = float(self.fluid.momentum_solver.stats().iterations)
+        out = self.fluid.diagnostics()
         out.update(self.ibm_stats())
         f, t = self.body_forces()
         out["body_force"] = f
@@ -466,23 +452,7 @@ class IBMStepper:
     # -- helpers for drivers and tests ----------------------------------------------------------------
     def set_initial_velocity(self, iv) -> None:
         """None (rest), (u, v) constant, or a function(x, y) -> (u, v) on the face coordinates."""
-        fl = self.fluid
-        if iv is None:
-            fl.fill_velocity_ghosts()
-            return
-        (xu, yu), (xv, yv) = fl.face_coordinates()
-        if callable(iv):
-            Xu, Yu = np.meshgrid(xu, yu, indexing="ij")
-            Xv, Yv = np.meshgrid(xv, yv, indexing="ij")
-            u = np.asarray(iv(Xu, Yu)[0], float) * np.ones_like(Xu)
-            v = np.asarray(iv(Xv, Yv)[1], float) * np.ones_like(Xv)
-        else:
-            u = np.full((len(xu), len(yu)), float(iv[0]))
-            v = np.full((len(xv), len(yv)), float(iv[1]))
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(v))):
-            raise ConfigError("initial_velocity gives non-finite values")
-        fl.set_interior("u", u)
-        fl.set_interior("v", v)
+        self.fluid.set_initial_velocity(iv)
 
     def set_velocity(self, u: float, v: float = 0.0) -> None:
         """A uniform velocity (u, v) everywhere."""

@@ -23,8 +23,15 @@ class TimeSeriesWriter:
         self.rows: dict[str, list] = {}
         self.count = 0
         self.steps: dict[str, list[np.ndarray]] = {}
+        self.probes: dict[str, dict] = {}  # name -> {"points": array, "rows": {column: [values]}}
 
-    def load(self, rows: int, steps: int) -> None:
+    def add_probe_row(self, name: str, points, row: dict) -> None:
+        """One sample of a probe (``time``, ``iteration`` and one array of point values per field)."""
+        entry = self.probes.setdefault(name, {"points": np.asarray(points, float), "rows": {}})
+        for key, value in row.items():
+            entry["rows"].setdefault(key, []).append(np.asarray(value))
+
+    def load(self, rows: int, steps: int, probe_rows: dict | None = None) -> None:
         """Continue an existing file (a resumed run): its first ``rows`` diagnostics rows and ``steps``
         per-step rows; anything written after the checkpoint is dropped."""
         import h5py
@@ -36,6 +43,11 @@ class TimeSeriesWriter:
             if "steps" in f:
                 for key, ds in f["steps"].items():
                     self.steps[key] = [ds[:steps]]
+            if "probes" in f:
+                for name, g in f["probes"].items():
+                    n = (probe_rows or {}).get(name, 0)
+                    self.probes[name] = {"points": g.attrs["points"],
+                                         "rows": {key: list(ds[:n]) for key, ds in g.items()}}
         self.count = rows
 
     def extend_steps(self, records: dict[str, np.ndarray]) -> None:
@@ -79,6 +91,11 @@ class TimeSeriesWriter:
                     g = f.create_group("steps")
                     for key, chunks in self.steps.items():
                         g.create_dataset(key, data=np.concatenate(chunks))
+                for name, entry in self.probes.items():
+                    g = f.create_group(f"probes/{name}")
+                    g.attrs["points"] = entry["points"]
+                    for key, values in entry["rows"].items():
+                        g.create_dataset(key, data=np.stack(values) if values else np.zeros(0))
 
 
 def write_state(path: str, arrays: dict, attributes: dict) -> None:

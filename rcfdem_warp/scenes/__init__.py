@@ -25,13 +25,9 @@ def register(name: str, module: str, factory: str, description: str) -> None:
 
 
 def _load_plugins() -> None:
-    for mod in ("rcfdem_warp.ibm.scenes", "rcfdem_warp.dem.scenes", "rcfdem_warp.scenes.cylinder",
-                "rcfdem_warp.scenes.dry_pour", "rcfdem_warp.scenes.coupled"):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
+    # the scene modules register themselves on import (they import this module, hence not at the top)
+    for mod in ("rcfdem_warp.scenes.cylinder", "rcfdem_warp.scenes.dry_pour", "rcfdem_warp.scenes.coupled"):
+        importlib.import_module(mod)
 
 
 def make_builtin(name: str, **params):
@@ -109,19 +105,20 @@ def check_params(name: str, fn, params: dict) -> dict:
 
 
 TYPICAL_COST: dict[str, str] = {
-    "cavity": "~5 s on one CPU core (64 x 64, to steady state near t = 15)",
-    "taylor-green": "~1 s on one CPU core (64 x 64, t = 1)",
-    "poiseuille": "~1 s on one CPU core",
-    "couette": "~1 s on one CPU core",
-    "cylinder": "~5.5 min on one CPU core at D/40 (134,596 cells, t = 110); 60 s on an H100",
-    "cylinder-towed": "~1 min on one CPU core (D/20, t = 20)",
-    "cylinder-oscillating": "~1 min on one CPU core (D/20, 4 periods)",
-    "dry-pour": "~1 min on one CPU core (300 bodies, t = 1.5)",
-    "sedimentation": "~5 min on one CPU core (D/24, t = 1); D/12: ~35 s",
-    "dkt": "~30 min on one CPU core (D/25.6, t = 4); D/12.8: ~3.5 min",
-    "viv": "~2.5 h on one CPU core (D/40, t = 160; estimated from D/20: 19 min)",
+    "cavity": "~8 s on a CPU core (64 x 64 to t = 15)",
+    "taylor-green": "~2 s on a CPU core",
+    "poiseuille": "~2 s on a CPU core",
+    "couette": "~2 s on a CPU core",
+    "cylinder": "~56 min on a CPU core (D/40, t = 120), -p resolution=20: ~5.6 min; ~60 s on an H100 (D/40, t = 110)",
+    "cylinder-towed": "~2.7 min on a CPU core (D/20, t = 20)",
+    "cylinder-oscillating": "~40 s on a CPU core (D/20, 4 periods)",
+    "dry-pour": "~26 s on a CPU core (300 bodies, t = 1.5)",
+    "sedimentation": "~5 min on a CPU core (D/24, t = 1); -p resolution=12: ~35 s",
+    "dkt": "~27 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~3.5 min",
+    "viv": "~2.5 h on a CPU core (D/40, t = 160, estimated from D/20: 19 min)",
 }
-"""Wall time of each built-in scene with its defaults (docs/benchmarks.md, docs/validation.md)."""
+"""Wall time of each built-in scene with its defaults, measured on the 2-core development machine (one
+core per run, `rcfdem run NAME`, compilation included; docs/benchmarks.md, docs/validation.md)."""
 
 
 def describe_builtin(name: str) -> tuple[str, str, str]:

@@ -23,13 +23,8 @@ def register(name: str, module: str, function: str, description: str) -> None:
 
 
 def _load_plugins() -> None:
-    for mod in ("rcfdem_warp.validation.cylinder", "rcfdem_warp.validation.ibm", "rcfdem_warp.validation.dem",
-                "rcfdem_warp.validation.coupled"):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
+    for mod in ("rcfdem_warp.validation.cylinder", "rcfdem_warp.validation.coupled"):
+        importlib.import_module(mod)
 
 
 def list_cases() -> dict[str, str]:

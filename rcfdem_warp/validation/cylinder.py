@@ -134,8 +134,6 @@ def cylinder(device: str = "cpu", quick: bool = False, re: float = 100.0, resolu
     if not steady and re_key not in TABLE1:
         raise ConfigError(f"re = {re!r} is not allowed for the cylinder validation: 20, 40 (steady) or 100, 150, 200")
     if steady and re_key not in STEADY:
-        from ..errors import ConfigError
-
         raise ConfigError(f"re = {re!r} is not allowed for the cylinder validation: 20, 40 (steady) or 100, 150, 200")
     if quick:
         res_list = _parse_list(resolutions) or [10]

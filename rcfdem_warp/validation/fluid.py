@@ -52,7 +52,7 @@ def taylor_green(device: str = "cpu", quick: bool = False, nu: float = 0.1, end_
         rows.append([n, dt, eu, ep, time.perf_counter() - t0])
     hs = [2 * math.pi / n for n in ns]
     ou, op = observed_orders(hs, eus), observed_orders(hs, eps)
-    rep.table("space: errors at t = end_time", ["n", "dt", "max |u - u_exact|", "max |p - p_exact|", "wall s"], rows)
+    rep.table("space: errors at t = end_time", ["n", "dt", "max abs(u - u_exact)", "max abs(p - p_exact)", "wall s"], rows)
     # the contract: second order (>= 1.9) on the finest pair
     rep.check("space order of u", ou[-1], 1.9, kind="min", note=f"orders {', '.join(f'{o:.2f}' for o in ou)}")
     rep.check("space order of p", op[-1], 1.9, kind="min", note=f"orders {', '.join(f'{o:.2f}' for o in op)}")
@@ -72,7 +72,7 @@ def taylor_green(device: str = "cpu", quick: bool = False, nu: float = 0.1, end_
         eps.append(ep)
         rows.append([dt, eu, ep])
     ou, op = observed_orders(dts, eus), observed_orders(dts, eps)
-    rep.table(f"time: differences from a dt = {dt_ref:g} run on {n}^2", ["dt", "max |u - u_ref|", "max |p - p_ref|"], rows)
+    rep.table(f"time: differences from a dt = {dt_ref:g} run on {n}^2", ["dt", "max abs(u - u_ref)", "max abs(p - p_ref)"], rows)
     rep.check("time order of u", ou[-1], 1.9, kind="min", note=f"orders {', '.join(f'{o:.2f}' for o in ou)}")
     rep.check("time order of p", op[-1], 1.9, kind="min", note=f"orders {', '.join(f'{o:.2f}' for o in op)}")
     rep.notes.append("The incremental pressure is centred at t^{n+1/2}; it is extrapolated to the step end with the "
@@ -126,7 +126,7 @@ def cavity(device: str = "cpu", quick: bool = False, re: float = 100, n: int | N
                  parameters={"re": re, "n": n, "precision": precision, "quick": quick})
     eu, ev, wall, summary, sim = run_cavity(re, n, device, precision)
     tol = CAVITY_TARGETS[re] if n >= 128 else max(CAVITY_TARGETS[re], 0.02 if re == 100 else 0.1)
-    rep.check("max |u - u_Ghia| along x = 0.5", eu, 0.0, tolerance=tol, note=f"at {n}^2 (target {tol} of the lid speed)")
+    rep.check("max abs(u - u_Ghia) along x = 0.5", eu, 0.0, tolerance=tol, note=f"at {n}^2 (target {tol} of the lid speed)")
     rep.check("max |v - v_Ghia| along y = 0.5", ev, 0.0, tolerance=tol, note=f"at {n}^2")
     rep.check("divergence-free", summary.final.get("max_divergence", 0.0), 1e-3, kind="max",
               note="max |div u| at the end (pressure solver tol 1e-5)")

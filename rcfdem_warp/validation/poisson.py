@@ -10,7 +10,8 @@ import warp as wp
 
 from ..grid import Grid, GridSpec, StretchedAxis, UniformAxis
 from ..launch import Launcher
-from ..linsolve import SolverSettings, make_pressure_solver, pure_neumann
+from ..linsolve import SolverSettings, pure_neumann
+from ..pressure import make_pressure_solver
 from .report import Report, observed_orders
 
 # exact 1D factors phi(s) on [0, 1] and -phi'' for each pair of ends

@@ -105,6 +105,9 @@ class Report:
         return d
 
     def markdown(self) -> str:
+        def cell(x) -> str:  # a '|' inside a cell would end it
+            return (f"{x:.6g}" if isinstance(x, float) else str(x)).replace("|", "\\|")
+
         lines = [f"# Validation: {self.title}", "",
                  f"Case `{self.case}` on `{self.device}`, wall time {self.wall_time:.1f} s: "
                  f"**{'PASS' if self.passed else 'FAIL'}**", ""]
@@ -113,13 +116,13 @@ class Report:
             lines.append("")
         lines += ["| check | measured | target | error | result | note |", "|---|---|---|---|---|---|"]
         for c in self.checks:
-            lines.append(f"| {c.name} | {float(c.measured):.6g}{(' ' + c.unit) if c.unit else ''} | {c.describe_target()} | "
-                         f"{c.error:+.3g} | {'pass' if c.passed else 'FAIL'} | {c.note} |")
+            lines.append(f"| {cell(c.name)} | {float(c.measured):.6g}{(' ' + c.unit) if c.unit else ''} | "
+                         f"{cell(c.describe_target())} | {c.error:+.3g} | {'pass' if c.passed else 'FAIL'} | {cell(c.note)} |")
         for t in self.tables:
-            lines += ["", f"### {t.title}", "", "| " + " | ".join(t.headers) + " |",
+            lines += ["", f"### {t.title}", "", "| " + " | ".join(cell(h) for h in t.headers) + " |",
                       "|" + "---|" * len(t.headers)]
             for r in t.rows:
-                lines.append("| " + " | ".join(f"{x:.6g}" if isinstance(x, float) else str(x) for x in r) + " |")
+                lines.append("| " + " | ".join(cell(x) for x in r) + " |")
         if self.figures:
             lines += [""] + [f"![{name}]({name})" for name, _ in self.figures]
         if self.notes:
