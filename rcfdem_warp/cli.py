@@ -61,7 +61,11 @@ def cmd_run(args) -> int:
     from .scene import TimeSettings
     from .simulation import Simulation, resume_checkpoint_path
 
-    source = {"scene": args.scene, "params": args.param or []}
+    scene_arg = args.scene
+    if scene_arg is not None and scene_arg.endswith((".toml", ".py")) and os.path.isfile(scene_arg):
+        # a resumed run may start from another folder
+        scene_arg = os.path.abspath(scene_arg)
+    source = {"scene": scene_arg, "params": args.param or []}
     if args.resume:
         if args.scene is not None or args.param:
             raise ConfigError("--resume takes the scene and its parameters from the checkpoint: give no scene or -p")

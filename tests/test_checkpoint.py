@@ -98,3 +98,34 @@ def test_cli_resume_extends_a_run(in_tmp, capsys):
     assert os.path.exists("c/checkpoint.h5")
     assert main(["run", "cavity", "--resume", "c"]) == 2  # the scene comes from the checkpoint
     assert "give no scene" in capsys.readouterr().err
+
+
+def test_kill_9_loses_at_most_one_checkpoint_interval(in_tmp):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # a TOML scene with a checkpoint every 20 steps, killed without warning once one exists
+    with open("cav.toml", "w") as f:
+        f.write('name = "cav"\n[grid.x]\nlo = 0.0\nhi = 1.0\ncells = 32\n[grid.y]\nlo = 0.0\nhi = 1.0\ncells = 32\n'
+                '[fluid]\ndensity = 1.0\nviscosity = 0.01\n[time]\nend_time = 1000.0\n'
+                '[boundaries.left]\nkind = "wall"\n[boundaries.right]\nkind = "wall"\n'
+                '[boundaries.bottom]\nkind = "wall"\n[boundaries.top]\nkind = "moving_wall"\nspeed = 1.0\n'
+                '[outputs]\ncheckpoint = {iteration = 20}\n')
+    proc = subprocess.Popen([sys.executable, "-m", "rcfdem_warp.cli", "run", "cav.toml", "--out", "run"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not os.path.exists("run/checkpoint.h5") and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(1.0)  # somewhere between two checkpoints, maybe inside a write
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    with h5py.File("run/checkpoint.h5") as f:  # the file is whole: writes are atomic
+        info = json.loads(f.attrs["info"])
+    assert info["iteration"] % 20 == 0 and info["iteration"] > 0
+    assert main(["run", "--resume", "run", "--end-time", str(info["time"] + 0.2)]) == 0
+    with open("run/summary.json") as f:
+        assert json.load(f)["status"] == "completed"
+    t = _series("run/timeseries.h5")["time"]
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(info["time"] + 0.2)
