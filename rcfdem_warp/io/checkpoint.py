@@ -98,7 +98,8 @@ def write(path: str, stepper, info: dict) -> None:
             f.attrs["scalars"] = json.dumps({p: _plain(v) for p, (_, _, v) in scalars.items()})
             g = f.create_group("arrays")
             for p, a in arrays.items():
-                g.create_dataset(p, data=_host(a))
+                data = _host(a)  # lzf: fast, and the many scratch and zero arrays shrink to little
+                g.create_dataset(p, data=data, compression="lzf" if data.size >= 4096 else None)
 
 
 def read_info(path: str) -> dict:
