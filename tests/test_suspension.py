@@ -1,0 +1,71 @@
+"""Many bodies: the random packing generator and the seed's 64-body scene (coarse, on the CPU)."""
+
+import numpy as np
+import pytest
+
+from rcfdem_warp.errors import ConfigError
+from rcfdem_warp.packing import random_bodies
+from rcfdem_warp.scenes import make_builtin
+from rcfdem_warp.simulation import Simulation
+
+
+def _min_gap(bodies):
+    x = np.array([b.position for b in bodies])
+    r = np.array([b.shape.bounding_radius for b in bodies])
+    d = np.hypot(*(x[:, None] - x[None]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    return float((d - r[:, None] - r[None]).min())
+
+
+def test_random_packing_reaches_the_fraction_without_overlap():
+    region = ((0.0, 0.0), (2.0, 1.0))
+    b = random_bodies(region, [[0.1, 0.3], [0.05, 0.7]], solid_fraction=0.3, shape="mixed", square_fraction=0.5,
+                      gap=0.002, seed=3)
+    area = sum(x.shape.area for x in b)
+    assert 0.3 <= area / 2.0 < 0.3 + 0.1 * 0.1 / 2.0  # one body past the fraction at most
+    assert _min_gap(b) >= 0.002 - 1e-12
+    assert {type(x.shape).__name__ for x in b} == {"Disk", "Polygon"}
+    again = random_bodies(region, [[0.1, 0.3], [0.05, 0.7]], solid_fraction=0.3, shape="mixed", square_fraction=0.5,
+                          gap=0.002, seed=3)
+    assert [x.position for x in again] == [x.position for x in b]  # the seed fixes the layout
+
+
+def test_random_packing_says_what_it_managed():
+    # equal disks at a solid fraction of 0.785: random sequential addition jams near 0.55
+    with pytest.raises(ConfigError, match=r"placed \d+ of 10000 \(solid fraction 0\.[45]"):
+        random_bodies(((0.0, 0.0), (1.0, 1.0)), 0.01, n_bodies=10000, seed=1)
+    with pytest.raises(ConfigError, match="exactly one"):
+        random_bodies(((0.0, 0.0), (1.0, 1.0)), 0.01, n_bodies=10, solid_fraction=0.1)
+
+
+@pytest.mark.parametrize("shape", ["disk", "square"])
+def test_the_64_body_layout(shape):
+    sc = make_builtin("sedimentation-64", shape=shape)
+    sizes = sorted({round(2 * b.shape.radius if shape == "disk" else b.shape.area ** 0.5, 6) for b in sc.bodies})
+    assert len(sc.bodies) == 64 and sizes == [0.275, 0.55]
+    assert sum(b.name.startswith("large") for b in sc.bodies) == 32
+    assert _min_gap(sc.bodies) > 0.05  # clear of each other ...
+    x = np.array([b.position for b in sc.bodies])
+    assert x[:, 1].min() > 5.0  # ... in the upper half
+    assert sc.bodies[0].density == pytest.approx(2600.0) and sc.grid.nx == 480
+
+
+def test_64_bodies_start_settling_in_the_fluid():
+    sim = Simulation(make_builtin("sedimentation-64", cells=60, end_time=0.1, vtk_interval=None), write_outputs=False)
+    assert sim.run().status == "completed"
+    rec = sim.step_records()
+    vy = rec["body_velocity"][-1, :, 1]
+    # all 64 fall; slower than in vacuum (0.98 m/s after 0.1 s), faster than zero
+    assert np.all(vy < 0) and np.all(vy > -0.98)
+    assert np.all(rec["coupling_converged"] == 1)
+
+
+def test_settling_box_generator_and_bad_input():
+    sc = make_builtin("settling-box", n_bodies=40, size=0.05, resolution=4)
+    assert len(sc.bodies) == 40 and sc.metadata["n_bodies"] == 40
+    with pytest.raises(ConfigError, match="shape"):
+        make_builtin("sedimentation-64", shape="triangle")
+    with pytest.raises(ConfigError, match="could not place"):  # 0.35 of the box is ~0.9 of its upper part
+        make_builtin("settling-box", solid_fraction=0.35, size=0.05, resolution=4)
+    with pytest.raises(ConfigError, match="solid_fraction = 0.9 is not allowed"):
+        make_builtin("settling-box", solid_fraction=0.9, size=0.05, resolution=4)
