@@ -51,7 +51,7 @@ def test_the_64_body_layout(shape):
 
 
 def test_64_bodies_start_settling_in_the_fluid():
-    sim = Simulation(make_builtin("sedimentation-64", cells=60, end_time=0.1, vtk_interval=None), write_outputs=False)
+    sim = Simulation(make_builtin("sedimentation-64", cells=120, end_time=0.1, vtk_interval=None), write_outputs=False)
     assert sim.run().status == "completed"
     rec = sim.step_records()
     vy = rec["body_velocity"][-1, :, 1]

@@ -102,7 +102,8 @@ def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_tim
                      outer_iterations: int = IBMSettings.outer_iterations, retraction: float = RETRACTION,
                      max_iterations: int = 10, repulsion: bool = False, vtk_interval: float | None = 0.1) -> Scene:
     """The seed's 64 settling bodies (see the module docstring)."""
-    require(isinstance(cells, int) and cells >= 40, "cells", cells, "at least 40 cells per side (4 across a small body)")
+    require(isinstance(cells, int) and cells >= 120, "cells", cells,
+            "at least 120 cells per side (3.3 across a small body: coarser grids lose the pressure solve)")
     require(viscosity > 0, "viscosity", viscosity, "a positive dynamic viscosity in Pa s")
     L = SEED_64["box"]
     md = {"case": "sedimentation-64", "shape": shape, "cells": cells, "viscosity": viscosity,

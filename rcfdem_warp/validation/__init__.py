@@ -23,7 +23,8 @@ def register(name: str, module: str, function: str, description: str) -> None:
 
 
 def _load_plugins() -> None:
-    for mod in ("rcfdem_warp.validation.cylinder", "rcfdem_warp.validation.coupled"):
+    for mod in ("rcfdem_warp.validation.cylinder", "rcfdem_warp.validation.coupled",
+                "rcfdem_warp.validation.suspension"):
         importlib.import_module(mod)
 
 

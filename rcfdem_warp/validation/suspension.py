@@ -1,0 +1,130 @@
+"""``rcfdem validate sedimentation-64``: the seed's 64 bodies settling in a closed box (section 3.5).
+
+Checks (VALIDATION.md section 5), per random seed of the layout:
+
+* at rest at the end: the vertical contact forces on the bodies, summed (the pair forces cancel,
+  so this is the walls' reaction), equal the total buoyant weight sum (rho_s - rho_f) A g within 1 %,
+  averaged over the last 5 % of the run; the kinetic energy of the bodies has fallen at least 1e4
+  below its maximum;
+* no pair of disks overlaps beyond 1 % of the smaller diameter at any recorded step (squares: the
+  DEM's own contact check, not repeated here);
+* the fluid stays divergence-free: the largest max |div u| of the run below 1e-3 / s (far below the
+  settling rate U / D ~ 4 / s; the projection's tolerance is relative);
+* reported: the mean arrival time of the large and of the small bodies (screening: large first),
+  the time by which 90 % have arrived, the solid fraction of the final bed, and with two seeds the
+  statistics side by side.
+
+``quick``: 120 x 120 cells and one seed (CPU, minutes); the full case: 480 x 480 and seeds 0 and 1.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
+from ..schedule import Schedule
+from ..simulation import Simulation
+from . import register
+from .report import Report
+
+GRAVITY = 9.81
+
+
+def _run(scene, device):
+    sim = Simulation(scene, device=device, write_outputs=False)
+    div = []
+    sim.add_callback("div", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
+                     Schedule.every_iterations(20))
+    t0 = time.perf_counter()
+    summary = sim.run()
+    return sim, sim.step_records(), summary, time.perf_counter() - t0, float(max(div) if div else math.nan)
+
+
+def _metrics(scene, rec) -> dict:
+    bodies = scene.bodies
+    t = rec["time"]
+    x, v = rec["body_position"], rec["body_velocity"]
+    m = np.array([b.density * b.shape.area for b in bodies])
+    inertia = np.array([b.shape.moment_of_inertia(b.density) for b in bodies])
+    ke = 0.5 * (m[None, :] * (v ** 2).sum(axis=2)).sum(axis=1)
+    if "body_angular_velocity" in rec:
+        ke = ke + 0.5 * (inertia[None, :] * rec["body_angular_velocity"] ** 2).sum(axis=1)
+    weight = float(sum((b.density - scene.fluid.density) * b.shape.area * GRAVITY for b in bodies))
+    late = t >= t[-1] - 0.05 * t[-1]
+    reaction = float(rec["body_contact_force"][late, :, 1].sum(axis=1).mean())
+    y = x[:, :, 1]
+    drop = y[0] - y[-1]
+    arrived = np.array([t[np.argmax(y[:, k] <= y[-1, k] + 0.05 * max(drop[k], 1e-9))] for k in range(len(bodies))])
+    large = np.array([b.name.startswith("large") for b in bodies])
+    out = {"weight": weight, "reaction": reaction, "ke_max": float(ke.max()), "ke_end": float(ke[-1]),
+           "arrive_large": float(arrived[large].mean()), "arrive_small": float(arrived[~large].mean()),
+           "settled_90": float(np.quantile(arrived, 0.9))}
+    top = max(y[-1, k] + b.shape.bounding_radius for k, b in enumerate(bodies))
+    out["bed_fraction"] = float(sum(b.shape.area for b in bodies) / (SEED_64["box"] * top))
+    if all(type(b.shape).__name__ == "Disk" for b in bodies):
+        r = np.array([b.shape.radius for b in bodies])
+        worst = 0.0
+        for s in range(0, len(t), max(1, len(t) // 400)):  # up to ~400 recorded steps
+            d = np.hypot(*(x[s, :, None] - x[s, None]).transpose(2, 0, 1))
+            np.fill_diagonal(d, np.inf)
+            worst = max(worst, float(((r[:, None] + r[None]) - d).max() / (2 * r.min())))
+        out["overlap"] = worst
+    return out
+
+
+def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "disk", cells: int | None = None,
+                     end_time: float | None = None, seeds=None, **scene_params) -> Report:
+    cells = int(cells or (120 if quick else SEED_64["cells"]))
+    end = float(end_time or 15.0)
+    seeds = [int(s) for s in (seeds if seeds is not None else ([0] if quick else [0, 1]))]
+    rep = Report(case="sedimentation-64", title=f"64 {shape}s settling in a closed box (seed 3.5)"
+                 + (" [quick]" if quick else ""), device=device,
+                 parameters={"shape": shape, "cells": cells, "end_time": end, "seeds": seeds, **scene_params})
+    rows, stats = [], {}
+    for seed in seeds:
+        sc = scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
+        sim, rec, summary, wall, div = _run(sc, device)
+        mt = _metrics(sc, rec)
+        mt["div"] = div
+        stats[seed] = mt
+        it = rec["coupling_iterations"]
+        rows.append([seed, round(mt["reaction"], 1), round(mt["weight"], 1),
+                     f"{100 * (mt['reaction'] / mt['weight'] - 1):+.2f} %", f"{mt['ke_end'] / mt['ke_max']:.2e}",
+                     round(mt["arrive_large"], 2), round(mt["arrive_small"], 2), round(mt["settled_90"], 2),
+                     round(mt["bed_fraction"], 3), f"{mt.get('overlap', float('nan')):.2g}", f"{div:.2g}",
+                     summary.iterations, round(float(it.mean()), 2), int((rec["coupling_converged"] == 0).sum()),
+                     round(wall, 1)])
+        key = f"seed {seed}"
+        rep.check(f"wall reaction = buoyant weight ({key})", mt["reaction"], mt["weight"],
+                  tolerance=0.01 * mt["weight"], unit="N/m", note="within 1 % at rest (last 5 % of the run)")
+        rep.check(f"kinetic energy decay ({key})", mt["ke_end"] / mt["ke_max"], 1e-4, kind="max",
+                  note="the bodies come to rest: at least 4 orders of magnitude below the maximum")
+        if "overlap" in mt:
+            rep.check(f"largest overlap ({key})", mt["overlap"], 0.01, kind="max",
+                      note="of the smaller diameter (4.8e8 Pa springs)")
+        rep.check(f"max abs(div u) ({key})", div, 1e-3, kind="max", unit="1/s",
+                  note="far below the settling rate U / D ~ 4 / s")
+        rep.check(f"screening: large bodies arrive first ({key})", mt["arrive_small"] - mt["arrive_large"], 0.0,
+                  kind="min", unit="s", note="mean arrival time of the small minus the large bodies")
+    rep.table("per seed: reaction, rest, arrival, bed, overlap, divergence, cost",
+              ["seed", "reaction (N/m)", "buoyant weight (N/m)", "difference", "KE end / max", "large arrive (s)",
+               "small arrive (s)", "90 % arrived (s)", "bed solid fraction", "max overlap (D)", "max div u (1/s)",
+               "steps", "coupling its/step", "unconverged", "wall s"], rows)
+    rep.notes.append(f"viscosity {scene_params.get('viscosity', 10.0)} Pa s (nu = 0.01 m^2/s by default: the seed's "
+                     "value is garbled, VALIDATION.md section 5); the seed: most bodies settled by ~5 s (disks), "
+                     "~9 s (squares)")
+    if len(stats) >= 2:
+        a, b = list(stats.values())[:2]
+        rep.check("two seeds: bed solid fraction agrees", abs(a["bed_fraction"] - b["bed_fraction"]),
+                  0.05 * a["bed_fraction"], kind="max", note="within 5 % (the statistics, not the positions)")
+        rep.check("two seeds: 90 % arrival time agrees", abs(a["settled_90"] - b["settled_90"]),
+                  0.2 * a["settled_90"], kind="max", unit="s", note="within 20 %")
+    rep.wall_time = sum(r[-1] for r in rows)
+    return rep
+
+
+register("sedimentation-64", "rcfdem_warp.validation.suspension", "sedimentation_64",
+         "64 disks or squares settling in a closed box (seed 3.5): -p shape=disk|square; --quick: 120 x 120")
