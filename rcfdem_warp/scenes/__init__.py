@@ -117,6 +117,7 @@ TYPICAL_COST: dict[str, str] = {
     "sedimentation": "~5 min on a CPU core (D/24, t = 1); -p resolution=12: ~35 s",
     "dkt": "~27 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~3.5 min",
     "viv": "~2.5 h on a CPU core (D/40, t = 160, estimated from D/20: 19 min)",
+    "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job",
 }
 """Wall time of each built-in scene with its defaults, measured on the 2-core development machine (one
 core per run, `rcfdem run NAME`, compilation included; docs/benchmarks.md, docs/validation.md)."""
