@@ -520,6 +520,19 @@ def pressure_at_step_end(
     out[i, j] = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, i, j)
 
 
+@wp.func
+def wall_value(q_ghost: wp.float64, q0: wp.float64, q1: wp.float64):
+    """Value at a side between a ghost and the first face inside, from the quadratic through the ghost
+    and the two faces inside (exact for the wall ghosts of ``boundary.wall_ghost``)."""
+    return (wp.float64(3.0) * q_ghost + wp.float64(6.0) * q0 - q1) / wp.float64(8.0)
+
+
+@wp.func
+def between(qa: wp.float64, qb: wp.float64, wa: wp.float64, wb: wp.float64):
+    """Linear value at the face between two cells of widths wa and wb holding qa and qb."""
+    return (qa * wb + qb * wa) / (wa + wb)
+
+
 @wp.kernel
 def node_velocity(
     u: wp.array2d(dtype=Any),
@@ -533,33 +546,24 @@ def node_velocity(
     out: wp.array3d(dtype=wp.float32),
 ):
     """Velocity at the grid nodes (out[k, i, j], i <= nx, j <= ny), from the faces either side:
-    linear inside; on a non-periodic side the quadratic through the ghost and the two faces inside,
-    which is exact for the wall ghosts (``boundary.wall_ghost``): a wall node gets the wall's velocity,
+    linear inside, ``wall_value`` on a non-periodic side, so a wall node gets the wall's velocity,
     which cell-centre output never shows."""
     i, j = wp.tid()
     if i <= nx and j <= ny:
         I = i + G
         J = j + G
+        uu = between(wp.float64(u[I, J - 1]), wp.float64(u[I, J]), gy.dxc[J - 1], gy.dxc[J])
         if periodic_y == 0 and j == 0:
-            out[0, i, j] = wp.float32((wp.float64(3.0) * wp.float64(u[I, J - 1]) + wp.float64(6.0) * wp.float64(u[I, J])
-                                       - wp.float64(u[I, J + 1])) / wp.float64(8.0))
-        elif periodic_y == 0 and j == ny:
-            out[0, i, j] = wp.float32((wp.float64(3.0) * wp.float64(u[I, J]) + wp.float64(6.0) * wp.float64(u[I, J - 1])
-                                       - wp.float64(u[I, J - 2])) / wp.float64(8.0))
-        else:
-            ws = gy.dxc[J - 1]
-            wn = gy.dxc[J]
-            out[0, i, j] = wp.float32((wp.float64(u[I, J - 1]) * wn + wp.float64(u[I, J]) * ws) / (ws + wn))
+            uu = wall_value(wp.float64(u[I, J - 1]), wp.float64(u[I, J]), wp.float64(u[I, J + 1]))
+        if periodic_y == 0 and j == ny:
+            uu = wall_value(wp.float64(u[I, J]), wp.float64(u[I, J - 1]), wp.float64(u[I, J - 2]))
+        vv = between(wp.float64(v[I - 1, J]), wp.float64(v[I, J]), gx.dxc[I - 1], gx.dxc[I])
         if periodic_x == 0 and i == 0:
-            out[1, i, j] = wp.float32((wp.float64(3.0) * wp.float64(v[I - 1, J]) + wp.float64(6.0) * wp.float64(v[I, J])
-                                       - wp.float64(v[I + 1, J])) / wp.float64(8.0))
-        elif periodic_x == 0 and i == nx:
-            out[1, i, j] = wp.float32((wp.float64(3.0) * wp.float64(v[I, J]) + wp.float64(6.0) * wp.float64(v[I - 1, J])
-                                       - wp.float64(v[I - 2, J])) / wp.float64(8.0))
-        else:
-            ww = gx.dxc[I - 1]
-            we = gx.dxc[I]
-            out[1, i, j] = wp.float32((wp.float64(v[I - 1, J]) * we + wp.float64(v[I, J]) * ww) / (ww + we))
+            vv = wall_value(wp.float64(v[I - 1, J]), wp.float64(v[I, J]), wp.float64(v[I + 1, J]))
+        if periodic_x == 0 and i == nx:
+            vv = wall_value(wp.float64(v[I, J]), wp.float64(v[I - 1, J]), wp.float64(v[I - 2, J]))
+        out[0, i, j] = wp.float32(uu)
+        out[1, i, j] = wp.float32(vv)
 
 
 @wp.kernel
@@ -609,6 +613,14 @@ from ._generic import register_float_overloads  # noqa: E402
 register_float_overloads(globals())
 
 
+@wp.func
+def bilinear(f: wp.array2d(dtype=Any), i: int, j: int, ax: wp.float64, ay: wp.float64):
+    """f between (i, j) and (i + 1, j + 1) at fractions (ax, ay)."""
+    one = wp.float64(1.0)
+    return ((one - ax) * (one - ay) * wp.float64(f[i, j]) + ax * (one - ay) * wp.float64(f[i + 1, j])
+            + (one - ax) * ay * wp.float64(f[i, j + 1]) + ax * ay * wp.float64(f[i + 1, j + 1]))
+
+
 @wp.kernel
 def probe_sample(
     u: wp.array2d(dtype=Any),
@@ -628,23 +640,13 @@ def probe_sample(
     p at t^{n+1} (cell centres). cell[k] = (iu, ju, iv, jv, ip, jp): lower-left neighbours (padded
     indices for u, v; physical for p); weight[k] = (ax, ay) for u, v, p in turn."""
     k = wp.tid()
-    one = wp.float64(1.0)
-    iu = cell[k, 0]
-    ju = cell[k, 1]
-    ax = weight[k, 0]
-    ay = weight[k, 1]
-    out[0, k] = ((one - ax) * (one - ay) * wp.float64(u[iu, ju]) + ax * (one - ay) * wp.float64(u[iu + 1, ju])
-                 + (one - ax) * ay * wp.float64(u[iu, ju + 1]) + ax * ay * wp.float64(u[iu + 1, ju + 1]))
-    iv = cell[k, 2]
-    jv = cell[k, 3]
-    ax = weight[k, 2]
-    ay = weight[k, 3]
-    out[1, k] = ((one - ax) * (one - ay) * wp.float64(v[iv, jv]) + ax * (one - ay) * wp.float64(v[iv + 1, jv])
-                 + (one - ax) * ay * wp.float64(v[iv, jv + 1]) + ax * ay * wp.float64(v[iv + 1, jv + 1]))
+    out[0, k] = bilinear(u, cell[k, 0], cell[k, 1], weight[k, 0], weight[k, 1])
+    out[1, k] = bilinear(v, cell[k, 2], cell[k, 3], weight[k, 2], weight[k, 3])
     ip = cell[k, 4]
     jp = cell[k, 5]
     ax = weight[k, 4]
     ay = weight[k, 5]
+    one = wp.float64(1.0)
     p00 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip, jp)
     p10 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip + 1, jp)
     p01 = pressure_end_of_step(p, phi, b, gx, gy, clock, rotational, ip, jp + 1)

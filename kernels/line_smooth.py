@@ -251,7 +251,7 @@ def _reduce_row(a0: wp.float64, b0: wp.float64, c0: wp.float64, d0: wp.float64,
     """One PCR step of row (a0, b0, c0, d0): eliminate its couplings to the rows m (k - stride) and
     p (k + stride). A row with b = 0 is absent (past a line's end) and skipped: no division, and whole
     warps skip the work at the large strides. (Absent rows given as identity rows, b = 1, made the block
-    kernel 7 % slower than session 4's inline form on an H100; skipping them leaves it 4 % slower.)"""
+    kernel 7 % slower than an earlier inline form on an H100; skipping them leaves it 4 % slower.)"""
     na = wp.float64(0.0)
     nc = wp.float64(0.0)
     nb = b0
