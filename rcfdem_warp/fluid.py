@@ -209,6 +209,7 @@ class FluidSolver:
         self.outflow_acc = wp.zeros(4, dtype=wp.float64, device=dev)
         self.centre_out = None
         self.node_out = None
+        self.last_stats: dict | None = None
         self.fill_velocity_ghosts()  # boundary values of t = 0 in place
 
     # ---------------------------------------------------------------------------------------------
@@ -367,10 +368,14 @@ class FluidSolver:
         self.L.launch(KF.flow_stats, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, NB, g.nx, g.ny, self.stats_acc])
 
     def stats(self) -> dict:
+        """Reductions over the field (one read-back); also kept as ``last_stats`` for the checks that
+        follow the health check in the same step."""
         self.compute_stats()
         a = self.stats_acc.numpy()
-        return {"cfl_rate": float(a[0]), "nonfinite": int(a[1]), "kinetic_energy": float(a[2] * self.props.density),
-                "max_speed": float(a[3]), "max_divergence": float(a[4])}
+        self.last_stats = {"cfl_rate": float(a[0]), "nonfinite": int(a[1]),
+                           "kinetic_energy": float(a[2] * self.props.density), "max_speed": float(a[3]),
+                           "max_divergence": float(a[4])}
+        return dict(self.last_stats)
 
     def set_initial_velocity(self, iv) -> None:
         """None (rest), (u, v) constant, or a function(x, y) -> (u, v) evaluated on the face coordinates."""

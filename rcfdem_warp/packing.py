@@ -83,18 +83,8 @@ def random_bodies(region, sizes, n_bodies: int | None = None, solid_fraction: fl
         for _ in range(max_tries):
             p = np.array([rng.uniform(lo_x, hi_x), rng.uniform(lo_y, hi_y)])
             ci, cj = int((p[0] - x0) / cell), int((p[1] - y0) / cell)
-            ok = True
-            for i in range(ci - 1, ci + 2):
-                for j in range(cj - 1, cj + 2):
-                    for q in grid.get((i, j), ()):
-                        if np.hypot(*(p - placed_x[q])) < r + placed_r[q] + gap:
-                            ok = False
-                            break
-                    if not ok:
-                        break
-                if not ok:
-                    break
-            if ok:
+            near = [q for i in range(ci - 1, ci + 2) for j in range(cj - 1, cj + 2) for q in grid.get((i, j), ())]
+            if all(np.hypot(*(p - placed_x[q])) >= r + placed_r[q] + gap for q in near):
                 break
         else:
             done = sum(w[2] for w in wanted[:k])

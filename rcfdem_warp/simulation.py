@@ -234,6 +234,7 @@ class Simulation:
         check_memory(scene, self.device)
         self.stepper = build_stepper(scene, self.device)  # every check of the scene, before any output
         self.probes = None
+        self.last_probes: dict = {}  # the latest sample of each probe (the steady-state stop may watch them)
         if scene.outputs.probes:  # checked against the grid before any output
             from .probes import ProbeSampler
 
@@ -323,7 +324,7 @@ class Simulation:
                 out[what] = np.atleast_1d(float(row["kinetic_energy"]))
             elif what == "body_forces" and row.get("body_force") is not None:
                 out[what] = np.concatenate([np.ravel(row["body_force"]), np.ravel(row.get("body_torque", []))])
-            elif what == "probes" and getattr(self, "last_probes", None):
+            elif what == "probes" and self.last_probes:
                 out[what] = np.concatenate([np.ravel(v) for p in self.last_probes.values() for v in p.values()])
         return out
 
@@ -354,7 +355,7 @@ class Simulation:
                 if p.name in values:
                     self._series.add_probe_row(p.name, p.points, {"time": self.t, "iteration": self.iteration,
                                                                   **values[p.name]})
-        self.last_probes = {**getattr(self, "last_probes", {}), **values}
+        self.last_probes.update(values)
         return values
 
     # -- time step --------------------------------------------------------------------------------
@@ -455,10 +456,12 @@ class Simulation:
             self.health_interval = 1
 
     def _guard(self) -> list[str]:
+        """Called right after ``stepper.health()``, whose fluid check left the field's reductions in
+        ``fluid.last_stats``: no second read-back."""
         fluid = getattr(self.stepper, "fluid", None)
         if fluid is None:
             return []
-        st = fluid.stats()
+        st = fluid.last_stats or fluid.stats()
         cfl, fixed = st["cfl_rate"] * self.dt, self.scene.time.dt is not None
         advice = (f"time.dt is fixed at {self.dt:.4g}: a stable step is about {self._stable_start:.4g} (CFL 0.5 at "
                   "the start)" if fixed else "reduce time.cfl or time.max_dt_growth")
@@ -488,16 +491,21 @@ class Simulation:
             raise ConfigError(f"resume: the checkpoint is at t = {info['time']:.6g}, not before end_time = "
                               f"{self.scene.time.end_time:g}; raise --end-time to go on")
 
-    def write_checkpoint(self) -> str | None:
-        """Write ``checkpoint.h5`` (atomically) with everything the next step reads; skipped (with a
-        warning) when the state fails its health check, so a checkpoint always holds a good state."""
+    def _check(self) -> None:
+        """The health check and the divergence guard; a problem stops the run with the last good state."""
+        problems = self.stepper.health() or self._guard()
+        self.drain_step_records()
+        if problems:
+            self._fail_time, self._fail_iteration = self.t, self.iteration
+            self._fail("; ".join(problems))
+
+    def write_checkpoint(self, checked: bool = False) -> str | None:
+        """Write ``checkpoint.h5`` (atomically) with everything the next step reads. The state is
+        checked first (unless the caller just did), so a checkpoint always holds a good state."""
         if not self.write_outputs:
             return None
-        wp.synchronize_device(self.device)
-        problems = self.stepper.health()
-        if problems:
-            log.warning("checkpoint skipped at t = %.6g: %s", self.t, "; ".join(problems))
-            return None
+        if not checked:
+            self._check()
         self.drain_step_records()
         self._series.flush()
         self._last_flush = time.perf_counter()
@@ -594,11 +602,7 @@ class Simulation:
             self._advance()
             wall = time.perf_counter() - wall0
             if self.iteration % self.health_interval == 0 or self.t >= end * (1 - 1e-12):
-                problems = self.stepper.health() or self._guard()
-                self.drain_step_records()
-                if problems:
-                    self._fail_time, self._fail_iteration = self.t, self.iteration
-                    self._fail("; ".join(problems))
+                self._check()
                 self.stepper.save_state()
                 self._good_time = (self.t, self.iteration)
             for cb in self.callbacks:
@@ -613,14 +617,10 @@ class Simulation:
                            else f"stopped: {self.stop_requested}")
                 break
         wp.synchronize_device(self.device)
-        problems = self.stepper.health()
-        self.drain_step_records()
-        if problems:
-            self._fail_time, self._fail_iteration = self.t, self.iteration
-            self._fail("; ".join(problems))
+        self._check()
         # the end (or the interrupt): a run can always be resumed from here. Written before the final
         # row and frame, which a resumed run drops (a run in one go has neither at this step).
-        self.write_checkpoint()
+        self.write_checkpoint(checked=True)
         self.record_diagnostics()
         if self.write_outputs and out.vtk_final:
             last = self._vtk.entries[-1][0] if self._vtk.entries else None
