@@ -172,6 +172,10 @@ class Scene:
         if not isinstance(self.outputs, OutputSettings):
             raise ConfigError(f"outputs = {self.outputs!r} is not allowed: an OutputSettings")
         object.__setattr__(self, "bodies", tuple(self.bodies))
+        if isinstance(self.coupling, str):  # coupling = "resolved" | "unresolved": the method with defaults
+            from .coupling.settings import CouplingSettings
+
+            object.__setattr__(self, "coupling", CouplingSettings(method=self.coupling))
         iv = self.initial_velocity
         if iv is not None and not callable(iv):
             iv = tuple(float(x) for x in iv)

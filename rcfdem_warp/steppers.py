@@ -99,6 +99,10 @@ def build_stepper(scene: Scene, device):
         from .ibm.stepper import build_ibm_stepper
 
         if needs_coupling(scene.bodies):
+            if scene.coupling is not None and scene.coupling.method.value == "unresolved":
+                from .unresolved.stepper import build_unresolved_stepper
+
+                return build_unresolved_stepper(scene, device)
             return build_coupled_stepper(scene, device)
         return build_ibm_stepper(scene, device)
     from .dem.stepper import build_dem_stepper

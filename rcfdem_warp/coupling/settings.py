@@ -9,8 +9,18 @@ from enum import Enum
 import numpy as np
 
 from ..errors import ConfigError, require
+from ..unresolved.settings import UnresolvedSettings, unresolved_settings_from_dict
 
-__all__ = ["CouplingMode", "CouplingSettings", "Relaxation", "Repulsion", "coupling_settings_from_dict"]
+__all__ = ["CouplingMethod", "CouplingMode", "CouplingSettings", "Relaxation", "Repulsion",
+           "coupling_settings_from_dict"]
+
+
+class CouplingMethod(str, Enum):
+    """resolved: bodies larger than the cells, their surfaces imposed by the immersed boundary (the seed
+    paper's method); unresolved: particles seen through a void fraction and a drag law (docs/unresolved.md)."""
+
+    RESOLVED = "resolved"
+    UNRESOLVED = "unresolved"
 
 
 class CouplingMode(str, Enum):
@@ -66,6 +76,11 @@ class Repulsion:
 class CouplingSettings:
     """How fluid and bodies are coupled in a scene with free or mounted bodies (docs/coupling.md)."""
 
+    method: CouplingMethod | str = CouplingMethod.RESOLVED
+    """resolved (immersed boundary, the strong loop below) or unresolved (void fraction and drag law,
+    settings in ``unresolved``; the iteration settings below do not apply)."""
+    unresolved: UnresolvedSettings | None = None
+    """Settings of the unresolved mode (None: defaults)."""
     mode: CouplingMode | str = CouplingMode.STRONG
     """strong (iterate to the tolerances) or explicit (one pass)."""
     max_iterations: int = 10
@@ -105,6 +120,9 @@ class CouplingSettings:
     contact may begin within the step, and one (or what a mount or dashpot needs) in free flight."""
 
     def __post_init__(self):
+        object.__setattr__(self, "method", _enum(CouplingMethod, "method", self.method))
+        if self.unresolved is not None and not isinstance(self.unresolved, UnresolvedSettings):
+            raise ConfigError(f"coupling.unresolved = {self.unresolved!r} is not allowed: an UnresolvedSettings or None")
         object.__setattr__(self, "mode", _enum(CouplingMode, "mode", self.mode))
         object.__setattr__(self, "relaxation", _enum(Relaxation, "relaxation", self.relaxation))
         k = self.max_iterations
@@ -131,6 +149,8 @@ class CouplingSettings:
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["method"] = self.method.value
+        d["unresolved"] = None if self.unresolved is None else self.unresolved.to_dict()
         d["mode"] = self.mode.value
         d["relaxation"] = self.relaxation.value
         d["repulsion"] = None if self.repulsion is None else {"range": self.repulsion.range,
@@ -139,7 +159,10 @@ class CouplingSettings:
 
 
 def coupling_settings_from_dict(d: dict, where: str = "coupling") -> CouplingSettings:
-    """The ``[coupling]`` table (with an optional ``[coupling.repulsion]``); unknown keys are errors."""
+    """The ``[coupling]`` table (with optional ``[coupling.repulsion]`` and ``[coupling.unresolved]``), or
+    just the method (``coupling = "unresolved"``); unknown keys are errors."""
+    if isinstance(d, str):
+        return CouplingSettings(method=d)
     if not isinstance(d, dict):
         raise ConfigError(f"{where} = {d!r} is not allowed: a table of coupling settings")
     allowed = {f.name for f in fields(CouplingSettings)}
@@ -147,6 +170,8 @@ def coupling_settings_from_dict(d: dict, where: str = "coupling") -> CouplingSet
     if unknown:
         raise ConfigError(f"{where} has unknown key(s) {sorted(unknown)}: allowed {sorted(allowed)}")
     kw = dict(d)
+    if kw.get("unresolved") is not None:
+        kw["unresolved"] = unresolved_settings_from_dict(kw["unresolved"], f"{where}.unresolved")
     rep = kw.get("repulsion")
     if isinstance(rep, dict):
         ra = {f.name for f in fields(Repulsion)}

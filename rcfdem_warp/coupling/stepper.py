@@ -44,7 +44,7 @@ from ..ibm.stepper import IBMStepper, boundary_and_body_speed
 from ..launch import loop_flag
 from .settings import CouplingMode, CouplingSettings, Relaxation
 
-__all__ = ["CoupledStepper", "build_coupled_stepper", "COUPLED_MOTIONS"]
+__all__ = ["CoupledStepper", "build_coupled_stepper", "COUPLED_MOTIONS", "decode_records"]
 
 log = logging.getLogger("rcfdem_warp.coupling")
 
@@ -74,6 +74,18 @@ def domain_walls(grid: Grid, boundaries, gap: float) -> tuple[Wall, ...]:
              "bottom": ((x0, y0 + gap), (0.0, 1.0)), "top": ((x0, y1 - gap), (0.0, -1.0))}
     return tuple(Wall(point=where[s][0], normal=where[s][1], name=f"{s} wall")
                  for s in SIDES if boundaries.side(s).kind in SOLID_SIDES)
+
+
+def decode_records(rows: np.ndarray, n: int) -> dict[str, np.ndarray]:
+    """The per-step records of kernels/coupling.py record_coupled_step as named arrays (per body: (steps, n[, 2]))."""
+    H, P = KC.RECORD_HEAD, KC.RECORD_PER_BODY
+    per = rows[:, H:].reshape(len(rows), n, P)
+    return {"time": rows[:, 0], "coupling_iterations": rows[:, 1], "coupling_converged": rows[:, 2],
+            "coupling_residual_position": rows[:, 3], "coupling_residual_velocity": rows[:, 4],
+            "coupling_residual_force": rows[:, 5], "coupling_relaxation": rows[:, 6],
+            "body_position": per[:, :, 0:2], "body_angle": per[:, :, 2], "body_velocity": per[:, :, 3:5],
+            "body_angular_velocity": per[:, :, 5], "body_force": per[:, :, 6:8], "body_torque": per[:, :, 8],
+            "body_contact_force": per[:, :, 9:11], "body_contact_torque": per[:, :, 11]}
 
 
 class CoupledStepper(IBMStepper):
@@ -327,15 +339,7 @@ class CoupledStepper(IBMStepper):
         the three residuals, the smallest relaxation factor, and per body position, angle, velocity,
         angular velocity, hydrodynamic force and torque, contact force and torque."""
         rows = self._drain(self.rec_counter, self.rec, "_rec_read")
-        n = self.model.count
-        H, P = KC.RECORD_HEAD, KC.RECORD_PER_BODY
-        per = rows[:, H:].reshape(len(rows), n, P)
-        return {"time": rows[:, 0], "coupling_iterations": rows[:, 1], "coupling_converged": rows[:, 2],
-                "coupling_residual_position": rows[:, 3], "coupling_residual_velocity": rows[:, 4],
-                "coupling_residual_force": rows[:, 5], "coupling_relaxation": rows[:, 6],
-                "body_position": per[:, :, 0:2], "body_angle": per[:, :, 2], "body_velocity": per[:, :, 3:5],
-                "body_angular_velocity": per[:, :, 5], "body_force": per[:, :, 6:8], "body_torque": per[:, :, 8],
-                "body_contact_force": per[:, :, 9:11], "body_contact_torque": per[:, :, 11]}
+        return decode_records(rows, self.model.count)
 
     # -- state --------------------------------------------------------------------------------------
     def _state_arrays_device(self) -> dict:

@@ -65,6 +65,25 @@ def boundary_and_body_speed(boundaries: Boundaries, bodies: list[Body]) -> float
     return max(speeds, default=0.0)
 
 
+def drain_ring(counter, hist, read: int) -> tuple[np.ndarray, int, int]:
+    """The rows of a device ring buffer (``hist``, ``counter[0]`` rows written so far) not read yet:
+    (rows, new read count, rows lost because the buffer wrapped before they were read). Host read."""
+    n = int(counter.numpy()[0])
+    new = n - read
+    if new <= 0:
+        return np.zeros((0, hist.shape[1])), read, 0
+    cap = hist.shape[0]
+    lost = 0
+    if new > cap:
+        lost = new - cap
+        log.warning("step history: %d steps were not drained in time and are lost", lost)
+        read = n - cap
+        new = cap
+    h = hist.numpy()
+    rows = [(read + k) % cap for k in range(new)]
+    return h[rows].copy(), n, lost
+
+
 class IBMStepper:
     """Fluid solver plus immersed fixed/prescribed bodies on one device."""
 
@@ -392,21 +411,10 @@ class IBMStepper:
                                      "weight": m.marker_weight_np})
 
     def _drain(self, counter, hist, read_attr: str) -> np.ndarray:
-        n = int(counter.numpy()[0])
-        read = getattr(self, read_attr)
-        new = n - read
-        if new <= 0:
-            return np.zeros((0, hist.shape[1]))
-        cap = self.history_capacity
-        if new > cap:
-            self.history_lost += new - cap
-            log.warning("IBM history: %d steps were not drained in time and are lost", new - cap)
-            read = n - cap
-            new = cap
-        h = hist.numpy()
-        rows = [(read + k) % cap for k in range(new)]
-        setattr(self, read_attr, n)
-        return h[rows].copy()
+        rows, read, lost = drain_ring(counter, hist, getattr(self, read_attr))
+        setattr(self, read_attr, read)
+        self.history_lost += lost
+        return rows
 
     def drain_force_history(self) -> np.ndarray:
         """Rows [t, (Fx, Fy, T) per body] of the steps since the last drain (host read). The device keeps
