@@ -11,15 +11,17 @@ are never listed.
 
 import warp as wp
 
+from .dem_geometry import min_image
+
 
 @wp.func
 def _add_candidate(i: int, j: int, xi: wp.vec2d, ri: wp.float64, static_i: bool, base: int, cnt: int, max_pairs: int,
                    skin: wp.float64, bound_radius: wp.array(dtype=wp.float64), inv_mass: wp.array(dtype=wp.float64),
-                   x: wp.array(dtype=wp.vec2d), pair_new: wp.array(dtype=wp.int32)) -> int:
+                   x: wp.array(dtype=wp.vec2d), pair_new: wp.array(dtype=wp.int32), period: wp.vec2d) -> int:
     """Insert j > i into row i (kept sorted by j) if the bounding circles come within skin; the new count."""
     if j > i:
         if not (static_i and inv_mass[j] == wp.float64(0.0)):
-            dd = x[j] - xi
+            dd = min_image(x[j] - xi, period)
             reach = ri + bound_radius[j] + skin
             if wp.dot(dd, dd) < reach * reach:
                 if cnt < max_pairs:
@@ -89,9 +91,11 @@ def dem_find_pairs(
     ft_new: wp.array(dtype=wp.float64),
     x_build: wp.array(dtype=wp.vec2d),
     flags: wp.array(dtype=wp.int32),
+    period: wp.vec2d,
 ):
     """Candidates from the hash grid (``grid != 0``), or from all bodies (``grid == 0``: few bodies,
-    where building the grid costs far more than testing every pair)."""
+    where building the grid costs far more than testing every pair, or periodic axes, whose images the
+    grid does not see); distances to the nearest periodic image."""
     tid = wp.tid()
     i0 = tid * chunk
     i1 = wp.min(i0 + chunk, n_bodies)
@@ -106,10 +110,10 @@ def dem_find_pairs(
             j = int(0)
             while wp.hash_grid_query_next(q, j):
                 cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
-                                     pair_new)
+                                     pair_new, period)
         else:
             for j in range(i + 1, n_bodies):
                 cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
-                                     pair_new)
+                                     pair_new, period)
         _finish_row(i, cnt, base, max_pairs, xi, count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build,
                     flags)

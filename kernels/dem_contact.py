@@ -28,6 +28,7 @@ import warp as wp
 
 from .dem_geometry import (
     clip_by_triangle,
+    min_image,
     clip_halfplane,
     cross2,
     perp,
@@ -453,8 +454,10 @@ def dem_pair_forces(
     overlap_out: wp.array(dtype=wp.float64),
     contact_force: wp.array(dtype=wp.vec2d),
     contact_torque: wp.array(dtype=wp.float64),
+    period: wp.vec2d,
 ):
-    """Every candidate pair (i, j > i) in body i's row of slots: narrow phase, force, history."""
+    """Every candidate pair (i, j > i) in body i's row of slots: narrow phase, force, history (j at its
+    periodic image nearest to i)."""
     tid = wp.tid()
     i0 = tid * chunk
     i1 = wp.min(i0 + chunk, n_bodies)
@@ -467,7 +470,7 @@ def dem_pair_forces(
             slot = i * max_pairs + k
             j = pair_in[slot]
             pair_out[slot] = j
-            d = x[j] - xi
+            d = min_image(x[j] - xi, period)
             g = pair_geometry(shapes, shape_id[i], shape_id[j], d, theta[i], theta[j], params)
             ft_new = wp.float64(0.0)
             e = wp.float64(0.0)

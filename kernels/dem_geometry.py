@@ -237,3 +237,14 @@ def separated(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, p: wp.vec2d, q: wp.vec2d, r
     if cross2(e, p - c) < wp.float64(0.0) and cross2(e, q - c) < wp.float64(0.0) and cross2(e, r - c) < wp.float64(0.0):
         out = True
     return out
+
+
+@wp.func
+def min_image(d: wp.vec2d, period: wp.vec2d) -> wp.vec2d:
+    """The displacement d to the nearest periodic image (period[k] = 0: axis k not periodic)."""
+    r = d
+    if period[0] > wp.float64(0.0):
+        r = wp.vec2d(r[0] - period[0] * wp.round(r[0] / period[0]), r[1])
+    if period[1] > wp.float64(0.0):
+        r = wp.vec2d(r[0], r[1] - period[1] * wp.round(r[1] / period[1]))
+    return r

@@ -15,6 +15,7 @@ Velocity-dependent forces use the half-step velocity (the usual DEM velocity Ver
 
 import warp as wp
 
+from .dem_geometry import min_image
 from .dem_contact import ContactGeom, ContactParams, ShapeTable, SHAPE_DISK, contact_response, disk_wall, polygon_wall
 
 MOTION_FREE = wp.constant(0)
@@ -270,6 +271,7 @@ def dem_contact_horizon(
     force_int: wp.array(dtype=wp.vec2d),
     fluid_force: wp.array(dtype=wp.vec2d),
     external_force: wp.array(dtype=wp.vec2d),
+    period: wp.vec2d,
     # Out:
     near: wp.array(dtype=wp.int32),
 ):
@@ -291,7 +293,7 @@ def dem_contact_horizon(
         if j != i:
             aj = inv_mass[j] * wp.length(force_int[j] + fluid_force[j] + external_force[j])
             reach_j = (wp.length(v[j]) + wp.float64(0.5) * aj * dt) * dt
-            gap = wp.length(x[i] - x[j]) - ri - shapes.radius[shape_id[j]]
+            gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
             if gap < two * (reach_i + reach_j):
                 near[0] = 1
 

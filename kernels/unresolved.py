@@ -199,7 +199,8 @@ def particle_forces(
     sample: wp.array2d(dtype=wp.float64),
 ):
     """Per particle at the start of a step: the fluid velocity, void fraction and pressure gradient at
-    the particle (normalised kernel over the unknown faces / cells), the Di Felice drag averaged over
+    the particle (normalised kernel over the unknown faces / cells; eps without the particle's own
+    volume), the Di Felice drag averaged over
     the step, the pressure-gradient force, buoyancy and the mean-gradient force of a periodic
     suspension; the sum into ``fluid_force`` (what the DEM integrates, constant over the step) and the
     drag alone into ``drag`` (what the fluid receives back, with the opposite sign).
@@ -248,9 +249,12 @@ def particle_forces(
     if sv > zero:
         vf = vf / sv
         dpy = dpy / sv
-    # void fraction at the particle
+    # void fraction around the particle: the kernel average of eps without the particle's own share
+    # (its volume spread with weights w / S and sampled with the same weights: A sum(w^2) / (S^2 V);
+    # 0.11 at R = 2 d), which the drag law's eps, that of the suspension around it, does not include
     e = zero
     se = zero
+    se2 = zero
     i0, i1 = index_range(c[0], R, g.x0, g.hx, half, 0, g.nx - 1, g.px)
     j0, j1 = index_range(c[1], R, g.y0, g.hy, half, 0, g.ny - 1, g.py)
     for i in range(i0, i1 + 1):
@@ -258,8 +262,10 @@ def particle_forces(
             w = kernel_weight(g.x0 + (wp.float64(i) + half) * g.hx - c[0], g.y0 + (wp.float64(j) + half) * g.hy - c[1], R)
             if w > zero:
                 se += w
+                se2 += w * w
                 e += w * eps[wrap(i, g.nx, g.px), wrap(j, g.ny, g.py)]
-    e = e / wp.max(se, wp.float64(1e-300))
+    se = wp.max(se, wp.float64(1e-300))
+    e = wp.min(e / se + area[b] * se2 / (se * se * g.hx * g.hy), wp.float64(1.0))
     ufl = wp.vec2d(uf, vf)
     slip_v = ufl - vel[b]
     slip = wp.length(slip_v)

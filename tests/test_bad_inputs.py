@@ -115,6 +115,23 @@ CASES = [
     (coupling("relaxation_factor = 1.5"), "coupling.relaxation_factor = 1.5 is not allowed"),
     (coupling('mode = "implicit"'), "coupling.mode = 'implicit' is not allowed"),
     (coupling('relaxation = "magic"'), "coupling.relaxation = 'magic' is not allowed"),
+    # the unresolved mode
+    (coupling('method = "hybrid"'), "coupling.method = 'hybrid' is not allowed"),
+    (coupling('method = "unresolved"\n[coupling.unresolved]\ndrag = "ergun"'), "coupling.unresolved.drag = 'ergun'"),
+    (coupling('method = "unresolved"\n[coupling.unresolved]\nsmoothing = 0.5'),
+     "coupling.unresolved.smoothing = 0.5 is not allowed: a kernel radius >= 1 particle diameter"),
+    (coupling('method = "unresolved"\n[coupling.unresolved]\nmin_void_fraction = 0.0'),
+     "coupling.unresolved.min_void_fraction = 0.0 is not allowed"),
+    (coupling('method = "unresolved"\n[coupling.unresolved]\ncells = [1, 8]'), "coupling.unresolved.cells"),
+    (coupling('method = "unresolved"\n[coupling.unresolved]\ncolour = 1'), "coupling.unresolved has unknown key"),
+    (BOX + disk(r=0.006, y=0.02) + '[coupling]\nmethod = "unresolved"\n[coupling.unresolved]\ncells = [4, 8]',
+     "more than half the domain's x extent"),
+    (BOX.replace("cells = 32", "cells = 320", 1).replace("cells = 64", "cells = 640") + disk(r=0.0025)
+     + '[coupling]\nmethod = "unresolved"', "above the limit 64"),
+    (BOX + disk() + disk(x=0.005, y=0.03, motion="fixed") + '[coupling]\nmethod = "unresolved"',
+     "bodies[1]: motion = 'fixed' is not allowed with coupling.method = 'unresolved'"),
+    (["run", "sedimentation", "-p", "coupling=hybrid"], "coupling = 'hybrid' is not allowed"),
+    (["run", "dkt", "-p", "coupling=unresolved", "-p", "unresolved_cells=1"], "unresolved_cells = 1 is not allowed"),
     (DRY + disk(x=2.0, y=0.5, r=0.1, density="1000.0"), "body 0 lies outside the right wall"),
     (DRY.replace("kn = 1e6", "kn = 0.0") + disk(x=0.5, y=0.5, r=0.1), "kn = 0.0 is not allowed"),
 ]

@@ -155,6 +155,7 @@ class DemSolver:
         max_initial_overlap: float = 0.01,
         use_graph: bool = False,
         dt_unlimited: float | None = None,
+        period: tuple[float, float] = (0.0, 0.0),
     ):
         bodies = list(bodies)
         for k, b in enumerate(bodies):
@@ -238,7 +239,13 @@ class DemSolver:
         self._points = wp.array(pts, dtype=wp.vec3d, device=d)
         self.cell = 2.0 * m.r_max + self.broad_phase.skin
         self.grid = None
-        self._all_pairs = n <= self.broad_phase.all_pairs_below
+        # periodic axes (the fluid domain's period, 0: none): contacts with the nearest image; the hash
+        # grid does not see images, so such scenes test all pairs
+        per = tuple(float(p) for p in period)
+        if len(per) != 2 or not all(math.isfinite(p) and p >= 0 for p in per):
+            raise ConfigError(f"period = {period!r} is not allowed: two lengths >= 0 (m; 0: not periodic)")
+        self._period = wp.vec2d(*per)
+        self._all_pairs = n <= self.broad_phase.all_pairs_below or any(p > 0 for p in per)
         if self._pairs_enabled and not self._all_pairs:
             dim = self.broad_phase.grid_dim or self._auto_grid_dim(pts[:n, :2])
             self.grid = wp.HashGrid(dim, dim, 1, device=d, dtype=wp.float64)
@@ -310,7 +317,7 @@ class DemSolver:
             inputs=[
                 n, chunk, self.max_pairs, wp.uint64(grid_id), m.r_max, self.broad_phase.skin, m.bound_radius, m.inv_mass,
                 s.x, s.pair_count, s.pair_j, s.pair_ft, self._new_count, self._new_pair, self._new_ft, s.x_build,
-                self.flags,
+                self.flags, self._period,
             ],
             device=self.device,
         )
@@ -330,6 +337,7 @@ class DemSolver:
                 n, chunk, self.max_pairs, m.shapes, m.shape_id, m.inv_mass, self._dparams, self._dt_arr,
                 s.x, s.theta, s.v, s.omega, cin, pin, fin,
                 s.pair_count, s.pair_j, s.pair_ft, s.pair_energy, s.pair_overlap, s.contact_force, s.contact_torque,
+                self._period,
             ],
             device=self.device,
         )
@@ -482,7 +490,7 @@ class DemSolver:
             wp.launch(dem_contact_horizon, dim=m.moving_count,
                       inputs=[m.moving_count, m.moving_ids, m.body_count, m.shapes, m.shape_id, m.inv_mass,
                               m.wall_count, m.wall_point, m.wall_normal, dt_source, dt_index, s.x, s.v, s.force_int,
-                              s.fluid_force, s.external_force, self._near], device=d)
+                              s.fluid_force, s.external_force, self._period, self._near], device=d)
         wp.launch(dem_choose_substeps, dim=1, inputs=[self._near, dt_source, dt_index, F64(self.dt_free),
                                                       F64(self.dt_max), self._dt_arr, self._loop], device=d)
         self._dt_value = None  # the device wrote the step size

@@ -27,7 +27,7 @@ def register(name: str, module: str, factory: str, description: str) -> None:
 def _load_plugins() -> None:
     # the scene modules register themselves on import (they import this module, hence not at the top)
     for mod in ("rcfdem_warp.scenes.cylinder", "rcfdem_warp.scenes.dry_pour", "rcfdem_warp.scenes.coupled",
-                "rcfdem_warp.scenes.suspension"):
+                "rcfdem_warp.scenes.suspension", "rcfdem_warp.scenes.unresolved"):
         importlib.import_module(mod)
 
 

@@ -31,6 +31,7 @@ import math
 from ..bodies import Body, ElasticMount
 from ..boundary import Boundaries, periodic, wall
 from ..coupling.settings import CouplingSettings, Repulsion
+from ..unresolved.settings import UnresolvedSettings
 from ..dem.config import DEMSettings
 from ..dem.materials import ContactParams
 from ..errors import require
@@ -63,11 +64,26 @@ at D/12 instead of rising 13.75 -> 14.01 from D/12 to D/48; docs/coupling.md).""
 
 
 def _coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
-              repulsion, repulsion_range, repulsion_strength, domain_walls=True) -> CouplingSettings:
+              repulsion, repulsion_range, repulsion_strength, domain_walls=True, method="resolved",
+              unresolved=None) -> CouplingSettings:
     rep = Repulsion(range=float(repulsion_range), strength=repulsion_strength) if repulsion else None
     return CouplingSettings(mode=mode, relaxation=relaxation, relaxation_factor=relaxation_factor,
                             max_iterations=int(max_iterations), velocity_tol=velocity_tol, force_tol=force_tol,
-                            position_tol=position_tol, repulsion=rep, domain_walls=domain_walls)
+                            position_tol=position_tol, repulsion=rep, domain_walls=domain_walls, method=method,
+                            unresolved=unresolved)
+
+
+def unresolved_mode(coupling: str, box, cells_x: int, smoothing: float) -> UnresolvedSettings | None:
+    """The unresolved settings of a box scene: ``cells_x`` cells across (square cells), or None when
+    ``coupling`` is "resolved"."""
+    require(coupling in ("resolved", "unresolved"), "coupling", coupling, "'resolved' or 'unresolved'")
+    if coupling == "resolved":
+        return None
+    (x0, y0), (x1, y1) = box
+    require(isinstance(cells_x, int) and cells_x >= 2, "unresolved_cells", cells_x, "an integer >= 2 (cells across)")
+    ny = (y1 - y0) / ((x1 - x0) / cells_x)
+    require(abs(ny - round(ny)) < 1e-6, "unresolved_cells", cells_x, "a count that gives square cells over the box")
+    return UnresolvedSettings(cells=(cells_x, int(round(ny))), smoothing=float(smoothing))
 
 
 def _ibm(inner_iterations, outer_iterations, internal_momentum, retraction) -> IBMSettings:
@@ -136,21 +152,24 @@ def sedimentation(resolution: int = 24, end_time: float = 1.0, density: float = 
                   repulsion_strength: float | None = None, inner_iterations: int = IBMSettings.inner_iterations,
                   outer_iterations: int = IBMSettings.outer_iterations, internal_momentum: str = "auto", retraction: float = RETRACTION,
                   precision: str = "float64", cfl: float = 0.5, vtk_interval: float | None = 0.05,
-                  diagnostics_every: int = 10) -> Scene:
+                  diagnostics_every: int = 10, coupling: str = "resolved", unresolved_cells: int = 8,
+                  smoothing: float = 2.0) -> Scene:
     """One disk settling (or, lighter than the fluid, rising) in a closed box (see the module docstring).
     ``resolution``: cells per diameter (the seed's runs: 12, 24, 48). The contact parameters are not
     in the seed: a linear spring kn = 1e4 Pa (overlap below 1 % of D at the arrival speed) and
     restitution 0.1: at the impact Stokes number St = (rho_s / rho_f) Re / 9 ~ 2 a disk does not
     rebound in a liquid (Gondret et al. 2002: no rebound below St ~ 10), and the film that stops it is
     thinner than the grid resolves. float64 by default: the closed box makes the pressure problem
-    all-Neumann."""
+    all-Neumann. ``coupling = "unresolved"``: the same case in the unresolved mode on
+    ``unresolved_cells`` cells across the box (8: h = D), kernel radius ``smoothing`` D."""
+    um = unresolved_mode(coupling, GLOWINSKI["box"], unresolved_cells, smoothing)
     require(isinstance(resolution, (int, float)) and resolution >= 4, "resolution", resolution,
             "cells per diameter >= 4")
     h = diameter / resolution
     box = GLOWINSKI["box"]
     body = Body(shape=Disk(0.5 * diameter), density=float(density), position=(float(x), float(y)), name="disk")
     return Scene(
-        name=f"sedimentation-d{resolution:g}",
+        name=f"sedimentation-d{resolution:g}" if um is None else f"sedimentation-unresolved-n{um.cells[0]}",
         grid=_closed_grid(box, h),
         fluid=FluidProperties(density=float(fluid_density), viscosity=float(viscosity)),
         boundaries=Boundaries(left=wall(), right=wall(), bottom=wall(), top=wall()),
@@ -161,10 +180,10 @@ def sedimentation(resolution: int = 24, end_time: float = 1.0, density: float = 
         ibm=_ibm(inner_iterations, outer_iterations, internal_momentum, retraction),
         dem=DEMSettings(contact=ContactParams(kn=float(kn), restitution=float(restitution))),
         coupling=_coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
-                           repulsion, repulsion_range, repulsion_strength),
+                           repulsion, repulsion_range, repulsion_strength, method=coupling, unresolved=um),
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,
                                diagnostics=Schedule.every_iterations(int(diagnostics_every))),
-        metadata={"case": "sedimentation", "resolution": resolution, "diameter": diameter, "density": density,
+        metadata={"case": "sedimentation", "coupling": coupling, "resolution": resolution, "diameter": diameter, "density": density,
                   "fluid_density": fluid_density, "viscosity": viscosity, "start": [x, y],
                   "reference": "Glowinski et al. 2001 case A; seed paper section 3.3; VALIDATION.md section 3"},
     )
@@ -178,10 +197,13 @@ def dkt(resolution: float = 25.6, end_time: float = 4.0, sides: str = "wall", of
         repulsion_range: float = 2.0, repulsion_strength: float | None = None,
         inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations,
         internal_momentum: str = "auto", retraction: float = RETRACTION, precision: str = "float64", cfl: float = 0.5,
-        vtk_interval: float | None = 0.1, diagnostics_every: int = 10) -> Scene:
+        vtk_interval: float | None = 0.1, diagnostics_every: int = 10, coupling: str = "resolved",
+        unresolved_cells: int = 10, smoothing: float = 2.0) -> Scene:
     """Two disks falling one above the other (see the module docstring). ``resolution``: cells per
     diameter (the seed: 25.6, i.e. 256 x 1024 cells; 12.8 is the coarse row). Contacts: the seed's
-    normal and shear stiffness 2e7 Pa, friction angle 0, no damping."""
+    normal and shear stiffness 2e7 Pa, friction angle 0, no damping. ``coupling = "unresolved"``: the
+    unresolved mode on ``unresolved_cells`` cells across (10: h = D), kernel radius ``smoothing`` D."""
+    um = unresolved_mode(coupling, DKT["box"], unresolved_cells, smoothing)
     require(sides in ("periodic", "wall"), "sides", sides, "'wall' (closed box) or 'periodic' (left and right)")
     require(isinstance(resolution, (int, float)) and resolution >= 4, "resolution", resolution,
             "cells per diameter >= 4")
@@ -194,7 +216,7 @@ def dkt(resolution: float = 25.6, end_time: float = 4.0, sides: str = "wall", of
     bodies = (Body(shape=Disk(0.5 * D), density=float(density), position=(lx, ly), name="P1"),
               Body(shape=Disk(0.5 * D), density=float(density), position=(ux - float(offset), uy), name="P2"))
     return Scene(
-        name=f"dkt-d{resolution:g}",
+        name=f"dkt-d{resolution:g}" if um is None else f"dkt-unresolved-n{um.cells[0]}",
         grid=_closed_grid(DKT["box"], h),
         fluid=FluidProperties(density=DKT["fluid_density"], viscosity=float(viscosity)),
         boundaries=Boundaries(left=side, right=side, bottom=wall(), top=wall()),
@@ -205,10 +227,10 @@ def dkt(resolution: float = 25.6, end_time: float = 4.0, sides: str = "wall", of
         ibm=_ibm(inner_iterations, outer_iterations, internal_momentum, retraction),
         dem=DEMSettings(contact=contact),
         coupling=_coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,
-                           repulsion, repulsion_range, repulsion_strength),
+                           repulsion, repulsion_range, repulsion_strength, method=coupling, unresolved=um),
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,
                                diagnostics=Schedule.every_iterations(int(diagnostics_every))),
-        metadata={"case": "dkt", "resolution": resolution, "diameter": D, "density": density, "sides": sides,
+        metadata={"case": "dkt", "coupling": coupling, "resolution": resolution, "diameter": D, "density": density, "sides": sides,
                   "offset": offset, "fluid_density": DKT["fluid_density"], "viscosity": viscosity,
                   "reference": "seed paper section 3.4; VALIDATION.md section 4"},
     )

@@ -36,12 +36,12 @@ from ..scene import OutputSettings, Scene, TimeSettings
 from ..schedule import Schedule
 from ..shapes import Disk, square
 from . import register
-from .coupled import GRAVITY, RETRACTION, _coupling
+from .coupled import GRAVITY, RETRACTION, _coupling, unresolved_mode
 
 __all__ = ["sedimentation_64", "settling_box", "SEED_64"]
 
 SEED_64 = {"box": 10.0, "sizes": (0.550, 0.275), "fluid_density": 1000.0, "density_ratio": 2.6, "stiffness": 4.8e8,
-           "cells": 480}
+           "cells": 480, "unresolved_cells": 144}
 """The seed's section 3.5 (VALIDATION.md section 5; SI units)."""
 
 
@@ -70,7 +70,7 @@ def layout_64(shape: str, seed: int = 0, h: float = 10.0 / 480) -> list[Body]:
 
 def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, stiffness, friction_angle,
                restitution, end_time, cfl, precision, inner_iterations, outer_iterations, retraction, max_iterations,
-               repulsion, vtk_interval, metadata) -> Scene:
+               repulsion, vtk_interval, metadata, unresolved=None) -> Scene:
     h = width / cells_x
     ny = int(round(height / h))
     require(abs(ny * h - height) < 1e-9 * height, "height", height, f"a whole number of cells of {h:g} m")
@@ -88,7 +88,8 @@ def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, s
         ibm=IBMSettings(inner_iterations=int(inner_iterations), outer_iterations=int(outer_iterations),
                         retraction=float(retraction)),
         dem=DEMSettings(contact=contact),
-        coupling=_coupling("strong", "aitken", None, max_iterations, None, None, None, repulsion, 2.0, None),
+        coupling=_coupling("strong", "aitken", None, max_iterations, None, None, None, repulsion, 2.0, None,
+                           method="resolved" if unresolved is None else "unresolved", unresolved=unresolved),
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,
                                diagnostics=Schedule.every_iterations(20)),
         metadata=metadata,
@@ -97,23 +98,32 @@ def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, s
 
 def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_time: float = 15.0,
                      viscosity: float = 10.0, friction_angle: float = 20.0, restitution: float = 0.1,
-                     seed: int = 0, cfl: float = 0.5, precision: str = "float32",
+                     seed: int = 0, cfl: float = 0.5, precision: str | None = None,
                      inner_iterations: int = IBMSettings.inner_iterations,
                      outer_iterations: int = IBMSettings.outer_iterations, retraction: float = RETRACTION,
-                     max_iterations: int = 10, repulsion: bool = False, vtk_interval: float | None = 0.1) -> Scene:
-    """The seed's 64 settling bodies (see the module docstring)."""
+                     max_iterations: int = 10, repulsion: bool = False, vtk_interval: float | None = 0.1,
+                     coupling: str = "resolved", unresolved_cells: int = SEED_64["unresolved_cells"],
+                     smoothing: float = 2.0) -> Scene:
+    """The seed's 64 settling bodies (see the module docstring); ``coupling = "unresolved"``: the seed's
+    unresolved run on ``unresolved_cells`` (144) cells per side, kernel radius ``smoothing`` D (squares
+    by their equal-area diameter). ``precision`` None: float32 resolved, float64 unresolved."""
+    L = SEED_64["box"]
+    um = unresolved_mode(coupling, ((0.0, 0.0), (L, L)), unresolved_cells, smoothing)
+    # float32 for the resolved grid; float64 for the unresolved one (small, and its weighted pressure
+    # solve stalled in float32 once the bed's void fraction reached its floor)
+    precision = precision or ("float32" if um is None else "float64")
     require(isinstance(cells, int) and cells >= 120, "cells", cells,
             "at least 120 cells per side (3.3 across a small body: coarser grids lose the pressure solve)")
     require(viscosity > 0, "viscosity", viscosity, "a positive dynamic viscosity in Pa s")
-    L = SEED_64["box"]
-    md = {"case": "sedimentation-64", "shape": shape, "cells": cells, "viscosity": viscosity,
+    md = {"case": "sedimentation-64", "coupling": coupling, "shape": shape, "cells": cells, "viscosity": viscosity,
           "kinematic_viscosity": viscosity / SEED_64["fluid_density"], "seed": seed, "sizes": SEED_64["sizes"],
           "density_ratio": SEED_64["density_ratio"],
           "reference": "seed paper section 3.5; VALIDATION.md section 5"}
-    return _box_scene(f"sedimentation-64-{shape}-n{cells}", layout_64(shape, seed, L / cells), L, L, cells, viscosity,
+    name = f"sedimentation-64-{shape}-n{cells}" if um is None else f"sedimentation-64-{shape}-unresolved-n{unresolved_cells}"
+    return _box_scene(name, layout_64(shape, seed, L / cells), L, L, cells, viscosity,
                       SEED_64["fluid_density"], SEED_64["stiffness"], friction_angle, restitution, end_time, cfl,
                       precision, inner_iterations, outer_iterations, retraction, max_iterations, repulsion,
-                      vtk_interval, md)
+                      vtk_interval, md, unresolved=um)
 
 
 def settling_box(n_bodies: int | None = None, solid_fraction: float | None = None, shape: str = "disk",

@@ -109,7 +109,8 @@ class UnresolvedStepper:
         self.dem = DemSolver(bodies, contact=dems.contact, wall_contact=dems.wall_contact, walls=walls,
                              gravity=scene.gravity, device=self.device, dt=dems.dt, safety=dems.safety,
                              broad_phase=dems.broad_phase, max_initial_overlap=dems.max_initial_overlap,
-                             dt_unlimited=self.dt_bound)
+                             dt_unlimited=self.dt_bound,
+                             period=(g.ax.length if g.ax.periodic else 0.0, g.ay.length if g.ay.periodic else 0.0))
         dm = self.dem.model
         n = dm.body_count
         self.count = n
@@ -260,6 +261,25 @@ class UnresolvedStepper:
         exch = self.exchange.numpy()
         return {"solid_volume_error": (vol - self.solid_volume) / self.solid_volume,
                 "momentum_balance": np.abs(exch + drag), "drag_total": drag, "min_void_fraction": float(eps.min())}
+
+    def volume_flux(self) -> np.ndarray:
+        """The mixture's mean volume flux (fluid eps u plus particles' A v over the domain, m/s): the
+        velocity of the zero-volume-flux frame in which hindered settling speeds are defined (host read)."""
+        fl, g = self.fluid, self.grid
+        u, v = fl.interior("u"), fl.interior("v")
+        ex, ey = fl.eps_x.numpy(), fl.eps_y.numpy()
+        dxf = np.diff(np.r_[g.ax.faces[0], g.ax.centres, g.ax.faces[-1]])[:, None]  # face control widths
+        dyf = np.diff(np.r_[g.ay.faces[0], g.ay.centres, g.ay.faces[-1]])[None, :]
+        wx, wy = g.ay.widths[None, :], g.ax.widths[:, None]
+        if g.ax.periodic:  # faces 0 and nx are one face
+            ex, u, dxf = ex[:-1], u[:-1], np.full((g.nx, 1), g.ax.widths[0])
+        if g.ay.periodic:
+            ey, v, dyf = ey[:, :-1], v[:, :-1], np.full((1, g.ny), g.ay.widths[0])
+        area = g.ax.length * g.ay.length
+        n = self.count
+        a = self.dem.model.area_np[:n, None]
+        vp = self.dem.state.v.numpy()[:n]
+        return np.array([(ex * u * dxf * wx).sum(), (ey * v * wy * dyf).sum()]) / area + (a * vp).sum(axis=0) / area
 
     def continuity_residual(self) -> float:
         """max |div(eps u) + (eps - eps_old) / dt| over the cells (1/s; host arrays)."""

@@ -1,0 +1,117 @@
+"""The unresolved CFD-DEM mode (docs/unresolved.md): the void fraction's volume, the momentum exchange,
+the averaged continuity, and the drag law at the single-particle and suspension limits."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rcfdem_warp.scenes import make_builtin
+from rcfdem_warp.steppers import build_stepper
+from rcfdem_warp.unresolved.settings import (di_felice_force, richardson_zaki_exponent, terminal_slip)
+from rcfdem_warp.unresolved.stepper import UnresolvedStepper
+
+
+def advance(st, end, cfl=0.5, every=10, sample=None):
+    """Run a stepper to ``end`` with the adaptive step; ``sample(st, t)`` every ``every`` steps."""
+    t, dt_prev, k = 0.0, 0.0, 0
+    while t < end * (1 - 1e-12):
+        if k % 10 == 0:
+            dt = min(st.stable_dt(cfl), end - t)
+        st.prepare(t, dt, dt_prev)
+        st.step()
+        t, dt_prev, k = t + dt, dt, k + 1
+        if sample is not None and k % every == 0:
+            sample(st, t)
+    return t
+
+
+def test_one_switch_selects_the_unresolved_stepper():
+    st = build_stepper(make_builtin("sedimentation", coupling="unresolved"), "cpu")
+    assert isinstance(st, UnresolvedStepper)
+    assert (st.grid.nx, st.grid.ny) == (8, 24)  # h = D over the 2 cm x 6 cm box
+
+
+def test_void_fraction_holds_the_particles_volume_as_they_cross_cells_and_touch_walls():
+    st = build_stepper(make_builtin("sedimentation", coupling="unresolved"), "cpu")
+    g, h = st.grid, st.h
+    r = 0.5 * st.diameters[0]
+    x0, x1, y0 = g.ax.faces[0], g.ax.faces[-1], g.ay.faces[0]
+    previous = None
+    # a path across cell faces and centres, into the left wall, the corner, along the floor
+    path = [(0.0, 0.03)] + [(x0 + r + f * h, 0.03) for f in np.linspace(2.0, 0.0, 21)] + \
+        [(x0 + r, y0 + r + f * h) for f in np.linspace(1.0, 0.0, 11)] + \
+        [(x0 + r + f * h, y0 + r) for f in np.linspace(0.0, 3.0, 31)] + [(x1 - r, y0 + r)]
+    for k, (x, y) in enumerate(path):
+        pos = st.dem.state.x.numpy()
+        pos[0] = (x, y)
+        st.dem.state.x.assign(pos)
+        st._void_fraction()
+        b = st.balance()
+        eps = st.fluid.eps.numpy()
+        # the normalised kernel keeps the whole volume: round-off of a sum over ~50 cells
+        assert abs(b["solid_volume_error"]) < 1e-12, (x, y)
+        assert eps.min() > 0 and eps.max() <= 1.0
+        if previous is not None and k not in (1, len(path) - 1):  # steps of h/10: eps moves smoothly
+            # a cell-indicator void fraction would jump by the particle's whole area / h^2 = 0.79; the
+            # kernel changes by at most ~ d(eps)/dx * h/10 (a tenth of its 0.19 peak drop per ~h)
+            assert np.abs(eps - previous).max() < 0.05, (x, y)
+        previous = eps
+
+
+def test_void_fraction_wraps_across_periodic_sides():
+    st = build_stepper(make_builtin("hindered-settling", solid_fraction=0.05, box=20.0, cells=20), "cpu")
+    L = st.grid.ax.length
+    pos = st.dem.state.x.numpy()
+    pos[0] = (0.001 * L, 0.999 * L)  # at a corner of the periodic box: its kernel wraps both ways
+    st.dem.state.x.assign(pos)
+    st._void_fraction()
+    assert abs(st.balance()["solid_volume_error"]) < 1e-12
+    eps = st.fluid.eps.numpy()
+    assert eps[0, -1] < 1 and eps[-1, -1] < 1 and eps[0, 0] < 1 and eps[-1, 0] < 1
+
+
+def test_momentum_exchange_balances_and_the_averaged_continuity_holds():
+    scene = make_builtin("sedimentation", coupling="unresolved", end_time=0.2)
+    st = build_stepper(scene, "cpu")
+    worst = {"balance": 0.0, "continuity": 0.0}
+
+    def sample(st, t):
+        b = st.balance()
+        drag = np.abs(b["drag_total"]).max()
+        worst["balance"] = max(worst["balance"], float(b["momentum_balance"].max() / drag))
+        worst["continuity"] = max(worst["continuity"], st.continuity_residual())
+
+    advance(st, 0.2, every=1, sample=sample)
+    # the faces receive exactly minus the particles' drag: round-off of a float64 sum over the support
+    assert worst["balance"] < 1e-12
+    # div(eps u) + d(eps)/dt after the projection: the pressure solve's tolerance (1e-6 of |b|) times
+    # the scale of its right-hand side, U / h ~ 20 1/s
+    assert worst["continuity"] < 1e-4
+
+
+def test_single_particle_on_a_coarse_grid_reaches_the_di_felice_terminal_speed():
+    scene = make_builtin("unresolved-particle", end_time=1.5)
+    st = build_stepper(scene, "cpu")
+    slips, eps = [], []
+    advance(st, 1.5, every=5, sample=lambda s, t: (slips.append(s.diagnostics()["body_slip"][0]),
+                                                   eps.append(s.diagnostics()["body_void_fraction"][0])) if t > 1.0 else None)
+    md = scene.metadata
+    d, rho, nu = md["diameter"], md["fluid_density"], md["viscosity"] / md["fluid_density"]
+    weight = (md["density"] - rho) * 9.81 * math.pi * d * d / 4
+    ut = terminal_slip(weight, 1.0, d, rho, nu)
+    assert min(eps) > 0.999  # the void fraction around the particle (its own share excluded) -> 1
+    # the issue's criterion: within 1 % of the law's terminal speed (measured 0.1 %: the rest is the
+    # pressure-gradient force of the fluid the particle entrains)
+    assert abs(np.mean(slips) / ut - 1) < 0.01
+
+
+def test_di_felice_host_form_matches_its_limits():
+    d, rho, nu = 1e-3, 1000.0, 1e-5
+    # Re -> 0: C_D |w| -> 23.04 nu / (eps d), F -> 11.52 rho nu w eps^(1 - chi) with chi = 3.7 (2D frontal length)
+    w = 1e-9
+    assert di_felice_force(w, 1.0, d, rho, nu) == pytest.approx(0.5 * 23.04 * rho * nu * w, rel=1e-3)
+    # the terminal slip balances the weight
+    ut = terminal_slip(1e-3, 0.8, d, rho, nu)
+    assert di_felice_force(ut, 0.8, d, rho, nu) == pytest.approx(1e-3, rel=1e-9)
+    assert richardson_zaki_exponent(0.1) == 4.65 and richardson_zaki_exponent(1000.0) == 2.39
