@@ -3,7 +3,8 @@
 # Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_coupled.sh [first|short|more]
 # Everything comes back as $OUT/results.tgz (at most 8 files may come back).
 # first: CUDA checks of the coupled step, then in two concurrent processes (a small grid does not fill
-#        the GPU) sedimentation D/24, D/48 + DKT D/25.6, D/12.8, and VIV D/40.
+#        the GPU) sedimentation D/48, DKT D/25.6, VIV D/40, and rcfdem compare sedimentation|dkt (both modes);
+# compare64: rcfdem compare sedimentation-64 (480 x 480 resolved, 144 x 144 unresolved).
 set -u
 export PYTHONUNBUFFERED=1
 part=${1:-first}
@@ -16,6 +17,15 @@ case $part in
     (timeout 230 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
     (timeout 230 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
     (timeout 230 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
+    # the unresolved mode against the resolved one at the seed's resolutions (issue 13)
+    (timeout 230 python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
+        --progress log > "$OUT/log_d.txt" 2>&1) &
+    (timeout 230 python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
+        > "$OUT/log_e.txt" 2>&1) &
+    wait ;;
+  compare64)  # the 64 disks in both modes, resolved at the seed's 480 x 480
+    (timeout 560 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
+        --progress log > "$OUT/log_a.txt" 2>&1) &
     wait ;;
   short)  # about 2.5 minutes: the CUDA checks, sedimentation D/48 and DKT D/25.6 side by side
     (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &

@@ -434,3 +434,9 @@ def weighted_residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: An
     val = wp.float64(b[i, j]) - weighted_value(x, sx, sy, eps_x, eps_y, i, j)
     r[i, j] = r.dtype(val)
     wp.atomic_add(acc, slot, val * val)
+
+
+from ._generic import register_float_overloads  # noqa: E402
+from .linalg import STENCIL_TYPES  # noqa: E402
+
+register_float_overloads(globals(), STENCIL_TYPES)

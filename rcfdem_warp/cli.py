@@ -96,7 +96,7 @@ def cmd_validate(args) -> int:
     from .validation import run_case
 
     params = _params(args.param)
-    if args.re is not None:
+    if getattr(args, "re", None) is not None:
         params["re"] = args.re
     resolve_device(args.device)  # a clear error before any work
     before = os.environ.get("RCFDEM_PROGRESS")
@@ -108,11 +108,25 @@ def cmd_validate(args) -> int:
             os.environ.pop("RCFDEM_PROGRESS", None)
         else:
             os.environ["RCFDEM_PROGRESS"] = before
-    out = args.out or os.path.join("validation", args.case + (f"-re{args.re:g}" if args.re is not None else ""))
+    out = args.out or os.path.join("validation", args.case + (f"-re{getattr(args, 're', None):g}"
+                                                              if getattr(args, "re", None) is not None else ""))
     pj, pm = report.write(out)
     print(report.markdown())
     print(f"report: {pm} and {pj}")
     return 0 if report.passed else 1
+
+
+COMPARE_CASES = ("sedimentation", "dkt", "sedimentation-64")
+
+
+def cmd_compare(args) -> int:
+    """A case in the resolved and the unresolved mode side by side (the validation case compare-CASE)."""
+    from .errors import ConfigError
+
+    if args.case not in COMPARE_CASES:
+        raise ConfigError(f"compare case {args.case!r} is not allowed: one of {list(COMPARE_CASES)}")
+    args.case = f"compare-{args.case}"
+    return cmd_validate(args)
 
 
 def cmd_list(args) -> int:
@@ -160,6 +174,15 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
     v.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
     v.set_defaults(func=cmd_validate)
+    c = sub.add_parser("compare", help="run a case in the resolved and the unresolved mode, write a side-by-side "
+                       "report (report.md / report.json / PNG)")
+    c.add_argument("case", help="sedimentation, dkt or sedimentation-64")
+    c.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    c.add_argument("--out", help="report directory (default validation/compare-<case>)")
+    c.add_argument("--quick", action="store_true", help="coarse resolved grids (CPU minutes)")
+    c.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
+    c.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
+    c.set_defaults(func=cmd_compare)
     ls = sub.add_parser("list", help="list built-in scenes and validation cases")
     ls.set_defaults(func=cmd_list)
     return p

@@ -114,10 +114,13 @@ TYPICAL_COST: dict[str, str] = {
     "cylinder-towed": "~2.7 min on a CPU core (D/20, t = 20)",
     "cylinder-oscillating": "~40 s on a CPU core (D/20, 4 periods)",
     "dry-pour": "~26 s on a CPU core (300 bodies, t = 1.5)",
-    "sedimentation": "~5 min on a CPU core (D/24, t = 1); -p resolution=12: ~35 s",
-    "dkt": "~27 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~3.5 min",
+    "sedimentation": "~5 min on a CPU core (D/24, t = 1); -p resolution=12: ~35 s; -p coupling=unresolved: ~2 s",
+    "dkt": "~27 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~3.5 min; -p coupling=unresolved: ~12 s",
     "viv": "~2.5 h on a CPU core (D/40, t = 160, estimated from D/20: 19 min)",
-    "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job",
+    "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job; "
+                        "-p coupling=unresolved (144 x 144): ~75 s",
+    "unresolved-particle": "~3 s on a CPU core",
+    "hindered-settling": "~2.5 min on a CPU core (0.1 solid fraction, t = 1)",
 }
 """Wall time of each built-in scene with its defaults, measured on the 2-core development machine (one
 core per run, `rcfdem run NAME`, compilation included; docs/benchmarks.md, docs/validation.md)."""
