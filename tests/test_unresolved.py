@@ -115,3 +115,31 @@ def test_di_felice_host_form_matches_its_limits():
     ut = terminal_slip(1e-3, 0.8, d, rho, nu)
     assert di_felice_force(ut, 0.8, d, rho, nu) == pytest.approx(1e-3, rel=1e-9)
     assert richardson_zaki_exponent(0.1) == 4.65 and richardson_zaki_exponent(1000.0) == 2.39
+
+
+def test_the_drag_law_holds_at_the_particles_of_a_periodic_suspension():
+    """At solid fraction 0.1 the superficial slip at the particles, eps_p <u_f - v>, is the law's hindered
+    slip (F(w, eps) = eps x buoyant weight: the mean pressure gradient carries the rest). This checks the
+    drag, the mean-gradient force and the periodic exchange together; the settling speed in the
+    zero-volume-flux frame is not Richardson-Zaki's yet (docs/unresolved.md: 2D self-entrainment)."""
+    scene = make_builtin("hindered-settling", solid_fraction=0.1, box=20.0, cells=20, end_time=0.25)
+    st = build_stepper(scene, "cpu")
+    us = []
+
+    def sample(s, t):
+        if t > 0.12:  # the slip relaxes in a few m / beta ~ 9 ms; the suspension's flow in ~0.1 s
+            d = s.diagnostics()
+            w = d["body_fluid_velocity"][:, 1] - d["body_velocity"][:, 1]
+            us.append(np.mean(d["body_void_fraction"] * w))
+
+    advance(st, 0.25, every=2, sample=sample)
+    md = scene.metadata
+    d, rho, nu, eps = md["diameter"], md["fluid_density"], md["viscosity"] / md["fluid_density"], 1 - md["solid_fraction"]
+    weight = (md["density"] - rho) * 9.81 * math.pi * d * d / 4
+    law = eps * terminal_slip(eps * weight, eps, d, rho, nu)
+    # measured +1.7 % (the eps around a particle reads 0.925 for 0.90: the neighbours' excluded
+    # volume); 5 % is the issue's tolerance and well above the run-to-run spread of 33 random disks
+    assert abs(np.mean(us) / law - 1) < 0.05
+    # the law itself is within 2.6 % of Richardson & Zaki here (Re_t = 4.2, n = 3.86)
+    ut = terminal_slip(weight, 1.0, d, rho, nu)
+    assert abs(law / (ut * eps ** richardson_zaki_exponent(ut * d / nu)) - 1) < 0.03

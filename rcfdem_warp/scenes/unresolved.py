@@ -19,6 +19,7 @@ from ..bodies import Body
 from ..boundary import Boundaries, periodic, wall
 from ..coupling.settings import CouplingSettings
 from ..dem.config import DEMSettings
+from ..dem.materials import ContactParams
 from ..errors import require
 from ..fluid import FluidProperties, FluidSettings
 from ..grid import GridSpec, UniformAxis
@@ -48,7 +49,10 @@ def _scene(name, bodies, width, height, cells_x, sides, end_time, smoothing, vis
         gravity=GRAVITY,
         numerics=FluidSettings(pressure=SolverSettings(kind="mgpcg", tol=1e-8, max_iter=200)),
         time=TimeSettings(end_time=float(end_time), cfl=cfl),
-        precision="float64", bodies=tuple(bodies), dem=DEMSettings(),
+        precision="float64", bodies=tuple(bodies),
+        # soft Hertz contacts (overlap ~2 % of d under a particle's weight): they only keep the disks apart,
+        # and a stiffer spring makes the DEM sub-steps, not the fluid, the cost
+        dem=DEMSettings(contact=ContactParams(kn=1e5, restitution=0.5, friction_angle=30.0)),
         coupling=CouplingSettings(method="unresolved", unresolved=UnresolvedSettings(smoothing=float(smoothing))),
         outputs=OutputSettings(vtk=None, diagnostics=Schedule.every_iterations(10)),
         metadata=metadata,
