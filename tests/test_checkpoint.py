@@ -1,6 +1,6 @@
 """Checkpoints and resumption: a run stopped at step K and resumed from its checkpoint must equal the
 same run in one go bit for bit (fields, bodies, diagnostics, per-step records) on the CPU, for a
-fluid, an immersed-boundary, a dry DEM and a coupled scene."""
+fluid, an immersed-boundary, a dry DEM, a coupled and an unresolved scene."""
 
 import json
 import os
@@ -29,6 +29,7 @@ def _scenes():
                         core=(-1.5, 2.5, 1.5)),
         "dem": make_builtin("dry-pour", n_disks=12, n_squares=6, end_time=0.05, vtk_interval=0.02),
         "coupled": box_scene(end_time=0.05),
+        "unresolved": make_builtin("sedimentation", coupling="unresolved", end_time=1.0, vtk_interval=0.3),  # floor at 0.78 s
     }
 
 
@@ -46,7 +47,7 @@ def _stop_at(k):
     return stop
 
 
-@pytest.mark.parametrize("kind", ["fluid", "ibm", "dem", "coupled"])
+@pytest.mark.parametrize("kind", ["fluid", "ibm", "dem", "coupled", "unresolved"])
 def test_stop_and_resume_equals_one_run(in_tmp, kind):
     scene = _scenes()[kind]
     whole = Simulation(scene, out_dir="whole")
