@@ -24,7 +24,8 @@ def register(name: str, module: str, function: str, description: str) -> None:
 
 def _load_plugins() -> None:
     for mod in ("rcfdem_warp.validation.cylinder", "rcfdem_warp.validation.coupled",
-                "rcfdem_warp.validation.suspension", "rcfdem_warp.validation.compare"):
+                "rcfdem_warp.validation.suspension", "rcfdem_warp.validation.compare",
+                "rcfdem_warp.validation.unresolved"):
         importlib.import_module(mod)
 
 
