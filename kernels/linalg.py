@@ -418,7 +418,16 @@ def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int):
 
 # ---- scalar control kernels (one thread) -------------------------------------------------------
 # acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch,
-#            8 relative residual of the last failed solve
+#            8 relative residual of the last failed solve, 9 largest bb of any solve so far
+RHS_FLOOR = wp.constant(wp.float64(1e-8))
+"""The tolerance is relative to max(|b|^2, RHS_FLOOR x the largest |b|^2 of the run): once a flow comes
+to rest its right-hand sides fall to round-off, where a relative tolerance cannot be met (seen: a
+float32 pressure solve of 64 settled bodies, |b| ~1e-6 of its peak, stopping at residual 1e3)."""
+
+
+@wp.func
+def target_bb(acc: wp.array(dtype=wp.float64)) -> wp.float64:
+    return wp.max(acc[3], RHS_FLOOR * acc[9])
 # ctl slots: 0 continue flag, 1 iterations of this solve, 2 converged (this solve),
 #            3 failed solves (sticky count), 4 largest iteration count since reset, 5 total iterations,
 #            6 iterations of the last failed solve
@@ -429,9 +438,10 @@ def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol
     """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate."""
     acc[0] = acc[4]
     acc[6] = acc[2]
+    acc[9] = wp.max(acc[9], acc[3])
     ctl[1] = 0
     tol2 = tol * tol
-    done = acc[2] <= tol2 * acc[3]
+    done = acc[2] <= tol2 * target_bb(acc)
     if not wp.isfinite(acc[2]):
         ctl[0] = 0
         ctl[2] = 0
@@ -458,7 +468,7 @@ def cg_after_update(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int3
     if not wp.isfinite(acc[2]):
         ctl[2] = 0
         ctl[0] = 0
-    elif acc[2] <= tol2 * acc[3]:
+    elif acc[2] <= tol2 * target_bb(acc):
         ctl[2] = 1
         ctl[0] = 0
     elif ctl[1] >= max_iter:
@@ -471,7 +481,8 @@ def jacobi_check(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32),
     ctl[1] = ctl[1] + sweeps
     ctl[5] = ctl[5] + sweeps
     acc[6] = acc[2]
-    if acc[2] <= tol * tol * acc[3]:
+    acc[9] = wp.max(acc[9], acc[3])
+    if acc[2] <= tol * tol * target_bb(acc):
         ctl[2] = 1
         ctl[0] = 0
     elif ctl[1] >= max_iter:

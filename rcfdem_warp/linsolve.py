@@ -2,7 +2,8 @@
 multigrid-preconditioned CG (geometric V-cycle), all for symmetric tensor-product operators.
 
 Every solve runs on the device: the convergence loop is ``wp.capture_while`` on a device flag, so a
-solve can sit inside a captured graph. It stops when ``||r|| <= tol ||b||`` or after ``max_iter``
+solve can sit inside a captured graph. It stops when ``||r|| <= tol max(||b||, 1e-4 max ||b||)`` (the
+largest right-hand side of the run: kernels/linalg.py RHS_FLOOR) or after ``max_iter``
 iterations; ``stats()`` (a host read, call it only when needed) reports iterations, relative
 residual and whether it converged; a device counter records failed solves so that the simulation
 can stop with a clear message.
@@ -24,7 +25,7 @@ from .launch import NB, Launcher, loop_flag
 from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
 
 # acc slots
-RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH, FAILED_RES = 0, 1, 2, 3, 4, 5, 6, 7, 8
+RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH, FAILED_RES, BB_MAX = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 # ctl slots
 CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS, FAILED_ITERS = 0, 1, 2, 3, 4, 5, 6
 
@@ -173,7 +174,7 @@ class IterativeSolver:
         self.L = launcher
         self.settings = settings
         dev = launcher.device
-        self.acc = wp.zeros(9, dtype=wp.float64, device=dev)
+        self.acc = wp.zeros(10, dtype=wp.float64, device=dev)
         self.ctl = wp.zeros(8, dtype=wp.int32, device=dev)
         self.loop_flag = loop_flag(self.ctl)
 

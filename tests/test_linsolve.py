@@ -145,6 +145,28 @@ def test_failed_solve_is_reported():
     assert st.residual > 1e-12
 
 
+@pytest.mark.parametrize("kind", ["cg", "mgpcg", "jacobi"])
+def test_tolerance_is_relative_to_the_largest_right_hand_side_of_the_run(kind):
+    """A flow at rest leaves right-hand sides of round-off size, where a relative tolerance cannot be met
+    (a float32 pressure solve of 64 settled bodies failed so): below 1e-4 of the run's largest |b| the
+    target is tol x 1e-4 max |b|, so such a solve converges at once, while larger ones still iterate."""
+    g = Grid(GridSpec.uniform(32, 32))
+    b0 = np.random.default_rng(3).standard_normal((32, 32))
+    b0 -= b0.mean()
+    b = wp.array(b0, dtype=wp.float64)
+    x = wp.zeros((32, 32), dtype=wp.float64)
+    solver = make_pressure_solver(Launcher("cpu"), SolverSettings(kind=kind, tol=1e-6, max_iter=5000), g.ax, g.ay,
+                                  ("neumann", "neumann"), ("neumann", "neumann"), x, b, wp.float64)
+    solver.solve()
+    assert solver.stats().converged and solver.stats().iterations > 0
+    for scale, iterates in ((1e-12, False), (1e-3, True)):
+        x.zero_()
+        b.assign(b0 * scale)
+        solver.solve()
+        st = solver.stats()
+        assert st.converged and (st.iterations > 0) == iterates, (scale, st)
+
+
 def test_solver_stops_on_nan():
     g = Grid(GridSpec.uniform(16, 16))
     L = Launcher("cpu")
