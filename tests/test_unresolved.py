@@ -60,7 +60,7 @@ def test_void_fraction_holds_the_particles_volume_as_they_cross_cells_and_touch_
 
 
 def test_void_fraction_wraps_across_periodic_sides():
-    st = build_stepper(make_builtin("hindered-settling", solid_fraction=0.05, box=20.0, cells=20), "cpu")
+    st = build_stepper(make_builtin("hindered-settling", solid_fraction=0.05, box=20.0, cells=20, smoothing=2.0), "cpu")
     L = st.grid.ax.length
     pos = st.dem.state.x.numpy()
     pos[0] = (0.001 * L, 0.999 * L)  # at a corner of the periodic box: its kernel wraps both ways
@@ -122,7 +122,7 @@ def test_the_drag_law_holds_at_the_particles_of_a_periodic_suspension():
     slip (F(w, eps) = eps x buoyant weight: the mean pressure gradient carries the rest). This checks the
     drag, the mean-gradient force and the periodic exchange together; the settling speed in the
     zero-volume-flux frame is not Richardson-Zaki's yet (docs/unresolved.md: 2D self-entrainment)."""
-    scene = make_builtin("hindered-settling", solid_fraction=0.1, box=20.0, cells=20, end_time=0.25)
+    scene = make_builtin("hindered-settling", solid_fraction=0.1, box=20.0, cells=20, end_time=0.25, smoothing=2.0)
     st = build_stepper(scene, "cpu")
     us = []
 

@@ -77,10 +77,12 @@ def unresolved_particle(cells_per_diameter: float = 0.125, width: float = 256.0,
 
 
 def hindered_settling(solid_fraction: float = 0.1, box: float = 40.0, cells: int = 40, end_time: float = 1.0,
-                      density: float = CHECK["density"], viscosity: float = CHECK["viscosity"], smoothing: float = 2.0,
+                      density: float = CHECK["density"], viscosity: float = CHECK["viscosity"], smoothing: float = 16.0,
                       seed: int = 0, cfl: float = 0.5) -> Scene:
     """Disks of 1 mm at ``solid_fraction`` in a periodic square box of ``box`` diameters, ``cells``
-    cells per side."""
+    cells per side. ``smoothing`` 16 (diameters): the drag law is a mean-field law, and a kernel that
+    holds few particles lets each one entrain the fluid its own reaction spreads (docs/unresolved.md:
+    the settling speed is 1.5x Richardson-Zaki at 2 d, 1.1x at 16 d)."""
     require(isinstance(solid_fraction, float) and 0 < solid_fraction <= 0.4, "solid_fraction", solid_fraction,
             "a fraction in (0, 0.4]")
     d = CHECK["diameter"]

@@ -3,7 +3,7 @@
 * one disk on cells of 8 d (``unresolved-particle``): its slip speed against the Di Felice terminal
   speed at eps = 1 (1 %); its speed in the box frame is reported (2D entrainment);
 * homogeneous suspensions at solid fractions 0.1 and 0.3 (``hindered-settling``, periodic box of
-  40 d, 40 x 40 cells; quick: 20 d, 20 x 20, one fraction): the superficial slip at the particles
+  40 d, 40 x 40 cells, kernel radius 16 d; quick: 20 d, 20 x 20, 2 d, one fraction): the superficial slip at the particles
   against the law's hindered slip, and the settling speed in the zero-volume-flux frame against
   Richardson & Zaki (both 5 %);
 * over every run: the solid volume on the grid and the exchanged momentum (round-off), the averaged
@@ -37,6 +37,16 @@ def _advance(st, end, sample, every=2, cfl=0.5):
     return k
 
 
+def _fractions(value) -> list[float]:
+    if value is None:
+        return []
+    if isinstance(value, str):
+        return [float(v) for v in value.split(",") if v.strip()]
+    if isinstance(value, (int, float)):
+        return [float(value)]
+    return [float(v) for v in value]
+
+
 def _law(md):
     d, rho = md["diameter"], md["fluid_density"]
     nu = md["viscosity"] / rho
@@ -44,12 +54,16 @@ def _law(md):
     return d, rho, nu, weight
 
 
-def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_time: float | None = None) -> Report:
-    fr = [float(f) for f in (fractions if fractions is not None else ([0.1] if quick else [0.1, 0.3]))]
-    box, cells = (20.0, 20) if quick else (40.0, 40)
-    end = float(end_time or (0.25 if quick else 0.3))
+def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_time: float | None = None,
+               smoothing: float | None = None) -> Report:
+    fr = _fractions(fractions) or ([0.1] if quick else [0.1, 0.3])
+    # quick: a small box, where only a small kernel fits; full: the scene's mean-field kernel (16 d)
+    box, cells, default = (20.0, 20, 2.0) if quick else (40.0, 40, 16.0)
+    smoothing = float(smoothing or default)
+    end = float(end_time or (0.25 if quick else 1.0))
     rep = Report(case="unresolved", title="Unresolved mode against the Di Felice law" + (" [quick]" if quick else ""),
-                 device=device, parameters={"solid fractions": fr, "box (d)": box, "cells": cells, "end_time": end})
+                 device=device, parameters={"solid fractions": fr, "box (d)": box, "cells": cells, "smoothing (d)": smoothing,
+                             "end_time": end})
     worst = {"volume": 0.0, "momentum": 0.0, "continuity": 0.0}
     t_start = time.perf_counter()
 
@@ -84,7 +98,8 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
     rows = []
     n = richardson_zaki_exponent(ut * d / nu)
     for phi in fr:
-        sc = make_builtin("hindered-settling", solid_fraction=phi, box=box, cells=cells, end_time=end)
+        sc = make_builtin("hindered-settling", solid_fraction=phi, box=box, cells=cells, end_time=end,
+                          smoothing=smoothing)
         st = build_stepper(sc, device)
         e_bar = 1.0 - sc.metadata["solid_fraction"]
         us, vz, ep = [], [], []
