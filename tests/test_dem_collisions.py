@@ -119,3 +119,30 @@ def test_energy_conserved_without_damping_and_drift_shrinks_with_dt():
     assert err1 < wdt**2
     # so halving dt cuts the error by 2 (first order) to 4 (second order) at least
     assert err2 < err1 / 2
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_head_on_collision_through_a_periodic_side(axis):
+    """Two disks either side of a periodic side, approaching through it: with the period they collide as
+    in the open head-on case (same restitution), without it they pass each other's images untouched."""
+    L = 10 * R
+    e = 0.5
+    cp = ContactParams(kn=KN, restitution=e)
+    a, b = np.zeros(2), np.zeros(2)
+    a[axis], b[axis] = 0.1 * R + R, L - 0.1 * R - R  # gap 0.2 R across the side at 0 / L
+    va, vb = np.zeros(2), np.zeros(2)
+    va[axis], vb[axis] = -V0, V0
+    results = {}
+    for per in (L, 0.0):
+        period = (per, 0.0) if axis == 0 else (0.0, per)
+        bodies = [Body(shape=Disk(R), density=RHO, position=tuple(a), velocity=tuple(va)),
+                  Body(shape=Disk(R), density=RHO, position=tuple(b), velocity=tuple(vb))]
+        s = DemSolver(bodies, contact=cp, gravity=(0.0, 0.0), device="cpu", safety=0.025, period=period)
+        for _ in range(int(0.6 * R / V0 / s.dt_max) + 1):  # long enough to approach, collide and part
+            s.step()
+        results[per] = s.arrays()["velocity"][:, axis]
+    v = results[L]
+    # the collision reverses and damps the approach: restitution as in the open case (to its dt bound)
+    assert v[0] > 0 and v[1] < 0
+    assert abs((v[0] - v[1]) / (2 * V0) - e) < 0.05
+    assert np.allclose(results[0.0], [-V0, V0])  # no period: no contact

@@ -138,6 +138,9 @@ class DemSolver:
         its kernels from Python.
     dt_unlimited: the step to use when no contact or spring limits it (a coupled scene passes its
         largest fluid step); without it such a scene needs ``dt``.
+    period: the domain's period along x and y (m; 0: not periodic). Contacts then act between a body
+        and the nearest image of another (the unresolved mode's periodic boxes); the broad phase tests
+        all pairs. Positions are not wrapped here: the caller keeps them in the box.
     """
 
     def __init__(
