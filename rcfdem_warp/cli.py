@@ -116,6 +116,31 @@ def cmd_validate(args) -> int:
     return 0 if report.passed else 1
 
 
+def cmd_sweep(args) -> int:
+    """Every case of a parameter product, concurrently (rcfdem_warp/sweep.py)."""
+    from .errors import ConfigError
+    from .simulation import resolve_device
+    from .sweep import run_sweep
+
+    lists = {}
+    for item in args.param or []:
+        if "=" not in item:
+            raise ConfigError(f"--param {item!r} is not allowed: use NAME=V1,V2,..., e.g. --param re=100,150,200")
+        k, v = item.split("=", 1)
+        values = [_parse_value(x.strip()) for x in v.split(",") if x.strip()]
+        if not values:
+            raise ConfigError(f"--param {item!r} is not allowed: give at least one value")
+        lists[k.strip().replace("-", "_")] = values
+    resolve_device(args.device)
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError(f"--jobs {args.jobs} is not allowed: a positive number of concurrent cases")
+    out = args.out or os.path.join("sweeps", args.scene)
+    rows = run_sweep(args.scene, lists, out, device=args.device, jobs=args.jobs, end_time=args.end_time,
+                     overwrite=args.overwrite)
+    print(f"sweep: {len(rows)} cases; table in {os.path.join(out, 'sweep.md')}")
+    return 0 if all(r["exit_code"] == 0 for r in rows) else 1
+
+
 COMPARE_CASES = ("sedimentation", "dkt", "sedimentation-64")
 
 
@@ -183,6 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
     c.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
     c.set_defaults(func=cmd_compare)
+    sw = sub.add_parser("sweep", help="run every case of a parameter product concurrently, one folder each, and a "
+                        "summary table")
+    sw.add_argument("scene", help="built-in scene name")
+    sw.add_argument("--param", "-p", action="append", metavar="NAME=V1,V2,...", help="values of a scene parameter")
+    sw.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+    sw.add_argument("--out", help="sweep directory (default sweeps/<scene>)")
+    sw.add_argument("--jobs", type=int, help="cases at a time (default: the CPU cores; 4 on CUDA)")
+    sw.add_argument("--end-time", type=float, help="override the scenes' end time [s]")
+    sw.add_argument("--overwrite", action="store_true", help="allow writing into folders that hold runs")
+    sw.set_defaults(func=cmd_sweep)
     ls = sub.add_parser("list", help="list built-in scenes and validation cases")
     ls.set_defaults(func=cmd_list)
     return p
