@@ -143,3 +143,47 @@ def test_the_drag_law_holds_at_the_particles_of_a_periodic_suspension():
     # the law itself is within 2.6 % of Richardson & Zaki here (Re_t = 4.2, n = 3.86)
     ut = terminal_slip(weight, 1.0, d, rho, nu)
     assert abs(law / (ut * eps ** richardson_zaki_exponent(ut * d / nu)) - 1) < 0.03
+
+
+SCENE_FILE = """coupling = "{method}"
+gravity = [0.0, -9.81]
+[grid.x]
+lo = 0.0
+hi = 0.02
+cells = 32
+[grid.y]
+lo = 0.0
+hi = 0.04
+cells = 64
+[fluid]
+density = 1000.0
+viscosity = 0.01
+[time]
+end_time = 0.01
+[boundaries.left]
+kind = "wall"
+[boundaries.right]
+kind = "wall"
+[boundaries.bottom]
+kind = "wall"
+[boundaries.top]
+kind = "wall"
+[[bodies]]
+type = "disk"
+radius = 0.002
+density = 1250.0
+position = [0.01, 0.03]
+motion = "free"
+"""
+
+
+def test_one_scene_file_runs_either_mode(in_tmp):
+    from rcfdem_warp.coupling.stepper import CoupledStepper
+    from rcfdem_warp.scene import load_scene_file
+
+    kinds = {}
+    for method in ("resolved", "unresolved"):
+        with open(f"{method}.toml", "w") as f:
+            f.write(SCENE_FILE.format(method=method))
+        kinds[method] = type(build_stepper(load_scene_file(f"{method}.toml"), "cpu"))
+    assert kinds == {"resolved": CoupledStepper, "unresolved": UnresolvedStepper}
