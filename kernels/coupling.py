@@ -180,6 +180,19 @@ def coupling_control(
         acc[s] = wp.float64(0.0)
 
 
+@wp.func
+def pair_repulsion(xi: wp.vec2d, xj: wp.vec2d, ri: wp.float64, rj: wp.float64, reach: wp.float64,
+                   strength: wp.float64) -> wp.vec2d:
+    d = xi - xj
+    dist = wp.length(d)
+    gap = dist - ri - rj
+    f = wp.vec2d()
+    if gap < reach and dist > wp.float64(0.0):
+        s = (reach - wp.max(gap, wp.float64(0.0))) / reach
+        f = (strength * s * s / dist) * d
+    return f
+
+
 @wp.kernel
 def repulsion_forces(
     # Model:
@@ -192,6 +205,8 @@ def repulsion_forces(
     wall_normal: wp.array(dtype=wp.vec2d),
     reach: wp.float64,
     strength: wp.float64,
+    grid: wp.uint64,
+    search: wp.float64,
     # Data in:
     x: wp.array(dtype=wp.vec2d),
     # Data in/out:
@@ -200,21 +215,25 @@ def repulsion_forces(
     """Short-range repulsion (Glowinski et al. 1999, Wan & Turek 2006) between bounding circles whose
     gap g is below the reach: ``strength ((reach - g) / reach)^2`` along the line of centres (walls:
     along the wall normal). Added to the hydrodynamic force of the moving bodies: it stands in for
-    the lubrication pressure of the film that the grid does not resolve."""
+    the lubrication pressure of the film that the grid does not resolve. Partners from the DEM's hash
+    grid (``grid != 0``, centres within ``search`` of body i: its radius + the largest radius + the
+    reach + the grid's staleness), or all bodies."""
     i = wp.tid()
     if inv_mass[i] <= wp.float64(0.0):
         return
     xi = x[i]
     ri = shapes.radius[shape_id[i]]
     f = wp.vec2d()
-    for j in range(n_bodies):
-        if j != i:
-            d = xi - x[j]
-            dist = wp.length(d)
-            gap = dist - ri - shapes.radius[shape_id[j]]
-            if gap < reach and dist > wp.float64(0.0):
-                s = (reach - wp.max(gap, wp.float64(0.0))) / reach
-                f = f + (strength * s * s / dist) * d
+    if grid != wp.uint64(0):
+        q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)), ri + search)
+        j = int(0)
+        while wp.hash_grid_query_next(q, j):
+            if j != i and j < n_bodies:
+                f = f + pair_repulsion(xi, x[j], ri, shapes.radius[shape_id[j]], reach, strength)
+    else:
+        for j in range(n_bodies):
+            if j != i:
+                f = f + pair_repulsion(xi, x[j], ri, shapes.radius[shape_id[j]], reach, strength)
     for w in range(n_walls):
         nw = wall_normal[w]
         gap = wp.dot(xi - wall_point[w], nw) - ri

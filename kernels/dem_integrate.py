@@ -252,50 +252,78 @@ def dem_kick(
 
 
 @wp.kernel
-def dem_contact_horizon(
-    n_ids: int,
-    ids: wp.array(dtype=wp.int32),
+def dem_reach(
     n_bodies: int,
-    # Model:
-    shapes: ShapeTable,
-    shape_id: wp.array(dtype=wp.int32),
     inv_mass: wp.array(dtype=wp.float64),
-    n_walls: int,
-    wall_point: wp.array(dtype=wp.vec2d),
-    wall_normal: wp.array(dtype=wp.vec2d),
     dt_source: wp.array(dtype=wp.float64),
     dt_index: int,
-    # State in:
-    x: wp.array(dtype=wp.vec2d),
     v: wp.array(dtype=wp.vec2d),
     force_int: wp.array(dtype=wp.vec2d),
     fluid_force: wp.array(dtype=wp.vec2d),
     external_force: wp.array(dtype=wp.vec2d),
+    reach: wp.array(dtype=wp.float64),
+    reach_max: wp.array(dtype=wp.float64),
+):
+    """reach[j] = (|v| + |F| dt / (2 m)) dt: how far body j can move within dt = dt_source[dt_index] (F: the
+    sum of the internal, fluid and external forces now, taken as constant); reach_max[0] = its maximum
+    (zeroed by the caller)."""
+    j = wp.tid()
+    if j < n_bodies:
+        dt = dt_source[dt_index]
+        a = inv_mass[j] * wp.length(force_int[j] + fluid_force[j] + external_force[j])
+        r = (wp.length(v[j]) + wp.float64(0.5) * a * dt) * dt
+        reach[j] = r
+        wp.atomic_max(reach_max, 0, r)
+
+
+@wp.kernel
+def dem_contact_horizon(
+    n_ids: int,
+    ids: wp.array(dtype=wp.int32),
+    n_bodies: int,
+    grid: wp.uint64,
+    r_max: wp.float64,
+    # Model:
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    n_walls: int,
+    wall_point: wp.array(dtype=wp.vec2d),
+    wall_normal: wp.array(dtype=wp.vec2d),
+    # State in:
+    x: wp.array(dtype=wp.vec2d),
+    reach: wp.array(dtype=wp.float64),
+    reach_max: wp.array(dtype=wp.float64),
     period: wp.vec2d,
     # Out:
     near: wp.array(dtype=wp.int32),
 ):
-    """near[0] = 1 if moving body ids[k] may touch a wall or another body within the step
-    dt = dt_source[dt_index]: a gap between bounding circles below twice the distance the two can
-    close, ``(|v| + |F| dt / (2 m)) dt`` each (F: the sum of the internal, fluid and external
-    forces now, taken as constant over the step)."""
+    """near[0] = 1 if moving body ids[k] may touch a wall or another body within the step: a gap
+    between bounding circles below twice the distance the two can close (``dem_reach``). Candidates
+    from the hash grid (``grid != 0``: within the largest distance that can close), or all bodies."""
     k = wp.tid()
     i = ids[k]
-    dt = dt_source[dt_index]
     ri = shapes.radius[shape_id[i]]
-    ai = inv_mass[i] * wp.length(force_int[i] + fluid_force[i] + external_force[i])
-    reach_i = (wp.length(v[i]) + wp.float64(0.5) * ai * dt) * dt
+    reach_i = reach[i]
     two = wp.float64(2.0)
     for w in range(n_walls):
         if wp.dot(x[i] - wall_point[w], wall_normal[w]) - ri < two * reach_i:
             near[0] = 1
-    for j in range(n_bodies):
-        if j != i:
-            aj = inv_mass[j] * wp.length(force_int[j] + fluid_force[j] + external_force[j])
-            reach_j = (wp.length(v[j]) + wp.float64(0.5) * aj * dt) * dt
-            gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
-            if gap < two * (reach_i + reach_j):
-                near[0] = 1
+    if grid != wp.uint64(0):
+        xi = x[i]
+        q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)),
+                               ri + r_max + two * (reach_i + reach_max[0]))
+        j = int(0)
+        while wp.hash_grid_query_next(q, j):
+            if j != i and j < n_bodies:
+                gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
+                if gap < two * (reach_i + reach[j]):
+                    near[0] = 1
+    else:
+        for j in range(n_bodies):
+            if j != i:
+                gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
+                if gap < two * (reach_i + reach[j]):
+                    near[0] = 1
 
 
 @wp.kernel

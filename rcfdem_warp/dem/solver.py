@@ -28,7 +28,7 @@ from ..kernels.dem_broadphase import dem_find_pairs
 from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import dem_pair_forces
 from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_count_down, dem_drift, dem_kick,
-                                     dem_set_scalar)
+                                     dem_reach, dem_set_scalar)
 from ..launch import loop_flag
 from ..bodies import Body
 from .bodies import BodyGroup, Wall
@@ -228,6 +228,8 @@ class DemSolver:
         self._dt_value = None
         self.flags = wp.zeros(4, dtype=wp.int32, device=d)
         self._near = wp.zeros(1, dtype=wp.int32, device=d)  # run_adaptive: a contact may begin this step
+        self._reach = wp.zeros(max(n, 1), dtype=wp.float64, device=d)  # how far each body can move in a step
+        self._reach_max = wp.zeros(1, dtype=wp.float64, device=d)
         self._loop = wp.zeros(2, dtype=wp.int32, device=d)  # run_adaptive: [continue, steps left]
         self._loop_flag = loop_flag(self._loop)
         free = stable_time_step(m, contact, wall_contact, contacts=False).dt
@@ -481,6 +483,24 @@ class DemSolver:
         if force or h != self._dt_value:
             self._set_dt(h)
 
+    def _contact_horizon(self, dt_source: wp.array, dt_index: int) -> None:
+        """_near[0] = 1 if a contact may begin within dt = dt_source[dt_index] (device work only)."""
+        m, s, d = self.model, self.state, self.device
+        if not m.moving_count:
+            return
+        self._reach_max.zero_()
+        wp.launch(dem_reach, dim=m.body_count,
+                  inputs=[m.body_count, m.inv_mass, dt_source, dt_index, s.v, s.force_int, s.fluid_force,
+                          s.external_force, self._reach, self._reach_max], device=d)
+        grid_id = 0
+        if self.grid is not None:  # the grid of the current positions (a restored state has no grid yet)
+            self.grid.build(self._points, self.cell)
+            grid_id = self.grid.id
+        wp.launch(dem_contact_horizon, dim=m.moving_count,
+                  inputs=[m.moving_count, m.moving_ids, m.body_count, wp.uint64(grid_id), m.r_max, m.shapes,
+                          m.shape_id, m.wall_count, m.wall_point, m.wall_normal, s.x, self._reach,
+                          self._reach_max, self._period, self._near], device=d)
+
     def run_adaptive(self, dt_source: wp.array, dt_index: int) -> None:
         """Advance by ``dt = dt_source[dt_index]`` (a device value, e.g. a fluid solver's clock) in
         equal DEM steps of at most ``dt_max`` when a contact may begin within dt, else of at most the
@@ -489,11 +509,7 @@ class DemSolver:
         Free flight is exact for the forces that stay constant over the step. The pair list is
         rebuilt every step."""
         m, s, d = self.model, self.state, self.device
-        if m.moving_count:
-            wp.launch(dem_contact_horizon, dim=m.moving_count,
-                      inputs=[m.moving_count, m.moving_ids, m.body_count, m.shapes, m.shape_id, m.inv_mass,
-                              m.wall_count, m.wall_point, m.wall_normal, dt_source, dt_index, s.x, s.v, s.force_int,
-                              s.fluid_force, s.external_force, self._period, self._near], device=d)
+        self._contact_horizon(dt_source, dt_index)
         wp.launch(dem_choose_substeps, dim=1, inputs=[self._near, dt_source, dt_index, F64(self.dt_free),
                                                       F64(self.dt_max), self._dt_arr, self._loop], device=d)
         self._dt_value = None  # the device wrote the step size
