@@ -78,12 +78,35 @@ BYTES_PER_CELL_WORDS = 48
 cylinder), 41 (a coupled scene), plus headroom; bodies, markers and DEM arrays are small beside them."""
 
 
+BYTES_PER_MARKER = 16 * 8
+"""Device memory per immersed-boundary marker: position, velocity, force, force increment, previous
+interpolation and the model's body index, local position and weight, in float64."""
+BYTES_PER_BODY = 256 * 8
+"""Device memory per body: the DEM state and model (~60 words), its pair slots (~3 words each) and
+the coupling's per-body arrays; a generous round figure."""
+
+
+def estimated_markers(scene: Scene) -> int:
+    """Markers a resolved scene's bodies will carry: perimeter / (ibm.marker_spacing x the smallest cell)."""
+    if scene.grid is None or not scene.bodies:
+        return 0
+    coupling = scene.coupling
+    if coupling is not None and getattr(coupling, "method", None) is not None and coupling.method.value == "unresolved":
+        return 0
+    from .bodies import Body
+    from .grid import Grid
+
+    spacing = (scene.ibm.marker_spacing if scene.ibm is not None else 1.0) * Grid(scene.grid).min_spacing
+    return int(sum(math.ceil(b.shape.perimeter / spacing) for b in scene.bodies if isinstance(b, Body)))
+
+
 def estimated_memory(scene: Scene) -> int:
-    """Bytes the run will allocate on its device (an estimate from the cell count)."""
+    """Bytes the run will allocate on its device (an estimate from the cells, markers and bodies)."""
     if scene.grid is None:  # a dry DEM scene: bodies only
         return 0
     itemsize = 8 if scene.precision == "float64" else 4
-    return int(scene.grid.nx * scene.grid.ny) * BYTES_PER_CELL_WORDS * itemsize
+    cells = int(scene.grid.nx * scene.grid.ny) * BYTES_PER_CELL_WORDS * itemsize
+    return cells + estimated_markers(scene) * BYTES_PER_MARKER + len(scene.bodies) * BYTES_PER_BODY
 
 
 def available_memory(device) -> int | None:
@@ -104,9 +127,13 @@ def check_memory(scene: Scene, device) -> None:
     """Refuse a grid that cannot fit before anything is allocated, with the estimate."""
     need, free = estimated_memory(scene), available_memory(device)
     if free is not None and need > 0.9 * free:
-        raise ConfigError(f"grid = {scene.grid.nx} x {scene.grid.ny} cells is not allowed on {device}: it needs about "
-                          f"{need / 2**30:.3g} GiB ({BYTES_PER_CELL_WORDS} words per cell, {scene.precision}) and "
-                          f"{free / 2**30:.3g} GiB are free; use fewer cells or another device")
+        markers = estimated_markers(scene)
+        what = f"grid = {scene.grid.nx} x {scene.grid.ny} cells"
+        if scene.bodies:
+            what += f" with {len(scene.bodies)} bodies and about {markers} markers"
+        raise ConfigError(f"{what} is not allowed on {device}: it needs about {need / 2**30:.3g} GiB "
+                          f"({BYTES_PER_CELL_WORDS} words per cell, {scene.precision}; {BYTES_PER_MARKER} bytes per "
+                          f"marker) and {free / 2**30:.3g} GiB are free; use fewer cells or bodies, or another device")
 
 
 CFL_LIMIT = 4.0

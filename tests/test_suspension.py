@@ -69,3 +69,16 @@ def test_settling_box_generator_and_bad_input():
         make_builtin("settling-box", solid_fraction=0.35, size=0.05, resolution=4)
     with pytest.raises(ConfigError, match="solid_fraction = 0.9 is not allowed"):
         make_builtin("settling-box", solid_fraction=0.9, size=0.05, resolution=4)
+
+
+def test_too_many_markers_for_the_device_memory_is_refused_with_the_count(monkeypatch):
+    import rcfdem_warp.simulation as sim_mod
+
+    scene = make_builtin("settling-box", n_bodies=400, resolution=8)
+    markers = sim_mod.estimated_markers(scene)
+    cells = scene.grid.nx * scene.grid.ny * sim_mod.BYTES_PER_CELL_WORDS * 4
+    assert markers > 400 * 20  # ~8 cells per smallest size: ~25 markers per body and more
+    # the grid alone fits, the markers and bodies do not
+    monkeypatch.setattr(sim_mod, "available_memory", lambda device: int((cells + 0.5 * markers * sim_mod.BYTES_PER_MARKER) / 0.9))
+    with pytest.raises(ConfigError, match=f"with 400 bodies and about {markers} markers is not allowed"):
+        Simulation(scene, write_outputs=False)
