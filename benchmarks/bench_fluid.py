@@ -40,7 +40,8 @@ def copy_bandwidth(device, nbytes: int = 1 << 28) -> float:
     return 2 * n * 4 * reps / (time.perf_counter() - t0)
 
 
-def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, precision: str, layout=None):
+def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, precision: str, layout=None,
+          momentum: str = "jacobi"):
     from rcfdem_warp.linsolve import SolverSettings, TOTAL_ITERS
     from rcfdem_warp.scene import TimeSettings
     from rcfdem_warp.scenes.fluid import lid_driven_cavity
@@ -50,7 +51,8 @@ def bench(n: int, solver: str, device, steps: int, warmup: int, tol: float, prec
     max_iter = {"jacobi": 20000, "cg": 20000, "mgpcg": 500}[solver]
     num = sc.numerics
     sc = sc.with_changes(numerics=num.__class__(convection=num.convection, diffusion=num.diffusion,
-                                                pressure=SolverSettings(kind=solver, tol=tol, max_iter=max_iter)),
+                                                pressure=SolverSettings(kind=solver, tol=tol, max_iter=max_iter),
+                                                momentum_preconditioner=momentum),
                          time=TimeSettings(end_time=1.0))
     st = FluidStepper(sc, device)
     if layout is not None:  # columns per thread and threads per block of the row kernels (launch.Launcher)
@@ -130,14 +132,15 @@ def run_sizes(args, device, bw, layouts):
             warmup = args.warmup if n <= 1024 else 5
             if solver == "jacobi":  # thousands of sweeps per step: a few steps suffice
                 steps, warmup = min(steps, 3), min(warmup, 3)
-            for layout in layouts:
+            for layout, momentum in [(lay, m) for lay in layouts for m in args.momentum]:
                 try:
-                    r = bench(n, solver, device, steps, warmup, args.tol, args.precision, layout)
+                    r = bench(n, solver, device, steps, warmup, args.tol, args.precision, layout, momentum)
                 except Exception as e:  # e.g. a block too large for a kernel's registers: keep the others
                     print(f"{n:5d}^2 {solver:7s} layout {layout}: ERROR {type(e).__name__}: {e}", flush=True)
                     continue
                 r["fraction_of_copy_bw"] = r["bandwidth"] / bw
-                print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} {r['time_per_step'] * 1e3:9.3f} ms/step  "
+                r["momentum"] = momentum
+                print(f"{n:5d}^2 {solver:7s} {r['layout']:>8s} m:{momentum:9s} {r['time_per_step'] * 1e3:9.3f} ms/step  "
                       f"{r['cell_steps_per_s']:.3e} cell-steps/s  p-it {r['pressure_iterations']:7.1f}  "
                       f"m-it {r['momentum_iterations']:5.1f}  "
                       f"{r['bandwidth'] / 1e9:8.1f} GB/s ({100 * r['fraction_of_copy_bw']:.0f}% of copy)"
@@ -162,6 +165,8 @@ def main(argv=None):
     p.add_argument("--max-registers", type=int, nargs="+", metavar="N",
                    help="CUDA register caps per thread of the solver kernels to compare (kernels/linalg.py, "
                         "kernels/fluid.py; 0: none); default: the modules' own setting")
+    p.add_argument("--momentum", nargs="+", default=["jacobi"], choices=["jacobi", "multigrid"],
+                   help="preconditioners of the Crank-Nicolson momentum solve to compare")
     p.add_argument("--markdown")
     p.add_argument("--json")
     args = p.parse_args(argv)
@@ -178,11 +183,11 @@ def main(argv=None):
             r["max_registers"] = register_cap()
             rows.append(r)
     header = (f"Device: {name} ({device}); copy bandwidth {bw / 1e9:.1f} GB/s; float32 unless noted; "
-              f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (Jacobi-PCG), "
+              f"lid-driven cavity Re 100, pressure tol {args.tol:g}, Crank-Nicolson momentum (PCG), "
               "step replayed from a captured graph.\n\n"
-              "| grid | solver | layout | register cap | ms/step | cell-steps/s | pressure it/step | momentum it/step | MB/step | GB/s | "
-              "% of copy BW |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
-    lines = [f"| {r['n']}² | {r['solver']} | {r['layout']} | {r['max_registers'] or 'none'} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
+              "| grid | solver | momentum preconditioner | layout | register cap | ms/step | cell-steps/s | pressure it/step | momentum it/step | MB/step | GB/s | "
+              "% of copy BW |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = [f"| {r['n']}² | {r['solver']} | {r['momentum']} | {r['layout']} | {r['max_registers'] or 'none'} | {r['time_per_step'] * 1e3:.3f} | {r['cell_steps_per_s']:.3e} | "
              f"{r['pressure_iterations']:.1f}{'' if r['converged'] else ' (cap)'} | {r['momentum_iterations']:.1f} | {r['bytes_per_step'] / 1e6:.1f} | "
              f"{r['bandwidth'] / 1e9:.1f} | {100 * r['fraction_of_copy_bw']:.0f} |" for r in rows]
     table = header + "\n".join(lines) + "\n"

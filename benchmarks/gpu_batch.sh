@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
-# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady|kernels ...]
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [momentum|fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady|kernels ...]
 # $OUT gets at most 8 files: log.txt plus the markdown/json tables.
 set -u
 export PYTHONUNBUFFERED=1
@@ -17,6 +17,9 @@ run() {  # name timeout command...
 }
 for part in $parts; do
   case $part in
+    momentum)  # issue 15: the Crank-Nicolson momentum solve, Jacobi-PCG against the face-grid multigrid
+      run "bench_momentum" 240 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 1024 2048 4096 \
+          --solvers mgpcg --momentum jacobi multigrid --warmup 5 --markdown "$OUT/momentum_cuda.md" ;;
     fluid)
       run "validate" 150 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity poiseuille
       run "bench_fluid" 200 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 256 512 1024 2048 4096 \

@@ -38,9 +38,9 @@ from .boundary import (CODE_DIRICHLET, CODE_OUTFLOW, CODE_PERIODIC, CODE_SLIP, S
 from .errors import ConfigError, require
 from .grid import GHOST, AxisGeometry, Grid
 from .launch import NB, Launcher
-from .linsolve import CGSolver, Operator2D, SolverSettings
+from .linsolve import CGSolver, Multigrid, Operator2D, SolverSettings
 from .pressure import make_pressure_solver
-from .stencil import cell_axis, face_axis
+from .stencil import cell_axis, face_axis, face_control_volumes
 
 
 class Convection(str, Enum):
@@ -88,6 +88,10 @@ class FluidSettings:
     step's change is far below the discretisation error; tighten it for time-convergence studies)."""
     momentum_max_iter: int = 200
     """Iteration cap of the Crank-Nicolson momentum solve."""
+    momentum_preconditioner: str = "jacobi"
+    """Preconditioner of the Crank-Nicolson momentum CG: jacobi (cheap iterations; their number grows
+    with nu dt / h^2, ~45 at 2048^2) or multigrid (a V-cycle per component on the face grids: few
+    iterations at any size, each dearer)."""
     rotational: bool = True
     """Rotational pressure update p += phi - nu/2 div u* (Crank-Nicolson only)."""
 
@@ -106,6 +110,8 @@ class FluidSettings:
             raise ConfigError(f"pressure = {self.pressure!r} is not allowed: a SolverSettings")
         require(0 < self.momentum_tol < 1, "momentum_tol", self.momentum_tol, "a relative tolerance in (0, 1)")
         require(self.momentum_max_iter >= 1, "momentum_max_iter", self.momentum_max_iter, "a positive integer")
+        require(self.momentum_preconditioner in ("jacobi", "multigrid"), "momentum_preconditioner",
+                self.momentum_preconditioner, "'jacobi' or 'multigrid'")
 
 
 def _tangential_end(code: int) -> str:
@@ -185,8 +191,16 @@ class FluidSolver:
             self.op_v = Operator2D(self.sv_x, self.sv_y, 0.0, 1.0, dev, dtype)
             self.op_v.ab = self.op_u.ab  # one device array of coefficients [nu dt / 2, 1] for both
             mom = SolverSettings(kind="cg", tol=settings.momentum_tol, max_iter=settings.momentum_max_iter)
+            pre = "jacobi"
+            if settings.momentum_preconditioner == "multigrid":
+                normal = lambda ax: ("periodic",) * 2 if ax.periodic else ("dirichlet",) * 2  # noqa: E731
+                pre = [Multigrid(self.L, face_control_volumes(grid.ax), grid.ay, normal(grid.ax),
+                                 (_tangential_end(cb), _tangential_end(ct)), dtype, fine_op=self.op_u),
+                       Multigrid(self.L, grid.ax, face_control_volumes(grid.ay),
+                                 (_tangential_end(cl), _tangential_end(cr)), normal(grid.ay), dtype,
+                                 fine_op=self.op_v)]
             self.momentum_solver = CGSolver(self.L, mom, [(self.op_u, self.du, self.bu), (self.op_v, self.dv, self.bv)],
-                                            dtype, preconditioner="jacobi")
+                                            dtype, preconditioner=pre)
             self.wu = (wp.array(self.su_x.w, dtype=wp.float64, device=dev), wp.array(self.su_y.w, dtype=wp.float64, device=dev))
             self.wv = (wp.array(self.sv_x.w, dtype=wp.float64, device=dev), wp.array(self.sv_y.w, dtype=wp.float64, device=dev))
 

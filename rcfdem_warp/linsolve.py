@@ -200,7 +200,8 @@ class CGSolver(IterativeSolver):
     """Preconditioned CG on one or more blocks ``A_k x_k = b_k`` sharing one inner product.
 
     Several blocks (the u and v components of the Crank-Nicolson momentum solve) converge together
-    with one set of reductions. ``preconditioner`` is ``"jacobi"`` or a :class:`Multigrid`.
+    with one set of reductions. ``preconditioner`` is ``"jacobi"``, a :class:`Multigrid`, or a list of
+    them, one per block.
     ``null_space=True`` (all-Neumann Poisson problems): b is projected onto the range of A and the
     mean of x is removed after the solve.
     """
@@ -214,8 +215,11 @@ class CGSolver(IterativeSolver):
         self.null_space = null_space
         if null_space and len(self.blocks) != 1:
             raise ValueError("null-space handling is for single-block systems")
-        if not isinstance(preconditioner, str) and len(self.blocks) != 1:
-            raise ValueError("a multigrid preconditioner is for single-block systems")
+        if isinstance(preconditioner, (list, tuple)):
+            if len(preconditioner) != len(self.blocks):
+                raise ValueError("one multigrid preconditioner per block")
+        elif not isinstance(preconditioner, str) and len(self.blocks) != 1:
+            raise ValueError("a single multigrid preconditioner is for single-block systems")
 
     # -- pieces -------------------------------------------------------------------------------
     def _precondition(self) -> None:
@@ -226,9 +230,10 @@ class CGSolver(IterativeSolver):
                 op = bk.op
                 L.launch(K.jacobi_precondition, op.shape, [bk.r, op.sx, op.sy, op.ab, NB, bk.z, self.acc])
         else:
-            bk = self.blocks[0]
-            self.preconditioner.vcycle(bk.r, bk.z)
-            L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, self.acc, RZ_NEW])
+            pre = self.preconditioner if isinstance(self.preconditioner, (list, tuple)) else [self.preconditioner]
+            for bk, mg in zip(self.blocks, pre):
+                mg.vcycle(bk.r, bk.z)
+                L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, self.acc, RZ_NEW])
 
     def _project_rhs(self) -> None:
         bk = self.blocks[0]
@@ -292,16 +297,27 @@ class Multigrid:
 
     def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x: tuple[str, str],
                  ends_y: tuple[str, str], dtype, smoothing: int = 2, coarse_sweeps: int | None = None,
-                 min_cells: int = 4, direct_cells: int = 0):
+                 min_cells: int = 4, direct_cells: int = 0, fine_op: Operator2D | None = None):
+        """``fine_op``: the operator of the finest level as it is (a Helmholtz operator ``beta V - alpha
+        Laplacian`` of the momentum equations, on the control volumes ``ax`` x ``ay``); the coarse levels
+        re-discretise it with the same (device) coefficients, so the V-cycle follows a changing time
+        step. Without it: the Poisson operator on cell axes with ``ends_x``/``ends_y``."""
         self.L = launcher
         dev = launcher.device
         self.smoothing = smoothing
         self.levels: list[dict] = []
         gx, gy = ax, ay
+        if fine_op is not None:
+            direct_cells = 0  # a dense coarse inverse would not follow the coefficients
         while True:
-            sx = cell_axis(gx, *ends_x)
-            sy = cell_axis(gy, *ends_y)
-            op = Operator2D(sx, sy, 1.0, 0.0, dev, dtype)
+            if fine_op is not None and not self.levels:
+                op = fine_op
+            else:
+                sx = cell_axis(gx, *ends_x)
+                sy = cell_axis(gy, *ends_y)
+                op = Operator2D(sx, sy, 1.0, 0.0, dev, dtype)
+                if fine_op is not None:
+                    op.ab = fine_op.ab
             lvl = {"op": op, "gx": gx, "gy": gy}
             if self.levels:
                 lvl["x"] = wp.zeros(op.shape, dtype=dtype, device=dev)

@@ -146,6 +146,15 @@ def face_axis(ax: AxisGeometry) -> AxisStencil:
     return AxisStencil(w=w, cm=cm, cp=cp, dg=dg, im=im, ip=ip, offset=GHOST + 1)
 
 
+def face_control_volumes(ax: AxisGeometry) -> AxisGeometry:
+    """The control volumes of the face unknowns of ``face_axis(ax)`` as an axis of cells (their edges are
+    the cell centres), in the same order: what the momentum multigrid coarsens."""
+    c = ax.centres
+    if ax.periodic:  # faces 0..n-1: face 0's volume reaches back to the last centre, one period down
+        return AxisGeometry(np.concatenate([[c[-1] - ax.length], c]), periodic=True)
+    return AxisGeometry(c.copy())
+
+
 def coarsen_axis(ax: AxisGeometry) -> AxisGeometry | None:
     """Merge pairs of cells (the last cell alone when n is odd); None when the axis cannot coarsen."""
     n = ax.n
