@@ -16,10 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import time
 
-import numpy as np
 import warp as wp
 
 wp.config.log_level = logging.WARNING

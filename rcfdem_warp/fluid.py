@@ -516,7 +516,7 @@ class FluidSolver:
         raise KeyError(name)
 
     def set_interior(self, name: str, values: np.ndarray) -> None:
-        G, g = GHOST, self.grid
+        G = GHOST
         arr = {"u": self.u, "v": self.v, "p": self.p}[name]
         a = arr.numpy()
         n0, n1 = values.shape

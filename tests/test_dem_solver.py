@@ -14,7 +14,6 @@ from rcfdem_warp.dem import (
     DemSolver,
     ElasticMount,
     Motion,
-    PrescribedMotion,
     Wall,
     box_walls,
 )

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 import warp as wp
 
-from rcfdem_warp.boundary import Boundaries, inlet, outflow, periodic, slip
+from rcfdem_warp.boundary import Boundaries, inlet, outflow, slip
 from rcfdem_warp.bodies import Body, ElasticMount, PrescribedMotion
 from rcfdem_warp.errors import ConfigError
-from rcfdem_warp.fluid import FluidProperties, FluidSettings
+from rcfdem_warp.fluid import FluidProperties
 from rcfdem_warp.grid import Grid, GridSpec, StretchedAxis, UniformAxis
 from rcfdem_warp.ibm import IBMSettings, ibm_settings_from_dict
 from rcfdem_warp.ibm.bodies import IBMBodies
 from rcfdem_warp.ibm.lattice import uniform_region
-from rcfdem_warp.shapes import Disk, Polygon, rectangle, square
+from rcfdem_warp.shapes import Disk, Polygon, square
 
 wp.config.quiet = True
 

@@ -3,7 +3,6 @@ cylinder against its Galilean twin, the oscillating cylinder against Stokes' sol
 are set in rcfdem_warp/validation/cylinder.py for D/10 (each check's note derives them); the
 full-resolution cases are marked slow."""
 
-import math
 
 import pytest
 

@@ -2,7 +2,6 @@
 of linear fields on the staggered (stretched) grid, spreading against a NumPy reference, and the
 adjointness of spreading and interpolation."""
 
-import math
 
 import numpy as np
 import pytest

@@ -7,13 +7,12 @@ import numpy as np
 import pytest
 import warp as wp
 
-from rcfdem_warp.boundary import Boundaries, inlet, outflow, periodic, slip, wall
+from rcfdem_warp.boundary import Boundaries, inlet, outflow, slip
 from rcfdem_warp.bodies import Body, PrescribedMotion
 from rcfdem_warp.fluid import FluidProperties, FluidSettings
 from rcfdem_warp.grid import GHOST, GridSpec
 from rcfdem_warp.ibm import IBMSettings
 from rcfdem_warp.ibm.stepper import IBMStepper
-from rcfdem_warp.kernels import ibm_forces as KFo
 from rcfdem_warp.linsolve import SolverSettings
 from rcfdem_warp.shapes import Disk, Polygon, rectangle, regular_polygon
 

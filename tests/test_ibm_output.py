@@ -1,7 +1,6 @@
 """IBM outputs through the Simulation: bodies and markers in the VTK series, per-body force series
 and IBM residuals in timeseries.h5."""
 
-import os
 
 import h5py
 import numpy as np

@@ -6,7 +6,6 @@ docs/dem.md for the table of arrays.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -218,7 +218,6 @@ class DemSolver:
         n = m.body_count
         self.max_pairs = self.broad_phase.max_pairs_per_body or _auto_slots(m, self.broad_phase.skin)
         self.state = DemState(m, self.max_pairs)
-        s = self.state
         d = self.device
         self._pairs_enabled = n >= 2 and m.dyn_count >= 1
         self._dparams = _device_params(contact)
@@ -508,7 +507,7 @@ class DemSolver:
         The choice is made on the device, so this is capturable (the loop is a ``wp.capture_while``).
         Free flight is exact for the forces that stay constant over the step. The pair list is
         rebuilt every step."""
-        m, s, d = self.model, self.state, self.device
+        d = self.device
         self._contact_horizon(dt_source, dt_index)
         wp.launch(dem_choose_substeps, dim=1, inputs=[self._near, dt_source, dt_index, F64(self.dt_free),
                                                       F64(self.dt_max), self._dt_arr, self._loop], device=d)

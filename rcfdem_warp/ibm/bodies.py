@@ -180,7 +180,7 @@ class IBMBodies:
         self.marker_weight_np = np.concatenate(weights)
         self.marker_body_np = np.concatenate(owner)
         self.marker_offsets = np.array(offsets)
-        self.marker_count = m = len(self.marker_weight_np)
+        self.marker_count = len(self.marker_weight_np)
         self.m_local = wp.array(self.marker_local_np, dtype=wp.vec2d, device=d)
         self.m_weight = wp.array(self.marker_weight_np, dtype=wp.float64, device=d)
         self.m_body = wp.array(self.marker_body_np, dtype=wp.int32, device=d)

@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import warp as wp
 
 from rcfdem_warp.kernels import ibm_delta as KD
 

@@ -209,7 +209,7 @@ class IBMStepper:
             self.fluid.update_boundary_values(t + dt)
 
     def _inner_iteration(self) -> None:
-        fl, m, s = self.fluid, self.model, self.settings
+        fl, m = self.fluid, self.model
         d = self.device
         wp.launch(KI.forcing_update, dim=m.marker_count,
                   inputs=[self.kind, m.lat_u, m.lat_v, m.m_weight, F64(self.inv_h2), fl.clock, self.ctl_inner, self.m_pos,

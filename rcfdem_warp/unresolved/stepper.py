@@ -31,7 +31,7 @@ from ..bodies import Body, Motion
 from ..dem.config import DEMSettings
 from ..dem.solver import DemSolver
 from ..errors import ConfigError
-from ..grid import GHOST, Grid, GridSpec, UniformAxis
+from ..grid import Grid, GridSpec, UniformAxis
 from ..io.vtk import Snapshot
 from ..shapes import Disk
 from .fluid import VolumeAveragedFluid

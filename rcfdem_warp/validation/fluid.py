@@ -6,7 +6,6 @@ import math
 import time
 
 import numpy as np
-import warp as wp
 
 from ..scene import TimeSettings
 from ..scenes.fluid import couette as couette_scene
