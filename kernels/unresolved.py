@@ -18,6 +18,7 @@ from typing import Any
 import warp as wp
 
 from .fluid import G, Axis
+from .linalg import row_range
 
 wp.set_module_options({"enable_backward": False})
 
@@ -324,6 +325,8 @@ def spread_exchange(
     zero = wp.float64(0.0)
     half = wp.float64(0.5)
     vol = g.hx * g.hy
+    got_x = zero
+    got_y = zero
     s = support_sum(c, R, g, zero, half, u_first, u_last, 0, g.ny - 1)
     if s > zero:
         i0, i1 = index_range(c[0], R, g.x0, g.hx, zero, u_first, u_last, g.px)
@@ -337,7 +340,7 @@ def spread_exchange(
                     share = -f[0] * w / s
                     val = share / (rho * eps_x[iw, jw] * vol)
                     wp.atomic_add(force_u, iw + G, jw + G, force_u.dtype(val))
-                    wp.atomic_add(total, 0, rho * eps_x[iw, jw] * vol * wp.float64(force_u.dtype(val)))
+                    got_x += rho * eps_x[iw, jw] * vol * wp.float64(force_u.dtype(val))
     s = support_sum(c, R, g, half, zero, 0, g.nx - 1, v_first, v_last)
     if s > zero:
         i0, i1 = index_range(c[0], R, g.x0, g.hx, half, 0, g.nx - 1, g.px)
@@ -351,7 +354,9 @@ def spread_exchange(
                     share = -f[1] * w / s
                     val = share / (rho * eps_y[iw, jw] * vol)
                     wp.atomic_add(force_v, iw + G, jw + G, force_v.dtype(val))
-                    wp.atomic_add(total, 1, rho * eps_y[iw, jw] * vol * wp.float64(force_v.dtype(val)))
+                    got_y += rho * eps_y[iw, jw] * vol * wp.float64(force_v.dtype(val))
+    wp.atomic_add(total, 0, got_x)  # one atomic per particle, not per face
+    wp.atomic_add(total, 1, got_y)
 
 
 @wp.kernel
@@ -416,25 +421,34 @@ def weighted_value(x: wp.array2d(dtype=Any), sx: Any, sy: Any, eps_x: wp.array2d
 
 @wp.kernel
 def weighted_apply(x: wp.array2d(dtype=Any), sx: Any, sy: Any, eps_x: wp.array2d(dtype=wp.float64),
-                   eps_y: wp.array2d(dtype=wp.float64), y: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64),
-                   slot: int):
-    """y = A x and acc[slot] += x . y."""
-    i, j = wp.tid()
-    val = weighted_value(x, sx, sy, eps_x, eps_y, i, j)
-    y[i, j] = y.dtype(val)
-    wp.atomic_add(acc, slot, val * wp.float64(x[i, j]))
+                   eps_y: wp.array2d(dtype=wp.float64), nb: int, y: wp.array2d(dtype=Any),
+                   acc: wp.array(dtype=wp.float64), slot: int):
+    """y = A x and acc[slot] += x . y (rows layout of kernels/linalg.py; one atomic per block)."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        for j in range(j0, j1, js):
+            val = weighted_value(x, sx, sy, eps_x, eps_y, i, j)
+            y[i, j] = y.dtype(val)
+            s += val * wp.float64(x[i, j])
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 
 @wp.kernel
 def weighted_residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any,
-                      eps_x: wp.array2d(dtype=wp.float64), eps_y: wp.array2d(dtype=wp.float64), r: wp.array2d(dtype=Any),
-                      acc: wp.array(dtype=wp.float64), slot: int):
+                      eps_x: wp.array2d(dtype=wp.float64), eps_y: wp.array2d(dtype=wp.float64), nb: int,
+                      r: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int):
     """r = b - A x and acc[slot] += r . r."""
-    i, j = wp.tid()
-    val = wp.float64(b[i, j]) - weighted_value(x, sx, sy, eps_x, eps_y, i, j)
-    r[i, j] = r.dtype(val)
-    wp.atomic_add(acc, slot, val * val)
-
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    s = wp.float64(0.0)
+    if i < x.shape[0]:
+        for j in range(j0, j1, js):
+            val = wp.float64(b[i, j]) - weighted_value(x, sx, sy, eps_x, eps_y, i, j)
+            r[i, j] = r.dtype(val)
+            s += val * val
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 from ._generic import register_float_overloads  # noqa: E402
 from .linalg import STENCIL_TYPES  # noqa: E402

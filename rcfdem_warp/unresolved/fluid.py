@@ -40,8 +40,7 @@ class WeightedPoissonCG(CGSolver):
         L, acc = self.L, self.acc
         bk = self.blocks[0]
         op = bk.op
-        wp.launch(KU.weighted_apply, dim=op.shape, inputs=[bk.p, op.sx, op.sy, self.eps_x, self.eps_y, bk.q, acc,
-                                                          1], device=L.device)
+        L.launch(KU.weighted_apply, op.shape, [bk.p, op.sx, op.sy, self.eps_x, self.eps_y, NB, bk.q, acc, 1])
         L.launch(K.cg_step, op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
         L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
         self._precondition()
@@ -55,8 +54,7 @@ class WeightedPoissonCG(CGSolver):
         if self.null_space:
             self._project_rhs()
         L.single(K.clear_slots, [acc, 0, 5])
-        wp.launch(KU.weighted_residual, dim=op.shape, inputs=[bk.x, bk.b, op.sx, op.sy, self.eps_x, self.eps_y,
-                                                             bk.r, acc, 2], device=L.device)
+        L.launch(KU.weighted_residual, op.shape, [bk.x, bk.b, op.sx, op.sy, self.eps_x, self.eps_y, NB, bk.r, acc, 2])
         L.launch(K.dot, op.shape, [bk.b, bk.b, NB, acc, 3])
         self._precondition()
         L.launch(K.copy2d, op.shape, [bk.z, bk.p, NB])
