@@ -99,6 +99,7 @@ class UnresolvedStepper:
         self._check_sizes(bodies)
         rho = scene.fluid.density
         self.rho = rho
+        self.max_acceleration = max(abs(1.0 - rho / b.density) for b in bodies) * math.hypot(*scene.gravity)
         nu = scene.fluid.kinematic_viscosity
         self.u_ref = max(gravitational_velocity(b, rho, scene.gravity) for b in bodies) or \
             min(nu / d for d in self.diameters)
@@ -234,8 +235,15 @@ class UnresolvedStepper:
         return float(np.max(np.linalg.norm(v, axis=1))) if n else 0.0
 
     def stable_dt(self, cfl: float = 0.5) -> float:
-        """The fluid's CFL step, with particles moving at most cfl * h per step."""
-        return self.fluid.stable_step(cfl, self.u_ref, self.body_speed(), self.h)
+        """The fluid's CFL step, with particles moving at most cfl * h per step, counting the speed they can
+        gain within it: (|v| + a dt) dt <= cfl h with a = |1 - rho_f / rho_s| |g| (a particle at rest in a
+        flow whose own CFL step is long would otherwise take one step of free fall)."""
+        v = self.body_speed()
+        dt = self.fluid.stable_step(cfl, self.u_ref, v, self.h)
+        a = self.max_acceleration
+        if a > 0 and math.isfinite(dt):
+            dt = min(dt, (-v + math.sqrt(v * v + 4.0 * a * cfl * self.h)) / (2.0 * a))
+        return dt
 
     def health(self) -> list[str]:
         msgs = self.fluid.health(self._failed_seen) + self.dem.health_messages()
