@@ -23,7 +23,7 @@ done. Statistics (float64 ``stats``, ``CSTAT_*`` slots).
 
 import warp as wp
 
-from .dem_contact import ShapeTable
+from .dem_contact import SHAPE_DISK, ShapeTable
 from .dem_integrate import MOTION_FIXED
 
 # residual accumulators (acc)
@@ -252,17 +252,33 @@ def region_check(
     box: wp.vec4d,
     # Data in:
     x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
     # Data out:
     flags: wp.array(dtype=wp.int32),
 ):
-    """flags[0] = 1 + the largest index of a body whose bounding circle has left ``box`` (x_lo, x_hi,
-    y_lo, y_hi: the part of the uniform core where every marker's delta support fits)."""
+    """flags[0] = 1 + the largest index of a body whose outline has left ``box`` (x_lo, x_hi, y_lo, y_hi:
+    the part of the uniform core where every marker's delta support fits). Disks by their radius,
+    polygons by their vertices at the current angle (their bounding circle would flag a square lying
+    flat against a wall)."""
     b = wp.tid()
     if motion[b] == MOTION_FIXED:  # checked before the run
         return
-    r = shapes.radius[shape_id[b]]
+    sid = shape_id[b]
     p = x[b]
-    if p[0] - r < box[0] or p[0] + r > box[1] or p[1] - r < box[2] or p[1] + r > box[3] or not (
+    r = shapes.radius[sid]
+    lo = wp.vec2d(p[0] - r, p[1] - r)
+    hi = wp.vec2d(p[0] + r, p[1] + r)
+    if shapes.kind[sid] != SHAPE_DISK:
+        c = wp.cos(theta[b])
+        sn = wp.sin(theta[b])
+        lo = p
+        hi = p
+        for k in range(shapes.vert_start[sid], shapes.vert_start[sid] + shapes.vert_count[sid]):
+            v = shapes.verts[k]
+            w = p + wp.vec2d(c * v[0] - sn * v[1], sn * v[0] + c * v[1])
+            lo = wp.vec2d(wp.min(lo[0], w[0]), wp.min(lo[1], w[1]))
+            hi = wp.vec2d(wp.max(hi[0], w[0]), wp.max(hi[1], w[1]))
+    if lo[0] < box[0] or hi[0] > box[1] or lo[1] < box[2] or hi[1] > box[3] or not (
             wp.isfinite(p[0]) and wp.isfinite(p[1])):
         wp.atomic_max(flags, 0, b + 1)
 

@@ -348,3 +348,33 @@ def test_sedimentation_quick_validation_passes():
 
     rep = run_case("sedimentation", quick=True)
     assert rep.passed, rep.markdown()
+
+
+def test_region_check_follows_a_polygon_outline_not_its_bounding_circle():
+    """A square lying flat next to the left DEM wall keeps its markers in the grid although its bounding
+    circle reaches past the allowed box; turned by 45 degrees at the same place its corner does not."""
+    import math
+
+    from rcfdem_warp.bodies import Body
+    from rcfdem_warp.coupling.stepper import CoupledStepper
+    from rcfdem_warp.kernels import coupling as KC
+    from rcfdem_warp.shapes import square
+
+    side = D
+    scene = box_scene(bodies=(Body(shape=square(side), density=1250.0, position=(4 * D, 6 * D), name="square"),))
+    st = CoupledStepper(scene, "cpu")
+    lo = st.region_box_np[0]
+    x_flat = lo + 0.5 * side + 1e-9  # flat face just inside the box; bounding circle 0.21 side outside
+    assert x_flat - side / math.sqrt(2) < lo
+    flags = []
+    for angle in (0.0, math.pi / 4):
+        pos = st.dem.state.x.numpy()
+        pos[0] = (x_flat, 6 * D)
+        st.dem.state.x.assign(pos)
+        st.dem.state.theta.assign([angle])
+        st.cflags.zero_()
+        dm = st.dem.model
+        wp.launch(KC.region_check, dim=1, inputs=[dm.shapes, dm.shape_id, dm.motion, st.region_box, st.dem.state.x,
+                                                  st.dem.state.theta, st.cflags], device="cpu")
+        flags.append(int(st.cflags.numpy()[0]))
+    assert flags == [0, 1]

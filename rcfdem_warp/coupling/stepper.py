@@ -266,7 +266,7 @@ class CoupledStepper(IBMStepper):
         self.end_step(self.hydro_force, self.hydro_torque)
         dm = self.dem.model
         wp.launch(KC.region_check, dim=n, inputs=[dm.shapes, dm.shape_id, dm.motion, self.region_box, st.x,
-                                                  self.cflags], device=d)
+                                                  st.theta, self.cflags], device=d)
         wp.launch(KC.record_coupled_step, dim=1,
                   inputs=[self.fluid.clock, self.cstats, n, st.x, st.theta, st.v, st.omega, self.hydro_force,
                           self.hydro_torque, st.contact_force, st.contact_torque, self.rec_counter, self.rec],
@@ -312,7 +312,7 @@ class CoupledStepper(IBMStepper):
             x = self.dem.state.x.numpy()[b]
             box = self.region_box_np
             msgs.append(f"{self.model.body_label(b)} left the uniform part of the grid where its markers fit "
-                        f"(centre at ({x[0]:.6g}, {x[1]:.6g}) m, allowed [{box[0]:.6g}, {box[1]:.6g}] x "
+                        f"(centre now at ({x[0]:.6g}, {x[1]:.6g}) m, allowed [{box[0]:.6g}, {box[1]:.6g}] x "
                         f"[{box[2]:.6g}, {box[3]:.6g}] m for the outline): enlarge the uniform core or the domain")
         nc = int(self.cstats.numpy()[KC.CSTAT_NONCONVERGED])
         if nc > self._nonconverged_seen:
