@@ -27,10 +27,15 @@ case $part in
     (timeout 560 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_a.txt" 2>&1) &
     wait ;;
-  short)  # about 2.5 minutes: the CUDA checks, sedimentation D/48 and DKT D/25.6 side by side
+  short)  # about 2.5 minutes: the CUDA checks, sedimentation D/48, DKT D/25.6, the sedimentation comparison
+          # and the unresolved checks side by side
     (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
     (timeout 150 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
     (timeout 150 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+    (timeout 150 python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
+        --progress log > "$OUT/log_d.txt" 2>&1) &
+    (timeout 150 python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
+        > "$OUT/log_e.txt" 2>&1) &
     wait ;;
   more)
     (timeout 540 $V "viv:resolutions=20,80" > "$OUT/log_a.txt" 2>&1) &
