@@ -146,3 +146,32 @@ def test_head_on_collision_through_a_periodic_side(axis):
     assert v[0] > 0 and v[1] < 0
     assert abs((v[0] - v[1]) / (2 * V0) - e) < 0.05
     assert np.allclose(results[0.0], [-V0, V0])  # no period: no contact
+
+
+def test_periodic_contacts_from_the_hash_grid_equal_all_pairs():
+    """Above all_pairs_below bodies the broad phase uses the hash grid, whose cell is widened so that the
+    period is a whole number of cells: a query near one side then sees the bodies near the other. The
+    disks approaching through the sides collide as when every pair is tested."""
+    from rcfdem_warp.dem.solver import BroadPhase
+
+    L = 41.3 * R  # not a whole number of the unwidened cell (2 R + skin)
+    rng = np.random.default_rng(7)
+    bodies = [Body(shape=Disk(R), density=RHO, position=(0.1 * R + R, 0.5 * L), velocity=(-V0, 0.0)),
+              Body(shape=Disk(R), density=RHO, position=(L - 0.1 * R - R, 0.5 * L), velocity=(V0, 0.0)),
+              Body(shape=Disk(R), density=RHO, position=(0.5 * L, L - 0.1 * R - R), velocity=(0.0, V0)),
+              Body(shape=Disk(R), density=RHO, position=(0.5 * L, 0.1 * R + R), velocity=(0.0, -V0))]
+    while len(bodies) < 80:  # bystanders at rest, clear of each other and of the moving ones
+        p = rng.uniform(3 * R, L - 3 * R, 2)
+        if np.abs(p - 0.5 * L).min() > 3 * R and all(np.hypot(*(p - b.position)) > 2.5 * R for b in bodies):
+            bodies.append(Body(shape=Disk(R), density=RHO, position=tuple(p)))
+    out = []
+    for bp in (BroadPhase(), BroadPhase(all_pairs_below=1000)):
+        s = DemSolver(bodies, contact=ContactParams(kn=KN, restitution=0.5), gravity=(0.0, 0.0), device="cpu",
+                      safety=0.025, period=(L, L), broad_phase=bp)
+        for _ in range(int(0.6 * R / V0 / s.dt_max) + 1):
+            s.step()
+        out.append((s.grid is not None, s.arrays()["velocity"][:4]))
+    (grid_used, v_grid), (all_used, v_all) = out
+    assert grid_used and not all_used
+    assert v_grid[0, 0] > 0 and v_grid[1, 0] < 0 and v_grid[2, 1] < 0 and v_grid[3, 1] > 0  # both pairs bounced
+    np.testing.assert_allclose(v_grid, v_all, rtol=1e-9, atol=1e-12)

@@ -139,8 +139,9 @@ class DemSolver:
     dt_unlimited: the step to use when no contact or spring limits it (a coupled scene passes its
         largest fluid step); without it such a scene needs ``dt``.
     period: the domain's period along x and y (m; 0: not periodic). Contacts then act between a body
-        and the nearest image of another (the unresolved mode's periodic boxes); the broad phase tests
-        all pairs. Positions are not wrapped here: the caller keeps them in the box.
+        and the nearest image of another (the unresolved mode's periodic boxes); the hash grid's cell is
+        widened so that each period is a whole number of cells (``_grid_dims``). Positions are not
+        wrapped here: the caller keeps them in the box.
     """
 
     def __init__(
@@ -243,18 +244,19 @@ class DemSolver:
         self._points = wp.array(pts, dtype=wp.vec3d, device=d)
         self.cell = 2.0 * m.r_max + self.broad_phase.skin
         self.grid = None
-        # periodic axes (the fluid domain's period, 0: none): contacts with the nearest image; the hash
-        # grid does not see images, so such scenes test all pairs
+        # periodic axes (the fluid domain's period, 0: none): contacts with the nearest image
         per = tuple(float(p) for p in period)
         if len(per) != 2 or not all(math.isfinite(p) and p >= 0 for p in per):
             raise ConfigError(f"period = {period!r} is not allowed: two lengths >= 0 (m; 0: not periodic)")
         self._period = wp.vec2d(*per)
-        self._all_pairs = n <= self.broad_phase.all_pairs_below or any(p > 0 for p in per)
+        dims = None
+        if not n <= self.broad_phase.all_pairs_below:
+            dims = self._grid_dims(pts[:n, :2], per)
+        self._all_pairs = dims is None
         if self._pairs_enabled and not self._all_pairs:
-            dim = self.broad_phase.grid_dim or self._auto_grid_dim(pts[:n, :2])
-            self.grid = wp.HashGrid(dim, dim, 1, device=d, dtype=wp.float64)
+            self.grid = wp.HashGrid(dims[0], dims[1], 1, device=d, dtype=wp.float64)
             self.grid.reserve(n)
-            self.grid_dim = dim
+            self.grid_dim = dims
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
@@ -270,6 +272,25 @@ class DemSolver:
 
     # ----------------------------------------------------------------------------------------
     # set-up helpers
+    def _grid_dims(self, pos: np.ndarray, period: tuple[float, float]) -> tuple[int, int] | None:
+        """Cells of the hash grid per axis. The grid hashes cell indices modulo its dimensions, so on a
+        periodic axis whose period is a whole number of cells (the cell widened to fit) a query near one
+        side sees the bodies near the other: their nearest images. Both axes periodic need one cell
+        width for both periods; where none fits, None: test all pairs."""
+        if not any(p > 0 for p in period):
+            dim = self.broad_phase.grid_dim or self._auto_grid_dim(pos)
+            return dim, dim
+        other = self.broad_phase.grid_dim or self._auto_grid_dim(pos)
+        counts = [max(1, int(p // self.cell)) if p > 0 else 0 for p in period]
+        if min(c for c in counts if c) < 3:  # a period of one or two cells: a query would see a body twice
+            return None
+        k = 0 if counts[0] else 1
+        cell = period[k] / counts[k]
+        if counts[0] and counts[1] and abs(period[1] / cell - round(period[1] / cell)) > 1e-9 * counts[1]:
+            return None
+        self.cell = cell
+        return tuple(int(round(p / cell)) if p > 0 else other for p in period)
+
     def _auto_grid_dim(self, pos: np.ndarray) -> int:
         span = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 0.0
         walls = self.model.walls
