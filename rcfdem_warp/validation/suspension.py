@@ -15,7 +15,8 @@ Checks (VALIDATION.md section 5), per random seed of the layout:
   statistics side by side.
 
 ``quick``: 120 x 120 cells and one seed (CPU, minutes); the full case: 480 x 480 and seeds 0 and 1.
-Both run to t = 25 s (REST_TIME); the arrival statistics are those of the settling, long before.
+Disks run to t = 25 s, squares to 45 s (REST_TIME: the beds are at rest there); the arrival statistics
+are those of the settling, long before.
 """
 
 from __future__ import annotations
@@ -32,9 +33,10 @@ from . import register
 from .report import Report
 
 GRAVITY = 9.81
-REST_TIME = 25.0
-"""End of the runs: the bed at nu = 0.01 m^2/s still compacts at the seed's 15 s (120 x 120: kinetic energy
-0.29 J/m, wall reaction 95.7 % of the buoyant weight), and is at rest by 25 s (5e-13 J/m, 99.98 %)."""
+REST_TIME = {"disk": 25.0, "square": 45.0}
+"""End of the runs: the bed at nu = 0.01 m^2/s still compacts at the seed's 15 s. At 120 x 120 cells,
+disks at 15 s: kinetic energy 0.29 J/m, wall reaction 95.7 % of the buoyant weight; at rest by
+25 s (99.98 %). Squares at 25 s: 94.7 %; at rest by 45 s (100.00 %)."""
 
 
 def _run(scene, device):
@@ -82,7 +84,7 @@ def _metrics(scene, rec) -> dict:
 def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "disk", cells: int | None = None,
                      end_time: float | None = None, seeds=None, **scene_params) -> Report:
     cells = int(cells or (120 if quick else SEED_64["cells"]))
-    end = float(end_time or REST_TIME)
+    end = float(end_time or REST_TIME[shape])
     seeds = [int(s) for s in (seeds if seeds is not None else ([0] if quick else [0, 1]))]
     rep = Report(case="sedimentation-64", title=f"64 {shape}s settling in a closed box (seed 3.5)"
                  + (" [quick]" if quick else ""), device=device,
