@@ -84,7 +84,7 @@ def _metrics(scene, rec) -> dict:
 def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "disk", cells: int | None = None,
                      end_time: float | None = None, seeds=None, **scene_params) -> Report:
     cells = int(cells or (120 if quick else SEED_64["cells"]))
-    end = float(end_time or REST_TIME[shape])
+    end = float(end_time or REST_TIME.get(shape, REST_TIME["disk"]))  # a bad shape: the scene says so
     seeds = [int(s) for s in (seeds if seeds is not None else ([0] if quick else [0, 1]))]
     rep = Report(case="sedimentation-64", title=f"64 {shape}s settling in a closed box (seed 3.5)"
                  + (" [quick]" if quick else ""), device=device,
