@@ -252,6 +252,14 @@ def dem_kick(
 
 
 @wp.kernel
+def dem_points(x: wp.array(dtype=wp.vec2d), points: wp.array(dtype=wp.vec3d)):
+    """The hash grid's points from the positions (a coupling loop may have put the state back since the
+    last drift wrote them)."""
+    b = wp.tid()
+    points[b] = wp.vec3d(x[b][0], x[b][1], wp.float64(0.0))
+
+
+@wp.kernel
 def dem_reach(
     n_bodies: int,
     inv_mass: wp.array(dtype=wp.float64),

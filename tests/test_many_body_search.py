@@ -25,9 +25,9 @@ def _solvers():
     return grid, every
 
 
-def test_contact_horizon_from_the_hash_grid_equals_all_pairs():
-    grid, every = _solvers()
-    dt = wp.zeros(1, dtype=wp.float64, device="cpu")
+def _horizons_agree(grid, every, dt, both=True):
+    """The contact-horizon flag of both solvers over steps from 1e-5 to 0.1 s: equal at each, and (with
+    ``both``) both answers met, so that the comparison is not vacuous."""
     seen = set()
     for step in np.geomspace(1e-5, 1e-1, 25):
         dt.assign([step])
@@ -38,7 +38,20 @@ def test_contact_horizon_from_the_hash_grid_equals_all_pairs():
             flags.append(int(s._near.numpy()[0]))
         assert flags[0] == flags[1], step
         seen.add(flags[0])
-    assert seen == {0, 1}  # the steps span both answers: the comparison is not vacuous
+    assert seen == {0, 1} or not both
+
+
+def test_contact_horizon_from_the_hash_grid_equals_all_pairs():
+    grid, every = _solvers()
+    dt = wp.zeros(1, dtype=wp.float64, device="cpu")
+    _horizons_agree(grid, every, dt)
+    # a state put back without a DEM step (a coupling iteration, a checkpoint): the grid must follow it.
+    # The bodies shuffled: each is far from where the grid last saw it, and some now overlap, which every
+    # step must report (a grid of the old positions misses them at the short steps)
+    moved = grid.state.x.numpy()[np.random.default_rng(6).permutation(grid.model.body_count)]
+    for s in (grid, every):
+        s.state.x.assign(moved)
+    _horizons_agree(grid, every, dt, both=False)
 
 
 def test_repulsion_from_the_hash_grid_equals_all_pairs():

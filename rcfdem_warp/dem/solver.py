@@ -28,7 +28,7 @@ from ..kernels.dem_broadphase import dem_find_pairs
 from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import dem_pair_forces
 from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_count_down, dem_drift, dem_kick,
-                                     dem_reach, dem_set_scalar)
+                                     dem_points, dem_reach, dem_set_scalar)
 from ..launch import loop_flag
 from ..bodies import Body
 from .bodies import BodyGroup, Wall
@@ -513,7 +513,10 @@ class DemSolver:
                   inputs=[m.body_count, m.inv_mass, dt_source, dt_index, s.v, s.force_int, s.fluid_force,
                           s.external_force, self._reach, self._reach_max], device=d)
         grid_id = 0
-        if self.grid is not None:  # the grid of the current positions (a restored state has no grid yet)
+        if self.grid is not None:
+            # the grid of the current positions: a coupling iteration or a checkpoint may have put the
+            # state back since the last DEM step built it
+            wp.launch(dem_points, dim=m.body_count, inputs=[s.x, self._points], device=d)
             self.grid.build(self._points, self.cell)
             grid_id = self.grid.id
         wp.launch(dem_contact_horizon, dim=m.moving_count,
