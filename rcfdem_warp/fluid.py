@@ -209,8 +209,7 @@ class FluidSolver:
         ends_y = (_pressure_end(boundaries.bottom), _pressure_end(boundaries.top))
         self.div_b = wp.zeros((nx, ny), dtype=dtype, device=dev)
         self.phi_view = self.phi[GHOST:GHOST + nx, GHOST:GHOST + ny]
-        self.pressure_solver = make_pressure_solver(self.L, settings.pressure, grid.ax, grid.ay, ends_x, ends_y,
-                                                    self.phi_view, self.div_b, dtype)
+        self.pressure_solver = self._make_pressure_solver(ends_x, ends_y)
         self.rotational = 0.5 * self.nu if (self.implicit and settings.rotational) else 0.0
         # faces the projection corrects
         self.u_faces = (0 if cl in (CODE_OUTFLOW, CODE_PERIODIC) else 1, nx if cr == CODE_OUTFLOW else nx - 1)
@@ -353,10 +352,21 @@ class FluidSolver:
                                                            self.sv_x.offset, self.sv_y.offset, NB])
         self.fill_velocity_ghosts()
 
+    def _make_pressure_solver(self, ends_x, ends_y):
+        """The solver of ``M phi = div_b`` (a subclass with another continuity equation has its own)."""
+        g = self.grid
+        return make_pressure_solver(self.L, self.settings.pressure, g.ax, g.ay, ends_x, ends_y, self.phi_view,
+                                    self.div_b, self.dtype)
+
+    def _pressure_rhs(self) -> None:
+        """div_b = -(net outward volume flux of u*) / dt."""
+        g = self.grid
+        self.L.launch(KF.divergence_rhs, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, self.clock, NB, self.div_b])
+
     def project(self) -> None:
         """Step 5: pressure solve, velocity correction, pressure update."""
         L, g = self.L, self.grid
-        L.launch(KF.divergence_rhs, (g.nx, g.ny), [self.u, self.v, self.gx, self.gy, self.clock, NB, self.div_b])
+        self._pressure_rhs()
         self.pressure_solver.solve()
         self.fill_scalar_ghosts(self.phi)
         f0, f1 = self.u_faces

@@ -243,11 +243,20 @@ class CGSolver(IterativeSolver):
         bk = self.blocks[0]
         self._subtract_mean(bk.x, bk.op.shape)
 
+    def _apply_operator(self, bk: _Block) -> None:
+        """q = A p and acc[PQ] += p . q (a subclass with another operator replaces this and _residual)."""
+        op = bk.op
+        self.L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, self.acc, PQ])
+
+    def _residual(self, bk: _Block) -> None:
+        """r = b - A x and acc[RR] += r . r."""
+        op = bk.op
+        self.L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, self.acc, RR, 1])
+
     def _iteration(self) -> None:
         L, acc = self.L, self.acc
         for bk in self.blocks:
-            op = bk.op
-            L.launch(K.apply_operator, op.shape, [bk.p, op.sx, op.sy, op.ab, NB, bk.q, acc, PQ])
+            self._apply_operator(bk)
         if self.preconditioner == "jacobi":  # update and precondition in one pass
             for bk in self.blocks:
                 op = bk.op
@@ -270,9 +279,8 @@ class CGSolver(IterativeSolver):
             self._project_rhs()
         L.single(K.clear_slots, [acc, 0, 5])
         for bk in self.blocks:
-            op = bk.op
-            L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, acc, RR, 1])
-            L.launch(K.dot, op.shape, [bk.b, bk.b, NB, acc, BB])
+            self._residual(bk)
+            L.launch(K.dot, bk.op.shape, [bk.b, bk.b, NB, acc, BB])
         self._precondition()
         for bk in self.blocks:
             L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB])
