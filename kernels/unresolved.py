@@ -168,6 +168,60 @@ def di_felice_coefficient(slip: wp.float64, eps: wp.float64, d: wp.float64, rho:
     return wp.float64(0.5) * rho * d * a * a * wp.pow(eps, wp.float64(2.0) - chi)
 
 
+@wp.func
+def sample_component(c: wp.vec2d, radius: wp.float64, g: UGrid, sx: wp.float64, sy: wp.float64, i_first: int,
+                     i_last: int, j_first: int, j_last: int, vel: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any),
+                     dxf: wp.array(dtype=wp.float64), di: int, dj: int):
+    """The kernel averages at c of one velocity component over its unknown faces (points x0 + (i + sx) hx,
+    y0 + (j + sy) hy) and of the pressure gradient along it there ((di, dj): the component's axis)."""
+    i0, i1 = index_range(c[0], radius, g.x0, g.hx, sx, i_first, i_last, g.px)
+    j0, j1 = index_range(c[1], radius, g.y0, g.hy, sy, j_first, j_last, g.py)
+    zero = wp.float64(0.0)
+    s = zero
+    mean = zero
+    grad = zero
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            w = kernel_weight(g.x0 + (wp.float64(i) + sx) * g.hx - c[0], g.y0 + (wp.float64(j) + sy) * g.hy - c[1],
+                              radius)
+            if w > zero:
+                I = wrap(i, g.nx, g.px) + G
+                J = wrap(j, g.ny, g.py) + G
+                s += w
+                mean += w * wp.float64(vel[I, J])
+                grad += w * (wp.float64(p[I, J]) - wp.float64(p[I - di, J - dj])) / dxf[I * di + J * dj]
+    if s > zero:
+        mean = mean / s
+        grad = grad / s
+    return mean, grad
+
+
+@wp.func
+def spread_component(c: wp.vec2d, radius: wp.float64, g: UGrid, sx: wp.float64, sy: wp.float64, i_first: int,
+                     i_last: int, j_first: int, j_last: int, f: wp.float64, rho: wp.float64,
+                     eps_f: wp.array2d(dtype=wp.float64), force: wp.array2d(dtype=Any)) -> wp.float64:
+    """-f spread as a forcing (m/s^2) on the unknown faces of one component, -f w / (S rho eps_f V) with S
+    the kernel's sum over them; returns the momentum rate they received, sum of rho eps_f V force."""
+    zero = wp.float64(0.0)
+    got = zero
+    s = support_sum(c, radius, g, sx, sy, i_first, i_last, j_first, j_last)
+    if s > zero:
+        vol = g.hx * g.hy
+        i0, i1 = index_range(c[0], radius, g.x0, g.hx, sx, i_first, i_last, g.px)
+        j0, j1 = index_range(c[1], radius, g.y0, g.hy, sy, j_first, j_last, g.py)
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                w = kernel_weight(g.x0 + (wp.float64(i) + sx) * g.hx - c[0],
+                                  g.y0 + (wp.float64(j) + sy) * g.hy - c[1], radius)
+                if w > zero:
+                    iw = wrap(i, g.nx, g.px)
+                    jw = wrap(j, g.ny, g.py)
+                    val = force.dtype(-f * w / (s * rho * eps_f[iw, jw] * vol))
+                    wp.atomic_add(force, iw + G, jw + G, val)
+                    got += rho * eps_f[iw, jw] * vol * wp.float64(val)
+    return got
+
+
 @wp.kernel
 def particle_forces(
     g: UGrid,
@@ -215,41 +269,9 @@ def particle_forces(
     R = radius[b]
     zero = wp.float64(0.0)
     half = wp.float64(0.5)
-    # fluid velocity and pressure gradient at the particle
-    uf = zero
-    dpx = zero
-    su = zero
-    i0, i1 = index_range(c[0], R, g.x0, g.hx, zero, u_first, u_last, g.px)
-    j0, j1 = index_range(c[1], R, g.y0, g.hy, half, 0, g.ny - 1, g.py)
-    for i in range(i0, i1 + 1):
-        for j in range(j0, j1 + 1):
-            w = kernel_weight(g.x0 + wp.float64(i) * g.hx - c[0], g.y0 + (wp.float64(j) + half) * g.hy - c[1], R)
-            if w > zero:
-                I = wrap(i, g.nx, g.px) + G
-                J = wrap(j, g.ny, g.py) + G
-                su += w
-                uf += w * wp.float64(u[I, J])
-                dpx += w * (wp.float64(p[I, J]) - wp.float64(p[I - 1, J])) / gx.dxf[I]
-    vf = zero
-    dpy = zero
-    sv = zero
-    i0, i1 = index_range(c[0], R, g.x0, g.hx, half, 0, g.nx - 1, g.px)
-    j0, j1 = index_range(c[1], R, g.y0, g.hy, zero, v_first, v_last, g.py)
-    for i in range(i0, i1 + 1):
-        for j in range(j0, j1 + 1):
-            w = kernel_weight(g.x0 + (wp.float64(i) + half) * g.hx - c[0], g.y0 + wp.float64(j) * g.hy - c[1], R)
-            if w > zero:
-                I = wrap(i, g.nx, g.px) + G
-                J = wrap(j, g.ny, g.py) + G
-                sv += w
-                vf += w * wp.float64(v[I, J])
-                dpy += w * (wp.float64(p[I, J]) - wp.float64(p[I, J - 1])) / gy.dxf[J]
-    if su > zero:
-        uf = uf / su
-        dpx = dpx / su
-    if sv > zero:
-        vf = vf / sv
-        dpy = dpy / sv
+    # fluid velocity and pressure gradient at the particle, from the unknown faces of each component
+    uf, dpx = sample_component(c, R, g, zero, half, u_first, u_last, 0, g.ny - 1, u, p, gx.dxf, 1, 0)
+    vf, dpy = sample_component(c, R, g, half, zero, 0, g.nx - 1, v_first, v_last, v, p, gy.dxf, 0, 1)
     # void fraction around the particle: the kernel average of eps without the particle's own share
     # (its volume spread with weights w / S and sampled with the same weights: A sum(w^2) / (S^2 V);
     # 0.11 at R = 2 d), which the drag law's eps, that of the suspension around it, does not include
@@ -324,37 +346,8 @@ def spread_exchange(
     f = drag[b]
     zero = wp.float64(0.0)
     half = wp.float64(0.5)
-    vol = g.hx * g.hy
-    got_x = zero
-    got_y = zero
-    s = support_sum(c, R, g, zero, half, u_first, u_last, 0, g.ny - 1)
-    if s > zero:
-        i0, i1 = index_range(c[0], R, g.x0, g.hx, zero, u_first, u_last, g.px)
-        j0, j1 = index_range(c[1], R, g.y0, g.hy, half, 0, g.ny - 1, g.py)
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                w = kernel_weight(g.x0 + wp.float64(i) * g.hx - c[0], g.y0 + (wp.float64(j) + half) * g.hy - c[1], R)
-                if w > zero:
-                    iw = wrap(i, g.nx, g.px)
-                    jw = wrap(j, g.ny, g.py)
-                    share = -f[0] * w / s
-                    val = share / (rho * eps_x[iw, jw] * vol)
-                    wp.atomic_add(force_u, iw + G, jw + G, force_u.dtype(val))
-                    got_x += rho * eps_x[iw, jw] * vol * wp.float64(force_u.dtype(val))
-    s = support_sum(c, R, g, half, zero, 0, g.nx - 1, v_first, v_last)
-    if s > zero:
-        i0, i1 = index_range(c[0], R, g.x0, g.hx, half, 0, g.nx - 1, g.px)
-        j0, j1 = index_range(c[1], R, g.y0, g.hy, zero, v_first, v_last, g.py)
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                w = kernel_weight(g.x0 + (wp.float64(i) + half) * g.hx - c[0], g.y0 + wp.float64(j) * g.hy - c[1], R)
-                if w > zero:
-                    iw = wrap(i, g.nx, g.px)
-                    jw = wrap(j, g.ny, g.py)
-                    share = -f[1] * w / s
-                    val = share / (rho * eps_y[iw, jw] * vol)
-                    wp.atomic_add(force_v, iw + G, jw + G, force_v.dtype(val))
-                    got_y += rho * eps_y[iw, jw] * vol * wp.float64(force_v.dtype(val))
+    got_x = spread_component(c, R, g, zero, half, u_first, u_last, 0, g.ny - 1, f[0], rho, eps_x, force_u)
+    got_y = spread_component(c, R, g, half, zero, 0, g.nx - 1, v_first, v_last, f[1], rho, eps_y, force_v)
     wp.atomic_add(total, 0, got_x)  # one atomic per particle, not per face
     wp.atomic_add(total, 1, got_y)
 
