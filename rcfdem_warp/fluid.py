@@ -420,6 +420,10 @@ class FluidSolver:
         self.set_interior("u", u)
         self.set_interior("v", v)
 
+    def state_arrays_device(self) -> dict:
+        """The arrays that carry the fluid from one step to the next (the last good state copies them)."""
+        return {"u": self.u, "v": self.v, "p": self.p, "phi": self.phi, "conv_u": self.conv_u, "conv_v": self.conv_v}
+
     def diagnostics(self) -> dict:
         """The fluid's row of the time series: energy, speed, divergence, CFL rate, solver iterations."""
         st = self.stats()

@@ -13,6 +13,7 @@ from .fluid import FluidSolver
 from .grid import Grid
 from .io.vtk import Snapshot
 from .scene import Scene
+from .state_backup import StateBackup
 
 
 class FluidStepper:
@@ -31,7 +32,7 @@ class FluidStepper:
         self.fluid = FluidSolver(self.grid, b, scene.fluid, scene.numerics, body_force=(fx, fy), device=self.device,
                                  dtype=scene.dtype)
         self.fluid.set_initial_velocity(scene.initial_velocity)
-        self._backup = None
+        self._backup = StateBackup()
         self._failed_seen = {"pressure": 0, "momentum": 0}
 
     def reference_speed(self) -> float:
@@ -67,20 +68,11 @@ class FluidStepper:
         return Snapshot(fields=fields, x_faces=self.grid.ax.faces, y_faces=self.grid.ay.faces,
                         node_fields={"velocity": self.fluid.node_velocity()})
 
-    def _state(self):
-        f = self.fluid
-        return [f.u, f.v, f.p, f.phi, f.conv_u, f.conv_v]
-
     def save_state(self) -> None:
-        if self._backup is None:
-            self._backup = [wp.empty_like(a) for a in self._state()]
-        for src, dst in zip(self._state(), self._backup):
-            wp.copy(dst, src)
+        self._backup.save(self.fluid.state_arrays_device())
 
     def restore_state(self) -> None:
-        if self._backup is not None:
-            for src, dst in zip(self._backup, self._state()):
-                wp.copy(dst, src)
+        self._backup.restore(self.fluid.state_arrays_device())
 
     def state_arrays(self) -> dict:
         f = self.fluid

@@ -40,6 +40,7 @@ from ..fluid import FluidProperties, FluidSettings, FluidSolver
 from ..grid import GHOST, Grid, GridSpec
 from ..io.vtk import Snapshot
 from ..launch import NB, loop_flag
+from ..state_backup import StateBackup
 from .bodies import IBM_MOTIONS, BodyState, IBMBodies, body_outline
 from .settings import DELTA_CODE, INTERNAL_CODE, IBMSettings, InternalMomentum
 
@@ -176,7 +177,7 @@ class IBMStepper:
                                   else s.internal_momentum)
         self.internal = INTERNAL_CODE[self.internal_momentum]
         self.inv_h2 = 1.0 / m.h**2
-        self._backup = None
+        self._backup = StateBackup()
         self._failed_seen: dict[str, int] = {}  # failed solves already reported
         self.hist = wp.zeros((self.history_capacity, 1 + 3 * nb), dtype=wp.float64, device=d)
         self.hist_counter = wp.zeros(1, dtype=wp.int32, device=d)
@@ -428,27 +429,19 @@ class IBMStepper:
 
     # -- state --------------------------------------------------------------------------------------
     def _state_arrays_device(self) -> dict:
-        fl = self.fluid
-        arrs = {"u": fl.u, "v": fl.v, "p": fl.p, "phi": fl.phi, "conv_u": fl.conv_u, "conv_v": fl.conv_v,
-                "m_force": self.m_force}
+        arrs = self.fluid.state_arrays_device()
+        arrs["m_force"] = self.m_force
         for name in BodyState.SAVED:
             if hasattr(self.state, name):
                 arrs["body_" + name] = getattr(self.state, name)
         return arrs
 
     def save_state(self) -> None:
-        arrs = self._state_arrays_device()
-        if self._backup is None:
-            self._backup = {k: wp.empty_like(a) for k, a in arrs.items()}
-        for k, a in arrs.items():
-            wp.copy(self._backup[k], a)
+        self._backup.save(self._state_arrays_device())
 
     def restore_state(self) -> None:
-        if self._backup is None:
-            return
-        for k, a in self._state_arrays_device().items():
-            wp.copy(a, self._backup[k])
-        self._place_markers()
+        if self._backup.restore(self._state_arrays_device()):
+            self._place_markers()
 
     def state_arrays(self) -> dict:
         out = {k: a.numpy().copy() for k, a in self._state_arrays_device().items()}

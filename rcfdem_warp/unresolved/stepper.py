@@ -34,6 +34,7 @@ from ..errors import ConfigError
 from ..grid import Grid, GridSpec, UniformAxis
 from ..io.vtk import Snapshot
 from ..shapes import Disk
+from ..state_backup import StateBackup
 from .fluid import VolumeAveragedFluid
 from .settings import KERNEL_MIN_CELLS, MAX_SUPPORT_CELLS, UnresolvedSettings
 
@@ -152,7 +153,7 @@ class UnresolvedStepper:
         self.history_lost = 0
         self._failed_seen: dict[str, int] = {}
         self._clipped_seen = 0.0
-        self._backup = None
+        self._backup = StateBackup()
         self.solid_volume = float(dm.area_np[:n].sum())
         self._void_fraction()
         wp.copy(self.fluid.eps_old, self.fluid.eps)
@@ -348,24 +349,17 @@ class UnresolvedStepper:
     # -- state ------------------------------------------------------------------------------------------
     def _state_arrays_device(self) -> dict:
         fl, st = self.fluid, self.dem.state
-        arrs = {"u": fl.u, "v": fl.v, "p": fl.p, "phi": fl.phi, "conv_u": fl.conv_u, "conv_v": fl.conv_v,
-                "eps": fl.eps, "eps_old": fl.eps_old, "eps_x": fl.eps_x, "eps_y": fl.eps_y}
+        arrs = fl.state_arrays_device()
+        arrs.update(eps=fl.eps, eps_old=fl.eps_old, eps_x=fl.eps_x, eps_y=fl.eps_y)
         for name in st.SAVED:
             arrs["dem_" + name] = getattr(st, name)
         return arrs
 
     def save_state(self) -> None:
-        arrs = self._state_arrays_device()
-        if self._backup is None:
-            self._backup = {k: wp.empty_like(a) for k, a in arrs.items()}
-        for k, a in arrs.items():
-            wp.copy(self._backup[k], a)
+        self._backup.save(self._state_arrays_device())
 
     def restore_state(self) -> None:
-        if self._backup is None:
-            return
-        for k, a in self._state_arrays_device().items():
-            wp.copy(a, self._backup[k])
+        self._backup.restore(self._state_arrays_device())
 
     def state_arrays(self) -> dict:
         out = {k: a.numpy().copy() for k, a in self._state_arrays_device().items()}
