@@ -8,7 +8,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..errors import ConfigError, require
+from ..errors import require
+from ..tables import dataclass_from
 
 __all__ = ["UnresolvedSettings", "di_felice_force", "terminal_slip", "richardson_zaki_exponent",
            "KERNEL_MIN_CELLS", "MAX_SUPPORT_CELLS", "DRAG_LAWS"]
@@ -63,16 +64,9 @@ class UnresolvedSettings:
 
 
 def unresolved_settings_from_dict(d, where: str = "coupling.unresolved") -> UnresolvedSettings:
-    if not isinstance(d, dict):
-        raise ConfigError(f"{where} = {d!r} is not allowed: a table of unresolved-mode settings")
-    allowed = {f.name for f in fields(UnresolvedSettings)}
-    unknown = set(d) - allowed
-    if unknown:
-        raise ConfigError(f"{where} has unknown key(s) {sorted(unknown)}: allowed {sorted(allowed)}")
-    kw = dict(d)
-    if "cells" in kw and isinstance(kw["cells"], list):
-        kw["cells"] = tuple(kw["cells"])
-    return UnresolvedSettings(**kw)
+    """The ``[coupling.unresolved]`` table; unknown keys are errors."""
+    return dataclass_from(UnresolvedSettings, d, where,
+                          convert={"cells": lambda c: tuple(c) if isinstance(c, list) else c})
 
 
 # ---------------------------------------------------------------------------------------------------
