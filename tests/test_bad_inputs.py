@@ -4,52 +4,9 @@ naming the parameter (the matched text), no traceback, and nothing written (no o
 import os
 
 import pytest
+from run_helpers import BOX, DRY, disk, polygon
 
 from rcfdem_warp.cli import main
-
-BOX = """name = "box"
-gravity = [0.0, -9.81]
-[grid.x]
-lo = 0.0
-hi = 0.02
-cells = 32
-[grid.y]
-lo = 0.0
-hi = 0.04
-cells = 64
-[fluid]
-density = 1000.0
-viscosity = 0.01
-[time]
-end_time = 0.01
-[boundaries.left]
-kind = "wall"
-[boundaries.right]
-kind = "wall"
-[boundaries.bottom]
-kind = "wall"
-[boundaries.top]
-kind = "wall"
-"""
-
-DRY = """gravity = [0.0, -9.81]
-[time]
-end_time = 0.01
-[dem]
-box = [[0.0, 0.0], [1.0, 1.0]]
-[dem.contact]
-kn = 1e6
-"""
-
-
-def disk(x=0.01, y=0.02, r=0.002, density="1250.0", motion="free", extra=""):
-    return (f'[[bodies]]\ntype = "disk"\nradius = {r}\ndensity = {density}\nposition = [{x}, {y}]\n'
-            f'motion = "{motion}"\n{extra}\n')
-
-
-def polygon(vertices):
-    return (f'[[bodies]]\ntype = "polygon"\nvertices = {vertices}\ndensity = 1250.0\nposition = [0.01, 0.02]\n'
-            'motion = "free"\n')
 
 
 def coupling(line):

@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 from coupling_helpers import box_scene
+from run_helpers import series
 
 from rcfdem_warp.cli import main
 from rcfdem_warp.errors import ConfigError
@@ -31,14 +32,6 @@ def _scenes():
         "coupled": box_scene(end_time=0.05),
         "unresolved": make_builtin("sedimentation", coupling="unresolved", end_time=1.0, vtk_interval=0.3),  # floor at 0.78 s
     }
-
-
-def _series(path):
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda k, d: out.__setitem__(k, d[()]) if isinstance(d, h5py.Dataset) else None)
-    out.pop("wall_time", None)  # the only column that depends on the machine's speed
-    return out
 
 
 def _stop_at(k):
@@ -65,7 +58,7 @@ def test_stop_and_resume_equals_one_run(in_tmp, kind):
     assert a.keys() == b.keys()
     for name in a:
         assert np.array_equal(np.asarray(a[name]), np.asarray(b[name]), equal_nan=True), name
-    sa, sb = _series("whole/timeseries.h5"), _series("split/timeseries.h5")
+    sa, sb = series("whole/timeseries.h5"), series("split/timeseries.h5")
     assert sa.keys() == sb.keys()
     for name in sa:
         assert np.array_equal(sa[name], sb[name], equal_nan=True), name
@@ -94,7 +87,7 @@ def test_cli_resume_extends_a_run(in_tmp, capsys):
     with open("c/summary.json") as f:
         info = json.load(f)
     assert info["status"] == "completed" and info["time"] == pytest.approx(0.4)
-    t = _series("c/timeseries.h5")["time"]
+    t = series("c/timeseries.h5")["time"]
     assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(0.4)  # no row twice, none missing at the end
     assert os.path.exists("c/checkpoint.h5")
     assert main(["run", "cavity", "--resume", "c"]) == 2  # the scene comes from the checkpoint
@@ -128,5 +121,5 @@ def test_kill_9_loses_at_most_one_checkpoint_interval(in_tmp):
     assert main(["run", "--resume", "run", "--end-time", str(info["time"] + 0.2)]) == 0
     with open("run/summary.json") as f:
         assert json.load(f)["status"] == "completed"
-    t = _series("run/timeseries.h5")["time"]
+    t = series("run/timeseries.h5")["time"]
     assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(info["time"] + 0.2)

@@ -4,19 +4,11 @@ the same case run alone; bad values stop the sweep before anything is written.""
 import json
 import os
 
-import h5py
 import numpy as np
+from run_helpers import series
 
 from rcfdem_warp.cli import main
 from rcfdem_warp.sweep import case_folder, expand
-
-
-def _series(path):
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda k, d: out.__setitem__(k, d[()]) if isinstance(d, h5py.Dataset) else None)
-    out.pop("wall_time", None)  # the only column that depends on the machine's load
-    return out
 
 
 def test_product_and_folder_names():
@@ -34,7 +26,7 @@ def test_sweep_cases_equal_the_same_cases_run_alone(in_tmp, capsys):
     assert all(r["status"] == "completed" and r["exit_code"] == 0 for r in info["cases"])
     assert "| 16 | 100 | completed |" in open(os.path.join("sw", "sweep.md")).read()
     assert main(["run", "cavity", "-p", "n=16", "-p", "re=100", "--end-time", "0.2", "--out", "alone"]) == 0
-    a, b = _series(os.path.join("sw", "n=16_re=100", "timeseries.h5")), _series(os.path.join("alone", "timeseries.h5"))
+    a, b = series(os.path.join("sw", "n=16_re=100", "timeseries.h5")), series(os.path.join("alone", "timeseries.h5"))
     assert a.keys() == b.keys()
     for k in a:
         assert np.array_equal(a[k], b[k]), k

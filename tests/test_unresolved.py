@@ -5,25 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from run_helpers import BOX, disk
 
 from rcfdem_warp.scenes import make_builtin
 from rcfdem_warp.steppers import build_stepper
-from rcfdem_warp.unresolved.settings import (di_felice_force, richardson_zaki_exponent, terminal_slip)
+from rcfdem_warp.unresolved.settings import di_felice_force, richardson_zaki_exponent, terminal_slip
 from rcfdem_warp.unresolved.stepper import UnresolvedStepper
-
-
-def advance(st, end, cfl=0.5, every=10, sample=None):
-    """Run a stepper to ``end`` with the adaptive step; ``sample(st, t)`` every ``every`` steps."""
-    t, dt_prev, k = 0.0, 0.0, 0
-    while t < end * (1 - 1e-12):
-        if k % 10 == 0:
-            dt = min(st.stable_dt(cfl), end - t)
-        st.prepare(t, dt, dt_prev)
-        st.step()
-        t, dt_prev, k = t + dt, dt, k + 1
-        if sample is not None and k % every == 0:
-            sample(st, t)
-    return t
+from rcfdem_warp.validation.unresolved import advance
 
 
 def test_one_switch_selects_the_unresolved_stepper():
@@ -145,38 +133,6 @@ def test_the_drag_law_holds_at_the_particles_of_a_periodic_suspension():
     assert abs(law / (ut * eps ** richardson_zaki_exponent(ut * d / nu)) - 1) < 0.03
 
 
-SCENE_FILE = """coupling = "{method}"
-gravity = [0.0, -9.81]
-[grid.x]
-lo = 0.0
-hi = 0.02
-cells = 32
-[grid.y]
-lo = 0.0
-hi = 0.04
-cells = 64
-[fluid]
-density = 1000.0
-viscosity = 0.01
-[time]
-end_time = 0.01
-[boundaries.left]
-kind = "wall"
-[boundaries.right]
-kind = "wall"
-[boundaries.bottom]
-kind = "wall"
-[boundaries.top]
-kind = "wall"
-[[bodies]]
-type = "disk"
-radius = 0.002
-density = 1250.0
-position = [0.01, 0.03]
-motion = "free"
-"""
-
-
 def test_one_scene_file_runs_either_mode(in_tmp):
     from rcfdem_warp.coupling.stepper import CoupledStepper
     from rcfdem_warp.scene import load_scene_file
@@ -184,6 +140,6 @@ def test_one_scene_file_runs_either_mode(in_tmp):
     kinds = {}
     for method in ("resolved", "unresolved"):
         with open(f"{method}.toml", "w") as f:
-            f.write(SCENE_FILE.format(method=method))
+            f.write(f'coupling = "{method}"\n' + BOX + disk(y=0.03))  # a top-level key before the tables
         kinds[method] = type(build_stepper(load_scene_file(f"{method}.toml"), "cpu"))
     assert kinds == {"resolved": CoupledStepper, "unresolved": UnresolvedStepper}

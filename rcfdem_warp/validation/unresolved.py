@@ -24,7 +24,9 @@ from . import register
 from .report import Report
 
 
-def _advance(st, end, sample, every=2, cfl=0.5):
+def advance(st, end: float, sample=None, every: int = 1, cfl: float = 0.5) -> int:
+    """Run a stepper from t = 0 to ``end`` with its adaptive step (renewed every 10 steps), calling
+    ``sample(st, t)`` every ``every`` steps; returns the number of steps. No Simulation: no outputs."""
     t, dt_prev, k = 0.0, 0.0, 0
     while t < end * (1 - 1e-12):
         if k % 10 == 0:
@@ -32,7 +34,7 @@ def _advance(st, end, sample, every=2, cfl=0.5):
         st.prepare(t, dt, dt_prev)
         st.step()
         t, dt_prev, k = t + dt, dt, k + 1
-        if k % every == 0:
+        if sample is not None and k % every == 0:
             sample(st, t)
     return k
 
@@ -87,7 +89,7 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
             eps.append(d["body_void_fraction"][0])
             speed.append(-d["body_velocity"][0, 1])
 
-    _advance(st, 1.5, one, every=5)
+    advance(st, 1.5, one, every=5)
     d, rho, nu, weight = _law(sc.metadata)
     ut = terminal_slip(weight, 1.0, d, rho, nu)
     rep.check("one disk: slip speed / Di Felice terminal speed at eps = 1", float(np.mean(slip)) / ut, 1.0,
@@ -113,7 +115,7 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
                 ep.append(np.mean(dd["body_void_fraction"]))
                 vz.append(-(np.mean(dd["body_velocity"][:, 1]) - s.volume_flux()[1]))
 
-        steps = _advance(st, end, sample)
+        steps = advance(st, end, sample, every=2)
         law = e_bar * terminal_slip(e_bar * weight, e_bar, d, rho, nu)
         rz = ut * e_bar ** n
         rows.append([sc.metadata["solid_fraction"], len(sc.bodies), steps, round(float(np.mean(ep)), 4),
