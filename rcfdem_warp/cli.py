@@ -190,23 +190,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR (or a checkpoint file) from its "
                    "checkpoint, into the same folder (--end-time may extend it)")
     r.set_defaults(func=cmd_run)
-    v = sub.add_parser("validate", help="run a validation case and write report.json / report.md")
-    v.add_argument("case", help="validation case (rcfdem list)")
+    def case_parser(name, help_text, case_help, out_help, quick_help):
+        c = sub.add_parser(name, help=help_text)
+        c.add_argument("case", help=case_help)
+        c.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
+        c.add_argument("--out", help=out_help)
+        c.add_argument("--quick", action="store_true", help=quick_help)
+        c.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
+        c.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
+        return c
+
+    v = case_parser("validate", "run a validation case and write report.json / report.md", "validation case (rcfdem list)",
+                    "report directory (default validation/<case>)", "coarse, short version (as in the test suite)")
     v.add_argument("--re", type=float, help="Reynolds number (cavity, cylinder)")
-    v.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
-    v.add_argument("--out", help="report directory (default validation/<case>)")
-    v.add_argument("--quick", action="store_true", help="coarse, short version (as in the test suite)")
-    v.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
-    v.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
     v.set_defaults(func=cmd_validate)
-    c = sub.add_parser("compare", help="run a case in the resolved and the unresolved mode, write a side-by-side "
-                       "report (report.md / report.json / PNG)")
-    c.add_argument("case", help="sedimentation, dkt or sedimentation-64")
-    c.add_argument("--device", default="cpu", help="cpu (default), cuda or cuda:N")
-    c.add_argument("--out", help="report directory (default validation/compare-<case>)")
-    c.add_argument("--quick", action="store_true", help="coarse resolved grids (CPU minutes)")
-    c.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", help="case parameter")
-    c.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress of each run")
+    c = case_parser("compare", "run a case in the resolved and the unresolved mode, write a side-by-side report "
+                    "(report.md / report.json / PNG)", "sedimentation, dkt or sedimentation-64",
+                    "report directory (default validation/compare-<case>)", "coarse resolved grids (CPU minutes)")
     c.set_defaults(func=cmd_compare)
     sw = sub.add_parser("sweep", help="run every case of a parameter product concurrently, one folder each, and a "
                         "summary table")

@@ -18,7 +18,8 @@ from ..scenes.coupled import DKT, GLOWINSKI, dkt as dkt_scene, sedimentation as 
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
 from ..simulation import Simulation
 from . import register
-from .coupled import GLOWINSKI_RE_REFERENCE, SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, sedimentation_metrics
+from .coupled import (SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, draw_sedimentation,
+                      sedimentation_metrics)
 from .report import Report
 from .suspension import _metrics as bed_metrics
 
@@ -71,21 +72,8 @@ def compare_sedimentation(device: str = "cpu", quick: bool = False, resolution: 
     rep.check("unresolved: the speed drops abruptly at the floor (gap at 0.9 v_max)", met["unresolved"]["slow_90"] / D,
               0.25, kind="max", unit="D", note="the seed: the unresolved speed plummets (no lift near the wall)")
 
-    def draw(fig):
-        ax1, ax2 = fig.subplots(1, 2)
-        for m, v in met.items():
-            ax1.plot(v["t"], v["y"] * 100, label=m)
-            ax2.plot(v["t"], v["vy"] * 100, label=m)
-        ax2.axhline(-GLOWINSKI_RE_REFERENCE * nu / D * 100, color="k", ls=":", label="Re 17.3 (Glowinski)")
-        for ax in (ax1, ax2):
-            ax.axvline(SEED_ARRIVAL, color="grey", ls="--", lw=0.8, label="seed: arrival 0.73 s")
-            ax.set_xlabel("t (s)")
-            ax.legend(fontsize=8)
-        ax1.set_ylabel("height of the centre (cm)")
-        ax2.set_ylabel("vertical velocity (cm/s)")
-        fig.suptitle("One disk settling, resolved and unresolved (seed Figs. 12-13)")
-
-    rep.figure("compare-sedimentation.png", draw)
+    rep.figure("compare-sedimentation.png", lambda fig: draw_sedimentation(
+        fig, met, "One disk settling, resolved and unresolved (seed Figs. 12-13)"))
     return rep
 
 

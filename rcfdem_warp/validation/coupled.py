@@ -133,6 +133,24 @@ def sedimentation_metrics(rec: dict, diameter: float, nu: float, contact_height:
             "t": t, "y": y, "vy": vy}
 
 
+def draw_sedimentation(fig, metrics: dict, title: str) -> None:
+    """Height and vertical velocity of the disk against time, one line per entry of ``metrics``
+    (``sedimentation_metrics``), with Glowinski's Re 17.3 and the seed's arrival time."""
+    D, nu = GLOWINSKI["diameter"], GLOWINSKI["viscosity"] / GLOWINSKI["fluid_density"]
+    ax1, ax2 = fig.subplots(1, 2)
+    for k, mm in metrics.items():
+        ax1.plot(mm["t"], mm["y"] * 100, label=k)
+        ax2.plot(mm["t"], mm["vy"] * 100, label=k)
+    ax2.axhline(-GLOWINSKI_RE_REFERENCE * nu / D * 100, color="k", ls=":", label="Re 17.3 (Glowinski)")
+    for ax in (ax1, ax2):
+        ax.axvline(SEED_ARRIVAL, color="grey", ls="--", lw=0.8, label="seed: arrival 0.73 s")
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=8)
+    ax1.set_ylabel("height of the centre (cm)")
+    ax2.set_ylabel("vertical velocity (cm/s)")
+    fig.suptitle(title)
+
+
 def sedimentation(device: str = "cpu", quick: bool = False, resolutions=None, end_time: float | None = None,
                   output_dir: str | None = None, progress: str | None = None, from_dir: str | None = None,
                   **scene_params) -> Report:
@@ -142,7 +160,7 @@ def sedimentation(device: str = "cpu", quick: bool = False, resolutions=None, en
     rep = Report(case="sedimentation", title="Sedimentation of one disk (Glowinski et al. 2001)"
                  + (" [quick]" if quick else ""), device=device,
                  parameters={"resolutions (cells per D)": res_list, "end_time": end, "quick": quick, **scene_params})
-    D, nu = GLOWINSKI["diameter"], GLOWINSKI["viscosity"] / GLOWINSKI["fluid_density"]
+    D = GLOWINSKI["diameter"]
     results, metrics = {}, {}
     for res in res_list:
         sc = sedimentation_scene(resolution=res, end_time=end, **scene_params)
@@ -187,21 +205,8 @@ def sedimentation(device: str = "cpu", quick: bool = False, resolutions=None, en
                      "must stay in the grid), so the disk rests with that gap; kn = 1e4 Pa, restitution 0.1 "
                      "(the seed gives no contact parameters for this case; a disk at St ~ 2 does not rebound).")
 
-    def draw(fig):
-        ax1, ax2 = fig.subplots(1, 2)
-        for k, mm in metrics.items():
-            ax1.plot(mm["t"], mm["y"] * 100, label=k)
-            ax2.plot(mm["t"], mm["vy"] * 100, label=k)
-        ax2.axhline(-GLOWINSKI_RE_REFERENCE * nu / D * 100, color="k", ls=":", label="Re 17.3 (Glowinski)")
-        for ax in (ax1, ax2):
-            ax.axvline(SEED_ARRIVAL, color="grey", ls="--", lw=0.8, label="seed: arrival 0.73 s")
-            ax.set_xlabel("t (s)")
-            ax.legend(fontsize=8)
-        ax1.set_ylabel("height of the centre (cm)")
-        ax2.set_ylabel("vertical velocity (cm/s)")
-        fig.suptitle("Sedimentation of one disk: height and velocity (seed Figs. 12-13)")
-
-    rep.figure("sedimentation.png", draw)
+    rep.figure("sedimentation.png", lambda fig: draw_sedimentation(
+        fig, metrics, "Sedimentation of one disk: height and velocity (seed Figs. 12-13)"))
     return rep
 
 
