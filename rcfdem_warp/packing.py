@@ -1,5 +1,9 @@
-"""Placing many bodies: random sequential addition of disks and squares into a region, to a number of
-bodies or a solid fraction, without overlaps, reproducibly (a seed).
+"""Placing many bodies, without overlaps and reproducibly (a seed):
+
+* ``random_bodies``: random sequential addition of disks and squares into a region, to a number of
+  bodies or a solid fraction;
+* ``jittered_lattice_disks``: equal disks on a square lattice, each moved at random within its
+  lattice cell: homogeneous at scales above the spacing (no Poisson clusters), random below it.
 
 Each body is tried at uniformly random positions (and, for squares, angles) until its bounding
 circle keeps ``gap`` from every placed body and from the region's sides; a uniform grid of cells
@@ -18,7 +22,7 @@ from .bodies import Body
 from .errors import ConfigError, require
 from .shapes import Disk, square
 
-__all__ = ["random_bodies", "SHAPES"]
+__all__ = ["random_bodies", "jittered_lattice_disks", "SHAPES"]
 
 SHAPES = ("disk", "square")
 
@@ -100,3 +104,29 @@ def random_bodies(region, sizes, n_bodies: int | None = None, solid_fraction: fl
         bodies.append(Body(shape=shp, density=float(density), position=(float(p[0]), float(p[1])), angle=angle,
                            name=f"{'square' if sq else 'disk'}{k}"))
     return bodies
+
+
+def jittered_lattice_disks(region, diameter: float, solid_fraction: float, density: float = 2600.0, jitter: float = 0.5,
+                           gap: float = 0.0, seed: int = 0) -> list[Body]:
+    """m x m disks of ``diameter`` on the square lattice of ``region`` whose m^2 disks come nearest to
+    ``solid_fraction`` (the fraction made is sum of areas / region area; read it from the bodies). Each
+    disk moves from its site by up to ``jitter`` (0..1) of the free play in x and y, independently, so
+    that neighbours keep ``gap`` and the lattice's periodic images keep it too."""
+    (x0, y0), (x1, y1) = region
+    require(x1 > x0 and y1 > y0, "region", region, "((x0, y0), (x1, y1)) with x1 > x0 and y1 > y0")
+    require(diameter > 0, "diameter", diameter, "> 0")
+    require(0 < solid_fraction < math.pi / 4, "solid_fraction", solid_fraction, "a fraction in (0, pi/4) (a square lattice)")
+    require(0 <= jitter <= 1, "jitter", jitter, "a fraction of the free play in [0, 1]")
+    require(gap >= 0, "gap", gap, ">= 0")
+    area = math.pi * diameter * diameter / 4
+    m = max(1, round(math.sqrt(solid_fraction * (x1 - x0) * (y1 - y0) / area)))
+    ax, ay = (x1 - x0) / m, (y1 - y0) / m
+    play = 0.5 * (min(ax, ay) - diameter - gap)
+    if play < 0:
+        raise ConfigError(f"solid_fraction = {solid_fraction!r} is not allowed: {m} x {m} disks of {diameter:g} with gap "
+                          f"{gap:g} do not fit a square lattice in {region}")
+    rng = np.random.default_rng(seed)
+    shift = rng.uniform(-1.0, 1.0, size=(m * m, 2)) * jitter * play
+    return [Body(shape=Disk(diameter / 2), density=float(density), name=f"disk{k}",
+                 position=(float(x0 + ((k % m) + 0.5) * ax + shift[k, 0]), float(y0 + ((k // m) + 0.5) * ay + shift[k, 1])))
+            for k in range(m * m)]

@@ -26,6 +26,7 @@ CASES = [
     (["run", "."], "is a directory"),
     (["run", "cavity", "-p", "re=0"], "re = 0 is not allowed"),
     (["run", "cavity", "-p", "re=-5"], "re = -5 is not allowed"),
+    (["run", "hindered-settling", "-p", "placement=grid"], "placement = 'grid' is not allowed"),
     (["run", "cavity", "-p", "re=abc"], "re = 'abc' is not allowed for scene 'cavity': a finite number"),
     (["run", "cavity", "-p", "re=nan"], "re = nan is not allowed"),
     (["run", "cavity", "-p", "n=3"], "n = 3 is not allowed: at least 8 cells"),

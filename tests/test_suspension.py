@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rcfdem_warp.errors import ConfigError
-from rcfdem_warp.packing import random_bodies
+from rcfdem_warp.packing import jittered_lattice_disks, random_bodies
 from rcfdem_warp.scenes import make_builtin
 from rcfdem_warp.simulation import Simulation
 
@@ -28,6 +28,26 @@ def test_random_packing_reaches_the_fraction_without_overlap():
     again = random_bodies(region, [[0.1, 0.3], [0.05, 0.7]], solid_fraction=0.3, shape="mixed", square_fraction=0.5,
                           gap=0.002, seed=3)
     assert [x.position for x in again] == [x.position for x in b]  # the seed fixes the layout
+
+
+def test_jittered_lattice_keeps_its_gap_across_periodic_sides():
+    L, d, gap = 0.04, 0.001, 5e-5
+    b = jittered_lattice_disks(((0.0, 0.0), (L, L)), d, 0.3, jitter=1.0, gap=gap, seed=2)
+    x = np.array([q.position for q in b])
+    assert len(b) == 25 * 25  # the nearest m^2 to 0.3 L^2 / (pi d^2 / 4) = 611
+    # nearest periodic images: the lattice's free play is split so that a disk never meets one
+    dx = x[:, None] - x[None]
+    dx -= L * np.round(dx / L)
+    dist = np.hypot(dx[..., 0], dx[..., 1])
+    np.fill_diagonal(dist, np.inf)
+    assert dist.min() >= d + gap - 1e-12
+    # the jitter moves them: not a lattice any more (full play is (L/25 - d - gap) / 2 = 0.275 d)
+    sites = (np.arange(25) + 0.5) * L / 25
+    assert np.abs(x[:, 0] - np.tile(sites, 25)).max() > 0.2 * d
+    assert [q.position for q in jittered_lattice_disks(((0.0, 0.0), (L, L)), d, 0.3, jitter=1.0, gap=gap, seed=2)] \
+        == [q.position for q in b]
+    with pytest.raises(ConfigError, match="jitter = 1.5 is not allowed"):
+        jittered_lattice_disks(((0.0, 0.0), (L, L)), d, 0.3, jitter=1.5)
 
 
 def test_random_packing_says_what_it_managed():

@@ -105,32 +105,41 @@ def test_di_felice_host_form_matches_its_limits():
     assert richardson_zaki_exponent(0.1) == 4.65 and richardson_zaki_exponent(1000.0) == 2.39
 
 
-def test_the_drag_law_holds_at_the_particles_of_a_periodic_suspension():
-    """At solid fraction 0.1 the superficial slip at the particles, eps_p <u_f - v>, is the law's hindered
-    slip (F(w, eps) = eps x buoyant weight: the mean pressure gradient carries the rest). This checks the
-    drag, the mean-gradient force and the periodic exchange together; the settling speed in the
-    zero-volume-flux frame is not Richardson-Zaki's yet (docs/unresolved.md: 2D self-entrainment)."""
-    scene = make_builtin("hindered-settling", solid_fraction=0.1, box=20.0, cells=20, end_time=0.25, smoothing=2.0)
+@pytest.mark.parametrize("phi, box, smoothing", [(0.1, 24.0, 10.0), (0.3, 20.0, 8.0)])
+def test_a_homogeneous_suspension_settles_at_the_richardson_zaki_speed(phi, box, smoothing):
+    """Disks on a jittered lattice in a periodic box (coarse: 24 d or 20 d, one cell per diameter, the
+    largest kernel the box holds). The superficial slip at the particles, eps_p <u_f - v>, is the law's
+    hindered slip (F(w, eps) = eps x buoyant weight: the mean pressure gradient carries the rest); the
+    settling speed in the zero-volume-flux frame is Richardson & Zaki's. This checks the drag, the
+    mean-gradient force, the periodic exchange and the averaging together."""
+    scene = make_builtin("hindered-settling", solid_fraction=phi, box=box, cells=int(box), end_time=0.4,
+                         smoothing=smoothing)
     st = build_stepper(scene, "cpu")
-    us = []
+    us, settling = [], []
 
     def sample(s, t):
-        if t > 0.12:  # the slip relaxes in a few m / beta ~ 9 ms; the suspension's flow in ~0.1 s
+        if t > 0.2:  # the slip relaxes in a few m / beta ~ 9 ms; the suspension's flow in ~0.1 s
             d = s.diagnostics()
             w = d["body_fluid_velocity"][:, 1] - d["body_velocity"][:, 1]
             us.append(np.mean(d["body_void_fraction"] * w))
+            settling.append(-(np.mean(d["body_velocity"][:, 1]) - s.volume_flux()[1]))
 
-    advance(st, 0.25, every=2, sample=sample)
+    advance(st, 0.4, every=2, sample=sample)
     md = scene.metadata
     d, rho, nu, eps = md["diameter"], md["fluid_density"], md["viscosity"] / md["fluid_density"], 1 - md["solid_fraction"]
     weight = (md["density"] - rho) * 9.81 * math.pi * d * d / 4
     law = eps * terminal_slip(eps * weight, eps, d, rho, nu)
-    # measured +1.7 % (the eps around a particle reads 0.925 for 0.90: the neighbours' excluded
-    # volume); 5 % is the issue's tolerance and well above the run-to-run spread of 33 random disks
-    assert abs(np.mean(us) / law - 1) < 0.05
-    # the law itself is within 2.6 % of Richardson & Zaki here (Re_t = 4.2, n = 3.86)
     ut = terminal_slip(weight, 1.0, d, rho, nu)
-    assert abs(law / (ut * eps ** richardson_zaki_exponent(ut * d / nu)) - 1) < 0.03
+    rz = ut * eps ** richardson_zaki_exponent(ut * d / nu)
+    # the law itself is +2.7 % / +0.7 % from Richardson & Zaki here (Re_t = 4.2, n = 3.86)
+    assert abs(law / rz - 1) < 0.03
+    # measured +1.4 % / +3.2 %: the eps around a particle reads high (no neighbour's centre lies within d)
+    # and the particle entrains some of the fluid its reaction spreads, both falling as the kernel grows;
+    # 3.5 % fails if either doubles
+    assert abs(np.mean(us) / law - 1) < 0.035
+    # the issue's tolerance; measured +3.8 % / +3.0 % (the slip's error times the law's own). Random
+    # placement fails it (+16 % / +19 % here, docs/unresolved.md): its clusters fall faster
+    assert abs(np.mean(settling) / rz - 1) < 0.05
 
 
 def test_one_scene_file_runs_either_mode(in_tmp):

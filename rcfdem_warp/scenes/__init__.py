@@ -120,7 +120,7 @@ TYPICAL_COST: dict[str, str] = {
     "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job; "
                         "-p coupling=unresolved (144 x 144): ~75 s",
     "unresolved-particle": "~3 s on a CPU core",
-    "hindered-settling": "~1.5 min on a CPU core (0.1 solid fraction, t = 1); -p solid_fraction=0.3: ~3.5 min",
+    "hindered-settling": "~5 s on a CPU core (0.1 solid fraction, t = 1); -p solid_fraction=0.3: ~10 s",
 }
 """Wall time of each built-in scene with its defaults, measured on the 2-core development machine (one
 core per run, `rcfdem run NAME`, compilation included; docs/benchmarks.md, docs/validation.md)."""

@@ -3,8 +3,8 @@
 * ``unresolved-particle``: one disk settling in a large closed box on a grid much coarser than the
   disk (``cells_per_diameter`` < 1), so that the void fraction at the disk tends to 1: its slip speed
   must reach the Di Felice terminal speed of eps = 1.
-* ``hindered-settling``: a homogeneous suspension of ``solid_fraction`` disks, placed at random in a
-  fully periodic box; the mean pressure gradient that carries the suspension's weight acts on fluid
+* ``hindered-settling``: a homogeneous suspension of ``solid_fraction`` disks in a fully periodic box,
+  on a jittered lattice (``placement = "random"``: random sequential addition); the mean pressure gradient that carries the suspension's weight acts on fluid
   and particles (``UnresolvedStepper``). Its superficial slip eps <u_f - v> is the hindered settling
   speed of Richardson & Zaki (1954), U_t eps^n.
 
@@ -24,7 +24,7 @@ from ..errors import require
 from ..fluid import FluidProperties, FluidSettings
 from ..grid import GridSpec, UniformAxis
 from ..linsolve import SolverSettings
-from ..packing import random_bodies
+from ..packing import jittered_lattice_disks, random_bodies
 from ..scene import OutputSettings, Scene, TimeSettings
 from ..schedule import Schedule
 from ..shapes import Disk
@@ -78,18 +78,26 @@ def unresolved_particle(cells_per_diameter: float = 0.125, width: float = 256.0,
 
 def hindered_settling(solid_fraction: float = 0.1, box: float = 40.0, cells: int = 40, end_time: float = 1.0,
                       density: float = CHECK["density"], viscosity: float = CHECK["viscosity"], smoothing: float = 16.0,
-                      seed: int = 0, cfl: float = 0.5) -> Scene:
+                      seed: int = 0, cfl: float = 0.5, placement: str = "lattice", jitter: float = 0.5) -> Scene:
     """Disks of 1 mm at ``solid_fraction`` in a periodic square box of ``box`` diameters, ``cells``
     cells per side. ``smoothing`` 16 (diameters): the drag law is a mean-field law, and a kernel that
-    holds few particles lets each one entrain the fluid its own reaction spreads (docs/unresolved.md:
-    the settling speed is 1.5x Richardson-Zaki at 2 d, 1.1x at 16 d)."""
+    holds few particles lets each one entrain the fluid its own reaction spreads (docs/unresolved.md).
+    ``placement``: "lattice" (m x m disks, each moved by up to ``jitter`` of its free play: homogeneous
+    above the spacing, which is what Richardson & Zaki measure; the fraction made is the nearest m^2)
+    or "random" (random sequential addition, whose Poisson clusters seed a convection in which the
+    particle-rich regions fall faster: docs/unresolved.md)."""
     require(isinstance(solid_fraction, float) and 0 < solid_fraction <= 0.4, "solid_fraction", solid_fraction,
             "a fraction in (0, 0.4]")
+    require(placement in ("lattice", "random"), "placement", placement, "'lattice' or 'random'")
     d = CHECK["diameter"]
     L = box * d
-    bodies = random_bodies(((0.0, 0.0), (L, L)), d, solid_fraction=solid_fraction, density=float(density),
-                           gap=0.05 * d, seed=seed)
-    md = {"case": "hindered-settling", "solid_fraction": sum(b.shape.area for b in bodies) / (L * L),
+    if placement == "lattice":
+        bodies = jittered_lattice_disks(((0.0, 0.0), (L, L)), d, solid_fraction, density=float(density),
+                                        jitter=float(jitter), gap=0.05 * d, seed=seed)
+    else:
+        bodies = random_bodies(((0.0, 0.0), (L, L)), d, solid_fraction=solid_fraction, density=float(density),
+                               gap=0.05 * d, seed=seed)
+    md = {"case": "hindered-settling", "placement": placement, "solid_fraction": sum(b.shape.area for b in bodies) / (L * L),
           "diameter": d, "density": density, "fluid_density": CHECK["fluid_density"], "viscosity": viscosity,
           "reference": "Richardson & Zaki (1954): U = U_t eps^n"}
     return _scene(f"hindered-settling-{solid_fraction:g}", bodies, L, L, cells, periodic(), end_time, smoothing,

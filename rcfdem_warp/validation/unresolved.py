@@ -2,10 +2,11 @@
 
 * one disk on cells of 8 d (``unresolved-particle``): its slip speed against the Di Felice terminal
   speed at eps = 1 (1 %); its speed in the box frame is reported (2D entrainment);
-* homogeneous suspensions at solid fractions 0.1 and 0.3 (``hindered-settling``, periodic box of
-  40 d, 40 x 40 cells, kernel radius 16 d; quick: 20 d, 20 x 20, 2 d, one fraction): the superficial slip at the particles
-  against the law's hindered slip, and the settling speed in the zero-volume-flux frame against
-  Richardson & Zaki (both 5 %);
+* homogeneous suspensions at solid fractions 0.1 and 0.3 (``hindered-settling``: disks on a jittered
+  lattice in a periodic box of 40 d, 40 x 40 cells, kernel radius 16 d; quick: 24 d, 24 x 24, 10 d,
+  one fraction): the superficial slip at the particles against the law's hindered slip, and the
+  settling speed in the zero-volume-flux frame against Richardson & Zaki (both 5 %), with the spread
+  of the particles' vertical speeds (how far the suspension has left homogeneity);
 * over every run: the solid volume on the grid and the exchanged momentum (round-off), the averaged
   continuity after the projection.
 """
@@ -57,15 +58,15 @@ def _law(md):
 
 
 def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_time: float | None = None,
-               smoothing: float | None = None) -> Report:
+               smoothing: float | None = None, placement: str = "lattice") -> Report:
     fr = _fractions(fractions) or ([0.1] if quick else [0.1, 0.3])
-    # quick: a small box, where only a small kernel fits; full: the scene's mean-field kernel (16 d)
-    box, cells, default = (20.0, 20, 2.0) if quick else (40.0, 40, 16.0)
+    # quick: a small box and the largest kernel it holds (under half the box); full: the scene's 16 d
+    box, cells, default = (24.0, 24, 10.0) if quick else (40.0, 40, 16.0)
     smoothing = float(smoothing or default)
-    end = float(end_time or (0.25 if quick else 1.0))
+    end = float(end_time or (0.4 if quick else 1.0))
     rep = Report(case="unresolved", title="Unresolved mode against the Di Felice law" + (" [quick]" if quick else ""),
                  device=device, parameters={"solid fractions": fr, "box (d)": box, "cells": cells, "smoothing (d)": smoothing,
-                             "end_time": end})
+                             "end_time": end, "placement": placement})
     worst = {"volume": 0.0, "momentum": 0.0, "continuity": 0.0}
     t_start = time.perf_counter()
 
@@ -101,10 +102,10 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
     n = richardson_zaki_exponent(ut * d / nu)
     for phi in fr:
         sc = make_builtin("hindered-settling", solid_fraction=phi, box=box, cells=cells, end_time=end,
-                          smoothing=smoothing)
+                          smoothing=smoothing, placement=placement)
         st = build_stepper(sc, device)
         e_bar = 1.0 - sc.metadata["solid_fraction"]
-        us, vz, ep = [], [], []
+        us, vz, ep, spread = [], [], [], []
 
         def sample(s, t):
             track(s)
@@ -114,25 +115,28 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
                 us.append(np.mean(dd["body_void_fraction"] * w))
                 ep.append(np.mean(dd["body_void_fraction"]))
                 vz.append(-(np.mean(dd["body_velocity"][:, 1]) - s.volume_flux()[1]))
+                spread.append(np.std(dd["body_velocity"][:, 1]))
 
         steps = advance(st, end, sample, every=2)
         law = e_bar * terminal_slip(e_bar * weight, e_bar, d, rho, nu)
         rz = ut * e_bar ** n
         rows.append([sc.metadata["solid_fraction"], len(sc.bodies), steps, round(float(np.mean(ep)), 4),
                      round(float(np.mean(us)) * 100, 4), round(law * 100, 4), round(float(np.mean(vz)) * 100, 4),
-                     round(rz * 100, 4)])
+                     round(rz * 100, 4), round(float(np.mean(spread)) * 100, 4)])
         rep.check(f"phi = {phi:g}: superficial slip at the particles / the law's hindered slip", float(np.mean(us)) / law,
                   1.0, tolerance=0.05, note="the drag law as applied in a suspension")
         rep.check(f"phi = {phi:g}: settling speed (zero-volume-flux frame) / Richardson-Zaki", float(np.mean(vz)) / rz, 1.0,
                   tolerance=0.05, note=f"U_t eps^n, n = {n:.2f}")
     rep.table("suspensions (speeds in cm/s)", ["solid fraction", "disks", "steps", "eps around a disk",
                                                "eps_p <u_f - v>", "law's hindered slip", "settling (zero-volume-flux)",
-                                               "Richardson-Zaki"], rows)
+                                               "Richardson-Zaki", "spread of the vertical speeds"], rows)
     rep.check("solid volume on the grid (relative error)", worst["volume"], 1e-12, kind="max")
     rep.check("exchanged momentum (relative imbalance)", worst["momentum"], 1e-12, kind="max")
     rep.check("div(eps u) + d(eps)/dt after the projection", worst["continuity"], 1e-4, kind="max", unit="1/s")
-    rep.notes.append("docs/unresolved.md explains why the settling speed is above Richardson-Zaki: in 2D the particles "
-                     "entrain the fluid their own drag reaction spreads; the correction is still to build")
+    rep.notes.append(f"placement: {placement}. A homogeneous suspension is unstable in the mean-field model: concentration "
+                     "fluctuations drive a convection in which particle-rich regions fall faster (the spread of the vertical "
+                     "speeds grows). Random placement seeds it with Poisson clusters and settles ~10 % above "
+                     "Richardson-Zaki; docs/unresolved.md")
     rep.wall_time = time.perf_counter() - t_start
     return rep
 
