@@ -248,6 +248,27 @@ def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.arr
 
 
 @wp.kernel
+def dot_and_sums(r: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64)):
+    """acc[4] += r.z, acc[10] += sum z, acc[11] += sum r: what ``cg_direction_mean_free`` needs to use
+    z minus its mean without another pass."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, r.shape[1])
+    s = wp.float64(0.0)
+    sz = wp.float64(0.0)
+    sr = wp.float64(0.0)
+    if i < r.shape[0]:
+        for j in range(j0, j1, js):
+            rv = wp.float64(r[i, j])
+            zv = wp.float64(z[i, j])
+            s += rv * zv
+            sz += zv
+            sr += rv
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
+
+
+@wp.kernel
 def total(a: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, a.shape[1])
@@ -399,6 +420,28 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.arr
 
 
 @wp.kernel
+def cg_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64),
+                           count: wp.float64, nb: int):
+    """p = (z - mean z) + beta p with beta = (r.z - sum z sum r / count) / rz: the preconditioned residual
+    without its constant (null-space) part, from the sums of ``dot_and_sums``."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, p.shape[1])
+    if i < p.shape[0]:
+        b64 = wp.float64(0.0)
+        if acc[0] != wp.float64(0.0):
+            b64 = (acc[4] - acc[10] * acc[11] / count) / acc[0]
+        b = p.dtype(b64)
+        zbar = p.dtype(acc[10] / count)
+        for j in range(j0, j1, 2 * js):
+            jb, has_b = partner_column(j, js, j1)
+            va = (z[i, j] - zbar) + b * p[i, j]
+            vb = (z[i, jb] - zbar) + b * p[i, jb]
+            p[i, j] = va
+            if has_b != 0:
+                p[i, jb] = vb
+
+
+@wp.kernel
 def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, src.shape[1])
@@ -418,7 +461,8 @@ def fill2d(a: wp.array2d(dtype=Any), value: wp.float64, nb: int):
 
 # ---- scalar control kernels (one thread) -------------------------------------------------------
 # acc slots: 0 rz, 1 pq, 2 rr, 3 bb, 4 rz_new, 5 scratch sum, 6 last rr, 7 scratch,
-#            8 relative residual of the last failed solve, 9 largest bb of any solve so far
+#            8 relative residual of the last failed solve, 9 largest bb of any solve so far,
+#            10 sum of z, 11 sum of r (null-space CG with multigrid)
 RHS_FLOOR = wp.constant(wp.float64(1e-8))
 """The tolerance is relative to max(|b|^2, RHS_FLOOR x the largest |b|^2 of the run): once a flow comes
 to rest its right-hand sides fall to round-off, where a relative tolerance cannot be met (seen: a
@@ -497,6 +541,17 @@ def cg_next(acc: wp.array(dtype=wp.float64)):
     acc[4] = wp.float64(0.0)
     acc[1] = wp.float64(0.0)
     acc[2] = wp.float64(0.0)
+
+
+@wp.kernel
+def cg_next_mean_free(acc: wp.array(dtype=wp.float64), count: wp.float64):
+    """``cg_next`` after ``cg_direction_mean_free``: rz <- r.(z - mean z)."""
+    acc[0] = acc[4] - acc[10] * acc[11] / count
+    acc[4] = wp.float64(0.0)
+    acc[1] = wp.float64(0.0)
+    acc[2] = wp.float64(0.0)
+    acc[10] = wp.float64(0.0)
+    acc[11] = wp.float64(0.0)
 
 
 @wp.kernel

@@ -25,7 +25,7 @@ from .launch import NB, Launcher, loop_flag
 from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
 
 # acc slots
-RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH, FAILED_RES, BB_MAX = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH, FAILED_RES, BB_MAX, SUM_Z, SUM_R = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 # ctl slots
 CONTINUE, ITERS, CONVERGED, FAILED, MAX_ITERS, TOTAL_ITERS, FAILED_ITERS = 0, 1, 2, 3, 4, 5, 6
 
@@ -174,7 +174,7 @@ class IterativeSolver:
         self.L = launcher
         self.settings = settings
         dev = launcher.device
-        self.acc = wp.zeros(10, dtype=wp.float64, device=dev)
+        self.acc = wp.zeros(12, dtype=wp.float64, device=dev)
         self.ctl = wp.zeros(8, dtype=wp.int32, device=dev)
         self.loop_flag = loop_flag(self.ctl)
 
@@ -203,7 +203,9 @@ class CGSolver(IterativeSolver):
     with one set of reductions. ``preconditioner`` is ``"jacobi"``, a :class:`Multigrid`, or a list of
     them, one per block.
     ``null_space=True`` (all-Neumann Poisson problems): b is projected onto the range of A and the
-    mean of x is removed after the solve.
+    mean of x is removed after the solve. With a multigrid preconditioner the search directions are
+    kept free of the constant too: the V-cycle passes on the round-off mean of r, and in float32 that
+    constant, fed back through r.z, made CG diverge (the unresolved 64-disk bed, residual 18).
     """
 
     def __init__(self, launcher: Launcher, settings: SolverSettings, blocks: list[tuple[Operator2D, wp.array, wp.array]],
@@ -222,9 +224,19 @@ class CGSolver(IterativeSolver):
             raise ValueError("a single multigrid preconditioner is for single-block systems")
 
     # -- pieces -------------------------------------------------------------------------------
+    @property
+    def _mean_free(self) -> bool:
+        """Search directions kept orthogonal to the constants (null space with a multigrid preconditioner)."""
+        return self.null_space and not isinstance(self.preconditioner, str)
+
     def _precondition(self) -> None:
-        """z = M^-1 r and acc[RZ_NEW] += r.z"""
+        """z = M^-1 r and acc[RZ_NEW] += r.z (mean-free: and the sums of z and r)."""
         L = self.L
+        if self._mean_free:
+            bk = self.blocks[0]
+            self.preconditioner.vcycle(bk.r, bk.z)
+            L.launch(K.dot_and_sums, bk.op.shape, [bk.r, bk.z, NB, self.acc])
+            return
         if self.preconditioner == "jacobi":
             for bk in self.blocks:
                 op = bk.op
@@ -267,6 +279,12 @@ class CGSolver(IterativeSolver):
                 L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
             L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
             self._precondition()
+        if self._mean_free:
+            bk = self.blocks[0]
+            count = float(bk.op.shape[0] * bk.op.shape[1])
+            L.launch(K.cg_direction_mean_free, bk.op.shape, [bk.p, bk.z, acc, count, NB])
+            L.single(K.cg_next_mean_free, [acc, count])
+            return
         for bk in self.blocks:
             L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB])
         L.single(K.cg_next, [acc])
@@ -281,7 +299,14 @@ class CGSolver(IterativeSolver):
         for bk in self.blocks:
             self._residual(bk)
             L.launch(K.dot, bk.op.shape, [bk.b, bk.b, NB, acc, BB])
-        self._precondition()
+        if self._mean_free:  # the first direction: z without its mean, once per solve
+            bk = self.blocks[0]
+            self.preconditioner.vcycle(bk.r, bk.z)
+            self._subtract_mean(bk.z, bk.op.shape)
+            L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, acc, RZ_NEW])
+            L.single(K.clear_slots, [acc, SUM_Z, 2])
+        else:
+            self._precondition()
         for bk in self.blocks:
             L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB])
         L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])

@@ -94,6 +94,17 @@ def test_single_particle_on_a_coarse_grid_reaches_the_di_felice_terminal_speed()
     assert abs(np.mean(slips) / ut - 1) < 0.01
 
 
+def test_the_weighted_pressure_solve_converges_in_float32():
+    """The 64-disk box in float32: the V-cycle passes the round-off mean of the residual on to z, and
+    before CG kept its directions mean-free that constant made the third solve diverge (residual 29)."""
+    st = build_stepper(make_builtin("sedimentation-64", coupling="unresolved", precision="float32", end_time=0.1), "cpu")
+    advance(st, 0.1)
+    ps = st.fluid.pressure_solver.stats()
+    assert ps.failed_solves == 0
+    # converged solves of a float32 system: the largest count stays near the float64 run's (~15)
+    assert ps.max_iterations <= 40
+
+
 def test_di_felice_host_form_matches_its_limits():
     d, rho, nu = 1e-3, 1000.0, 1e-5
     # Re -> 0: C_D |w| -> 23.04 nu / (eps d), F -> 11.52 rho nu w eps^(1 - chi) with chi = 3.7 (2D frontal length)

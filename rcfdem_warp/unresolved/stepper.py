@@ -249,12 +249,14 @@ class UnresolvedStepper:
     def health(self) -> list[str]:
         msgs = self.fluid.health(self._failed_seen) + self.dem.health_messages()
         s = self.ustats.numpy()
-        if s[KU.STAT_CLIPPED_TOTAL] > self._clipped_seen:
+        total = float(s[KU.STAT_CLIPPED_TOTAL])
+        # warned at the first clip, then each time the total doubles: a bed at the floor clips every step
+        if total > 2.0 * self._clipped_seen:
             log.warning("unresolved: the void fraction fell below coupling.unresolved.min_void_fraction = %g in %d "
-                        "cell-steps (lowest %.3g) and was clipped there: the solid volume is not conserved in those "
-                        "cells; use a larger coupling.unresolved.smoothing", self.settings.min_void_fraction,
-                        int(s[KU.STAT_CLIPPED_TOTAL] - self._clipped_seen), s[KU.STAT_MIN_EPS_EVER])
-            self._clipped_seen = float(s[KU.STAT_CLIPPED_TOTAL])
+                        "cell-steps so far (lowest %.3g) and was clipped there: the solid volume is not conserved in "
+                        "those cells; use a larger coupling.unresolved.smoothing", self.settings.min_void_fraction,
+                        int(total), s[KU.STAT_MIN_EPS_EVER])
+            self._clipped_seen = total
         if not np.all(np.isfinite(self.dem.state.fluid_force.numpy())):
             msgs.append("unresolved: particle forces are not finite (the flow diverged)")
         return msgs
