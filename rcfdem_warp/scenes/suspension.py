@@ -109,8 +109,9 @@ def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_tim
     by their equal-area diameter). ``precision`` None: float32 resolved, float64 unresolved."""
     L = SEED_64["box"]
     um = unresolved_mode(coupling, ((0.0, 0.0), (L, L)), unresolved_cells, smoothing)
-    # float32 for the resolved grid; float64 for the unresolved one (small, and its weighted pressure
-    # solve stalled in float32 once the bed's void fraction reached its floor)
+    # float32 for the resolved grid; float64 for the unresolved one (small, so it costs nothing, and
+    # its volume and momentum balances are checked to round-off); float32 gives the same bed
+    # (docs/unresolved.md)
     precision = precision or ("float32" if um is None else "float64")
     require(isinstance(cells, int) and cells >= 120, "cells", cells,
             "at least 120 cells per side (3.3 across a small body: coarser grids lose the pressure solve)")
