@@ -105,6 +105,24 @@ def test_the_weighted_pressure_solve_converges_in_float32():
     assert ps.max_iterations <= 40
 
 
+def test_a_clipped_void_fraction_is_warned_about_as_its_count_doubles(caplog):
+    """A bed at the floor clips every step: one warning at the first clip, then one each time the total
+    doubles, never one per health check."""
+    from rcfdem_warp.kernels import unresolved as KU
+
+    st = build_stepper(make_builtin("hindered-settling", solid_fraction=0.05, box=20.0, cells=20, smoothing=2.0), "cpu")
+    warned = []
+    for total in (0, 10, 15, 20, 21, 45, 50):
+        s = st.ustats.numpy()
+        s[KU.STAT_CLIPPED_TOTAL] = total
+        st.ustats.assign(s)
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="rcfdem_warp.unresolved"):
+            st.health()
+        warned.append(any("clipped" in r.getMessage() for r in caplog.records))
+    assert warned == [False, True, False, False, True, True, False]
+
+
 def test_di_felice_host_form_matches_its_limits():
     d, rho, nu = 1e-3, 1000.0, 1e-5
     # Re -> 0: C_D |w| -> 23.04 nu / (eps d), F -> 11.52 rho nu w eps^(1 - chi) with chi = 3.7 (2D frontal length)
