@@ -5,6 +5,8 @@
 # first: CUDA checks of the coupled step, then in two concurrent processes (a small grid does not fill
 #        the GPU) sedimentation D/48, DKT D/25.6, VIV D/40, and rcfdem compare sedimentation|dkt (both modes);
 # compare64: rcfdem compare sedimentation-64 (480 x 480 resolved, 144 x 144 unresolved).
+# all: first and compare64 in one call of under 10 minutes, every process side by side (wall times
+#      shared the GPU with six others: read them as upper bounds).
 set -u
 export PYTHONUNBUFFERED=1
 part=${1:-first}
@@ -22,6 +24,20 @@ case $part in
         --progress log > "$OUT/log_d.txt" 2>&1) &
     (timeout 230 python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
         > "$OUT/log_e.txt" 2>&1) &
+    wait ;;
+  all)  # everything the coupling and unresolved issues need from CUDA, side by side, done by ~530 s
+    (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    (timeout 520 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
+        --progress log > "$OUT/log_f.txt" 2>&1) &
+    (timeout 300 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
+    (timeout 300 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+    (timeout 300 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
+    (timeout 300 python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
+        --progress log > "$OUT/log_d.txt" 2>&1) &
+    (timeout 300 python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
+        > "$OUT/log_e.txt" 2>&1) &
+    (timeout 200 python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
+        > "$OUT/log_g.txt" 2>&1) &
     wait ;;
   compare64)  # the 64 disks in both modes, resolved at the seed's 480 x 480
     (timeout 560 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
