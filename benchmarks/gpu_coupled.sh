@@ -25,18 +25,20 @@ case $part in
     (timeout 230 python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
         > "$OUT/log_e.txt" 2>&1) &
     wait ;;
-  all)  # everything the coupling and unresolved issues need from CUDA, side by side, done by ~530 s
+  all)  # everything the coupling and unresolved issues need from CUDA, side by side, done by LIMIT
+         # seconds (default 530: under the device's 600 s with the set-up and the archive)
+    LONG=${LIMIT:-530}; SHORT=$(( LONG < 300 ? LONG : 300 ))
     (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
-    (timeout 520 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
+    (timeout $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_f.txt" 2>&1) &
-    (timeout 300 $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
-    (timeout 300 $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
-    (timeout 300 $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
-    (timeout 300 python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
+    (timeout $SHORT $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1) &
+    (timeout $SHORT $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+    (timeout $SHORT $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
+    (timeout $SHORT python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
         --progress log > "$OUT/log_d.txt" 2>&1) &
-    (timeout 300 python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
+    (timeout $SHORT python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
         > "$OUT/log_e.txt" 2>&1) &
-    (timeout 200 python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
+    (timeout $SHORT python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
         > "$OUT/log_g.txt" 2>&1) &
     wait ;;
   compare64)  # the 64 disks in both modes, resolved at the seed's 480 x 480
