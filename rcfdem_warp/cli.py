@@ -101,6 +101,10 @@ def cmd_validate(args) -> int:
     resolve_device(args.device)  # a clear error before any work
     before = os.environ.get("RCFDEM_PROGRESS")
     os.environ["RCFDEM_PROGRESS"] = args.progress  # each run of the case shows its progress
+    out = args.out or os.path.join("validation", args.case + (f"-re{getattr(args, 're', None):g}"
+                                                              if getattr(args, "re", None) is not None else ""))
+    if args.case.startswith("compare-"):  # each mode's records beside the report (plots redrawn from them)
+        params.setdefault("output_dir", out)
     try:
         report = run_case(args.case, device=args.device, quick=args.quick, **params)
     finally:
@@ -108,8 +112,6 @@ def cmd_validate(args) -> int:
             os.environ.pop("RCFDEM_PROGRESS", None)
         else:
             os.environ["RCFDEM_PROGRESS"] = before
-    out = args.out or os.path.join("validation", args.case + (f"-re{getattr(args, 're', None):g}"
-                                                              if getattr(args, "re", None) is not None else ""))
     pj, pm = report.write(out)
     print(report.markdown())
     print(f"report: {pm} and {pj}")

@@ -181,3 +181,18 @@ def test_one_scene_file_runs_either_mode(in_tmp):
             f.write(f'coupling = "{method}"\n' + BOX + disk(y=0.03))  # a top-level key before the tables
         kinds[method] = type(build_stepper(load_scene_file(f"{method}.toml"), "cpu"))
     assert kinds == {"resolved": CoupledStepper, "unresolved": UnresolvedStepper}
+
+
+def test_a_comparison_is_rebuilt_from_its_saved_records(tmp_path):
+    """`rcfdem compare` keeps each mode's records beside the report, so that a GPU run (no matplotlib
+    there) gets its plots drawn elsewhere: the rebuilt report has the same checks and tables."""
+    from rcfdem_warp.validation.compare import compare_sedimentation
+
+    ran = compare_sedimentation(quick=True, end_time=0.2, output_dir=str(tmp_path))
+    assert (tmp_path / "resolved" / "records.npz").exists() and (tmp_path / "unresolved" / "run.json").exists()
+    again = compare_sedimentation(quick=True, end_time=0.2, from_dir=str(tmp_path))
+    # repr: a 0.2 s run has not reached the floor, so some measures are nan (equal only as text)
+    assert repr([(c.name, c.measured, c.passed) for c in again.checks]) == repr([(c.name, c.measured, c.passed)
+                                                                                for c in ran.checks])
+    assert repr([t.rows for t in again.tables]) == repr([t.rows for t in ran.tables])
+    assert again.wall_time == ran.wall_time

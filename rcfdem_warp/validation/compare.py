@@ -6,10 +6,16 @@ the unresolved mode is cost).
 Resolved grids: the seed's (D/48, D/25.6, 480 x 480) by default, coarse ones with ``quick`` (D/8,
 D/8 to t = 2 s, 120 x 120); unresolved: ``unresolved_cells`` across (8, 10, 144: the seed's for the box).
 The checks are the behaviours the seed reports for the two modes.
+
+``output_dir`` keeps each mode's per-step records (OUT/resolved, OUT/unresolved: records.npz,
+run.json; ``rcfdem compare --out`` passes its report folder); ``from_dir`` rebuilds the report, plots
+included, from them (``benchmarks/plot_coupled.py compare-CASE DIR``: a GPU run has no matplotlib).
 """
 
 from __future__ import annotations
 
+import json
+import os
 import time
 
 import numpy as np
@@ -26,14 +32,29 @@ from .suspension import _metrics as bed_metrics
 MODES = ("resolved", "unresolved")
 
 
-def _run(scene, device) -> dict:
+def _run(scene, device, mode: str, output_dir: str | None = None, from_dir: str | None = None) -> dict:
+    """Run one mode's scene (records and cost saved under output_dir/mode), or load it from from_dir/mode."""
+    if from_dir is not None:
+        d = os.path.join(from_dir, mode)
+        with open(os.path.join(d, "run.json")) as f:
+            out = json.load(f)
+        with np.load(os.path.join(d, "records.npz")) as z:
+            out["rec"] = {k: z[k] for k in z.files}
+        return out
     sim = Simulation(scene, device=device, write_outputs=False)
     t0 = time.perf_counter()
     summary = sim.run()
     wall = time.perf_counter() - t0
     st = sim.stepper
-    return {"rec": sim.step_records(), "wall": wall, "steps": summary.iterations, "device": summary.device,
-            "grid": f"{st.grid.nx} x {st.grid.ny}", "cells": st.grid.cells, "wall_gap": getattr(st, "wall_gap", 0.0)}
+    out = {"rec": sim.step_records(), "wall": wall, "steps": summary.iterations, "device": summary.device,
+           "grid": f"{st.grid.nx} x {st.grid.ny}", "cells": st.grid.cells, "wall_gap": getattr(st, "wall_gap", 0.0)}
+    if output_dir is not None:
+        d = os.path.join(output_dir, mode)
+        os.makedirs(d, exist_ok=True)
+        np.savez_compressed(os.path.join(d, "records.npz"), **out["rec"])
+        with open(os.path.join(d, "run.json"), "w") as f:
+            json.dump({k: v for k, v in out.items() if k != "rec"}, f, indent=1)
+    return out
 
 
 def _cost(rep: Report, runs: dict) -> float:
@@ -48,7 +69,8 @@ def _cost(rep: Report, runs: dict) -> float:
 
 
 def compare_sedimentation(device: str = "cpu", quick: bool = False, resolution: float | None = None,
-                          unresolved_cells: int = 8, end_time: float = 1.0, **scene_params) -> Report:
+                          unresolved_cells: int = 8, end_time: float = 1.0, output_dir: str | None = None,
+                          from_dir: str | None = None, **scene_params) -> Report:
     res = float(resolution or (8 if quick else 48))
     rep = Report(case="compare-sedimentation", title="Sedimentation of one disk: resolved and unresolved"
                  + (" [quick]" if quick else ""), device=device,
@@ -59,7 +81,7 @@ def compare_sedimentation(device: str = "cpu", quick: bool = False, resolution: 
     for mode in MODES:
         sc = sedimentation_scene(resolution=res, end_time=end_time, coupling=mode, unresolved_cells=unresolved_cells,
                                  vtk_interval=None, **scene_params)
-        runs[mode] = r = _run(sc, device)
+        runs[mode] = r = _run(sc, device, mode, output_dir, from_dir)
         met[mode] = sedimentation_metrics(r["rec"], D, nu, D / 2 + r["wall_gap"])
     rep.table("one disk: maximum Reynolds number, arrival, approach to the floor",
               ["mode", "Re max", "arrival (s)", "gap at 0.9 v_max (D)", "gap at 0.5 v_max (D)"],
@@ -78,7 +100,8 @@ def compare_sedimentation(device: str = "cpu", quick: bool = False, resolution: 
 
 
 def compare_dkt(device: str = "cpu", quick: bool = False, resolution: float | None = None, unresolved_cells: int = 10,
-                end_time: float | None = None, **scene_params) -> Report:
+                end_time: float | None = None, output_dir: str | None = None, from_dir: str | None = None,
+                **scene_params) -> Report:
     res = float(resolution or (8 if quick else 25.6))
     end = float(end_time or (2.0 if quick else 4.0))
     rep = Report(case="compare-dkt", title="Drafting, kissing, tumbling: resolved and unresolved"
@@ -90,7 +113,7 @@ def compare_dkt(device: str = "cpu", quick: bool = False, resolution: float | No
     for mode in MODES:
         sc = dkt_scene(resolution=res, end_time=end, coupling=mode, unresolved_cells=unresolved_cells, vtk_interval=None,
                        **scene_params)
-        runs[mode] = r = _run(sc, device)
+        runs[mode] = r = _run(sc, device, mode, output_dir, from_dir)
         met[mode] = dkt_metrics(r["rec"], D)
     rep.table("stage times (s): kissing (gap < 0.05 D), tumbling (line of centres past 45 deg while together), "
               "separation (gap > 0.5 D)", ["mode", "kissing", "tumbling", "separation", "min gap (D)", "DKT in order"],
@@ -127,7 +150,7 @@ def compare_dkt(device: str = "cpu", quick: bool = False, resolution: float | No
 
 def compare_sedimentation_64(device: str = "cpu", quick: bool = False, cells: int | None = None,
                              unresolved_cells: int = SEED_64["unresolved_cells"], end_time: float = 15.0, seed: int = 0,
-                             **scene_params) -> Report:
+                             output_dir: str | None = None, from_dir: str | None = None, **scene_params) -> Report:
     n = int(cells or (120 if quick else SEED_64["cells"]))
     rep = Report(case="compare-sedimentation-64", title="64 disks settling: resolved and unresolved"
                  + (" [quick]" if quick else ""), device=device,
@@ -138,7 +161,7 @@ def compare_sedimentation_64(device: str = "cpu", quick: bool = False, cells: in
         sc = scene_64(cells=n, end_time=end_time, seed=seed, coupling=mode, unresolved_cells=unresolved_cells,
                       vtk_interval=None, **scene_params)
         scenes[mode] = sc
-        runs[mode] = r = _run(sc, device)
+        runs[mode] = r = _run(sc, device, mode, output_dir, from_dir)
         met[mode] = bed_metrics(sc, r["rec"])
     rep.table("settling and the final bed",
               ["mode", "large arrive (s)", "small arrive (s)", "90 % arrived (s)", "bed solid fraction",
