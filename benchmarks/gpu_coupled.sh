@@ -5,6 +5,7 @@
 # first: CUDA checks of the coupled step, then in two concurrent processes (a small grid does not fill
 #        the GPU) sedimentation D/48, DKT D/25.6, VIV D/40, and rcfdem compare sedimentation|dkt (both modes);
 # compare64: rcfdem compare sedimentation-64 (480 x 480 resolved, 144 x 144 unresolved).
+# compare: issue 13's three comparisons on two lanes (compare64 beside the other two in turn).
 # all: first and compare64 in one call of under 10 minutes, every process side by side (wall times
 #      shared the GPU with six others: read them as upper bounds).
 set -u
@@ -40,6 +41,20 @@ case $part in
         > "$OUT/log_e.txt" 2>&1) &
     (timeout $SHORT python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
         > "$OUT/log_g.txt" 2>&1) &
+    wait ;;
+  compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
+    LONG=${LIMIT:-530}
+    (timeout $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
+        --progress log > "$OUT/log_f.txt" 2>&1) &
+    (end=$(( $(date +%s) + LONG ))
+     left() { echo $(( end - $(date +%s) )); }
+     timeout $(left) python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
+        --progress log > "$OUT/log_d.txt" 2>&1
+     timeout $(left) python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
+        > "$OUT/log_e.txt" 2>&1
+     timeout $(left) python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
+        > "$OUT/log_g.txt" 2>&1
+     timeout $(left) python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
     wait ;;
   compare64)  # the 64 disks in both modes, resolved at the seed's 480 x 480
     (timeout 560 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
