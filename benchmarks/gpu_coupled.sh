@@ -47,7 +47,7 @@ case $part in
     (timeout $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_f.txt" 2>&1) &
     (end=$(( $(date +%s) + LONG ))
-     left() { echo $(( end - $(date +%s) )); }
+     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
      timeout $(left) python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
         --progress log > "$OUT/log_d.txt" 2>&1
      timeout $(left) python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
