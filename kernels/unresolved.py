@@ -245,6 +245,7 @@ def particle_forces(
     gravity: wp.vec2d,
     mean_gradient: wp.vec2d,
     pressure_force: int,
+    hole: int,
     clock: wp.array(dtype=wp.float64),
     x: wp.array(dtype=wp.vec2d),
     vel: wp.array(dtype=wp.vec2d),
@@ -255,7 +256,7 @@ def particle_forces(
 ):
     """Per particle at the start of a step: the fluid velocity, void fraction and pressure gradient at
     the particle (normalised kernel over the unknown faces / cells; eps without the particle's own
-    volume), the Di Felice drag averaged over
+    volume, with ``hole`` the correlation-hole correction), the Di Felice drag averaged over
     the step, the pressure-gradient force, buoyancy and the mean-gradient force of a periodic
     suspension; the sum into ``fluid_force`` (what the DEM integrates, constant over the step) and the
     drag alone into ``drag`` (what the fluid receives back, with the opposite sign).
@@ -288,7 +289,20 @@ def particle_forces(
                 se2 += w * w
                 e += w * eps[wrap(i, g.nx, g.px), wrap(j, g.ny, g.py)]
     se = wp.max(se, wp.float64(1e-300))
-    e = wp.min(e / se + area[b] * se2 / (se * se * g.hx * g.hy), wp.float64(1.0))
+    own = area[b] * se2 / (se * se * g.hx * g.hy)
+    e = wp.min(e / se + own, wp.float64(1.0))
+    if hole != 0:
+        # the correlation hole: no neighbour centre lies within a diameter, so the neighbours' solid
+        # sampled around a particle is short by (1 - S(0)) times one particle's sampled share; S(0) of
+        # hard disks (scaled-particle theory) at the estimate itself (a few fixed-point passes, contracting:
+        # own (1 - S) changes by less than own 4 dphi)
+        phi_o = wp.float64(1.0) - e
+        phi = phi_o
+        for _k in range(4):
+            q = wp.max(wp.float64(1.0) - phi, wp.float64(0.0))
+            s0 = q * q * q / (wp.float64(1.0) + phi)
+            phi = wp.min(phi_o + own * (wp.float64(1.0) - s0), wp.float64(1.0))
+        e = wp.float64(1.0) - phi
     ufl = wp.vec2d(uf, vf)
     slip_v = ufl - vel[b]
     slip = wp.length(slip_v)

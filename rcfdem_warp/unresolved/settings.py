@@ -12,9 +12,10 @@ from ..errors import require
 from ..tables import dataclass_from
 
 __all__ = ["UnresolvedSettings", "di_felice_force", "terminal_slip", "richardson_zaki_exponent",
-           "KERNEL_MIN_CELLS", "MAX_SUPPORT_CELLS", "DRAG_LAWS"]
+           "KERNEL_MIN_CELLS", "MAX_SUPPORT_CELLS", "DRAG_LAWS", "VOID_FRACTION_ESTIMATES"]
 
 DRAG_LAWS = ("di_felice",)
+VOID_FRACTION_ESTIMATES = ("hard_disk", "exclude_self")
 KERNEL_MIN_CELLS = 1.5
 """The kernel radius is at least this many cells, so that a particle smaller than a cell still spreads
 smoothly over its neighbours (eps and the exchange vary smoothly as it crosses cells)."""
@@ -41,6 +42,11 @@ class UnresolvedSettings:
     """Floor of eps (a clip, counted and reported: where it acts the solid volume is not conserved)."""
     pressure_force: bool = True
     """The fluid's pressure-gradient force -V grad p on the particles (model A; buoyancy is always on)."""
+    void_fraction_estimate: str = "hard_disk"
+    """The eps the drag law sees (that of the suspension around a particle). exclude_self: the kernel
+    average without the particle's own share, which reads high because no neighbour lies within a
+    diameter (the correlation hole); hard_disk: adds back (1 - S(0)) of the own share, S(0) = (1 -
+    phi)^3 / (1 + phi) the hard-disk structure factor at zero wavenumber (docs/unresolved.md)."""
 
     def __post_init__(self):
         if self.cells is not None:
@@ -58,6 +64,8 @@ class UnresolvedSettings:
                 "a void fraction in [0.01, 0.5]")
         require(isinstance(self.pressure_force, bool), "coupling.unresolved.pressure_force", self.pressure_force,
                 "true or false")
+        require(self.void_fraction_estimate in VOID_FRACTION_ESTIMATES, "coupling.unresolved.void_fraction_estimate",
+                self.void_fraction_estimate, f"one of {list(VOID_FRACTION_ESTIMATES)}")
 
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
