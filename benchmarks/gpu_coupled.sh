@@ -56,6 +56,16 @@ case $part in
         > "$OUT/log_g.txt" 2>&1
      timeout $(left) python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
     wait ;;
+  mini)  # a few minutes of device time left: the CUDA checks beside the unresolved checks, then one comparison
+    LONG=${LIMIT:-150}
+    (timeout $(( LONG < 120 ? LONG : 120 )) python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    (end=$(( $(date +%s) + LONG ))
+     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+     timeout $(left) python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
+        > "$OUT/log_g.txt" 2>&1
+     timeout $(left) python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
+        --progress log > "$OUT/log_d.txt" 2>&1) &
+    wait ;;
   compare64)  # the 64 disks in both modes, resolved at the seed's 480 x 480
     (timeout 560 python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_a.txt" 2>&1) &
