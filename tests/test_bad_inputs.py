@@ -82,6 +82,8 @@ CASES = [
      "coupling.unresolved.min_void_fraction = 0.0 is not allowed"),
     (coupling('method = "unresolved"\n[coupling.unresolved]\ncells = [1, 8]'), "coupling.unresolved.cells"),
     (coupling('method = "unresolved"\n[coupling.unresolved]\ncolour = 1'), "coupling.unresolved.colour is not a known key"),
+    (coupling('method = "unresolved"\n[coupling.unresolved]\nvoid_fraction_estimate = "mean"'),
+     "coupling.unresolved.void_fraction_estimate = 'mean' is not allowed"),
     (BOX + disk(r=0.006, y=0.02) + '[coupling]\nmethod = "unresolved"\n[coupling.unresolved]\ncells = [4, 8]',
      "more than half the domain's x extent"),
     (BOX.replace("cells = 32", "cells = 320", 1).replace("cells = 64", "cells = 640") + disk(r=0.0025)

@@ -37,7 +37,8 @@ __all__ = ["unresolved_particle", "hindered_settling", "CHECK"]
 CHECK = {"diameter": 1e-3, "density": 2000.0, "fluid_density": 1000.0, "viscosity": 0.01}
 
 
-def _scene(name, bodies, width, height, cells_x, sides, end_time, smoothing, viscosity, cfl, metadata) -> Scene:
+def _scene(name, bodies, width, height, cells_x, sides, end_time, smoothing, viscosity, cfl, metadata,
+           void_fraction_estimate: str = "exclude_self") -> Scene:
     h = width / cells_x
     ny = int(round(height / h))
     require(abs(ny * h - height) < 1e-9 * height, "height", height, f"a whole number of cells of {h:g} m")
@@ -53,7 +54,8 @@ def _scene(name, bodies, width, height, cells_x, sides, end_time, smoothing, vis
         # soft Hertz contacts (overlap ~2 % of d under a particle's weight): they only keep the disks apart,
         # and a stiffer spring makes the DEM sub-steps, not the fluid, the cost
         dem=DEMSettings(contact=ContactParams(kn=1e5, restitution=0.5, friction_angle=30.0)),
-        coupling=CouplingSettings(method="unresolved", unresolved=UnresolvedSettings(smoothing=float(smoothing))),
+        coupling=CouplingSettings(method="unresolved", unresolved=UnresolvedSettings(
+            smoothing=float(smoothing), void_fraction_estimate=void_fraction_estimate)),
         outputs=OutputSettings(vtk=None, diagnostics=Schedule.every_iterations(10)),
         metadata=metadata,
     )
@@ -78,14 +80,16 @@ def unresolved_particle(cells_per_diameter: float = 0.125, width: float = 256.0,
 
 def hindered_settling(solid_fraction: float = 0.1, box: float = 40.0, cells: int = 40, end_time: float = 1.0,
                       density: float = CHECK["density"], viscosity: float = CHECK["viscosity"], smoothing: float = 16.0,
-                      seed: int = 0, cfl: float = 0.5, placement: str = "lattice", jitter: float = 0.5) -> Scene:
+                      seed: int = 0, cfl: float = 0.5, placement: str = "lattice", jitter: float = 0.5,
+                      void_fraction_estimate: str = "exclude_self") -> Scene:
     """Disks of 1 mm at ``solid_fraction`` in a periodic square box of ``box`` diameters, ``cells``
     cells per side. ``smoothing`` 16 (diameters): the drag law is a mean-field law, and a kernel that
     holds few particles lets each one entrain the fluid its own reaction spreads (docs/unresolved.md).
     ``placement``: "lattice" (m x m disks, each moved by up to ``jitter`` of its free play: homogeneous
     above the spacing, which is what Richardson & Zaki measure; the fraction made is the nearest m^2)
     or "random" (random sequential addition, whose Poisson clusters seed a convection in which the
-    particle-rich regions fall faster: docs/unresolved.md)."""
+    particle-rich regions fall faster: docs/unresolved.md). ``void_fraction_estimate``: the eps the drag
+    sees (coupling.unresolved.void_fraction_estimate)."""
     require(isinstance(solid_fraction, float) and 0 < solid_fraction <= 0.4, "solid_fraction", solid_fraction,
             "a fraction in (0, 0.4]")
     require(placement in ("lattice", "random"), "placement", placement, "'lattice' or 'random'")
@@ -101,7 +105,7 @@ def hindered_settling(solid_fraction: float = 0.1, box: float = 40.0, cells: int
           "diameter": d, "density": density, "fluid_density": CHECK["fluid_density"], "viscosity": viscosity,
           "reference": "Richardson & Zaki (1954): U = U_t eps^n"}
     return _scene(f"hindered-settling-{solid_fraction:g}", bodies, L, L, cells, periodic(), end_time, smoothing,
-                  viscosity, cfl, md)
+                  viscosity, cfl, md, void_fraction_estimate)
 
 
 register("unresolved-particle", "rcfdem_warp.scenes.unresolved", "unresolved_particle",

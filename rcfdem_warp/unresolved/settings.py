@@ -42,11 +42,13 @@ class UnresolvedSettings:
     """Floor of eps (a clip, counted and reported: where it acts the solid volume is not conserved)."""
     pressure_force: bool = True
     """The fluid's pressure-gradient force -V grad p on the particles (model A; buoyancy is always on)."""
-    void_fraction_estimate: str = "hard_disk"
+    void_fraction_estimate: str = "exclude_self"
     """The eps the drag law sees (that of the suspension around a particle). exclude_self: the kernel
     average without the particle's own share, which reads high because no neighbour lies within a
     diameter (the correlation hole); hard_disk: adds back (1 - S(0)) of the own share, S(0) = (1 -
-    phi)^3 / (1 + phi) the hard-disk structure factor at zero wavenumber (docs/unresolved.md)."""
+    phi)^3 / (1 + phi) the hard-disk structure factor at zero wavenumber. hard_disk is the better eps
+    in a random suspension, but its stronger drag in a dense bed made the explicit drag on the fluid
+    diverge (the 64-disk box at t = 6.2 s), so it is not the default (docs/unresolved.md)."""
 
     def __post_init__(self):
         if self.cells is not None:

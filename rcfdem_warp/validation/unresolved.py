@@ -58,7 +58,8 @@ def _law(md):
 
 
 def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_time: float | None = None,
-               smoothing: float | None = None, placement: str = "lattice") -> Report:
+               smoothing: float | None = None, placement: str = "lattice",
+               void_fraction_estimate: str = "exclude_self") -> Report:
     fr = _fractions(fractions) or ([0.1] if quick else [0.1, 0.3])
     # quick: a small box and the largest kernel it holds (under half the box); full: the scene's 16 d
     box, cells, default = (24.0, 24, 10.0) if quick else (40.0, 40, 16.0)
@@ -66,7 +67,8 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
     end = float(end_time or (0.4 if quick else 1.0))
     rep = Report(case="unresolved", title="Unresolved mode against the Di Felice law" + (" [quick]" if quick else ""),
                  device=device, parameters={"solid fractions": fr, "box (d)": box, "cells": cells, "smoothing (d)": smoothing,
-                             "end_time": end, "placement": placement})
+                             "end_time": end, "placement": placement,
+                             "void fraction estimate": void_fraction_estimate})
     worst = {"volume": 0.0, "momentum": 0.0, "continuity": 0.0}
     t_start = time.perf_counter()
 
@@ -102,7 +104,7 @@ def unresolved(device: str = "cpu", quick: bool = False, fractions=None, end_tim
     n = richardson_zaki_exponent(ut * d / nu)
     for phi in fr:
         sc = make_builtin("hindered-settling", solid_fraction=phi, box=box, cells=cells, end_time=end,
-                          smoothing=smoothing, placement=placement)
+                          smoothing=smoothing, placement=placement, void_fraction_estimate=void_fraction_estimate)
         st = build_stepper(sc, device)
         e_bar = 1.0 - sc.metadata["solid_fraction"]
         us, vz, ep, spread = [], [], [], []
