@@ -89,7 +89,7 @@ def test_single_particle_on_a_coarse_grid_reaches_the_di_felice_terminal_speed()
     weight = (md["density"] - rho) * 9.81 * math.pi * d * d / 4
     ut = terminal_slip(weight, 1.0, d, rho, nu)
     assert min(eps) > 0.999  # the void fraction around the particle (its own share excluded) -> 1
-    # the criterion: within 1 % of the law's terminal speed (measured 0.1 %: the rest is the
+    # the criterion: within 1 % of the law's terminal speed (measured 0.2 %: the rest is the
     # pressure-gradient force of the fluid the particle entrains)
     assert abs(np.mean(slips) / ut - 1) < 0.01
 
