@@ -284,6 +284,16 @@ def dem_reach(
         wp.atomic_max(reach_max, 0, r)
 
 
+@wp.func
+def may_meet(i: int, j: int, ri: wp.float64, shapes: ShapeTable, shape_id: wp.array(dtype=wp.int32),
+             x: wp.array(dtype=wp.vec2d), reach: wp.array(dtype=wp.float64), period: wp.vec2d) -> int:
+    """1 if the bounding circles of bodies i and j are closer than twice the distance both can close."""
+    gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
+    if gap < wp.float64(2.0) * (reach[i] + reach[j]):
+        return 1
+    return 0
+
+
 @wp.kernel
 def dem_contact_horizon(
     n_ids: int,
@@ -322,16 +332,12 @@ def dem_contact_horizon(
                                ri + r_max + two * (reach_i + reach_max[0]))
         j = int(0)
         while wp.hash_grid_query_next(q, j):
-            if j != i and j < n_bodies:
-                gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
-                if gap < two * (reach_i + reach[j]):
-                    near[0] = 1
+            if j != i and j < n_bodies and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
+                near[0] = 1
     else:
         for j in range(n_bodies):
-            if j != i:
-                gap = wp.length(min_image(x[i] - x[j], period)) - ri - shapes.radius[shape_id[j]]
-                if gap < two * (reach_i + reach[j]):
-                    near[0] = 1
+            if j != i and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
+                near[0] = 1
 
 
 @wp.kernel

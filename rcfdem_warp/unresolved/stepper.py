@@ -208,7 +208,8 @@ class UnresolvedStepper:
                   inputs=[self.ugrid, fl.u, fl.v, fl.p, fl.eps, fl.gx, fl.gy, u0, u1, v0, v1, self.radius,
                           self.diameter, self.area, dm.mass, dm.inv_mass, F64(self.rho), F64(fl.nu),
                           wp.vec2d(*self.scene.gravity), self.mean_gradient, int(self.settings.pressure_force),
-                          int(self.settings.void_fraction_estimate == "hard_disk"), fl.clock, st.x, st.v, st.contact_force, st.fluid_force, self.drag, self.sample], device=d)
+                          int(self.settings.void_fraction_estimate == "hard_disk"), fl.clock, st.x, st.v,
+                          st.contact_force, st.fluid_force, self.drag, self.sample], device=d)
         self.dem.run_adaptive(fl.clock, 1)
         if self.ugrid.px or self.ugrid.py:
             wp.launch(KU.wrap_positions, dim=n, inputs=[self.ugrid, st.x], device=d)

@@ -14,7 +14,6 @@ included, from them (``benchmarks/plot_coupled.py compare-CASE DIR``: a GPU run 
 
 from __future__ import annotations
 
-import json
 import os
 import time
 
@@ -24,8 +23,8 @@ from ..scenes.coupled import DKT, GLOWINSKI, dkt as dkt_scene, sedimentation as 
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
 from ..simulation import Simulation
 from . import register
-from .coupled import (SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, draw_sedimentation,
-                      sedimentation_metrics)
+from .coupled import (SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, draw_sedimentation, load_run,
+                      save_run, sedimentation_metrics)
 from .report import Report
 from .suspension import _metrics as bed_metrics
 
@@ -35,12 +34,7 @@ MODES = ("resolved", "unresolved")
 def _run(scene, device, mode: str, output_dir: str | None = None, from_dir: str | None = None) -> dict:
     """Run one mode's scene (records and cost saved under output_dir/mode), or load it from from_dir/mode."""
     if from_dir is not None:
-        d = os.path.join(from_dir, mode)
-        with open(os.path.join(d, "run.json")) as f:
-            out = json.load(f)
-        with np.load(os.path.join(d, "records.npz")) as z:
-            out["rec"] = {k: z[k] for k in z.files}
-        return out
+        return load_run(os.path.join(from_dir, mode))
     sim = Simulation(scene, device=device, write_outputs=False)
     t0 = time.perf_counter()
     summary = sim.run()
@@ -49,11 +43,7 @@ def _run(scene, device, mode: str, output_dir: str | None = None, from_dir: str 
     out = {"rec": sim.step_records(), "wall": wall, "steps": summary.iterations, "device": summary.device,
            "grid": f"{st.grid.nx} x {st.grid.ny}", "cells": st.grid.cells, "wall_gap": getattr(st, "wall_gap", 0.0)}
     if output_dir is not None:
-        d = os.path.join(output_dir, mode)
-        os.makedirs(d, exist_ok=True)
-        np.savez_compressed(os.path.join(d, "records.npz"), **out["rec"])
-        with open(os.path.join(d, "run.json"), "w") as f:
-            json.dump({k: v for k, v in out.items() if k != "rec"}, f, indent=1)
+        save_run(out, os.path.join(output_dir, mode))
     return out
 
 

@@ -62,15 +62,21 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
            "mean_inner": float(summary.final.get("ibm_mean_inner_iterations", float("nan"))),
            "mean_outer": float(summary.final.get("ibm_mean_outer_iterations", float("nan")))}
     if output_dir is not None:
-        os.makedirs(output_dir, exist_ok=True)
-        np.savez_compressed(os.path.join(output_dir, "records.npz"), **rec)
-        with open(os.path.join(output_dir, "run.json"), "w") as f:
-            json.dump({k: v for k, v in out.items() if k != "rec"}, f, indent=1)
+        save_run(out, output_dir)
     return out
 
 
+def save_run(out: dict, directory: str) -> None:
+    """A run's per-step records (``out["rec"]``: records.npz) and its other entries (run.json) in
+    ``directory``, for :func:`load_run`."""
+    os.makedirs(directory, exist_ok=True)
+    np.savez_compressed(os.path.join(directory, "records.npz"), **out["rec"])
+    with open(os.path.join(directory, "run.json"), "w") as f:
+        json.dump({k: v for k, v in out.items() if k != "rec"}, f, indent=1)
+
+
 def load_run(directory: str) -> dict:
-    """The result of :func:`run_coupled` saved in ``directory``."""
+    """A run saved by :func:`save_run` (:func:`run_coupled` with ``output_dir``)."""
     with open(os.path.join(directory, "run.json")) as f:
         out = json.load(f)
     with np.load(os.path.join(directory, "records.npz")) as z:
