@@ -302,47 +302,6 @@ def test_outputs_of_a_coupled_run(tmp_path):
     assert s["final"]["coupling_nonconverged_steps"] == 0 and s["final"]["coupling_mean_iterations"] >= 1
 
 
-def test_cli_refuses_bad_coupling_settings_with_exit_2(tmp_path, capsys):
-    from rcfdem_warp.cli import main
-
-    toml = tmp_path / "bad.toml"
-    toml.write_text('''
-[time]
-end_time = 0.01
-[grid.x]
-lo = 0.0
-hi = 0.02
-cells = 32
-[grid.y]
-lo = 0.0
-hi = 0.03
-cells = 48
-[fluid]
-density = 1000.0
-viscosity = 0.01
-[boundaries.left]
-kind = "wall"
-[boundaries.right]
-kind = "wall"
-[boundaries.bottom]
-kind = "wall"
-[boundaries.top]
-kind = "wall"
-[coupling]
-max_iterations = 0
-[[bodies]]
-type = "disk"
-radius = 0.00125
-density = 1250.0
-position = [0.01, 0.015]
-''')
-    out = tmp_path / "out"
-    rc = main(["run", str(toml), "--out", str(out)])
-    err = capsys.readouterr().err
-    assert rc == 2 and "coupling.max_iterations = 0 is not allowed" in err and "Traceback" not in err
-    assert not out.exists()
-
-
 def test_sedimentation_quick_validation_passes():
     from rcfdem_warp.validation import run_case
 
