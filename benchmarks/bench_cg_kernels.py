@@ -235,11 +235,11 @@ def main():
     mb = shape[0] * shape[1] * 4 / 1e6
     cases = [  # name, kernel, inputs ("NB": threads per row), arrays moved
         ("copy (row layout)", K.copy2d, [x, z, "NB"], 2),
-        ("cg_step_jacobi", K.cg_step_jacobi, [x, r, p, q, *s32, op.ab, acc, "NB", z], 7),
+        ("cg_step_jacobi", K.cg_step_jacobi, [x, r, p, q, *s32, op.ab, "NB", z, acc], 7),
         ("cg_step_jacobi, session 4", cg_step_jacobi_f64, [x, r, p, q, *s64, op.ab, acc, "NB", z], 7),
         ("apply_operator", K.apply_operator, [p, *s32, op.ab, "NB", q, acc, 1], 2),
         ("apply_operator, session 4", apply_operator_f64, [p, *s64, op.ab, "NB", q, acc, 1], 2),
-        ("cg_direction", K.cg_direction, [p, z, acc, "NB"], 3),
+        ("cg_direction", K.cg_direction, [p, z, "NB", acc], 3),
         ("cg_direction, session 4", cg_direction_one, [p, z, acc, "NB"], 3),
         ("rbgs_sweep (one colour)", K.rbgs_sweep, [x, r, *s32, op.ab, 0, "NB"], 2),
         ("rbgs_sweep, session 4", rbgs_sweep_f64, [x, r, *s64, op.ab, 0, "NB"], 2),

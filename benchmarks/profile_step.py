@@ -11,7 +11,9 @@ cylinder scene at D/RES). VARIANTS, joined by ``+``: ``point`` (point-smoother m
 or ``block`` (line smoother with that tridiagonal solver; by default the smoother is chosen by the cell
 aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``deep`` (multigrid coarsened
 to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
-cells; the CUDA default), ``chunkN`` (N columns per thread in the row kernels; by default
+cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FUSE_CELLS_CUDA cells fuse
+the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
+CPU default), ``chunkN`` (N columns per thread in the row kernels; by default
 ``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default).
 """
 
@@ -26,6 +28,7 @@ import time
 def build(case: str, device: str):
     from dataclasses import replace
 
+    from rcfdem_warp.linsolve import FUSE_CELLS_CUDA
     from rcfdem_warp.steppers import build_stepper
 
     kind, *rest = case.split(":")
@@ -52,6 +55,8 @@ def build(case: str, device: str):
             change.update(smoother="line", line_solver=v)
         elif v in ("deep", "direct"):
             change["direct_coarse_cells"] = 0 if v == "deep" else 1024
+        elif v in ("fused", "unfused"):
+            change["fuse_cells"] = FUSE_CELLS_CUDA if v == "fused" else 0
         elif v.startswith("chunk"):
             chunk = int(v[5:])
         elif v.startswith("block"):
@@ -104,17 +109,21 @@ def profile(case: str, device: str, steps: int) -> None:
     # one eager step, counting the launches (the loops run on the host here, so every executed launch
     # is counted once; a captured graph holds the same kernels plus its conditional nodes)
     counts = collections.Counter()
-    real_launch, real_copy = wp.launch, wp.copy
+    real_launch, real_tiled, real_copy = wp.launch, wp.launch_tiled, wp.copy
 
     def counting_launch(kernel, *a, **kw):
         counts[kernel.key] += 1
         return real_launch(kernel, *a, **kw)
 
+    def counting_tiled(kernel, *a, **kw):
+        counts[kernel.key] += 1
+        return real_tiled(kernel, *a, **kw)
+
     def counting_copy(*a, **kw):
         counts["(wp.copy)"] += 1
         return real_copy(*a, **kw)
 
-    wp.launch, wp.copy = counting_launch, counting_copy
+    wp.launch, wp.launch_tiled, wp.copy = counting_launch, counting_tiled, counting_copy
     st.prepare(t, dt, dt)
     try:
         if st.device.is_cuda:
@@ -122,7 +131,7 @@ def profile(case: str, device: str, steps: int) -> None:
         st.step()
         results = wp.timing_end() if st.device.is_cuda else []
     finally:
-        wp.launch, wp.copy = real_launch, real_copy
+        wp.launch, wp.launch_tiled, wp.copy = real_launch, real_tiled, real_copy
     n = sum(counts.values())
     print(f"eager step: {n} launches and copies ({ms / max(n, 1) * 1e3:.2f} us of graph step per launch); most frequent:")
     print(", ".join(f"{k} {c}" for k, c in counts.most_common(12)))

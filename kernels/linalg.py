@@ -145,19 +145,9 @@ def jacobi_z(sy: Any, alpha: Any, bw: Any, aw: Any, dgx: Any, j: int, r: Any):
     return z
 
 
-@wp.kernel
-def apply_operator(
-    x: wp.array2d(dtype=Any),
-    sx: Any,
-    sy: Any,
-    ab: wp.array(dtype=wp.float64),
-    nb: int,
-    y: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-    slot: int,
-):
-    """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
-    tid = wp.tid()
+@wp.func
+def apply_rows(x: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, y: wp.array2d(dtype=Any), tid: int):
+    """apply_operator's work of thread tid (the row layout); returns its share of x . y."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
@@ -173,24 +163,34 @@ def apply_operator(
             if has_b != 0:
                 y[i, jb] = vb
                 s += wp.float64(vb * xb)
+    return s
+
+
+@wp.kernel
+def apply_operator(x: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, y: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int):
+    """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
+    s = apply_rows(x, sx, sy, ab, nb, y, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 
 @wp.kernel
-def residual(
-    x: wp.array2d(dtype=Any),
-    b: wp.array2d(dtype=Any),
-    sx: Any,
-    sy: Any,
-    ab: wp.array(dtype=wp.float64),
-    nb: int,
-    r: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-    slot: int,
-    reduce: int,
-):
-    """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
+def apply_operator_pair(x0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, y0: wp.array2d(dtype=Any),
+                        x1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, y1: wp.array2d(dtype=Any),
+                        n0: int, acc: wp.array(dtype=wp.float64), slot: int):
+    """apply_operator on two systems sharing one inner product (the u and v blocks of the momentum solve)
+    in one launch: threads [0, n0) take block 0, the others block 1 (Launcher.pair)."""
     tid = wp.tid()
+    s = wp.float64(0.0)
+    if tid < n0:
+        s = apply_rows(x0, sx0, sy0, ab0, nb0, y0, tid)
+    else:
+        s = apply_rows(x1, sx1, sy1, ab1, nb1, y1, tid - n0)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.func
+def residual_rows(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, r: wp.array2d(dtype=Any), tid: int):
+    """residual's work of thread tid; returns its share of r . r."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
@@ -204,8 +204,43 @@ def residual(
             if has_b != 0:
                 r[i, jb] = vb
                 s += wp.float64(vb * vb)
+    return s
+
+
+@wp.kernel
+def residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, r: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int,
+             reduce: int):
+    """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
+    s = residual_rows(x, b, sx, sy, ab, nb, r, wp.tid())
     if reduce != 0:
         wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def initial_residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, r: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64)):
+    """A solve's start: r = b - A x, acc[RR] += r . r and acc[BB] += b . b (residual and dot in one pass)."""
+    tid = wp.tid()
+    srr = residual_rows(x, b, sx, sy, ab, nb, r, tid)
+    sbb = dot_rows(b, b, nb, tid)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sbb)), offset=3)
+
+
+@wp.kernel
+def initial_residual_pair(x0: wp.array2d(dtype=Any), b0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, r0: wp.array2d(dtype=Any),
+                          x1: wp.array2d(dtype=Any), b1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, r1: wp.array2d(dtype=Any), n0: int, acc: wp.array(dtype=wp.float64)):
+    """initial_residual of two blocks in one launch (see apply_operator_pair)."""
+    tid = wp.tid()
+    srr = wp.float64(0.0)
+    sbb = wp.float64(0.0)
+    if tid < n0:
+        srr = residual_rows(x0, b0, sx0, sy0, ab0, nb0, r0, tid)
+        sbb = dot_rows(b0, b0, nb0, tid)
+    else:
+        srr = residual_rows(x1, b1, sx1, sy1, ab1, nb1, r1, tid - n0)
+        sbb = dot_rows(b1, b1, nb1, tid - n0)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sbb)), offset=3)
 
 
 @wp.kernel
@@ -236,14 +271,31 @@ def jacobi_sweep(
         wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
 
 
-@wp.kernel
-def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
-    tid = wp.tid()
+@wp.func
+def dot_rows(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, tid: int):
     i, j0, j1, js = row_range(tid, nb, a.shape[1])
     s = wp.float64(0.0)
     if i < a.shape[0]:
         for j in range(j0, j1, js):
             s += wp.float64(a[i, j]) * wp.float64(b[i, j])
+    return s
+
+
+@wp.kernel
+def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
+    s = dot_rows(a, b, nb, wp.tid())
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.kernel
+def dot_pair(a0: wp.array2d(dtype=Any), b0: wp.array2d(dtype=Any), nb0: int, a1: wp.array2d(dtype=Any), b1: wp.array2d(dtype=Any), nb1: int, n0: int, acc: wp.array(dtype=wp.float64), slot: int):
+    """acc[slot] += a0 . b0 + a1 . b1 in one launch (see apply_operator_pair)."""
+    tid = wp.tid()
+    s = wp.float64(0.0)
+    if tid < n0:
+        s = dot_rows(a0, b0, nb0, tid)
+    else:
+        s = dot_rows(a1, b1, nb1, tid - n0)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 
@@ -306,17 +358,9 @@ def cg_updates(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d
     return x[i, j] + a * p[i, j], x[i, jb] + a * p[i, jb], r[i, j] - a * q[i, j], r[i, jb] - a * q[i, jb]
 
 
-@wp.kernel
-def cg_step(
-    x: wp.array2d(dtype=Any),
-    r: wp.array2d(dtype=Any),
-    p: wp.array2d(dtype=Any),
-    q: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-    nb: int,
-):
-    """alpha = rz / pq;  x += alpha p;  r -= alpha q;  acc[RR] += r.r"""
-    tid = wp.tid()
+@wp.func
+def cg_step_rows(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, tid: int):
+    """cg_step's work of thread tid; returns its share of r . r."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     if i < x.shape[0]:
@@ -331,25 +375,33 @@ def cg_step(
                 x[i, jb] = xb
                 r[i, jb] = rb
                 s += wp.float64(rb * rb)
+    return s
+
+
+@wp.kernel
+def cg_step(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64)):
+    """alpha = rz / pq;  x += alpha p;  r -= alpha q;  acc[RR] += r.r"""
+    s = cg_step_rows(x, r, p, q, acc, nb, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
 
 
 @wp.kernel
-def cg_step_jacobi(
-    x: wp.array2d(dtype=Any),
-    r: wp.array2d(dtype=Any),
-    p: wp.array2d(dtype=Any),
-    q: wp.array2d(dtype=Any),
-    sx: Any,
-    sy: Any,
-    ab: wp.array(dtype=wp.float64),
-    acc: wp.array(dtype=wp.float64),
-    nb: int,
-    z: wp.array2d(dtype=Any),
-):
-    """cg_step fused with the Jacobi preconditioner: x += a p; r -= a q; z = r / diag;
-    acc[RR] += r.r; acc[RZ_NEW] += r.z (one pass instead of two)."""
+def cg_step_pair(x0: wp.array2d(dtype=Any), r0: wp.array2d(dtype=Any), p0: wp.array2d(dtype=Any), q0: wp.array2d(dtype=Any), nb0: int, x1: wp.array2d(dtype=Any), r1: wp.array2d(dtype=Any), p1: wp.array2d(dtype=Any), q1: wp.array2d(dtype=Any),
+                 nb1: int, n0: int, acc: wp.array(dtype=wp.float64)):
+    """cg_step of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
+    s = wp.float64(0.0)
+    if tid < n0:
+        s = cg_step_rows(x0, r0, p0, q0, acc, nb0, tid)
+    else:
+        s = cg_step_rows(x1, r1, p1, q1, acc, nb1, tid - n0)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
+
+
+@wp.func
+def cg_step_jacobi_rows(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), acc: wp.array(dtype=wp.float64), nb: int,
+                        z: wp.array2d(dtype=Any), tid: int):
+    """cg_step_jacobi's work of thread tid; returns its shares of r . r and r . z."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     srr = wp.float64(0.0)
     srz = wp.float64(0.0)
@@ -372,22 +424,38 @@ def cg_step_jacobi(
                 z[i, jb] = zb
                 srr += wp.float64(rb * rb)
                 srz += wp.float64(rb * zb)
+    return srr, srz
+
+
+@wp.kernel
+def cg_step_jacobi(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, z: wp.array2d(dtype=Any),
+                   acc: wp.array(dtype=wp.float64)):
+    """cg_step fused with the Jacobi preconditioner: x += a p; r -= a q; z = r / diag;
+    acc[RR] += r.r; acc[RZ_NEW] += r.z (one pass instead of two)."""
+    srr, srz = cg_step_jacobi_rows(x, r, p, q, sx, sy, ab, acc, nb, z, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srz)), offset=4)
 
 
 @wp.kernel
-def jacobi_precondition(
-    r: wp.array2d(dtype=Any),
-    sx: Any,
-    sy: Any,
-    ab: wp.array(dtype=wp.float64),
-    nb: int,
-    z: wp.array2d(dtype=Any),
-    acc: wp.array(dtype=wp.float64),
-):
-    """z = r / diag(A);  acc[RZ_NEW] += r.z"""
+def cg_step_jacobi_pair(x0: wp.array2d(dtype=Any), r0: wp.array2d(dtype=Any), p0: wp.array2d(dtype=Any), q0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, z0: wp.array2d(dtype=Any),
+                        x1: wp.array2d(dtype=Any), r1: wp.array2d(dtype=Any), p1: wp.array2d(dtype=Any), q1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, z1: wp.array2d(dtype=Any),
+                        n0: int, acc: wp.array(dtype=wp.float64)):
+    """cg_step_jacobi of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
+    srr = wp.float64(0.0)
+    srz = wp.float64(0.0)
+    if tid < n0:
+        srr, srz = cg_step_jacobi_rows(x0, r0, p0, q0, sx0, sy0, ab0, acc, nb0, z0, tid)
+    else:
+        srr, srz = cg_step_jacobi_rows(x1, r1, p1, q1, sx1, sy1, ab1, acc, nb1, z1, tid - n0)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srr)), offset=2)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(srz)), offset=4)
+
+
+@wp.func
+def jacobi_precondition_rows(r: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, z: wp.array2d(dtype=Any), tid: int):
+    """jacobi_precondition's work of thread tid; returns its share of r . z."""
     i, j0, j1, js = row_range(tid, nb, r.shape[1])
     s = wp.float64(0.0)
     if i < r.shape[0]:
@@ -397,13 +465,31 @@ def jacobi_precondition(
             zv = jacobi_z(sy, alpha, bw, aw, dgx, j, rv)
             z[i, j] = zv
             s += wp.float64(zv * rv)
+    return s
+
+
+@wp.kernel
+def jacobi_precondition(r: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64)):
+    """z = r / diag(A);  acc[RZ_NEW] += r.z"""
+    s = jacobi_precondition_rows(r, sx, sy, ab, nb, z, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
 
 
 @wp.kernel
-def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int):
-    """p = z + beta p with beta = rz_new / rz (acc[4] / acc[0])."""
+def jacobi_precondition_pair(r0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, z0: wp.array2d(dtype=Any),
+                             r1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, z1: wp.array2d(dtype=Any), n0: int, acc: wp.array(dtype=wp.float64)):
+    """jacobi_precondition of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
+    s = wp.float64(0.0)
+    if tid < n0:
+        s = jacobi_precondition_rows(r0, sx0, sy0, ab0, nb0, z0, tid)
+    else:
+        s = jacobi_precondition_rows(r1, sx1, sy1, ab1, nb1, z1, tid - n0)
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
+
+
+@wp.func
+def cg_direction_rows(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, tid: int):
     i, j0, j1, js = row_range(tid, nb, p.shape[1])
     if i < p.shape[0]:
         b64 = wp.float64(0.0)
@@ -417,6 +503,22 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.arr
             p[i, j] = va
             if has_b != 0:
                 p[i, jb] = vb
+
+
+@wp.kernel
+def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64)):
+    """p = z + beta p with beta = rz_new / rz (acc[4] / acc[0])."""
+    cg_direction_rows(p, z, acc, nb, wp.tid())
+
+
+@wp.kernel
+def cg_direction_pair(p0: wp.array2d(dtype=Any), z0: wp.array2d(dtype=Any), nb0: int, p1: wp.array2d(dtype=Any), z1: wp.array2d(dtype=Any), nb1: int, n0: int, acc: wp.array(dtype=wp.float64)):
+    """cg_direction of two blocks in one launch (see apply_operator_pair)."""
+    tid = wp.tid()
+    if tid < n0:
+        cg_direction_rows(p0, z0, acc, nb0, tid)
+    else:
+        cg_direction_rows(p1, z1, acc, nb1, tid - n0)
 
 
 @wp.kernel
@@ -441,13 +543,38 @@ def cg_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), a
                 p[i, jb] = vb
 
 
-@wp.kernel
-def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
-    tid = wp.tid()
+@wp.func
+def copy_rows(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, tid: int):
     i, j0, j1, js = row_range(tid, nb, src.shape[1])
     if i < src.shape[0]:
         for j in range(j0, j1, js):
             dst[i, j] = src[i, j]
+
+
+@wp.kernel
+def cg_first_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), count: wp.float64, nb: int):
+    """p = z - mean z, the mean from the sum of z that the V-cycle's last sweep accumulated (acc[10])."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, p.shape[1])
+    if i < p.shape[0]:
+        zbar = p.dtype(acc[10] / count)
+        for j in range(j0, j1, js):
+            p[i, j] = z[i, j] - zbar
+
+
+@wp.kernel
+def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
+    copy_rows(src, dst, nb, wp.tid())
+
+
+@wp.kernel
+def copy2d_pair(src0: wp.array2d(dtype=Any), dst0: wp.array2d(dtype=Any), nb0: int, src1: wp.array2d(dtype=Any), dst1: wp.array2d(dtype=Any), nb1: int, n0: int):
+    """copy2d of two blocks in one launch (see apply_operator_pair)."""
+    tid = wp.tid()
+    if tid < n0:
+        copy_rows(src0, dst0, nb0, tid)
+    else:
+        copy_rows(src1, dst1, nb1, tid - n0)
 
 
 @wp.kernel
@@ -478,9 +605,15 @@ def target_bb(acc: wp.array(dtype=wp.float64)) -> wp.float64:
 
 
 @wp.kernel
-def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int):
-    """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate."""
+def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
+             count: wp.float64, mean_free: int):
+    """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate (mean-free: rz of
+    z minus its mean, as in cg_end_iteration)."""
     acc[0] = acc[4]
+    if mean_free != 0:
+        acc[0] = acc[4] - acc[10] * acc[11] / count
+        acc[10] = wp.float64(0.0)
+        acc[11] = wp.float64(0.0)
     acc[6] = acc[2]
     acc[9] = wp.max(acc[9], acc[3])
     ctl[1] = 0
@@ -503,8 +636,11 @@ def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol
 
 
 @wp.kernel
-def cg_after_update(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int):
-    """After x, r updated and rr accumulated: count the iteration, test convergence."""
+def cg_end_iteration(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
+                     count: wp.float64, mean_free: int):
+    """The one control kernel of a CG iteration, after x, r, p are updated and rr, rz_new accumulated:
+    count the iteration, test convergence on rr, rz <- rz_new (mean-free: r.(z - mean z), from the sums
+    of the preconditioner's last pass, ``count`` cells) and clear the next iteration's accumulators."""
     ctl[1] = ctl[1] + 1
     ctl[5] = ctl[5] + 1
     acc[6] = acc[2]
@@ -517,6 +653,15 @@ def cg_after_update(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int3
         ctl[0] = 0
     elif ctl[1] >= max_iter:
         ctl[0] = 0
+    if mean_free != 0:
+        acc[0] = acc[4] - acc[10] * acc[11] / count
+        acc[10] = wp.float64(0.0)
+        acc[11] = wp.float64(0.0)
+    else:
+        acc[0] = acc[4]
+    acc[4] = wp.float64(0.0)
+    acc[1] = wp.float64(0.0)
+    acc[2] = wp.float64(0.0)
 
 
 @wp.kernel
@@ -532,26 +677,6 @@ def jacobi_check(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32),
     elif ctl[1] >= max_iter:
         ctl[0] = 0
     acc[2] = wp.float64(0.0)
-
-
-@wp.kernel
-def cg_next(acc: wp.array(dtype=wp.float64)):
-    """After p = z + beta p: rz <- rz_new, clear the accumulators of the next iteration."""
-    acc[0] = acc[4]
-    acc[4] = wp.float64(0.0)
-    acc[1] = wp.float64(0.0)
-    acc[2] = wp.float64(0.0)
-
-
-@wp.kernel
-def cg_next_mean_free(acc: wp.array(dtype=wp.float64), count: wp.float64):
-    """``cg_next`` after ``cg_direction_mean_free``: rz <- r.(z - mean z)."""
-    acc[0] = acc[4] - acc[10] * acc[11] / count
-    acc[4] = wp.float64(0.0)
-    acc[1] = wp.float64(0.0)
-    acc[2] = wp.float64(0.0)
-    acc[10] = wp.float64(0.0)
-    acc[11] = wp.float64(0.0)
 
 
 @wp.kernel
@@ -581,8 +706,15 @@ def gauss_seidel_value(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sy: A
                        cpx: Any, d: Any, im: int, ip: int, i: int, j: int, nj: int):
     """The Gauss-Seidel value of cell (i, j) from its neighbours (d: its diagonal, > 0)."""
     jm, jp = neighbours_y(sy, j, nj)
-    off = alpha * sy.w[j] * (cmx * x[im, j] + cpx * x[ip, j]) + aw * (sy.cm[j] * x[i, jm] + sy.cp[j] * x[i, jp])
-    return (b[i, j] + off) / d
+    return gauss_seidel_from(b[i, j], x[im, j], x[ip, j], x[i, jm], x[i, jp], sy, alpha, aw, cmx, cpx, d, j)
+
+
+@wp.func
+def gauss_seidel_from(bv: Any, xm: Any, xp: Any, xjm: Any, xjp: Any, sy: Any, alpha: Any, aw: Any, cmx: Any,
+                      cpx: Any, d: Any, j: int):
+    """The Gauss-Seidel value of a cell in column j from its neighbours' values (x: m/p, y: jm/jp)."""
+    off = alpha * sy.w[j] * (cmx * xm + cpx * xp) + aw * (sy.cm[j] * xjm + sy.cp[j] * xjp)
+    return (bv + off) / d
 
 
 @wp.kernel
@@ -636,6 +768,77 @@ def rbgs_first_sweep(
             if (i + j) % 2 == 0:
                 val = jacobi_z(sy, alpha, bw, aw, dgx, j, b[i, j])
             x[i, j] = val
+
+
+@wp.func
+def first_sweep_value(b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), i: int, j: int):
+    """x[i, j] after rbgs_first_sweep: b / diag on red cells, 0 on black ones."""
+    val = b.dtype(0.0)
+    if (i + j) % 2 == 0:
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        val = jacobi_z(sy, alpha, bw, aw, dgx, j, b[i, j])
+    return val
+
+
+@wp.kernel
+def rbgs_first_two_sweeps(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int):
+    """rbgs_first_sweep and the black sweep after it in one pass: a black cell takes its Gauss-Seidel
+    value from the red values b / diag, computed here from b instead of read from x (the same numbers)."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        nj = x.shape[1]
+        zero = x.dtype(0.0)
+        for j in range(j0, j1, js):
+            val = zero
+            if (i + j) % 2 == 0:
+                val = jacobi_z(sy, alpha, bw, aw, dgx, j, b[i, j])
+            else:
+                d = row_diag(sy, alpha, bw, aw, dgx, j)
+                if d > zero:
+                    jm, jp = neighbours_y(sy, j, nj)
+                    val = gauss_seidel_from(b[i, j], first_sweep_value(b, sx, sy, ab, im, j),
+                                            first_sweep_value(b, sx, sy, ab, ip, j),
+                                            first_sweep_value(b, sx, sy, ab, i, jm),
+                                            first_sweep_value(b, sx, sy, ab, i, jp), sy, alpha, aw, cmx, cpx, d, j)
+            x[i, j] = val
+
+
+@wp.kernel
+def rbgs_sweep_dot(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), color: int, nb: int, acc: wp.array(dtype=wp.float64), sums: int):
+    """rbgs_sweep, the last sweep of a V-cycle, with CG's next reduction: acc[4] += b . x and, when ``sums``
+    is non-zero, acc[10] += sum x, acc[11] += sum b (dot_and_sums; x is z and b is r on the finest level).
+    The other colour's cells are final here: their values are read, not written."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    s = wp.float64(0.0)
+    sz = wp.float64(0.0)
+    sr = wp.float64(0.0)
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        nj = x.shape[1]
+        zero = x.dtype(0.0)
+        for j in range((i + color) % 2 + 2 * j0, j1, 2 * js):
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
+            v = x[i, j]
+            if d > zero:
+                v = gauss_seidel_value(x, b, sy, alpha, aw, cmx, cpx, d, im, ip, i, j, nj)
+                x[i, j] = v
+            bv = wp.float64(b[i, j])
+            s += bv * wp.float64(v)
+            sz += wp.float64(v)
+            sr += bv
+        for j in range((i + color + 1) % 2 + 2 * j0, j1, 2 * js):
+            bo = wp.float64(b[i, j])
+            xo = wp.float64(x[i, j])
+            s += bo * xo
+            sz += xo
+            sr += bo
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
+    if sums != 0:
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
 
 
 @wp.kernel
@@ -753,6 +956,65 @@ def prolong_add(
             xf[i, j] = xa + ea
             if has_b != 0:
                 xf[i, jb] = xb + eb
+
+
+@wp.func
+def residual_value(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), i: int, j: int):
+    """(b - A x)[i, j], as residual computes it."""
+    alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+    return b[i, j] - row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, j)
+
+
+@wp.kernel
+def residual_restrict(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), kx: wp.array2d(dtype=wp.int32),
+                      wx: wp.array2d(dtype=Any), ky: wp.array2d(dtype=wp.int32), wy: wp.array2d(dtype=Any), nb: int, bc: wp.array2d(dtype=Any)):
+    """residual and restrict_residual in one pass, on the coarse shape: each coarse cell evaluates the
+    fine residuals of its support (each up to four times over, for one launch and no fine residual array:
+    for levels where a launch costs more than the arithmetic)."""
+    tid = wp.tid()
+    I, j0, j1, js = row_range(tid, nb, bc.shape[1])
+    if I < bc.shape[0]:
+        zero = bc.dtype(0.0)
+        for J in range(j0, j1, js):
+            s = zero
+            for a in range(4):
+                wa = wx[I, a]
+                if wa != zero:
+                    ka = kx[I, a]
+                    for c in range(4):
+                        wc = wy[J, c]
+                        if wc != zero:
+                            s += wa * wc * residual_value(x, b, sx, sy, ab, ka, ky[J, c])
+            bc[I, J] = s
+
+
+@wp.kernel
+def prolong_sweep(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), color: int, xc: wp.array2d(dtype=Any), pxa: wp.array(dtype=wp.int32), pxb: wp.array(dtype=wp.int32), pxw: wp.array(dtype=Any),
+                  pya: wp.array(dtype=wp.int32), pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=Any), nb: int):
+    """prolong_add and the Gauss-Seidel sweep of ``color`` after it in one pass: the cells of that colour
+    take their Gauss-Seidel value from the other colour's corrected values x + P xc, computed here and not
+    stored (the next sweep overwrites those cells from this colour's values alone; compact arrays have a
+    diagonal everywhere). For levels where a launch costs more than the arithmetic."""
+    tid = wp.tid()
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        nj = x.shape[1]
+        zero = x.dtype(0.0)
+        ia = pxa[i]
+        ib = pxb[i]
+        wa = pxw[i]
+        for j in range((i + color) % 2 + 2 * j0, j1, 2 * js):
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
+            if d > zero:
+                jm, jp = neighbours_y(sy, j, nj)
+                xm = x[im, j] + prolong_value(xc, pxa[im], pxb[im], pxw[im], pya, pyb, pyw, j)
+                xp = x[ip, j] + prolong_value(xc, pxa[ip], pxb[ip], pxw[ip], pya, pyb, pyw, j)
+                xjm = x[i, jm] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jm)
+                xjp = x[i, jp] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jp)
+                x[i, j] = gauss_seidel_from(b[i, j], xm, xp, xjm, xjp, sy, alpha, aw, cmx, cpx, d, j)
+            else:
+                x[i, j] = x[i, j] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, j)
 
 
 from ._generic import register_float_overloads  # noqa: E402

@@ -86,6 +86,23 @@ class Launcher:
             self.traffic += TRAFFIC.get(kernel.key, 0) * shape[0] * shape[1] * _itemsize(args)
         wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
 
+    def pair(self, kernel, shapes: tuple[tuple[int, int], tuple[int, int]], inputs0: list, inputs1: list,
+             shared: list) -> None:
+        """A ``*_pair`` kernel (kernels/linalg.py): one launch over two arrays of different shapes, the
+        first block's threads, then the second's. Its arguments: ``inputs0`` (NB: the first block's
+        threads per row), ``inputs1``, the first block's thread count, ``shared``."""
+        (ni0, nj0), (ni1, nj1) = shapes
+        _, nb0 = self.rows(ni0, nj0)
+        _, nb1 = self.rows(ni1, nj1)
+        n0, n1 = ni0 * nb0, ni1 * nb1
+        dim = n0 + n1 if self.is_cpu else math.ceil((n0 + n1) / self.block_dim) * self.block_dim
+        args = ([nb0 if a is NB else _f64(a) for a in inputs0] + [nb1 if a is NB else _f64(a) for a in inputs1]
+                + [n0] + [_f64(a) for a in shared])
+        if self.traffic is not None:
+            name = kernel.key.removesuffix("_pair")
+            self.traffic += TRAFFIC.get(name, 0) * (ni0 * nj0 + ni1 * nj1) * _itemsize(args)
+        wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
+
     def blocks(self, kernel, n: int, inputs: list, traffic: float = 0.0) -> None:
         """n thread blocks of a tiled kernel (a block of 256 threads on CUDA, one thread on the CPU);
         ``traffic``: its compulsory traffic in array elements."""

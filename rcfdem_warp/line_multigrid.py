@@ -24,7 +24,7 @@ from rcfdem_warp.kernels import linalg as K
 from .errors import ConfigError
 from .grid import AxisGeometry
 from .launch import NB, Launcher
-from .linsolve import Multigrid
+from .linsolve import RZ_NEW, Multigrid
 
 __all__ = ["LineMultigrid"]
 
@@ -101,6 +101,14 @@ class LineMultigrid(Multigrid):
         for _ in range(self.smoothing):
             self._lines(k, x, b, self.PRE)
 
-    def post_smooth(self, k: int, x, b) -> None:
+    def correct_and_smooth(self, k: int, xc, x, b, acc, sums: bool) -> None:
+        lv = self.levels[k]
+        op = lv["op"]
+        self.L.launch(K.prolong_add, op.shape, [xc, *lv["prolong"], NB, x])
         for _ in range(self.smoothing):
             self._lines(k, x, b, self.POST)
+        if acc is not None:
+            if sums:
+                self.L.launch(K.dot_and_sums, op.shape, [b, x, NB, acc])
+            else:
+                self.L.launch(K.dot, op.shape, [b, x, NB, acc, RZ_NEW])

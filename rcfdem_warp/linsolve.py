@@ -38,6 +38,11 @@ class PressureSolverKind(str, Enum):
 
 SMOOTHERS = ("auto", "point", "line")
 LINE_SOLVERS = ("auto", "thomas", "pcr", "block")
+FUSE_CELLS_CUDA = 1 << 16
+"""Multigrid levels of at most this many cells (256²) fuse the residual with the restriction and the
+prolongation with the next sweep on CUDA: one launch instead of two, for several times the arithmetic of
+the fused pair (rcfdem_warp/kernels/linalg.py residual_restrict, prolong_sweep). Below this size a launch
+(~3 us of a graph) costs more than that arithmetic; the value is a first estimate, not yet timed."""
 DIRECT_COARSE_CELLS_CUDA = 1024
 """Auto size of the dense coarsest level on CUDA: its inverse (4 MB in float32) is read once per
 V-cycle, a few microseconds, and it replaces the 4-5 coarsest levels, ~11 launches each (measured
@@ -91,6 +96,11 @@ class SolverSettings:
     DIRECT_COARSE_CELLS_CUDA on CUDA, 0 on the CPU (where launches are cheap and the dense product
     is not)."""
 
+    fuse_cells: int | None = None
+    """Multigrid: levels of at most this many cells fuse the residual with the restriction and the
+    prolongation with the next sweep (fewer launches, more arithmetic; the same numbers). None (auto):
+    FUSE_CELLS_CUDA on CUDA, 0 on the CPU."""
+
     def __post_init__(self):
         try:
             object.__setattr__(self, "kind", PressureSolverKind(self.kind))
@@ -111,6 +121,14 @@ class SolverSettings:
                                                      and 0 <= self.direct_coarse_cells <= MAX_DIRECT_COARSE_CELLS),
                 "solver direct_coarse_cells", self.direct_coarse_cells,
                 f"none (auto) or an integer in [0, {MAX_DIRECT_COARSE_CELLS}]")
+        require(self.fuse_cells is None or (isinstance(self.fuse_cells, (int, np.integer)) and self.fuse_cells >= 0),
+                "solver fuse_cells", self.fuse_cells, "none (auto) or a non-negative integer")
+
+    def fuse_cells_on(self, device) -> int:
+        """fuse_cells with auto resolved for ``device``."""
+        if self.fuse_cells is not None:
+            return int(self.fuse_cells)
+        return 0 if wp.get_device(device).is_cpu else FUSE_CELLS_CUDA
 
     def direct_cells_on(self, device) -> int:
         """direct_coarse_cells with auto resolved for ``device``."""
@@ -229,23 +247,40 @@ class CGSolver(IterativeSolver):
         """Search directions kept orthogonal to the constants (null space with a multigrid preconditioner)."""
         return self.null_space and not isinstance(self.preconditioner, str)
 
+    @property
+    def _plain_operator(self) -> bool:
+        """The operator of Operator2D (a subclass with another one replaces _apply_operator and _residual)."""
+        return (type(self)._apply_operator is CGSolver._apply_operator
+                and type(self)._residual is CGSolver._residual)
+
+    @property
+    def _paired(self) -> bool:
+        """Two blocks of the plain operator (the u and v momentum blocks): their row kernels run as one
+        launch each (kernels/linalg.py ``*_pair``), which halves the launches of a small-grid solve."""
+        return len(self.blocks) == 2 and self._plain_operator
+
+    def _each(self, kernel, pair_kernel, args, shared: list) -> None:
+        """``kernel`` once per block with ``args(block) + shared``, or ``pair_kernel`` once for both."""
+        if self._paired:
+            b0, b1 = self.blocks
+            self.L.pair(pair_kernel, (b0.op.shape, b1.op.shape), args(b0), args(b1), shared)
+        else:
+            for bk in self.blocks:
+                self.L.launch(kernel, bk.op.shape, args(bk) + shared)
+
     def _precondition(self) -> None:
         """z = M^-1 r and acc[RZ_NEW] += r.z (mean-free: and the sums of z and r)."""
-        L = self.L
         if self._mean_free:
             bk = self.blocks[0]
-            self.preconditioner.vcycle(bk.r, bk.z)
-            L.launch(K.dot_and_sums, bk.op.shape, [bk.r, bk.z, NB, self.acc])
+            self.preconditioner.vcycle(bk.r, bk.z, self.acc, sums=True)
             return
         if self.preconditioner == "jacobi":
-            for bk in self.blocks:
-                op = bk.op
-                L.launch(K.jacobi_precondition, op.shape, [bk.r, op.sx, op.sy, op.ab, NB, bk.z, self.acc])
+            self._each(K.jacobi_precondition, K.jacobi_precondition_pair,
+                       lambda bk: [bk.r, bk.op.sx, bk.op.sy, bk.op.ab, NB, bk.z], [self.acc])
         else:
             pre = self.preconditioner if isinstance(self.preconditioner, (list, tuple)) else [self.preconditioner]
             for bk, mg in zip(self.blocks, pre):
-                mg.vcycle(bk.r, bk.z)
-                L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, self.acc, RZ_NEW])
+                mg.vcycle(bk.r, bk.z, self.acc)
 
     def _project_rhs(self) -> None:
         bk = self.blocks[0]
@@ -266,28 +301,29 @@ class CGSolver(IterativeSolver):
         self.L.launch(K.residual, op.shape, [bk.x, bk.b, op.sx, op.sy, op.ab, NB, bk.r, self.acc, RR, 1])
 
     def _iteration(self) -> None:
+        """One CG iteration: q = A p, the x and r updates (with the Jacobi preconditioner fused in), z = M^-1 r,
+        the new direction, and one control kernel (counters, convergence, the scalars of the next iteration)."""
         L, acc = self.L, self.acc
-        for bk in self.blocks:
-            self._apply_operator(bk)
+        if self._paired:
+            self._each(K.apply_operator, K.apply_operator_pair, lambda bk: [bk.p, bk.op.sx, bk.op.sy, bk.op.ab, NB, bk.q],
+                       [acc, PQ])
+        else:  # a subclass's operator, or one block
+            for bk in self.blocks:
+                self._apply_operator(bk)
         if self.preconditioner == "jacobi":  # update and precondition in one pass
-            for bk in self.blocks:
-                op = bk.op
-                L.launch(K.cg_step_jacobi, op.shape, [bk.x, bk.r, bk.p, bk.q, op.sx, op.sy, op.ab, acc, NB, bk.z])
-            L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+            self._each(K.cg_step_jacobi, K.cg_step_jacobi_pair,
+                       lambda bk: [bk.x, bk.r, bk.p, bk.q, bk.op.sx, bk.op.sy, bk.op.ab, NB, bk.z], [acc])
         else:
-            for bk in self.blocks:
-                L.launch(K.cg_step, bk.op.shape, [bk.x, bk.r, bk.p, bk.q, acc, NB])
-            L.single(K.cg_after_update, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+            self._each(K.cg_step, K.cg_step_pair, lambda bk: [bk.x, bk.r, bk.p, bk.q, NB], [acc])
             self._precondition()
+        count = float(self.blocks[0].op.shape[0] * self.blocks[0].op.shape[1])
         if self._mean_free:
             bk = self.blocks[0]
-            count = float(bk.op.shape[0] * bk.op.shape[1])
             L.launch(K.cg_direction_mean_free, bk.op.shape, [bk.p, bk.z, acc, count, NB])
-            L.single(K.cg_next_mean_free, [acc, count])
-            return
-        for bk in self.blocks:
-            L.launch(K.cg_direction, bk.op.shape, [bk.p, bk.z, acc, NB])
-        L.single(K.cg_next, [acc])
+        else:
+            self._each(K.cg_direction, K.cg_direction_pair, lambda bk: [bk.p, bk.z, NB], [acc])
+        L.single(K.cg_end_iteration, [acc, self.ctl, self.settings.tol, self.settings.max_iter, count,
+                                      1 if self._mean_free else 0])
 
     # -- solve ----------------------------------------------------------------------------------
     def solve(self) -> None:
@@ -296,20 +332,23 @@ class CGSolver(IterativeSolver):
         if self.null_space:
             self._project_rhs()
         L.single(K.clear_slots, [acc, 0, 5])
-        for bk in self.blocks:
-            self._residual(bk)
-            L.launch(K.dot, bk.op.shape, [bk.b, bk.b, NB, acc, BB])
-        if self._mean_free:  # the first direction: z without its mean, once per solve
+        if self._plain_operator:  # r, r.r and b.b in one pass
+            self._each(K.initial_residual, K.initial_residual_pair,
+                       lambda bk: [bk.x, bk.b, bk.op.sx, bk.op.sy, bk.op.ab, NB, bk.r], [acc])
+        else:
+            for bk in self.blocks:
+                self._residual(bk)
+            self._each(K.dot, K.dot_pair, lambda bk: [bk.b, bk.b, NB], [acc, BB])
+        count = float(self.blocks[0].op.shape[0] * self.blocks[0].op.shape[1])
+        if self._mean_free:  # the first direction: z without its mean (the sums come from the V-cycle)
             bk = self.blocks[0]
-            self.preconditioner.vcycle(bk.r, bk.z)
-            self._subtract_mean(bk.z, bk.op.shape)
-            L.launch(K.dot, bk.op.shape, [bk.r, bk.z, NB, acc, RZ_NEW])
-            L.single(K.clear_slots, [acc, SUM_Z, 2])
+            self.preconditioner.vcycle(bk.r, bk.z, acc, sums=True)
+            L.launch(K.cg_first_direction_mean_free, bk.op.shape, [bk.p, bk.z, acc, count, NB])
         else:
             self._precondition()
-        for bk in self.blocks:
-            L.launch(K.copy2d, bk.op.shape, [bk.z, bk.p, NB])
-        L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+            self._each(K.copy2d, K.copy2d_pair, lambda bk: [bk.z, bk.p, NB], [])
+        L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter, count,
+                              1 if self._mean_free else 0])
         wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.acc, self.ctl])
         if self.null_space:
@@ -330,14 +369,18 @@ class Multigrid:
 
     def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x: tuple[str, str],
                  ends_y: tuple[str, str], dtype, smoothing: int = 2, coarse_sweeps: int | None = None,
-                 min_cells: int = 4, direct_cells: int = 0, fine_op: Operator2D | None = None):
+                 min_cells: int = 4, direct_cells: int = 0, fine_op: Operator2D | None = None,
+                 fuse_cells: int | None = None):
         """``fine_op``: the operator of the finest level as it is (a Helmholtz operator ``beta V - alpha
         Laplacian`` of the momentum equations, on the control volumes ``ax`` x ``ay``); the coarse levels
         re-discretise it with the same (device) coefficients, so the V-cycle follows a changing time
-        step. Without it: the Poisson operator on cell axes with ``ends_x``/``ends_y``."""
+        step. Without it: the Poisson operator on cell axes with ``ends_x``/``ends_y``.
+        ``fuse_cells``: levels of at most this many cells fuse the residual with the restriction and the
+        prolongation with the next sweep (FUSE_CELLS_CUDA on CUDA, 0 on the CPU by default)."""
         self.L = launcher
         dev = launcher.device
         self.smoothing = smoothing
+        self.fuse_cells = SolverSettings(fuse_cells=fuse_cells).fuse_cells_on(dev)
         self.levels: list[dict] = []
         gx, gy = ax, ay
         if fine_op is not None:
@@ -393,13 +436,18 @@ class Multigrid:
     def depth(self) -> int:
         return len(self.levels)
 
-    def _smooth(self, op: Operator2D, x, b, order: tuple[int, int], sweeps: int) -> None:
-        for _ in range(sweeps):
-            for color in order:
-                self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
+    def _fused(self, k: int) -> bool:
+        op = self.levels[k]["op"]
+        return op.shape[0] * op.shape[1] <= self.fuse_cells
 
-    def vcycle(self, r: wp.array, z: wp.array) -> None:
-        """z = V-cycle approximation of A^-1 r (zero initial guess)."""
+    def _sweep(self, k: int, x, b, color: int) -> None:
+        op = self.levels[k]["op"]
+        self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
+
+    def vcycle(self, r: wp.array, z: wp.array, acc: wp.array | None = None, sums: bool = False) -> None:
+        """z = V-cycle approximation of A^-1 r (zero initial guess); with ``acc``: acc[RZ_NEW] += r . z, and with
+        ``sums`` also acc[SUM_Z] += sum z, acc[SUM_R] += sum r (what CG needs next; the point smoother
+        accumulates them in its last sweep)."""
         L = self.L
         nlev = len(self.levels)
         xs = [z] + [lv["x"] for lv in self.levels[1:]]
@@ -416,28 +464,43 @@ class Multigrid:
                     L.single(K.coarse_solve, [xs[k], bs[k], op.sx, op.sy, op.ab, self.coarse_sweeps // 2])
                 break
             self.pre_smooth(k, xs[k], bs[k])
-            L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"],
-                                            self._scratch, 0, 0])
             nxt = self.levels[k + 1]["op"]
-            L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1]])
+            if self._fused(k):
+                L.launch(K.residual_restrict, nxt.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, *lv["restrict"], NB,
+                                                          bs[k + 1]])
+            else:
+                L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"], self._scratch, 0, 0])
+                L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1]])
         # upward
         for k in range(nlev - 2, -1, -1):
-            lv = self.levels[k]
-            op = lv["op"]
-            L.launch(K.prolong_add, op.shape, [xs[k + 1], *lv["prolong"], NB, xs[k]])
-            self.post_smooth(k, xs[k], bs[k])
+            self.correct_and_smooth(k, xs[k + 1], xs[k], bs[k], acc if k == 0 else None, sums)
 
     def pre_smooth(self, k: int, x, b) -> None:
         """Smoothing on level k before the coarse correction, from x = 0 (red-black order)."""
         op = self.levels[k]["op"]
-        # first sweep from zero: red = b / d, black = 0; then black, and the remaining pairs
-        self.L.launch(K.rbgs_first_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, NB])
-        self._smooth(op, x, b, (1,), 1)
-        self._smooth(op, x, b, (0, 1), self.smoothing - 1)
+        # the first red and black sweeps from zero in one pass (red = b / d), then the remaining pairs
+        self.L.launch(K.rbgs_first_two_sweeps, op.shape, [x, b, op.sx, op.sy, op.ab, NB])
+        for _ in range(self.smoothing - 1):
+            self._sweep(k, x, b, 0)
+            self._sweep(k, x, b, 1)
 
-    def post_smooth(self, k: int, x, b) -> None:
-        """Smoothing on level k after the coarse correction (black-red: the V-cycle stays symmetric)."""
-        self._smooth(self.levels[k]["op"], x, b, (1, 0), self.smoothing)
+    def correct_and_smooth(self, k: int, xc, x, b, acc, sums: bool) -> None:
+        """x += P xc (the coarse correction), then smoothing on level k (black-red: the V-cycle stays
+        symmetric); with ``acc`` the last sweep adds r . x (and the sums) to it (see vcycle)."""
+        lv = self.levels[k]
+        op = lv["op"]
+        if self._fused(k):
+            self.L.launch(K.prolong_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, 1, xc, *lv["prolong"], NB])
+        else:
+            self.L.launch(K.prolong_add, op.shape, [xc, *lv["prolong"], NB, x])
+            self._sweep(k, x, b, 1)
+        for s in range(self.smoothing):
+            if s > 0:
+                self._sweep(k, x, b, 1)
+            if acc is not None and s == self.smoothing - 1:
+                self.L.launch(K.rbgs_sweep_dot, op.shape, [x, b, op.sx, op.sy, op.ab, 0, NB, acc, 1 if sums else 0])
+            else:
+                self._sweep(k, x, b, 0)
 
 
 def dense_inverse(a: np.ndarray, null_space: bool) -> np.ndarray:
@@ -486,10 +549,8 @@ class JacobiSolver(IterativeSolver):
         if self.null_space:
             self._subtract_mean(self.b, self.op.shape)
         L.single(K.clear_slots, [acc, 0, 8])
-        L.launch(K.residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab,
-                                             NB, self.r, acc, RR, 1])
-        L.launch(K.dot, self.op.shape, [self.b, self.b, NB, acc, BB])
-        L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter])
+        L.launch(K.initial_residual, self.op.shape, [self.x, self.b, self.op.sx, self.op.sy, self.op.ab, NB, self.r, acc])
+        L.single(K.cg_begin, [acc, self.ctl, self.settings.tol, self.settings.max_iter, 1.0, 0])
         wp.capture_while(self.loop_flag, self._iteration)
         L.single(K.cg_finish, [self.acc, self.ctl])
         if self.null_space:

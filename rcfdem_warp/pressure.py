@@ -35,8 +35,8 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
             # one line sweep in each direction and colour before and after the coarse correction
             line_solver = None if settings.line_solver == "auto" else settings.line_solver
             pre = LineMultigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=1, line_solver=line_solver,
-                                direct_cells=settings.direct_cells_on(dev))
+                                direct_cells=settings.direct_cells_on(dev), fuse_cells=settings.fuse_cells_on(dev))
         else:
             pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing,
-                            direct_cells=settings.direct_cells_on(dev))
+                            direct_cells=settings.direct_cells_on(dev), fuse_cells=settings.fuse_cells_on(dev))
     return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

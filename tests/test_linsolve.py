@@ -247,3 +247,81 @@ def test_direct_coarse_cells_setting():
         SolverSettings(direct_coarse_cells=-1)
     with pytest.raises(Exception, match="direct_coarse_cells"):
         SolverSettings(direct_coarse_cells=100000)
+    assert SolverSettings().fuse_cells_on("cpu") == 0  # auto: no fused multigrid kernels on the CPU
+    assert SolverSettings(fuse_cells=4096).fuse_cells_on("cpu") == 4096
+    with pytest.raises(Exception, match="fuse_cells"):
+        SolverSettings(fuse_cells=-1)
+
+
+@pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
+@pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
+                                  (("neumann", "dirichlet"), ("dirichlet", "neumann")),
+                                  (("periodic", "periodic"), ("dirichlet", "dirichlet"))])
+def test_fused_vcycle_is_the_unfused_one(ends, dtype):
+    """The fused kernels of small levels (CUDA's default: residual with restriction, prolongation with the
+    next sweep) compute the same numbers in the same order: the V-cycle is bit-identical to the unfused
+    one (the CPU default), on a stretched grid with odd counts. The last sweep's r.z and sums match the
+    separate reductions to rounding (another summation order)."""
+    from rcfdem_warp.kernels import linalg as K
+    from rcfdem_warp.launch import NB
+
+    periodic = ends[0][0] == "periodic"
+    # a periodic axis needs even counts on the smoothed levels (odd ones have no red-black colouring)
+    x = UniformAxis(lo=0, hi=4, cells=48) if periodic else StretchedAxis(lo=0, hi=4, core_lo=1, core_hi=3, h=1 / 16,
+                                                                          max_ratio=1.08)
+    g = Grid(GridSpec(x=x, y=UniformAxis(lo=0, hi=1, cells=37)), periodic_x=periodic)
+    L = Launcher("cpu")
+    r = wp.array(np.random.default_rng(3).standard_normal((g.nx, g.ny)), dtype=dtype)
+    out = {}
+    for fuse in (0, 1 << 20):
+        mg = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse)
+        assert mg.depth >= 3
+        z = wp.zeros((g.nx, g.ny), dtype=dtype)
+        acc = wp.zeros(12, dtype=wp.float64)
+        mg.vcycle(r, z, acc, sums=True)
+        out[fuse] = (z.numpy(), acc.numpy())
+    np.testing.assert_array_equal(out[1 << 20][0], out[0][0])
+    z = out[0][0].astype(np.float64)
+    rv = r.numpy().astype(np.float64)
+    acc = out[0][1]
+    # float64 sums of float32/float64 values in another order: agreement to 1e-12 of the sum of magnitudes
+    np.testing.assert_allclose(acc[[4, 10, 11]], [np.sum(rv * z), z.sum(), rv.sum()], rtol=0,
+                               atol=1e-12 * np.abs(rv * z).sum() + 1e-12 * np.abs(z).sum() + 1e-12 * np.abs(rv).sum())
+    # the separate reductions give the same r.z (the line smoother's path)
+    acc2 = wp.zeros(12, dtype=wp.float64)
+    L.launch(K.dot_and_sums, (g.nx, g.ny), [r, wp.array(out[0][0], dtype=dtype), NB, acc2])
+    np.testing.assert_allclose(acc2.numpy()[[4, 10, 11]], acc[[4, 10, 11]], rtol=1e-12, atol=1e-12 * np.abs(rv).sum())
+
+
+def test_paired_two_block_cg_is_the_block_by_block_one():
+    """The u and v blocks of the momentum solve run as one launch per kernel (*_pair kernels): the solve is
+    bit-identical to launching each block's kernels in turn (on the CPU both add the blocks' partial sums
+    in the same order)."""
+    from rcfdem_warp.linsolve import CGSolver
+
+    class BlockByBlock(CGSolver):  # an overridden operator turns the pairing off
+        def _apply_operator(self, bk):
+            super()._apply_operator(bk)
+
+    ax = AxisGeometry(np.cumsum(np.r_[0.0, 0.05 * 1.06 ** np.arange(30)]))
+    ay = AxisGeometry(np.linspace(0, 1, 24))
+    L = Launcher("cpu")
+    rng = np.random.default_rng(4)
+    ops = [Operator2D(face_axis(ax), cell_axis(ay, "dirichlet", "dirichlet"), 0.0, 1.0, "cpu"),
+           Operator2D(cell_axis(ax, "dirichlet", "neumann"), face_axis(ay), 0.0, 1.0, "cpu")]
+    res = {}
+    for cls in (CGSolver, BlockByBlock):
+        blocks = []
+        for op in ops:
+            op.ab.assign(np.array([0.3, 1.0]))
+            blocks.append((op, wp.zeros(op.shape, dtype=wp.float64), wp.array(rng.standard_normal(op.shape))))
+        rng = np.random.default_rng(4)
+        s = cls(L, SolverSettings(kind="cg", tol=1e-10, max_iter=200), blocks, wp.float64)
+        assert s._paired == (cls is CGSolver)
+        s.solve()
+        st = s.stats()
+        assert st.converged and st.iterations > 5
+        res[cls] = ([b[1].numpy() for b in blocks], st.iterations)
+    assert res[CGSolver][1] == res[BlockByBlock][1]
+    for a, b in zip(res[CGSolver][0], res[BlockByBlock][0]):
+        np.testing.assert_array_equal(a, b)
