@@ -478,8 +478,13 @@ class Multigrid:
     def pre_smooth(self, k: int, x, b) -> None:
         """Smoothing on level k before the coarse correction, from x = 0 (red-black order)."""
         op = self.levels[k]["op"]
-        # the first red and black sweeps from zero in one pass (red = b / d), then the remaining pairs
-        self.L.launch(K.rbgs_first_two_sweeps, op.shape, [x, b, op.sx, op.sy, op.ab, NB])
+        # the first red sweep from zero (red = b / d, black = 0), then black (fused: both in one pass, the
+        # black cells computing their red neighbours' values), then the remaining pairs
+        if self._fused(k):
+            self.L.launch(K.rbgs_first_two_sweeps, op.shape, [x, b, op.sx, op.sy, op.ab, NB])
+        else:
+            self.L.launch(K.rbgs_first_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, NB])
+            self._sweep(k, x, b, 1)
         for _ in range(self.smoothing - 1):
             self._sweep(k, x, b, 0)
             self._sweep(k, x, b, 1)
