@@ -24,7 +24,7 @@ from rcfdem_warp.kernels import linalg as K
 from .errors import ConfigError
 from .grid import AxisGeometry
 from .launch import NB, Launcher
-from .linsolve import RZ_NEW, Multigrid
+from .linsolve import Multigrid
 
 __all__ = ["LineMultigrid"]
 
@@ -108,7 +108,4 @@ class LineMultigrid(Multigrid):
         for _ in range(self.smoothing):
             self._lines(k, x, b, self.POST)
         if acc is not None:
-            if sums:
-                self.L.launch(K.dot_and_sums, op.shape, [b, x, NB, acc])
-            else:
-                self.L.launch(K.dot, op.shape, [b, x, NB, acc, RZ_NEW])
+            self.reduce(b, x, acc, sums)

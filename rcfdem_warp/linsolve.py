@@ -474,6 +474,16 @@ class Multigrid:
         # upward
         for k in range(nlev - 2, -1, -1):
             self.correct_and_smooth(k, xs[k + 1], xs[k], bs[k], acc if k == 0 else None, sums)
+        if nlev == 1 and acc is not None:  # the coarsest solve alone: no sweep to carry the reduction
+            self.reduce(r, z, acc, sums)
+
+    def reduce(self, r, z, acc, sums: bool) -> None:
+        """acc[RZ_NEW] += r . z (with ``sums``: and the sums of z and r) in a pass of its own."""
+        shape = self.levels[0]["op"].shape
+        if sums:
+            self.L.launch(K.dot_and_sums, shape, [r, z, NB, acc])
+        else:
+            self.L.launch(K.dot, shape, [r, z, NB, acc, RZ_NEW])
 
     def pre_smooth(self, k: int, x, b) -> None:
         """Smoothing on level k before the coarse correction, from x = 0 (red-black order)."""

@@ -325,3 +325,23 @@ def test_paired_two_block_cg_is_the_block_by_block_one():
     assert res[CGSolver][1] == res[BlockByBlock][1]
     for a, b in zip(res[CGSolver][0], res[BlockByBlock][0]):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
+                                  (("dirichlet", "neumann"), ("neumann", "neumann"))])
+def test_mgpcg_on_a_grid_that_is_its_own_coarsest_level(ends):
+    """A grid no larger than the dense coarsest level: the V-cycle is the dense solve alone, with no sweep
+    to carry CG's r.z, which then needs its own pass (it was missing: CG saw r.z = 0)."""
+    g = Grid(GridSpec(x=UniformAxis(lo=0, hi=1, cells=12), y=UniformAxis(lo=0, hi=1, cells=10)))
+    rhs = np.random.default_rng(2).standard_normal((g.nx, g.ny)) / (g.nx * g.ny)
+    if "dirichlet" not in ends[0] + ends[1]:
+        rhs -= rhs.mean()
+    x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
+    s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg", tol=1e-10, smoother="point",
+                                                             direct_coarse_cells=256),
+                             g.ax, g.ay, *ends, x, wp.array(rhs, dtype=wp.float64), wp.float64)
+    assert s.preconditioner.depth == 1
+    s.solve()
+    st = s.stats()
+    # the exact inverse as preconditioner: one iteration to the tolerance
+    assert st.converged and st.iterations <= 2, st
