@@ -49,8 +49,10 @@ def test_fluid_step_is_the_same_in_the_cuda_layout(monkeypatch):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-11 * max(1.0, np.abs(a).max()))
 
 
-@pytest.mark.parametrize("smoother", ["point", "line"])
-def test_pressure_solve_is_the_same_in_the_cuda_layout(monkeypatch, smoother):
+@pytest.mark.parametrize("smoother,fuse_cells", [("point", 0), ("point", 1 << 16), ("line", 0), ("line", 1 << 16)])
+def test_pressure_solve_is_the_same_in_the_cuda_layout(monkeypatch, smoother, fuse_cells):
+    """Also with the fused multigrid kernels of CUDA's small levels (fuse_cells): the two-colour loops of
+    prolong_sweep, rbgs_sweep_dot and rbgs_first_two_sweeps in interleaved threads."""
     g = Grid(GridSpec(x=StretchedAxis(lo=0, hi=6, core_lo=2, core_hi=3, h=1 / 16, max_ratio=1.1),
                       y=UniformAxis(lo=0, hi=1, cells=23)))
     rhs = np.random.default_rng(3).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
@@ -58,7 +60,7 @@ def test_pressure_solve_is_the_same_in_the_cuda_layout(monkeypatch, smoother):
     def solve():
         x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
         s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg", tol=1e-10, max_iter=100,
-                                                                 smoother=smoother),
+                                                                 smoother=smoother, fuse_cells=fuse_cells),
                                  g.ax, g.ay, ("neumann", "dirichlet"), ("neumann", "neumann"), x,
                                  wp.array(rhs, dtype=wp.float64), wp.float64)
         s.solve()
