@@ -99,3 +99,83 @@ def test_ibm_step_is_the_same_in_the_cuda_layout(monkeypatch):
     got = fields()
     for a, b in zip(ref, got):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()))
+
+
+def _launches(fn) -> int:
+    """Kernel launches (plain and tiled) that ``fn`` makes."""
+    count = [0]
+    real, real_tiled = wp.launch, wp.launch_tiled
+
+    def launch(*a, **kw):
+        count[0] += 1
+        return real(*a, **kw)
+
+    def tiled(*a, **kw):
+        count[0] += 1
+        return real_tiled(*a, **kw)
+
+    wp.launch, wp.launch_tiled = launch, tiled
+    try:
+        fn()
+    finally:
+        wp.launch, wp.launch_tiled = real, real_tiled
+    return count[0]
+
+
+def _per_iteration(make_solver) -> tuple[float, int]:
+    """Launches per iteration and per solve of a solver at two tolerances (two iteration counts)."""
+    counts = []
+    for tol in (1e-3, 1e-10):
+        s = make_solver(tol)
+        n = _launches(s.solve)
+        counts.append((s.stats().iterations, n))
+    (i1, n1), (i2, n2) = counts
+    assert i2 > i1
+    per = (n2 - n1) / (i2 - i1)
+    return per, n1 - per * i1
+
+
+def test_launches_per_solver_iteration():
+    """The launch budget of the solvers, which small grids on a GPU pay per launch (docs/fluid.md "Fewer
+    launches"): the paired u/v Jacobi-PCG iteration is 4 launches (operator, update, direction, control);
+    an MGPCG iteration with the point smoother and CUDA's fused levels is 4 + the V-cycle, whose smoothed
+    levels take 8 launches each (two fused sweeps, two sweeps, the fused residual-restriction; the fused
+    correction-sweep, three sweeps, the last carrying r.z) and the dense coarsest level 1."""
+    from rcfdem_warp.grid import AxisGeometry
+    from rcfdem_warp.linsolve import CGSolver, Operator2D
+    from rcfdem_warp.stencil import cell_axis, face_axis
+
+    L = Launcher("cpu")
+    ax, ay = AxisGeometry(np.linspace(0, 1, 41)), AxisGeometry(np.linspace(0, 1, 33))
+    rng = np.random.default_rng(1)
+
+    def momentum(tol):
+        ops = [Operator2D(face_axis(ax), cell_axis(ay, "dirichlet", "dirichlet"), 0.0, 1.0, "cpu"),
+               Operator2D(cell_axis(ax, "dirichlet", "dirichlet"), face_axis(ay), 0.0, 1.0, "cpu")]
+        blocks = []
+        for op in ops:
+            op.ab.assign(np.array([2.0, 1.0]))
+            blocks.append((op, wp.zeros(op.shape, dtype=wp.float64), wp.array(rng.standard_normal(op.shape))))
+        return CGSolver(L, SolverSettings(kind="cg", tol=tol, max_iter=500), blocks, wp.float64)
+
+    per, setup = _per_iteration(momentum)
+    assert per == 4 and setup <= 6, (per, setup)
+
+    g = Grid(GridSpec(x=UniformAxis(lo=0, hi=1, cells=128), y=UniformAxis(lo=0, hi=1, cells=128)))
+    rhs = rng.standard_normal((g.nx, g.ny))
+    rhs -= rhs.mean()
+
+    def pressure(tol):
+        x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
+        return make_pressure_solver(L, SolverSettings(kind="mgpcg", tol=tol, smoother="point", direct_coarse_cells=1024,
+                                                      fuse_cells=1 << 16),
+                                    g.ax, g.ay, ("neumann", "neumann"), ("neumann", "neumann"), x,
+                                    wp.array(rhs, dtype=wp.float64), wp.float64)
+
+    smoothed_levels = pressure(1e-6).preconditioner.depth - 1
+    assert smoothed_levels == 2  # 128² and 64², then the dense 32²
+    per, setup = _per_iteration(pressure)
+    assert per == 4 + 8 * smoothed_levels + 1, per
+    # the all-Neumann setup: projection and mean removal (3 each), clear, start residual, a V-cycle, first
+    # direction, begin, finish
+    assert setup == 3 + 1 + 1 + (8 * smoothed_levels + 1) + 1 + 1 + 1 + 3, setup
