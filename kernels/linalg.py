@@ -146,7 +146,15 @@ def jacobi_z(sy: Any, alpha: Any, bw: Any, aw: Any, dgx: Any, j: int, r: Any):
 
 
 @wp.func
-def apply_rows(x: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, y: wp.array2d(dtype=Any), tid: int):
+def apply_rows(
+    x: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    y: wp.array2d(dtype=Any),
+    tid: int,
+):
     """apply_operator's work of thread tid (the row layout); returns its share of x . y."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
@@ -167,16 +175,39 @@ def apply_rows(x: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp
 
 
 @wp.kernel
-def apply_operator(x: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, y: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int):
+def apply_operator(
+    x: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    y: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
     """y = A x, and acc[slot] += x . y (the p.Ap of CG)."""
     s = apply_rows(x, sx, sy, ab, nb, y, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 
 @wp.kernel
-def apply_operator_pair(x0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, y0: wp.array2d(dtype=Any),
-                        x1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, y1: wp.array2d(dtype=Any),
-                        n0: int, acc: wp.array(dtype=wp.float64), slot: int):
+def apply_operator_pair(
+    x0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    y0: wp.array2d(dtype=Any),
+    x1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    y1: wp.array2d(dtype=Any),
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
     """apply_operator on two systems sharing one inner product (the u and v blocks of the momentum solve)
     in one launch: threads [0, n0) take block 0, the others block 1 (Launcher.pair)."""
     tid = wp.tid()
@@ -189,7 +220,16 @@ def apply_operator_pair(x0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.a
 
 
 @wp.func
-def residual_rows(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, r: wp.array2d(dtype=Any), tid: int):
+def residual_rows(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    r: wp.array2d(dtype=Any),
+    tid: int,
+):
     """residual's work of thread tid; returns its share of r . r."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
@@ -208,8 +248,18 @@ def residual_rows(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, s
 
 
 @wp.kernel
-def residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, r: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int,
-             reduce: int):
+def residual(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    r: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+    reduce: int,
+):
     """r = b - A x, and acc[slot] += r . r when ``reduce`` is non-zero."""
     s = residual_rows(x, b, sx, sy, ab, nb, r, wp.tid())
     if reduce != 0:
@@ -217,7 +267,16 @@ def residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: An
 
 
 @wp.kernel
-def initial_residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, r: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64)):
+def initial_residual(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    r: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+):
     """A solve's start: r = b - A x, acc[RR] += r . r and acc[BB] += b . b (residual and dot in one pass)."""
     tid = wp.tid()
     srr = residual_rows(x, b, sx, sy, ab, nb, r, tid)
@@ -227,8 +286,24 @@ def initial_residual(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any
 
 
 @wp.kernel
-def initial_residual_pair(x0: wp.array2d(dtype=Any), b0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, r0: wp.array2d(dtype=Any),
-                          x1: wp.array2d(dtype=Any), b1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, r1: wp.array2d(dtype=Any), n0: int, acc: wp.array(dtype=wp.float64)):
+def initial_residual_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    r0: wp.array2d(dtype=Any),
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    r1: wp.array2d(dtype=Any),
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+):
     """initial_residual of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     srr = wp.float64(0.0)
@@ -288,7 +363,17 @@ def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.arr
 
 
 @wp.kernel
-def dot_pair(a0: wp.array2d(dtype=Any), b0: wp.array2d(dtype=Any), nb0: int, a1: wp.array2d(dtype=Any), b1: wp.array2d(dtype=Any), nb1: int, n0: int, acc: wp.array(dtype=wp.float64), slot: int):
+def dot_pair(
+    a0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    nb0: int,
+    a1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    nb1: int,
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+    slot: int,
+):
     """acc[slot] += a0 . b0 + a1 . b1 in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     s = wp.float64(0.0)
@@ -359,7 +444,15 @@ def cg_updates(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d
 
 
 @wp.func
-def cg_step_rows(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, tid: int):
+def cg_step_rows(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+    tid: int,
+):
     """cg_step's work of thread tid; returns its share of r . r."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
@@ -379,15 +472,34 @@ def cg_step_rows(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array
 
 
 @wp.kernel
-def cg_step(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64)):
+def cg_step(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    nb: int,
+    acc: wp.array(dtype=wp.float64),
+):
     """alpha = rz / pq;  x += alpha p;  r -= alpha q;  acc[RR] += r.r"""
     s = cg_step_rows(x, r, p, q, acc, nb, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=2)
 
 
 @wp.kernel
-def cg_step_pair(x0: wp.array2d(dtype=Any), r0: wp.array2d(dtype=Any), p0: wp.array2d(dtype=Any), q0: wp.array2d(dtype=Any), nb0: int, x1: wp.array2d(dtype=Any), r1: wp.array2d(dtype=Any), p1: wp.array2d(dtype=Any), q1: wp.array2d(dtype=Any),
-                 nb1: int, n0: int, acc: wp.array(dtype=wp.float64)):
+def cg_step_pair(
+    x0: wp.array2d(dtype=Any),
+    r0: wp.array2d(dtype=Any),
+    p0: wp.array2d(dtype=Any),
+    q0: wp.array2d(dtype=Any),
+    nb0: int,
+    x1: wp.array2d(dtype=Any),
+    r1: wp.array2d(dtype=Any),
+    p1: wp.array2d(dtype=Any),
+    q1: wp.array2d(dtype=Any),
+    nb1: int,
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+):
     """cg_step of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     s = wp.float64(0.0)
@@ -399,8 +511,19 @@ def cg_step_pair(x0: wp.array2d(dtype=Any), r0: wp.array2d(dtype=Any), p0: wp.ar
 
 
 @wp.func
-def cg_step_jacobi_rows(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), acc: wp.array(dtype=wp.float64), nb: int,
-                        z: wp.array2d(dtype=Any), tid: int):
+def cg_step_jacobi_rows(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+    z: wp.array2d(dtype=Any),
+    tid: int,
+):
     """cg_step_jacobi's work of thread tid; returns its shares of r . r and r . z."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     srr = wp.float64(0.0)
@@ -428,8 +551,18 @@ def cg_step_jacobi_rows(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: w
 
 
 @wp.kernel
-def cg_step_jacobi(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.array2d(dtype=Any), q: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, z: wp.array2d(dtype=Any),
-                   acc: wp.array(dtype=wp.float64)):
+def cg_step_jacobi(
+    x: wp.array2d(dtype=Any),
+    r: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    q: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    z: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+):
     """cg_step fused with the Jacobi preconditioner: x += a p; r -= a q; z = r / diag;
     acc[RR] += r.r; acc[RZ_NEW] += r.z (one pass instead of two)."""
     srr, srz = cg_step_jacobi_rows(x, r, p, q, sx, sy, ab, acc, nb, z, wp.tid())
@@ -438,9 +571,28 @@ def cg_step_jacobi(x: wp.array2d(dtype=Any), r: wp.array2d(dtype=Any), p: wp.arr
 
 
 @wp.kernel
-def cg_step_jacobi_pair(x0: wp.array2d(dtype=Any), r0: wp.array2d(dtype=Any), p0: wp.array2d(dtype=Any), q0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, z0: wp.array2d(dtype=Any),
-                        x1: wp.array2d(dtype=Any), r1: wp.array2d(dtype=Any), p1: wp.array2d(dtype=Any), q1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, z1: wp.array2d(dtype=Any),
-                        n0: int, acc: wp.array(dtype=wp.float64)):
+def cg_step_jacobi_pair(
+    x0: wp.array2d(dtype=Any),
+    r0: wp.array2d(dtype=Any),
+    p0: wp.array2d(dtype=Any),
+    q0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    z0: wp.array2d(dtype=Any),
+    x1: wp.array2d(dtype=Any),
+    r1: wp.array2d(dtype=Any),
+    p1: wp.array2d(dtype=Any),
+    q1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    z1: wp.array2d(dtype=Any),
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+):
     """cg_step_jacobi of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     srr = wp.float64(0.0)
@@ -454,7 +606,15 @@ def cg_step_jacobi_pair(x0: wp.array2d(dtype=Any), r0: wp.array2d(dtype=Any), p0
 
 
 @wp.func
-def jacobi_precondition_rows(r: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, z: wp.array2d(dtype=Any), tid: int):
+def jacobi_precondition_rows(
+    r: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    z: wp.array2d(dtype=Any),
+    tid: int,
+):
     """jacobi_precondition's work of thread tid; returns its share of r . z."""
     i, j0, j1, js = row_range(tid, nb, r.shape[1])
     s = wp.float64(0.0)
@@ -469,15 +629,37 @@ def jacobi_precondition_rows(r: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.
 
 
 @wp.kernel
-def jacobi_precondition(r: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int, z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64)):
+def jacobi_precondition(
+    r: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    z: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+):
     """z = r / diag(A);  acc[RZ_NEW] += r.z"""
     s = jacobi_precondition_rows(r, sx, sy, ab, nb, z, wp.tid())
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
 
 
 @wp.kernel
-def jacobi_precondition_pair(r0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0: wp.array(dtype=wp.float64), nb0: int, z0: wp.array2d(dtype=Any),
-                             r1: wp.array2d(dtype=Any), sx1: Any, sy1: Any, ab1: wp.array(dtype=wp.float64), nb1: int, z1: wp.array2d(dtype=Any), n0: int, acc: wp.array(dtype=wp.float64)):
+def jacobi_precondition_pair(
+    r0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    z0: wp.array2d(dtype=Any),
+    r1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    z1: wp.array2d(dtype=Any),
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+):
     """jacobi_precondition of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     s = wp.float64(0.0)
@@ -489,7 +671,13 @@ def jacobi_precondition_pair(r0: wp.array2d(dtype=Any), sx0: Any, sy0: Any, ab0:
 
 
 @wp.func
-def cg_direction_rows(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), nb: int, tid: int):
+def cg_direction_rows(
+    p: wp.array2d(dtype=Any),
+    z: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    nb: int,
+    tid: int,
+):
     i, j0, j1, js = row_range(tid, nb, p.shape[1])
     if i < p.shape[0]:
         b64 = wp.float64(0.0)
@@ -512,7 +700,16 @@ def cg_direction(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, ac
 
 
 @wp.kernel
-def cg_direction_pair(p0: wp.array2d(dtype=Any), z0: wp.array2d(dtype=Any), nb0: int, p1: wp.array2d(dtype=Any), z1: wp.array2d(dtype=Any), nb1: int, n0: int, acc: wp.array(dtype=wp.float64)):
+def cg_direction_pair(
+    p0: wp.array2d(dtype=Any),
+    z0: wp.array2d(dtype=Any),
+    nb0: int,
+    p1: wp.array2d(dtype=Any),
+    z1: wp.array2d(dtype=Any),
+    nb1: int,
+    n0: int,
+    acc: wp.array(dtype=wp.float64),
+):
     """cg_direction of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     if tid < n0:
@@ -552,7 +749,13 @@ def copy_rows(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, t
 
 
 @wp.kernel
-def cg_first_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), count: wp.float64, nb: int):
+def cg_first_direction_mean_free(
+    p: wp.array2d(dtype=Any),
+    z: wp.array2d(dtype=Any),
+    acc: wp.array(dtype=wp.float64),
+    count: wp.float64,
+    nb: int,
+):
     """p = z - mean z, the mean from the sum of z that the V-cycle's last sweep accumulated (acc[10])."""
     tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, p.shape[1])
@@ -568,7 +771,15 @@ def copy2d(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int):
 
 
 @wp.kernel
-def copy2d_pair(src0: wp.array2d(dtype=Any), dst0: wp.array2d(dtype=Any), nb0: int, src1: wp.array2d(dtype=Any), dst1: wp.array2d(dtype=Any), nb1: int, n0: int):
+def copy2d_pair(
+    src0: wp.array2d(dtype=Any),
+    dst0: wp.array2d(dtype=Any),
+    nb0: int,
+    src1: wp.array2d(dtype=Any),
+    dst1: wp.array2d(dtype=Any),
+    nb1: int,
+    n0: int,
+):
     """copy2d of two blocks in one launch (see apply_operator_pair)."""
     tid = wp.tid()
     if tid < n0:
@@ -665,7 +876,13 @@ def cg_end_iteration(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int
 
 
 @wp.kernel
-def jacobi_check(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int, sweeps: int):
+def jacobi_check(
+    acc: wp.array(dtype=wp.float64),
+    ctl: wp.array(dtype=wp.int32),
+    tol: wp.float64,
+    max_iter: int,
+    sweeps: int,
+):
     """After a round of ``sweeps`` Jacobi sweeps (acc[RR] holds the residual before the last one)."""
     ctl[1] = ctl[1] + sweeps
     ctl[5] = ctl[5] + sweeps
@@ -781,7 +998,14 @@ def first_sweep_value(b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(d
 
 
 @wp.kernel
-def rbgs_first_two_sweeps(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), nb: int):
+def rbgs_first_two_sweeps(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+):
     """rbgs_first_sweep and the black sweep after it in one pass: a black cell takes its Gauss-Seidel
     value from the red values b / diag, computed here from b instead of read from x (the same numbers)."""
     tid = wp.tid()
@@ -806,7 +1030,17 @@ def rbgs_first_two_sweeps(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx
 
 
 @wp.kernel
-def rbgs_sweep_dot(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), color: int, nb: int, acc: wp.array(dtype=wp.float64), sums: int):
+def rbgs_sweep_dot(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    nb: int,
+    acc: wp.array(dtype=wp.float64),
+    sums: int,
+):
     """rbgs_sweep, the last sweep of a V-cycle, with CG's next reduction: acc[4] += b . x and, when ``sums``
     is non-zero, acc[10] += sum x, acc[11] += sum b (dot_and_sums; x is z and b is r on the finest level).
     The other colour's cells are final here: their values are read, not written."""
@@ -897,9 +1131,12 @@ def restrict_residual(
     wy: wp.array2d(dtype=Any),
     nb: int,
     bc: wp.array2d(dtype=Any),
+    xc: wp.array2d(dtype=Any),
+    zero_xc: int,
 ):
     """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation), in the
-    precision of the unknowns (a sum of at most 16 terms)."""
+    precision of the unknowns (a sum of at most 16 terms); with ``zero_xc``, xc = 0 too (the coarse level's
+    initial guess, for a smoother that reads it: one launch less than a fill)."""
     tid = wp.tid()
     I, j0, j1, js = row_range(tid, nb, bc.shape[1])
     if I < bc.shape[0]:
@@ -913,6 +1150,8 @@ def restrict_residual(
                     for c in range(4):
                         s += wa * wy[J, c] * r[ka, ky[J, c]]
             bc[I, J] = s
+            if zero_xc != 0:
+                xc[I, J] = zero
 
 
 @wp.func
@@ -959,18 +1198,39 @@ def prolong_add(
 
 
 @wp.func
-def residual_value(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), i: int, j: int):
+def residual_value(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    i: int,
+    j: int,
+):
     """(b - A x)[i, j], as residual computes it."""
     alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
     return b[i, j] - row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, j)
 
 
 @wp.kernel
-def residual_restrict(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), kx: wp.array2d(dtype=wp.int32),
-                      wx: wp.array2d(dtype=Any), ky: wp.array2d(dtype=wp.int32), wy: wp.array2d(dtype=Any), nb: int, bc: wp.array2d(dtype=Any)):
+def residual_restrict(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    kx: wp.array2d(dtype=wp.int32),
+    wx: wp.array2d(dtype=Any),
+    ky: wp.array2d(dtype=wp.int32),
+    wy: wp.array2d(dtype=Any),
+    nb: int,
+    bc: wp.array2d(dtype=Any),
+    xc: wp.array2d(dtype=Any),
+    zero_xc: int,
+):
     """residual and restrict_residual in one pass, on the coarse shape: each coarse cell evaluates the
     fine residuals of its support (each up to four times over, for one launch and no fine residual array:
-    for levels where a launch costs more than the arithmetic)."""
+    for levels where a launch costs more than the arithmetic); ``zero_xc`` as in restrict_residual."""
     tid = wp.tid()
     I, j0, j1, js = row_range(tid, nb, bc.shape[1])
     if I < bc.shape[0]:
@@ -986,11 +1246,27 @@ def residual_restrict(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: An
                         if wc != zero:
                             s += wa * wc * residual_value(x, b, sx, sy, ab, ka, ky[J, c])
             bc[I, J] = s
+            if zero_xc != 0:
+                xc[I, J] = zero
 
 
 @wp.kernel
-def prolong_sweep(x: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(dtype=wp.float64), color: int, xc: wp.array2d(dtype=Any), pxa: wp.array(dtype=wp.int32), pxb: wp.array(dtype=wp.int32), pxw: wp.array(dtype=Any),
-                  pya: wp.array(dtype=wp.int32), pyb: wp.array(dtype=wp.int32), pyw: wp.array(dtype=Any), nb: int):
+def prolong_sweep(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    xc: wp.array2d(dtype=Any),
+    pxa: wp.array(dtype=wp.int32),
+    pxb: wp.array(dtype=wp.int32),
+    pxw: wp.array(dtype=Any),
+    pya: wp.array(dtype=wp.int32),
+    pyb: wp.array(dtype=wp.int32),
+    pyw: wp.array(dtype=Any),
+    nb: int,
+):
     """prolong_add and the Gauss-Seidel sweep of ``color`` after it in one pass: the cells of that colour
     take their Gauss-Seidel value from the other colour's corrected values x + P xc, computed here and not
     stored (the next sweep overwrites those cells from this colour's values alone; compact arrays have a

@@ -96,8 +96,11 @@ class LineMultigrid(Multigrid):
     PRE = ((0, 0), (0, 1), (1, 0), (1, 1))
     POST = ((1, 1), (1, 0), (0, 1), (0, 0))
 
+    zero_coarse_guess = True  # the line sweeps read their neighbour lines: the coarse x starts at zero
+
     def pre_smooth(self, k: int, x, b) -> None:
-        self.L.launch(K.fill2d, self.levels[k]["op"].shape, [x, 0.0, NB])
+        if k == 0:  # the coarser levels' x are zeroed by the restriction (Multigrid.zero_coarse_guess)
+            self.L.launch(K.fill2d, self.levels[k]["op"].shape, [x, 0.0, NB])
         for _ in range(self.smoothing):
             self._lines(k, x, b, self.PRE)
 

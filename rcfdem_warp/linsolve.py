@@ -436,6 +436,10 @@ class Multigrid:
     def depth(self) -> int:
         return len(self.levels)
 
+    zero_coarse_guess = False
+    """The restriction also zeroes the next level's x: for smoothers that read their initial guess (the point
+    smoother's first sweep writes every cell)."""
+
     def _fused(self, k: int) -> bool:
         op = self.levels[k]["op"]
         return op.shape[0] * op.shape[1] <= self.fuse_cells
@@ -465,12 +469,13 @@ class Multigrid:
                 break
             self.pre_smooth(k, xs[k], bs[k])
             nxt = self.levels[k + 1]["op"]
+            zero = 1 if self.zero_coarse_guess else 0
             if self._fused(k):
                 L.launch(K.residual_restrict, nxt.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, *lv["restrict"], NB,
-                                                          bs[k + 1]])
+                                                          bs[k + 1], xs[k + 1], zero])
             else:
                 L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"], self._scratch, 0, 0])
-                L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1]])
+                L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1], xs[k + 1], zero])
         # upward
         for k in range(nlev - 2, -1, -1):
             self.correct_and_smooth(k, xs[k + 1], xs[k], bs[k], acc if k == 0 else None, sums)
