@@ -247,9 +247,9 @@ def main(argv=None) -> int:
     except SimulationError as exc:
         print(f"run failed: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # rcfdem_warp.errors.Interrupted: a run the job needed whole was ended
+        print(f"interrupted: {exc}" if str(exc) else "interrupted", file=sys.stderr)
+        return 128 + int(getattr(signal, getattr(exc, "signal", "SIGINT"), signal.SIGINT))
 
 
 if __name__ == "__main__":  # pragma: no cover

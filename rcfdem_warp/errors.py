@@ -22,3 +22,12 @@ def require(condition: bool, parameter: str, value, allowed: str) -> None:
 
 class SimulationError(RuntimeError):
     """A run that went wrong (NaN, divergence, failed solve); the last good state was written."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGINT/SIGTERM) ended a run that a larger job needed whole (a validation case, a
+    comparison): the job stops instead of reporting on a partial run. ``signal``: the signal's name."""
+
+    def __init__(self, message: str, signal: str = "SIGINT"):
+        super().__init__(message)
+        self.signal = signal

@@ -23,7 +23,7 @@ import numpy as np
 import warp as wp
 
 from . import __version__
-from .errors import ConfigError, SimulationError
+from .errors import ConfigError, Interrupted, SimulationError
 from .io import checkpoint as ckpt
 from .io.atomic import write_text
 from .io.hdf5 import TimeSeriesWriter, write_state
@@ -583,13 +583,20 @@ class Simulation:
 
         return {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
 
-    def run(self) -> RunSummary:
+    def run(self, whole: bool = False) -> RunSummary:
+        """Run to the end time (or a stop). ``whole``: the caller needs the whole run (a validation case),
+        so a signal that ends it early raises :class:`~rcfdem_warp.errors.Interrupted` once the outputs
+        are written, instead of returning a partial run's summary."""
         previous = self._catch_signals()
         try:
-            return self._run()
+            summary = self._run()
         finally:
             for sig, h in previous.items():
                 signal.signal(sig, h)
+        if whole and summary.status == "interrupted":
+            raise Interrupted(f"{self.scene.name}: {summary.message} at t = {summary.time:.6g} of "
+                              f"{self.scene.time.end_time:.6g}", self.interrupted or "SIGINT")
+        return summary
 
     def _run(self) -> RunSummary:
         scene = self.scene

@@ -21,6 +21,28 @@ def test_validate_writes_reports(in_tmp):
     assert os.path.exists("rep/report.json") and os.path.exists("rep/report.md")
 
 
+def test_an_interrupted_validation_reports_nothing(in_tmp, monkeypatch, capsys):
+    """A signal that ends one of a validation's runs stops the validation (exit 128 + the signal) instead of
+    judging the partial run: a comparison on the GPU cut by its time limit went on to its second mode and
+    wrote a report of a 64-disk bed stopped at t = 6.2 of 15 s as if it had settled."""
+    import signal
+
+    from rcfdem_warp.simulation import Simulation
+
+    real = Simulation._run
+
+    def signalled(self):  # what the SIGTERM handler does, before the first step
+        self.interrupted = "SIGTERM"
+        self.stop_requested = "interrupted by SIGTERM"
+        return real(self)
+
+    monkeypatch.setattr(Simulation, "_run", signalled)
+    rc = main(["validate", "couette", "--quick", "--out", "rep"])
+    assert rc == 128 + signal.SIGTERM
+    assert "interrupted" in capsys.readouterr().err
+    assert not os.path.exists("rep/report.json") and not os.path.exists("rep/report.md")
+
+
 def test_console_script_exit_code(in_tmp):
     proc = subprocess.run([sys.executable, "-m", "rcfdem_warp.cli", "run", "nosuch"], capture_output=True, text=True)
     assert proc.returncode == 2 and "error:" in proc.stderr and "Traceback" not in proc.stderr

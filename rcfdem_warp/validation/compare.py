@@ -37,7 +37,7 @@ def _run(scene, device, mode: str, output_dir: str | None = None, from_dir: str 
         return load_run(os.path.join(from_dir, mode))
     sim = Simulation(scene, device=device, write_outputs=False)
     t0 = time.perf_counter()
-    summary = sim.run()
+    summary = sim.run(whole=True)
     wall = time.perf_counter() - t0
     st = sim.stepper
     out = {"rec": sim.step_records(), "wall": wall, "steps": summary.iterations, "device": summary.device,

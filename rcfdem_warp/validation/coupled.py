@@ -50,7 +50,7 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     :func:`load_run` rebuilds the result (a GPU machine without matplotlib: plots made elsewhere)."""
     sim = Simulation(scene, device=device, write_outputs=False, progress=progress)
     t0 = time.perf_counter()
-    summary = sim.run()
+    summary = sim.run(whole=True)
     wall = time.perf_counter() - t0
     st = sim.stepper
     rec = sim.step_records()

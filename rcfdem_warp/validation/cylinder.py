@@ -89,7 +89,7 @@ def run_scene(scene, device: str = "cpu", output_dir: str | None = None, drain_e
     sim.add_callback("ibm-steps", lambda s: steps.append(s.stepper.drain_step_stats()),
                      Schedule.every_iterations(min(drain_every, st.history_capacity // 2)))
     t0 = time.perf_counter()
-    summary = sim.run()
+    summary = sim.run(whole=True)
     wall = time.perf_counter() - t0
     rows.append(st.drain_force_history())
     steps.append(st.drain_step_stats())

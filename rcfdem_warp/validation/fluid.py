@@ -21,7 +21,7 @@ def _tg_errors(n: int, dt: float, end_time: float, nu: float, device: str):
     """Max errors of u and of the step-end pressure against the exact Taylor-Green solution."""
     sc = taylor_green_scene(n=n, nu=nu, end_time=end_time, dt=dt)
     sim = Simulation(sc, device=device, write_outputs=False)
-    sim.run()
+    sim.run(whole=True)
     f = sim.stepper.fluid
     (xu, yu), _ = f.face_coordinates()
     Xu, Yu = np.meshgrid(xu, yu, indexing="ij")
@@ -100,7 +100,7 @@ def run_cavity(re: float, n: int, device: str, precision: str = "float32", end_t
                            steady_tolerance=steady_tolerance, diffusion=diffusion)
     sim = Simulation(sc, device=device, write_outputs=False)
     t0 = time.perf_counter()
-    summary = sim.run()
+    summary = sim.run(whole=True)
     wall = time.perf_counter() - t0
     ug, vg = cavity_profiles(sim)
     ref_u, ref_v = np.array(GHIA_U[int(re)]), np.array(GHIA_V[int(re)])
@@ -148,7 +148,7 @@ def _steady_channel(kind: str, device: str, quick: bool) -> Report:
     # 60 tau is enough to reach round-off for n <= 32
     sc = sc.with_changes(time=TimeSettings(end_time=60 * tau, cfl=0.5, dt_max=0.05 * tau))
     sim = Simulation(sc, device=device, write_outputs=False)
-    summary = sim.run()
+    summary = sim.run(whole=True)
     f = sim.stepper.fluid
     y = sim.stepper.grid.ay.centres
     u = f.interior("u")
@@ -198,7 +198,7 @@ def _one_channel(rep, device, label, grid, U, h, mu) -> None:
                numerics=FluidSettings(pressure=SolverSettings(kind="mgpcg", tol=1e-12), momentum_tol=1e-13),
                time=TimeSettings(end_time=40.0 * h * h / mu, cfl=0.5), precision="float64")
     sim = Simulation(sc, device=device, write_outputs=False)
-    sim.run()
+    sim.run(whole=True)
     f = sim.stepper.fluid
     g = sim.stepper.grid
     y = g.ay.centres
@@ -228,7 +228,7 @@ def graph_capture(device: str = "cpu", quick: bool = False) -> Report:
         sc = lid_driven_cavity(re=100, n=16 if quick else 64, end_time=0.5 if quick else 2.0, steady_tolerance=None)
         sim = Simulation(sc, device=device, write_outputs=False, capture=capture)
         t0 = time.perf_counter()
-        summary = sim.run()
+        summary = sim.run(whole=True)
         out[capture] = (sim.stepper.fluid.interior("u"), sim.stepper.fluid.interior("p"), summary.iterations,
                         time.perf_counter() - t0, sim._graph is not None)
     du = float(np.abs(out[True][0] - out[False][0]).max())

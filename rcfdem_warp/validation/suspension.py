@@ -45,7 +45,7 @@ def _run(scene, device):
     sim.add_callback("div", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
                      Schedule.every_iterations(20))
     t0 = time.perf_counter()
-    summary = sim.run()
+    summary = sim.run(whole=True)
     return sim, sim.step_records(), summary, time.perf_counter() - t0, float(max(div) if div else math.nan)
 
 
