@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+import pytest
 
 from rcfdem_warp.cli import main
 
@@ -66,3 +67,18 @@ def test_uninstalled_checkout_says_how_to_install(tmp_path):
 def test_a_folder_named_like_a_builtin_scene_does_not_shadow_it(in_tmp):
     os.makedirs("cavity")  # e.g. the output of an earlier run
     assert main(["run", "cavity", "-p", "n=8", "--end-time", "0.05", "--out", "c"]) == 0
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists the packages explicitly (the kernels live outside rcfdem_warp/): a subpackage
+    missing from the list is absent from a regular install (seen: rcfdem_warp.unresolved, on the GPU
+    machine, which installs with pip install .), while the editable install of CI still finds it."""
+    import pathlib
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {"rcfdem_warp." + ".".join(p.parent.relative_to(root / "rcfdem_warp").parts)
+             for p in (root / "rcfdem_warp").rglob("__init__.py") if p.parent != root / "rcfdem_warp"}
+    found |= {"rcfdem_warp", "rcfdem_warp.kernels"}
+    assert found <= listed, sorted(found - listed)
