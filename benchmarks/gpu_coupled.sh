@@ -8,6 +8,9 @@
 # compare: issue 13's three comparisons on two lanes (compare64 beside the other two in turn).
 # all: first and compare64 in one call of under 10 minutes, every process side by side (wall times
 #      shared the GPU with six others: read them as upper bounds).
+# rest: what the first CUDA call (2026-12-17, `all` with LIMIT=330) left unfinished: compare
+#      sedimentation-64, DKT D/25.6 and VIV D/40 to their ends, compare dkt, the CUDA check; by LIMIT s
+#      (default 520; give the call timeout_s = LIMIT + 60 so that the archive is written).
 set -u
 export PYTHONUNBUFFERED=1
 part=${1:-first}
@@ -41,6 +44,16 @@ case $part in
         > "$OUT/log_e.txt" 2>&1) &
     (timeout $SHORT python3 -m rcfdem_warp.cli validate unresolved --quick --device cuda --out "$OUT/unresolved" \
         > "$OUT/log_g.txt" 2>&1) &
+    wait ;;
+  rest)
+    LONG=${LIMIT:-520}
+    (timeout 120 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    (timeout $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
+        --progress log > "$OUT/log_f.txt" 2>&1) &
+    (timeout $LONG $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1) &
+    (timeout $LONG $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
+    (timeout $LONG python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
+        > "$OUT/log_e.txt" 2>&1) &
     wait ;;
   compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
     LONG=${LIMIT:-530}
