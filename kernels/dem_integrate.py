@@ -90,8 +90,17 @@ def dem_drift(
     points: wp.array(dtype=wp.vec3d),
     held: wp.array(dtype=wp.int32),
     flags: wp.array(dtype=wp.int32),
+    n_all: int,
+    clear_chunk: int,
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
 ):
     tid = wp.tid()
+    # the contact sums of every body (fixed ones too) start from zero for the pair kernel after this
+    # one: cleared here, one launch instead of two memsets per DEM step
+    for b in range(tid * clear_chunk, wp.min((tid + 1) * clear_chunk, n_all)):
+        contact_force[b] = wp.vec2d()
+        contact_torque[b] = wp.float64(0.0)
     k0 = tid * chunk
     k1 = wp.min(k0 + chunk, n_ids)
     h = dt[0]
@@ -178,8 +187,15 @@ def dem_kick(
     force_int: wp.array(dtype=wp.vec2d),
     torque_int: wp.array(dtype=wp.float64),
     flags: wp.array(dtype=wp.int32),
+    loop: wp.array(dtype=wp.int32),
+    count_down: int,
 ):
     tid = wp.tid()
+    if tid == 0 and count_down != 0:  # one DEM step of an adaptive pass done (DemSolver.run_adaptive's loop)
+        left = loop[1] - 1
+        loop[1] = left
+        if left <= 0:
+            loop[0] = 0
     k0 = tid * chunk
     k1 = wp.min(k0 + chunk, n_ids)
     h = dt[0]
@@ -361,11 +377,3 @@ def dem_choose_substeps(
     loop[0] = 1
     loop[1] = n
     near[0] = 0
-
-
-@wp.kernel
-def dem_count_down(loop: wp.array(dtype=wp.int32)):
-    left = loop[1] - 1
-    loop[1] = left
-    if left <= 0:
-        loop[0] = 0

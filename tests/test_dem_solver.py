@@ -192,6 +192,35 @@ def test_all_pairs_broad_phase_equals_the_hash_grid_bitwise():
     assert np.array_equal(grid.state.pair_j.numpy(), pairs.state.pair_j.numpy())
 
 
+def test_an_adaptive_dem_step_is_four_launches_and_clears_the_contact_sums():
+    """The DEM step in contact is launch-bound on a GPU (a DKT contact: ~2,500 steps per coupling pass):
+    drift (clearing every body's contact sums), pair search, pair forces, kick (counting the adaptive
+    loop down), no memsets; the drift clears what the last step summed."""
+    dem = _granular(20, seed=2)
+    count = [0]
+    real_launch, real_zero = wp.launch, wp.array.zero_
+
+    def launch(*a, **kw):
+        count[0] += 1
+        return real_launch(*a, **kw)
+
+    def zero(self):
+        count[0] += 1
+        return real_zero(self)
+
+    wp.launch, wp.array.zero_ = launch, zero
+    try:
+        dem._launch_step(True, count_down=1)
+    finally:
+        wp.launch, wp.array.zero_ = real_launch, real_zero
+    assert count[0] == 4, count[0]
+    # the loose mix touches nothing yet: whatever the sums held before, a step leaves them at zero
+    dem.state.contact_force.fill_(wp.vec2d(1e3, -1e3))
+    dem.state.contact_torque.fill_(7.0)
+    dem._launch_step(True)
+    assert not np.any(dem.state.contact_force.numpy()) and not np.any(dem.state.contact_torque.numpy())
+
+
 def test_rebuild_interval_with_skin_gives_the_same_trajectory():
     every = _granular(80, seed=2)
     sparse = _granular(80, seed=2, broad_phase=BroadPhase(skin=0.003, rebuild_interval=5))

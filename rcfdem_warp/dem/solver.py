@@ -27,7 +27,7 @@ from ..errors import ConfigError, SimulationError
 from ..kernels.dem_broadphase import dem_find_pairs
 from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import dem_pair_forces
-from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_count_down, dem_drift, dem_kick,
+from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_drift, dem_kick,
                                      dem_points, dem_reach, dem_set_scalar)
 from ..launch import loop_flag
 from ..bodies import Body
@@ -312,8 +312,11 @@ class DemSolver:
     # ----------------------------------------------------------------------------------------
     # the stages of one step (launch wrappers)
     def _drift(self, stale_r2: float) -> None:
+        """Drift the moving bodies and clear every body's contact sums (memsets where nothing moves)."""
         m, s = self.model, self.state
         if m.moving_count == 0:
+            s.contact_force.zero_()
+            s.contact_torque.zero_()
             return
         dim, chunk = self._dims(m.moving_count)
         wp.launch(
@@ -323,7 +326,8 @@ class DemSolver:
                 m.moving_count, chunk, m.moving_ids, m.motion, m.inv_mass, m.inv_inertia, m.presc_index, m.presc,
                 m.release, self._dt_arr, s.time, stale_r2, s.force_int, s.torque_int, s.fluid_force, s.fluid_torque,
                 s.external_force, s.external_torque, s.x_build, s.x, s.theta, s.v, s.omega,
-                self._points, s.held, self.flags,
+                self._points, s.held, self.flags, m.body_count, math.ceil(m.body_count / dim), s.contact_force,
+                s.contact_torque,
             ],
             device=self.device,
         )
@@ -367,7 +371,8 @@ class DemSolver:
             device=self.device,
         )
 
-    def _kick(self, kick: float, advance_clock: int) -> None:
+    def _kick(self, kick: float, advance_clock: int, count_down: int = 0) -> None:
+        """The half-kick; with ``count_down`` it also counts one step of run_adaptive's loop down."""
         m, s = self.model, self.state
         dim, chunk = self._dims(m.dyn_count)
         wp.launch(
@@ -380,24 +385,22 @@ class DemSolver:
                 s.x, s.theta, s.fluid_force, s.fluid_torque, s.external_force, s.external_torque,
                 s.v, s.omega, s.contact_force, s.contact_torque, s.wall_ft, s.time,
                 s.wall_energy, s.wall_overlap, s.force, s.torque, s.force_int, s.torque_int, self.flags,
+                self._loop, count_down,
             ],
             device=self.device,
         )
 
-    def _launch_step(self, rebuild: bool) -> None:
+    def _launch_step(self, rebuild: bool, count_down: int = 0) -> None:
         """All launches of one DEM step of size dt_arr[0] (capturable)."""
-        s = self.state
         stale_r2 = -1.0
         if not rebuild and self._pairs_enabled:
             stale_r2 = (0.5 * self.broad_phase.skin) ** 2
         self._drift(stale_r2)
-        s.contact_force.zero_()
-        s.contact_torque.zero_()
         if self._pairs_enabled:
             if rebuild:
                 self._broad_phase()
             self._pair_forces(from_scratch=rebuild)
-        self._kick(0.5, 1)
+        self._kick(0.5, 1, count_down)
 
     def _evaluate_initial_forces(self) -> None:
         """Contact and body forces at the initial state (the first half-kick needs F(t0))."""
@@ -537,11 +540,7 @@ class DemSolver:
                                                       F64(self.dt_max), self._dt_arr, self._loop], device=d)
         self._dt_value = None  # the device wrote the step size
 
-        def one_step():
-            self._launch_step(True)
-            wp.launch(dem_count_down, dim=1, inputs=[self._loop], device=d)
-
-        wp.capture_while(self._loop_flag, one_step)
+        wp.capture_while(self._loop_flag, lambda: self._launch_step(True, count_down=1))
         self._steps_since_rebuild = 1
 
     def run_substeps(self, nsub: int) -> None:
