@@ -8,6 +8,7 @@
 # compare: issue 13's three comparisons on two lanes (compare64 beside the other two in turn).
 # all: first and compare64 in one call of under 10 minutes, every process side by side (wall times
 #      shared the GPU with six others: read them as upper bounds).
+# many: issue 12's runs (sedimentation-64 disks then squares at 480², bench_suspension on CUDA), by LIMIT s.
 # rest: what the first CUDA call (2026-12-17, `all` with LIMIT=330) left unfinished: compare
 #      sedimentation-64, DKT D/25.6 and VIV D/40 to their ends, compare dkt, the CUDA check; by LIMIT s
 #      (default 520; give the call timeout_s = LIMIT + 60 so that the archive is written).
@@ -54,6 +55,20 @@ case $part in
     (timeout $LONG $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     (timeout $LONG python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
         > "$OUT/log_e.txt" 2>&1) &
+    wait ;;
+  many)  # issue 12: the 64 disks at the seed's 480² to t = 15 s (target: under 5 minutes alone on an H100),
+         # then the 64 squares; beside them the suspension benchmark (its timings share the GPU)
+    LONG=${LIMIT:-520}
+    (end=$(( $(date +%s) + LONG ))
+     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+     timeout $(left) $V "sedimentation-64:shape=disk" > "$OUT/log_a.txt" 2>&1
+     timeout $(left) $V "sedimentation-64:shape=square" > "$OUT/log_b.txt" 2>&1) &
+    (end=$(( $(date +%s) + LONG ))
+     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+     timeout $(left) python3 benchmarks/bench_suspension.py --device cuda --bodies 64 1000 10000 --shape disk \
+        --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
+     timeout $(left) python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
+        --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1) &
     wait ;;
   compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
     LONG=${LIMIT:-530}
