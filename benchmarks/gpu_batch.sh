@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU session's batch: CUDA smoke validations and the benchmark sweeps, results under $OUT.
-# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [momentum|fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady|kernels ...]
+# Usage (device tool): source .gpu/setup.sh && bash benchmarks/gpu_batch.sh [t15|t15ibm|momentum|fluid|minimal|single|rest|lean|dem|ibm|profile|perf|layouts|final|registers|wake80|steady|kernels ...]
 # $OUT gets at most 8 files: log.txt plus the markdown/json tables.
 set -u
 export PYTHONUNBUFFERED=1
@@ -97,6 +97,23 @@ for part in $parts; do
       run "bench_ibm" 60 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" \
           --resolutions 20 --variants-at 0 --budget 50
       run "profile" 60 python3 benchmarks/profile_step.py --device cuda cavity:2048 ;;
+    t15)  # issue 15's step targets, this tree against the tree in old_tree/ in the same call; each timing
+          # runs twice (the first run after a compile is slow on the lent machine). old_tree/ (ignored,
+          # carried: [".gpu", "old_tree"]): git archive d9ae6e9 rcfdem_warp kernels benchmarks pyproject.toml,
+          # with "rcfdem_warp.unresolved" added to its pyproject package list (missing there)
+      python3 -m pip install -q --no-deps --no-index --no-build-isolation --target /tmp/gpu-old ./old_tree \
+          >> "$L" 2>&1 || echo "== old tree: install failed" >> "$L"
+      for tree in new old new old; do
+        pp=$PYTHONPATH; [ $tree = old ] && pp=/tmp/gpu-old:$PYTHONPATH
+        echo "== tree $tree" >> "$L"
+        PYTHONPATH=$pp run "profile $tree" 120 python3 benchmarks/profile_step.py --device cuda --steps 50 \
+            cavity:128 cavity:2048 cylinder:20
+      done
+      run "fused vs unfused at 2048" 80 python3 benchmarks/profile_step.py --device cuda --steps 30 \
+          cavity:2048:fused cavity:2048:unfused cavity:512:fused cavity:512:unfused ;;
+    t15ibm)  # the cylinder to t = 110 at D/40 and D/80 (targets 15 s and 50 s on an H100)
+      run "bench_ibm" 420 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT" --resolutions 40 80 \
+          --variants-at 0 --budget 400 ;;
     lean)  # the minimum when device time is short: CUDA correctness, the step table, the DEM target
       run "validate" 100 python3 benchmarks/gpu_validate.py --device cuda graph-capture taylor-green cavity
       run "bench_fluid" 110 python3 benchmarks/bench_fluid.py --device cuda --sizes 128 512 2048 4096 \

@@ -28,7 +28,6 @@ import time
 def build(case: str, device: str):
     from dataclasses import replace
 
-    from rcfdem_warp.linsolve import FUSE_CELLS_CUDA
     from rcfdem_warp.steppers import build_stepper
 
     kind, *rest = case.split(":")
@@ -55,7 +54,9 @@ def build(case: str, device: str):
             change.update(smoother="line", line_solver=v)
         elif v in ("deep", "direct"):
             change["direct_coarse_cells"] = 0 if v == "deep" else 1024
-        elif v in ("fused", "unfused"):
+        elif v in ("fused", "unfused"):  # (imported here: an older tree, profiled for comparison, lacks it)
+            from rcfdem_warp.linsolve import FUSE_CELLS_CUDA
+
             change["fuse_cells"] = FUSE_CELLS_CUDA if v == "fused" else 0
         elif v.startswith("chunk"):
             chunk = int(v[5:])
