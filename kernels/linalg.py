@@ -363,28 +363,6 @@ def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.arr
 
 
 @wp.kernel
-def dot_pair(
-    a0: wp.array2d(dtype=Any),
-    b0: wp.array2d(dtype=Any),
-    nb0: int,
-    a1: wp.array2d(dtype=Any),
-    b1: wp.array2d(dtype=Any),
-    nb1: int,
-    n0: int,
-    acc: wp.array(dtype=wp.float64),
-    slot: int,
-):
-    """acc[slot] += a0 . b0 + a1 . b1 in one launch (see apply_operator_pair)."""
-    tid = wp.tid()
-    s = wp.float64(0.0)
-    if tid < n0:
-        s = dot_rows(a0, b0, nb0, tid)
-    else:
-        s = dot_rows(a1, b1, nb1, tid - n0)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
-
-
-@wp.kernel
 def dot_and_sums(r: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64)):
     """acc[4] += r.z, acc[10] += sum z, acc[11] += sum r: what ``cg_direction_mean_free`` needs to use
     z minus its mean without another pass."""
@@ -728,7 +706,7 @@ def cg_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), a
     if i < p.shape[0]:
         b64 = wp.float64(0.0)
         if acc[0] != wp.float64(0.0):
-            b64 = (acc[4] - acc[10] * acc[11] / count) / acc[0]
+            b64 = mean_free_rz(acc, count) / acc[0]
         b = p.dtype(b64)
         zbar = p.dtype(acc[10] / count)
         for j in range(j0, j1, 2 * js):
@@ -815,16 +793,30 @@ def target_bb(acc: wp.array(dtype=wp.float64)) -> wp.float64:
 #            6 iterations of the last failed solve
 
 
+@wp.func
+def mean_free_rz(acc: wp.array(dtype=wp.float64), count: wp.float64) -> wp.float64:
+    """r.(z - mean z) from r.z and the sums of z and r (acc[4], acc[10], acc[11]) over ``count`` cells."""
+    return acc[4] - acc[10] * acc[11] / count
+
+
+@wp.func
+def take_rz(acc: wp.array(dtype=wp.float64), count: wp.float64, mean_free: int):
+    """rz <- rz_new (mean-free: of z minus its mean), and clear the accumulators it came from."""
+    if mean_free != 0:
+        acc[0] = mean_free_rz(acc, count)
+        acc[10] = wp.float64(0.0)
+        acc[11] = wp.float64(0.0)
+    else:
+        acc[0] = acc[4]
+    acc[4] = wp.float64(0.0)
+
+
 @wp.kernel
 def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
              count: wp.float64, mean_free: int):
     """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate (mean-free: rz of
     z minus its mean, as in cg_end_iteration)."""
-    acc[0] = acc[4]
-    if mean_free != 0:
-        acc[0] = acc[4] - acc[10] * acc[11] / count
-        acc[10] = wp.float64(0.0)
-        acc[11] = wp.float64(0.0)
+    take_rz(acc, count, mean_free)
     acc[6] = acc[2]
     acc[9] = wp.max(acc[9], acc[3])
     ctl[1] = 0
@@ -843,7 +835,6 @@ def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol
             ctl[0] = 0
     acc[1] = wp.float64(0.0)
     acc[2] = wp.float64(0.0)
-    acc[4] = wp.float64(0.0)
 
 
 @wp.kernel
@@ -864,13 +855,7 @@ def cg_end_iteration(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int
         ctl[0] = 0
     elif ctl[1] >= max_iter:
         ctl[0] = 0
-    if mean_free != 0:
-        acc[0] = acc[4] - acc[10] * acc[11] / count
-        acc[10] = wp.float64(0.0)
-        acc[11] = wp.float64(0.0)
-    else:
-        acc[0] = acc[4]
-    acc[4] = wp.float64(0.0)
+    take_rz(acc, count, mean_free)
     acc[1] = wp.float64(0.0)
     acc[2] = wp.float64(0.0)
 

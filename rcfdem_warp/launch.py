@@ -25,6 +25,12 @@ TRAFFIC = {
     "prolong_add": 2.25,  # fine x read and written, a quarter-size coarse array read
     "momentum_rhs_u": 6, "momentum_rhs_v": 6, "weight_rhs": 4, "add_increment": 3, "apply_implicit_increment": 5,
     "divergence_rhs": 3,
+    "initial_residual": 3,  # x, b read (b again from cache for |b|^2), r written
+    "rbgs_first_two_sweeps": 2,  # b read, x written
+    "rbgs_sweep_dot": 2.5,  # rbgs_sweep and the other half of b for r.z
+    "residual_restrict": 10,  # on the coarse shape: 4 fine x and 4 fine b read, the coarse b and x written
+    "prolong_sweep": 1.75,  # x read, half of it written, half of b, a quarter-size coarse array
+    "cg_first_direction_mean_free": 2,
     "project_u": 3, "project_v": 3, "update_pressure": 4,
 }
 

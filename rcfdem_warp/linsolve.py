@@ -248,6 +248,12 @@ class CGSolver(IterativeSolver):
         return self.null_space and not isinstance(self.preconditioner, str)
 
     @property
+    def _cells(self) -> float:
+        """Unknowns of the first block (the mean-free sums' count; single-block systems only use it)."""
+        shape = self.blocks[0].op.shape
+        return float(shape[0] * shape[1])
+
+    @property
     def _plain_operator(self) -> bool:
         """The operator of Operator2D (a subclass with another one replaces _apply_operator and _residual)."""
         return (type(self)._apply_operator is CGSolver._apply_operator
@@ -316,7 +322,7 @@ class CGSolver(IterativeSolver):
         else:
             self._each(K.cg_step, K.cg_step_pair, lambda bk: [bk.x, bk.r, bk.p, bk.q, NB], [acc])
             self._precondition()
-        count = float(self.blocks[0].op.shape[0] * self.blocks[0].op.shape[1])
+        count = self._cells
         if self._mean_free:
             bk = self.blocks[0]
             L.launch(K.cg_direction_mean_free, bk.op.shape, [bk.p, bk.z, acc, count, NB])
@@ -338,8 +344,8 @@ class CGSolver(IterativeSolver):
         else:
             for bk in self.blocks:
                 self._residual(bk)
-            self._each(K.dot, K.dot_pair, lambda bk: [bk.b, bk.b, NB], [acc, BB])
-        count = float(self.blocks[0].op.shape[0] * self.blocks[0].op.shape[1])
+                L.launch(K.dot, bk.op.shape, [bk.b, bk.b, NB, acc, BB])
+        count = self._cells
         if self._mean_free:  # the first direction: z without its mean (the sums come from the V-cycle)
             bk = self.blocks[0]
             self.preconditioner.vcycle(bk.r, bk.z, acc, sums=True)
