@@ -94,11 +94,35 @@ def test_critical_time_step_of_two_disks():
     r, rho = 0.01, 1000.0
     m = rho * math.pi * r * r
     bodies = [Body(shape=Disk(r), density=rho, position=(0, 0)), Body(shape=Disk(r), density=rho, position=(1, 0))]
-    cp = ContactParams(kn=1e5, kt=1e5, restitution=1.0)
+    cp = ContactParams(kn=1e5, kt=1e5, restitution=1.0, friction_angle=20.0)
     s = DemSolver(bodies, contact=cp, device="cpu")
     # tangential mode of two disks: w = 1/m + r^2/I = 3/m each, omega^2 = kt * 6 / m; undamped limit 2/omega
     assert s.stable.dt == pytest.approx(2 / math.sqrt(cp.kt * 6 / m), rel=1e-12)
     assert s.dt_max == pytest.approx(0.1 * s.stable.dt, rel=1e-12)
+    # frictionless: the cap mu F_n = 0 holds the tangential force at zero, so only the normal mode
+    # limits the step: w = 1/m each (the force passes through the centres), omega^2 = kn * 2 / m
+    smooth = DemSolver(bodies, contact=ContactParams(kn=1e5, kt=1e5, restitution=1.0), device="cpu")
+    assert smooth.stable.dt == pytest.approx(2 / math.sqrt(cp.kn * 2 / m), rel=1e-12)
+    assert "disk contact" in smooth.stable.reason
+
+
+def test_frictionless_step_keeps_the_tangential_force_zero():
+    """The frictionless limit above is safe: two disks pressed together obliquely at that step stay
+    stable, their tangential springs stay at zero and the energy is conserved (no damping)."""
+    r, rho = 0.01, 1000.0
+    bodies = [Body(shape=Disk(r), density=rho, position=(0, 0), velocity=(0.05, 0.02)),
+              Body(shape=Disk(r), density=rho, position=(0.0205, 0.004), velocity=(-0.05, 0.0), angular_velocity=3.0)]
+    s = DemSolver(bodies, contact=ContactParams(kn=1e5, kt=1e5, restitution=1.0), gravity=(0, 0), device="cpu")
+    e0 = s.energy()["total"]
+    touched = 0
+    for _ in range(400):
+        s.step()
+        touched += bool(s.active_contacts())
+        assert not s.state.pair_ft.numpy().any()
+    s.check()
+    assert touched > 10  # the pair was in contact for many steps (~16 per contact at 0.1 of the limit)
+    # velocity Verlet at 0.1 of the limit: the energy error of a linear contact stays ~1e-3 of it
+    assert abs(s.energy()["total"] - e0) < 1e-2 * e0
 
 
 # ---------------------------------------------------------------------------------------------- stepping

@@ -11,6 +11,7 @@ moves, the stiffest contact it can make and the lightest partner it can meet:
 - polygons, normal: ``k = kp (sigma_i + sigma_j)`` (wall: ``kp sigma_i``), sigma from the shape
   (``ShapeInfo.face_stiffness_factor``: a face contact's stiffness), ``w = 1/m + R^2/I``;
 - tangential: ``k = kt``, ``w = 1/m + R^2/I`` (the contact point is a distance <= R from the centre);
+  only with friction: without it the Coulomb cap holds the tangential force (spring and dashpot) at 0;
 - elastic mounts: ``omega^2 = k_mount / m``; dashpots (body damping c): ``dt < 2 m / c``.
 
 The partner adds its own ``w`` (0 for walls, fixed and prescribed bodies). Several simultaneous
@@ -74,11 +75,13 @@ def _per_body(model: DemModel, contact: ContactParams, wall: ContactParams,
                       f"kp = {contact.kp:g} Pa (polygon contact)"))
         if has_poly:
             cands.append((contact.kn * (w_full + partner_n), f"kn = {contact.kn:g} Pa (disk-polygon contact)"))
-        cands.append((contact.kt * (w_full + partner_t), f"kt = {contact.kt:g} Pa (tangential)"))
+        if contact.mu > 0:  # frictionless: the cap mu F_n keeps the tangential force at zero
+            cands.append((contact.kt * (w_full + partner_t), f"kt = {contact.kt:g} Pa (tangential)"))
     if model.wall_count and contacts:
         cands.append((np.where(is_disk, disk_k(wall) * w_normal, wall.kp * sigma * w_normal),
                       f"wall kn = {wall.kn:g} Pa / kp = {wall.kp:g} Pa"))
-        cands.append((wall.kt * w_full, f"wall kt = {wall.kt:g} Pa"))
+        if wall.mu > 0:
+            cands.append((wall.kt * w_full, f"wall kt = {wall.kt:g} Pa"))
     # a pure dashpot is stable for dt < 2 m / c: the same form as 2 / omega
     c_over_m = (model.damping_np + model.mount_c_np.max(axis=1, initial=0.0)) * inv_m
     cands.append((c_over_m**2, "damping"))
@@ -99,6 +102,8 @@ def stable_time_step(model: DemModel, contact: ContactParams, wall: ContactParam
         return StableStep(math.inf, -1, "no contact or spring can act")
     b = int(np.argmax(omega2))
     reason = reasons[which[b]]
-    zeta = max(contact.zeta_disk, contact.zeta_linear, contact.zeta_t, wall.zeta_disk, wall.zeta_linear, wall.zeta_t)
+    # the tangential dashpot acts only with friction (the cap holds it at zero otherwise)
+    zeta = max(contact.zeta_disk, contact.zeta_linear, wall.zeta_disk, wall.zeta_linear,
+               contact.zeta_t if contact.mu > 0 else 0.0, wall.zeta_t if wall.mu > 0 else 0.0)
     dt = 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta) / math.sqrt(omega2[b])
     return StableStep(dt, b, reason)
