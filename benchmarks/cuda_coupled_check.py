@@ -1,5 +1,6 @@
 """CUDA checks of the coupled step (run on the GPU machine): the graph-captured step equals the eager
-one, and CUDA agrees with the CPU on a short settling run (float64).
+one, CUDA agrees with the CPU on a short settling run (float64), and the DEM's one-thread adaptive pass
+(kernels/dem_serial.py) agrees with its launched steps on a pile of twelve bodies.
 
 The GPU machine's Warp has no CPU compiler, so the CPU side comes from a reference file written on a
 CPU machine: ``python benchmarks/cuda_coupled_check.py --write-reference`` (benchmarks/reference/).
@@ -29,6 +30,24 @@ def _run(device: str, capture: bool):
     return sim, sim.step_records()
 
 
+def _dem_serial_check() -> bool:
+    from dem_helpers import adaptive_passes, granular
+
+    push = np.tile([[1.0, -2.0]], (12, 1))
+    runs = []
+    for below in (0, 12):
+        dem = granular(12, seed=4, serial_below=below, device="cuda")
+        runs.append((dem, adaptive_passes(dem, [5e-3] * 30 + [1e-4], push)))
+    (a, (ra, touching)), (b, (rb, _)) = runs
+    # the launched pair kernel sums contacts with atomics from several threads: same terms, any order
+    worst = max(float(np.abs(x["position"] - y["position"]).max()) for x, y in zip(ra, rb))
+    # (a pile amplifies round-off through its collisions: 1 um on bodies of 1 cm is agreement)
+    ok = b.serial and not a.serial and worst < 1e-6 and not b.flags.numpy().any()
+    print(f"DEM one-thread pass vs launched steps on CUDA: serial {b.serial}, contacts {touching}, "
+          f"max |dx| {worst:.3g} m: {'ok' if ok else 'FAIL'}")
+    return ok
+
+
 def main() -> int:
     if "--write-reference" in sys.argv:
         _, rc = _run("cpu", True)
@@ -49,8 +68,9 @@ def main() -> int:
           f"{np.abs(ra['body_velocity'][:n] - rc['body_velocity'][:n]).max():.3g} m/s, iterations "
           f"{ra['coupling_iterations'].mean():.2f} vs {rc['coupling_iterations'].mean():.2f}, steps "
           f"{len(ra['body_position'])} vs {len(rc['body_position'])}")
+    serial_ok = _dem_serial_check()
     print(f"check took {time.perf_counter() - t0:.1f} s")
-    return 0 if same else 1
+    return 0 if same and serial_ok else 1
 
 
 if __name__ == "__main__":

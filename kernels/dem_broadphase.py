@@ -69,6 +69,49 @@ def _finish_row(i: int, cnt: int, base: int, max_pairs: int, xi: wp.vec2d, count
     x_build[i] = xi
 
 
+@wp.func
+def find_pairs_rows(
+    i0: int,
+    i1: int,
+    n_bodies: int,
+    max_pairs: int,
+    grid: wp.uint64,
+    r_max: wp.float64,
+    skin: wp.float64,
+    bound_radius: wp.array(dtype=wp.float64),
+    inv_mass: wp.array(dtype=wp.float64),
+    x: wp.array(dtype=wp.vec2d),
+    count_old: wp.array(dtype=wp.int32),
+    pair_old: wp.array(dtype=wp.int32),
+    ft_old: wp.array(dtype=wp.float64),
+    count_new: wp.array(dtype=wp.int32),
+    pair_new: wp.array(dtype=wp.int32),
+    ft_new: wp.array(dtype=wp.float64),
+    x_build: wp.array(dtype=wp.vec2d),
+    flags: wp.array(dtype=wp.int32),
+    period: wp.vec2d,
+):
+    """The candidate rows of bodies i0..i1-1 (see dem_find_pairs)."""
+    for i in range(i0, i1):
+        xi = x[i]
+        ri = bound_radius[i]
+        base = i * max_pairs
+        static_i = inv_mass[i] == wp.float64(0.0)
+        cnt = int(0)
+        if grid != wp.uint64(0):
+            q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)), ri + r_max + skin)
+            j = int(0)
+            while wp.hash_grid_query_next(q, j):
+                cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
+                                     pair_new, period)
+        else:
+            for j in range(i + 1, n_bodies):
+                cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
+                                     pair_new, period)
+        _finish_row(i, cnt, base, max_pairs, xi, count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build,
+                    flags)
+
+
 @wp.kernel
 def dem_find_pairs(
     n_bodies: int,
@@ -96,24 +139,6 @@ def dem_find_pairs(
     """Candidates from the hash grid (``grid != 0``), or from all bodies (``grid == 0``: few bodies,
     where building the grid costs far more than testing every pair, or periodic axes, whose images the
     grid does not see); distances to the nearest periodic image."""
-    tid = wp.tid()
-    i0 = tid * chunk
-    i1 = wp.min(i0 + chunk, n_bodies)
-    for i in range(i0, i1):
-        xi = x[i]
-        ri = bound_radius[i]
-        base = i * max_pairs
-        static_i = inv_mass[i] == wp.float64(0.0)
-        cnt = int(0)
-        if grid != wp.uint64(0):
-            q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)), ri + r_max + skin)
-            j = int(0)
-            while wp.hash_grid_query_next(q, j):
-                cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
-                                     pair_new, period)
-        else:
-            for j in range(i + 1, n_bodies):
-                cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
-                                     pair_new, period)
-        _finish_row(i, cnt, base, max_pairs, xi, count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build,
-                    flags)
+    i0 = wp.tid() * chunk
+    find_pairs_rows(i0, wp.min(i0 + chunk, n_bodies), n_bodies, max_pairs, grid, r_max, skin, bound_radius, inv_mass,
+                    x, count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build, flags, period)

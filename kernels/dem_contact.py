@@ -427,6 +427,62 @@ def contact_response(
     return fj, ti, tj, ft_spring, e_t
 
 
+@wp.func
+def pair_forces_rows(
+    i0: int,
+    i1: int,
+    max_pairs: int,
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    inv_mass: wp.array(dtype=wp.float64),
+    params: ContactParams,
+    h: wp.float64,
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    count_in: wp.array(dtype=wp.int32),
+    pair_in: wp.array(dtype=wp.int32),
+    ft_in: wp.array(dtype=wp.float64),
+    count_out: wp.array(dtype=wp.int32),
+    pair_out: wp.array(dtype=wp.int32),
+    ft_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+    overlap_out: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+    period: wp.vec2d,
+):
+    """The candidate pairs of rows i0..i1-1 (see dem_pair_forces)."""
+    for i in range(i0, i1):
+        cnt = count_in[i]
+        count_out[i] = cnt
+        xi = x[i]
+        for k in range(cnt):
+            slot = i * max_pairs + k
+            j = pair_in[slot]
+            pair_out[slot] = j
+            d = min_image(x[j] - xi, period)
+            g = pair_geometry(shapes, shape_id[i], shape_id[j], d, theta[i], theta[j], params)
+            ft_new = wp.float64(0.0)
+            e = wp.float64(0.0)
+            ov = wp.float64(0.0)
+            if g.active != 0:
+                fj, ti, tj, fts, et = contact_response(
+                    g, d, v[i], omega[i], v[j], omega[j], inv_mass[i], inv_mass[j], params, ft_in[slot], h
+                )
+                wp.atomic_add(contact_force, j, fj)
+                wp.atomic_add(contact_force, i, -fj)
+                wp.atomic_add(contact_torque, i, ti)
+                wp.atomic_add(contact_torque, j, tj)
+                ft_new = fts
+                e = g.energy + et
+                ov = g.overlap
+            ft_out[slot] = ft_new
+            energy_out[slot] = e
+            overlap_out[slot] = ov
+
+
 @wp.kernel
 def dem_pair_forces(
     n_bodies: int,
@@ -458,34 +514,7 @@ def dem_pair_forces(
 ):
     """Every candidate pair (i, j > i) in body i's row of slots: narrow phase, force, history (j at its
     periodic image nearest to i)."""
-    tid = wp.tid()
-    i0 = tid * chunk
-    i1 = wp.min(i0 + chunk, n_bodies)
-    h = dt[0]
-    for i in range(i0, i1):
-        cnt = count_in[i]
-        count_out[i] = cnt
-        xi = x[i]
-        for k in range(cnt):
-            slot = i * max_pairs + k
-            j = pair_in[slot]
-            pair_out[slot] = j
-            d = min_image(x[j] - xi, period)
-            g = pair_geometry(shapes, shape_id[i], shape_id[j], d, theta[i], theta[j], params)
-            ft_new = wp.float64(0.0)
-            e = wp.float64(0.0)
-            ov = wp.float64(0.0)
-            if g.active != 0:
-                fj, ti, tj, fts, et = contact_response(
-                    g, d, v[i], omega[i], v[j], omega[j], inv_mass[i], inv_mass[j], params, ft_in[slot], h
-                )
-                wp.atomic_add(contact_force, j, fj)
-                wp.atomic_add(contact_force, i, -fj)
-                wp.atomic_add(contact_torque, i, ti)
-                wp.atomic_add(contact_torque, j, tj)
-                ft_new = fts
-                e = g.energy + et
-                ov = g.overlap
-            ft_out[slot] = ft_new
-            energy_out[slot] = e
-            overlap_out[slot] = ov
+    i0 = wp.tid() * chunk
+    pair_forces_rows(i0, wp.min(i0 + chunk, n_bodies), max_pairs, shapes, shape_id, inv_mass, params, dt[0], x, theta,
+                     v, omega, count_in, pair_in, ft_in, count_out, pair_out, ft_out, energy_out, overlap_out,
+                     contact_force, contact_torque, period)

@@ -58,6 +58,84 @@ def dem_set_scalar(a: wp.array(dtype=wp.float64), value: wp.float64):
     a[0] = value
 
 
+@wp.func
+def drift_bodies(
+    k0: int,
+    k1: int,
+    ids: wp.array(dtype=wp.int32),
+    # Model:
+    motion: wp.array(dtype=wp.int32),
+    inv_mass: wp.array(dtype=wp.float64),
+    inv_inertia: wp.array(dtype=wp.float64),
+    presc_index: wp.array(dtype=wp.int32),
+    presc: wp.array(dtype=Prescribed),
+    release: wp.array(dtype=wp.float64),
+    h: wp.float64,
+    time: wp.array(dtype=wp.float64),
+    stale_r2: wp.float64,
+    # State in:
+    force_int: wp.array(dtype=wp.vec2d),
+    torque_int: wp.array(dtype=wp.float64),
+    fluid_force: wp.array(dtype=wp.vec2d),
+    fluid_torque: wp.array(dtype=wp.float64),
+    external_force: wp.array(dtype=wp.vec2d),
+    external_torque: wp.array(dtype=wp.float64),
+    x_build: wp.array(dtype=wp.vec2d),
+    # State in/out:
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    # Out:
+    points: wp.array(dtype=wp.vec3d),
+    held: wp.array(dtype=wp.int32),
+    flags: wp.array(dtype=wp.int32),
+):
+    """Step 1 for the moving bodies ids[k0:k1] (module docstring)."""
+    half = wp.float64(0.5) * h
+    for k in range(k0, k1):
+        b = ids[k]
+        xb = x[b]
+        held[b] = 0
+        if motion[b] != MOTION_PRESCRIBED and time[0] + half < release[b]:
+            held[b] = 1
+            v[b] = wp.vec2d()
+            omega[b] = wp.float64(0.0)
+        elif motion[b] == MOTION_PRESCRIBED:
+            p = presc[presc_index[b]]
+            tau = time[0] + h - p.t0
+            hx = harmonic(tau, p.v0[0], p.amp[0], p.freq, p.phase)
+            hy = harmonic(tau, p.v0[1], p.amp[1], p.freq, p.phase)
+            hw = harmonic(tau, p.w0, p.wamp, p.wfreq, p.wphase)
+            xb = p.x0 + wp.vec2d(hx[0], hy[0])
+            v[b] = wp.vec2d(hx[1], hy[1])
+            theta[b] = p.theta0 + hw[0]
+            omega[b] = hw[1]
+        else:
+            # F(t) = the forces of the state at t + the inputs as they are now (a coupling may have
+            # just rewritten the fluid force: it acts over the whole step)
+            vb = v[b] + half * inv_mass[b] * (force_int[b] + fluid_force[b] + external_force[b])
+            wb = omega[b] + half * inv_inertia[b] * (torque_int[b] + fluid_torque[b] + external_torque[b])
+            xb = xb + h * vb
+            v[b] = vb
+            omega[b] = wb
+            theta[b] = theta[b] + h * wb
+        x[b] = xb
+        points[b] = wp.vec3d(xb[0], xb[1], wp.float64(0.0))
+        if stale_r2 >= wp.float64(0.0):
+            dx = xb - x_build[b]
+            if wp.dot(dx, dx) > stale_r2:
+                flags[1] = 1
+
+
+@wp.func
+def clear_contact_sums(b0: int, b1: int, contact_force: wp.array(dtype=wp.vec2d),
+                       contact_torque: wp.array(dtype=wp.float64)):
+    for b in range(b0, b1):
+        contact_force[b] = wp.vec2d()
+        contact_torque[b] = wp.float64(0.0)
+
+
 @wp.kernel
 def dem_drift(
     n_ids: int,
@@ -98,55 +176,19 @@ def dem_drift(
     tid = wp.tid()
     # the contact sums of every body (fixed ones too) start from zero for the pair kernel after this
     # one: cleared here, one launch instead of two memsets per DEM step
-    for b in range(tid * clear_chunk, wp.min((tid + 1) * clear_chunk, n_all)):
-        contact_force[b] = wp.vec2d()
-        contact_torque[b] = wp.float64(0.0)
+    clear_contact_sums(tid * clear_chunk, wp.min((tid + 1) * clear_chunk, n_all), contact_force, contact_torque)
     k0 = tid * chunk
-    k1 = wp.min(k0 + chunk, n_ids)
-    h = dt[0]
-    half = wp.float64(0.5) * h
-    for k in range(k0, k1):
-        b = ids[k]
-        xb = x[b]
-        held[b] = 0
-        if motion[b] != MOTION_PRESCRIBED and time[0] + half < release[b]:
-            held[b] = 1
-            v[b] = wp.vec2d()
-            omega[b] = wp.float64(0.0)
-        elif motion[b] == MOTION_PRESCRIBED:
-            p = presc[presc_index[b]]
-            tau = time[0] + h - p.t0
-            hx = harmonic(tau, p.v0[0], p.amp[0], p.freq, p.phase)
-            hy = harmonic(tau, p.v0[1], p.amp[1], p.freq, p.phase)
-            hw = harmonic(tau, p.w0, p.wamp, p.wfreq, p.wphase)
-            xb = p.x0 + wp.vec2d(hx[0], hy[0])
-            v[b] = wp.vec2d(hx[1], hy[1])
-            theta[b] = p.theta0 + hw[0]
-            omega[b] = hw[1]
-        else:
-            # F(t) = the forces of the state at t + the inputs as they are now (a coupling may have
-            # just rewritten the fluid force: it acts over the whole step)
-            vb = v[b] + half * inv_mass[b] * (force_int[b] + fluid_force[b] + external_force[b])
-            wb = omega[b] + half * inv_inertia[b] * (torque_int[b] + fluid_torque[b] + external_torque[b])
-            xb = xb + h * vb
-            v[b] = vb
-            omega[b] = wb
-            theta[b] = theta[b] + h * wb
-        x[b] = xb
-        points[b] = wp.vec3d(xb[0], xb[1], wp.float64(0.0))
-        if stale_r2 >= wp.float64(0.0):
-            dx = xb - x_build[b]
-            if wp.dot(dx, dx) > stale_r2:
-                flags[1] = 1
+    drift_bodies(k0, wp.min(k0 + chunk, n_ids), ids, motion, inv_mass, inv_inertia, presc_index, presc, release,
+                 dt[0], time, stale_r2, force_int, torque_int, fluid_force, fluid_torque, external_force,
+                 external_torque, x_build, x, theta, v, omega, points, held, flags)
 
 
-@wp.kernel
-def dem_kick(
-    n_ids: int,
-    chunk: int,
+@wp.func
+def kick_bodies(
+    k0: int,
+    k1: int,
     ids: wp.array(dtype=wp.int32),
     kick: wp.float64,
-    advance_clock: int,
     # Model:
     shapes: ShapeTable,
     shape_id: wp.array(dtype=wp.int32),
@@ -164,7 +206,7 @@ def dem_kick(
     n_walls: int,
     wall_point: wp.array(dtype=wp.vec2d),
     wall_normal: wp.array(dtype=wp.vec2d),
-    dt: wp.array(dtype=wp.float64),
+    h: wp.float64,
     # State in:
     x: wp.array(dtype=wp.vec2d),
     theta: wp.array(dtype=wp.float64),
@@ -178,7 +220,6 @@ def dem_kick(
     contact_force: wp.array(dtype=wp.vec2d),
     contact_torque: wp.array(dtype=wp.float64),
     wall_ft: wp.array(dtype=wp.float64),
-    time: wp.array(dtype=wp.float64),
     # Out:
     wall_energy: wp.array(dtype=wp.float64),
     wall_overlap: wp.array(dtype=wp.float64),
@@ -187,18 +228,8 @@ def dem_kick(
     force_int: wp.array(dtype=wp.vec2d),
     torque_int: wp.array(dtype=wp.float64),
     flags: wp.array(dtype=wp.int32),
-    loop: wp.array(dtype=wp.int32),
-    count_down: int,
 ):
-    tid = wp.tid()
-    if tid == 0 and count_down != 0:  # one DEM step of an adaptive pass done (DemSolver.run_adaptive's loop)
-        left = loop[1] - 1
-        loop[1] = left
-        if left <= 0:
-            loop[0] = 0
-    k0 = tid * chunk
-    k1 = wp.min(k0 + chunk, n_ids)
-    h = dt[0]
+    """Step 3 for the free and mounted bodies ids[k0:k1] (module docstring)."""
     zero2 = wp.vec2d()
     for k in range(k0, k1):
         b = ids[k]
@@ -263,6 +294,71 @@ def dem_kick(
         omega[b] = wn
         if not (wp.isfinite(vn[0]) and wp.isfinite(vn[1]) and wp.isfinite(wn) and wp.isfinite(xb[0]) and wp.isfinite(xb[1])):
             flags[2] = 1
+
+
+@wp.kernel
+def dem_kick(
+    n_ids: int,
+    chunk: int,
+    ids: wp.array(dtype=wp.int32),
+    kick: wp.float64,
+    advance_clock: int,
+    # Model:
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    mass: wp.array(dtype=wp.float64),
+    inv_mass: wp.array(dtype=wp.float64),
+    inv_inertia: wp.array(dtype=wp.float64),
+    damping: wp.array(dtype=wp.float64),
+    angular_damping: wp.array(dtype=wp.float64),
+    mount_anchor: wp.array(dtype=wp.vec2d),
+    mount_k: wp.array(dtype=wp.vec2d),
+    mount_c: wp.array(dtype=wp.vec2d),
+    held: wp.array(dtype=wp.int32),
+    gravity: wp.vec2d,
+    wall_params: ContactParams,
+    n_walls: int,
+    wall_point: wp.array(dtype=wp.vec2d),
+    wall_normal: wp.array(dtype=wp.vec2d),
+    dt: wp.array(dtype=wp.float64),
+    # State in:
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    fluid_force: wp.array(dtype=wp.vec2d),
+    fluid_torque: wp.array(dtype=wp.float64),
+    external_force: wp.array(dtype=wp.vec2d),
+    external_torque: wp.array(dtype=wp.float64),
+    # State in/out:
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+    wall_ft: wp.array(dtype=wp.float64),
+    time: wp.array(dtype=wp.float64),
+    # Out:
+    wall_energy: wp.array(dtype=wp.float64),
+    wall_overlap: wp.array(dtype=wp.float64),
+    force: wp.array(dtype=wp.vec2d),
+    torque: wp.array(dtype=wp.float64),
+    force_int: wp.array(dtype=wp.vec2d),
+    torque_int: wp.array(dtype=wp.float64),
+    flags: wp.array(dtype=wp.int32),
+    loop: wp.array(dtype=wp.int32),
+    count_down: int,
+):
+    tid = wp.tid()
+    if tid == 0 and count_down != 0:  # one DEM step of an adaptive pass done (DemSolver.run_adaptive's loop)
+        left = loop[1] - 1
+        loop[1] = left
+        if left <= 0:
+            loop[0] = 0
+    k0 = tid * chunk
+    h = dt[0]
+    kick_bodies(k0, wp.min(k0 + chunk, n_ids), ids, kick, shapes, shape_id, mass, inv_mass, inv_inertia, damping,
+                angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls, wall_point,
+                wall_normal, h, x, theta, fluid_force, fluid_torque, external_force, external_torque, v, omega,
+                contact_force, contact_torque, wall_ft, wall_energy, wall_overlap, force, torque, force_int,
+                torque_int, flags)
     if tid == 0 and advance_clock != 0:
         time[0] = time[0] + h
 

@@ -18,24 +18,9 @@ from rcfdem_warp.dem import (
     box_walls,
 )
 from rcfdem_warp.errors import ConfigError, SimulationError
-from rcfdem_warp.shapes import Disk, regular_polygon, square
+from rcfdem_warp.shapes import Disk, square
 
-CP = ContactParams(kn=1e5, restitution=0.5, friction_angle=30.0)
-
-
-def _granular(n=120, seed=1, **kw):
-    """A random loose mix of disks and squares in a box, with random velocities."""
-    rng = np.random.default_rng(seed)
-    side = math.ceil(math.sqrt(n))
-    shapes = [Disk(0.01), square(0.016), Disk(0.007), regular_polygon(3, side=0.02)]
-    bodies = []
-    for k in range(n):
-        x = 0.03 + 0.026 * (k % side) + 0.003 * rng.random()
-        y = 0.03 + 0.026 * (k // side) + 0.003 * rng.random()
-        bodies.append(Body(shape=shapes[k % 4], density=1000.0, position=(x, y), angle=rng.uniform(0, 6),
-                           velocity=tuple(rng.normal(0, 0.3, 2))))
-    hi = 0.06 + 0.026 * side
-    return DemSolver(bodies, contact=CP, walls=box_walls((0, 0), (hi, hi)), device="cpu", **kw)
+from dem_helpers import CP, adaptive_passes as _adaptive_passes, granular as _granular  # noqa: E402
 
 
 # ---------------------------------------------------------------------------------------------- bad input
@@ -243,6 +228,54 @@ def test_an_adaptive_dem_step_is_four_launches_and_clears_the_contact_sums():
     dem.state.contact_torque.fill_(7.0)
     dem._launch_step(True)
     assert not np.any(dem.state.contact_force.numpy()) and not np.any(dem.state.contact_torque.numpy())
+
+
+def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
+    """A pass of a few bodies runs in one thread (kernels/dem_serial.py): the same stages in the same
+    order, so the trajectories, the contact sums and the pair history equal the launched steps'
+    exactly (disks and polygons, walls, friction, a pass in contact and one in free flight)."""
+    n = 12
+    launched = _granular(n, seed=4)
+    serial = _granular(n, seed=4, serial_below=n)
+    assert serial.serial and not launched.serial
+    push = np.tile([[1.0, -2.0]], (n, 1))  # N/m, with gravity: piles the mix into a corner
+    dts = [5e-3] * 30 + [1e-4]
+    a, touching = _adaptive_passes(launched, dts, push)
+    b, _ = _adaptive_passes(serial, dts, push)
+    assert touching > 6  # the comparison covers body-body and wall contacts
+    for ra, rb in zip(a, b):
+        for k in ra:
+            assert np.array_equal(ra[k], rb[k]), k
+    for name in ("pair_count", "pair_j", "pair_ft", "wall_ft", "time", "held", "force_int"):
+        assert np.array_equal(getattr(launched.state, name).numpy(), getattr(serial.state, name).numpy()), name
+    assert np.array_equal(launched._loop.numpy(), serial._loop.numpy())  # [0, 0]: the loop is done
+    assert launched.flags.numpy().tolist() == serial.flags.numpy().tolist() == [0, 0, 0, 0]
+
+
+def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters():
+    """Serial on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), and only without
+    the hash grid; not by default on the CPU. Its parameters must fit CUDA's classic 4 KB
+    kernel-parameter space: a Warp array is passed as a 56-byte struct (data, grad, shape[4],
+    strides[4], ndim, flags)."""
+    from rcfdem_warp.dem.solver import SERIAL_BODIES_CUDA
+    from rcfdem_warp.kernels.dem_serial import dem_serial_steps
+
+    assert _granular(8).serial is False  # the CPU's default
+    assert _granular(70, serial_below=100).serial is False  # the hash grid: launched
+    assert _granular(70, serial_below=100, broad_phase=BroadPhase(all_pairs_below=100)).serial is True
+    assert SERIAL_BODIES_CUDA >= 2  # the DKT pair
+    with pytest.raises(ConfigError, match="serial_below = -1"):
+        _granular(4, serial_below=-1)
+
+    def size(t):
+        if wp.types.is_array(t):
+            return 56
+        if hasattr(t, "cls") and hasattr(t, "vars"):  # a wp.struct
+            return sum(size(v.type) for v in t.vars.values())
+        return wp.types.type_size_in_bytes(t)
+
+    total = sum(size(a.type) for a in dem_serial_steps.adj.args)
+    assert total < 4096 - 256, total  # room for Warp's launch bounds and alignment padding
 
 
 def test_rebuild_interval_with_skin_gives_the_same_trajectory():

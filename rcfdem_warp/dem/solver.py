@@ -29,6 +29,7 @@ from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import dem_pair_forces
 from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_drift, dem_kick,
                                      dem_points, dem_reach, dem_set_scalar)
+from ..kernels.dem_serial import dem_serial_steps
 from ..launch import loop_flag
 from ..bodies import Body
 from .bodies import BodyGroup, Wall
@@ -40,6 +41,9 @@ __all__ = ["BroadPhase", "DemSolver"]
 
 log = logging.getLogger("rcfdem_warp.dem")
 F64 = wp.float64
+SERIAL_BODIES_CUDA = 8
+"""On CUDA, up to this many bodies an adaptive pass runs all its DEM steps in one thread
+(``kernels/dem_serial.py``): its all-pairs work grows as n^2, a launched step costs four launches."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -142,6 +146,10 @@ class DemSolver:
         and the nearest image of another (the unresolved mode's periodic boxes); the hash grid's cell is
         widened so that each period is a whole number of cells (``_grid_dims``). Positions are not
         wrapped here: the caller keeps them in the box.
+    serial_below: up to this many bodies, when every pair is tested (no hash grid), ``run_adaptive``
+        runs all the DEM steps of a pass in one kernel on one thread instead of four launches per step
+        (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU, where
+        launches are cheap (DKT at D/12.8 to t = 1.5 s, contact from 1.21 s: 86 s serial, 80 s launched).
     """
 
     def __init__(
@@ -160,6 +168,7 @@ class DemSolver:
         use_graph: bool = False,
         dt_unlimited: float | None = None,
         period: tuple[float, float] = (0.0, 0.0),
+        serial_below: int | None = None,
     ):
         bodies = list(bodies)
         for k, b in enumerate(bodies):
@@ -257,6 +266,12 @@ class DemSolver:
             self.grid = wp.HashGrid(dims[0], dims[1], 1, device=d, dtype=wp.float64)
             self.grid.reserve(n)
             self.grid_dim = dims
+        if serial_below is None:
+            serial_below = 0 if d.is_cpu else SERIAL_BODIES_CUDA
+        if isinstance(serial_below, bool) or not isinstance(serial_below, (int, np.integer)) or serial_below < 0:
+            raise ConfigError(f"serial_below = {serial_below!r} is not allowed: must be an integer >= 0 (bodies)")
+        self.serial = self._all_pairs and n <= serial_below
+        """run_adaptive runs its DEM steps in one thread (``kernels/dem_serial.py``)."""
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
@@ -539,9 +554,31 @@ class DemSolver:
         wp.launch(dem_choose_substeps, dim=1, inputs=[self._near, dt_source, dt_index, F64(self.dt_free),
                                                       F64(self.dt_max), self._dt_arr, self._loop], device=d)
         self._dt_value = None  # the device wrote the step size
-
-        wp.capture_while(self._loop_flag, lambda: self._launch_step(True, count_down=1))
+        if self.serial:
+            self._serial_steps()
+        else:
+            wp.capture_while(self._loop_flag, lambda: self._launch_step(True, count_down=1))
         self._steps_since_rebuild = 1
+
+    def _serial_steps(self) -> None:
+        """The steps that dem_choose_substeps set, in one thread: the stages of ``_launch_step(True)``."""
+        m, s = self.model, self.state
+        wp.launch(
+            dem_serial_steps,
+            dim=1,
+            inputs=[
+                m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
+                self.max_pairs, self.broad_phase.skin, self._period, wp.vec2d(*self.gravity), self._dparams,
+                self._dwall, m.shapes, m.shape_id, m.bound_radius, m.motion, m.mass, m.inv_mass, m.inv_inertia,
+                m.presc_index, m.presc, m.release, m.damping, m.angular_damping, m.mount_anchor, m.mount_k,
+                m.mount_c, m.wall_count, m.wall_point, m.wall_normal, self._dt_arr, s.fluid_force, s.fluid_torque,
+                s.external_force, s.external_torque, s.time, s.x, s.theta, s.v, s.omega, s.force_int,
+                s.torque_int, s.pair_count, s.pair_j, s.pair_ft, s.wall_ft, s.x_build, self._points, s.held,
+                self._new_count, self._new_pair, self._new_ft, s.pair_energy, s.pair_overlap, s.contact_force,
+                s.contact_torque, s.wall_energy, s.wall_overlap, s.force, s.torque, self.flags, self._loop,
+            ],
+            device=self.device,
+        )
 
     def run_substeps(self, nsub: int) -> None:
         """Launch ``nsub`` DEM steps of the size last given to :meth:`set_substep` (device work only).

@@ -1,0 +1,116 @@
+"""Every DEM step of an adaptive pass in one thread (device code), for scenes of a few bodies.
+
+A contact of stiff springs inside a fluid step needs thousands of DEM steps (the DKT pair pressed
+together: ~1,100 per coupling pass at D/25.6). Launched stage by stage, each step is four tiny
+kernels, and on a GPU their launch cost, not their work, sets the time. With a few bodies one
+thread does all of it: ``dem_serial_steps`` runs ``loop[1]`` steps of the same stages as
+``DemSolver._launch_step`` (drift, all-pairs broad phase, pair forces, kick; the functions the
+stage kernels call), in the same order, so on the CPU the result is bit for bit the launched one.
+
+Its parameters are the union of the four stages' (~62 arrays, ~3.6 KB): CUDA's classic limit for a
+kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py
+checks the size.
+"""
+
+import warp as wp
+
+from .dem_broadphase import find_pairs_rows
+from .dem_contact import ContactParams, ShapeTable, pair_forces_rows
+from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.kernel
+def dem_serial_steps(
+    n_bodies: int,
+    n_moving: int,
+    moving_ids: wp.array(dtype=wp.int32),
+    n_dyn: int,
+    dyn_ids: wp.array(dtype=wp.int32),
+    pairs_enabled: int,
+    max_pairs: int,
+    skin: wp.float64,
+    period: wp.vec2d,
+    gravity: wp.vec2d,
+    params: ContactParams,
+    wall_params: ContactParams,
+    # Model:
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    bound_radius: wp.array(dtype=wp.float64),
+    motion: wp.array(dtype=wp.int32),
+    mass: wp.array(dtype=wp.float64),
+    inv_mass: wp.array(dtype=wp.float64),
+    inv_inertia: wp.array(dtype=wp.float64),
+    presc_index: wp.array(dtype=wp.int32),
+    presc: wp.array(dtype=Prescribed),
+    release: wp.array(dtype=wp.float64),
+    damping: wp.array(dtype=wp.float64),
+    angular_damping: wp.array(dtype=wp.float64),
+    mount_anchor: wp.array(dtype=wp.vec2d),
+    mount_k: wp.array(dtype=wp.vec2d),
+    mount_c: wp.array(dtype=wp.vec2d),
+    n_walls: int,
+    wall_point: wp.array(dtype=wp.vec2d),
+    wall_normal: wp.array(dtype=wp.vec2d),
+    dt: wp.array(dtype=wp.float64),
+    # Inputs:
+    fluid_force: wp.array(dtype=wp.vec2d),
+    fluid_torque: wp.array(dtype=wp.float64),
+    external_force: wp.array(dtype=wp.vec2d),
+    external_torque: wp.array(dtype=wp.float64),
+    # State in/out:
+    time: wp.array(dtype=wp.float64),
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    force_int: wp.array(dtype=wp.vec2d),
+    torque_int: wp.array(dtype=wp.float64),
+    pair_count: wp.array(dtype=wp.int32),
+    pair_j: wp.array(dtype=wp.int32),
+    pair_ft: wp.array(dtype=wp.float64),
+    wall_ft: wp.array(dtype=wp.float64),
+    # Out (and scratch):
+    x_build: wp.array(dtype=wp.vec2d),
+    points: wp.array(dtype=wp.vec3d),
+    held: wp.array(dtype=wp.int32),
+    new_count: wp.array(dtype=wp.int32),
+    new_pair: wp.array(dtype=wp.int32),
+    new_ft: wp.array(dtype=wp.float64),
+    pair_energy: wp.array(dtype=wp.float64),
+    pair_overlap: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+    wall_energy: wp.array(dtype=wp.float64),
+    wall_overlap: wp.array(dtype=wp.float64),
+    force: wp.array(dtype=wp.vec2d),
+    torque: wp.array(dtype=wp.float64),
+    flags: wp.array(dtype=wp.int32),
+    loop: wp.array(dtype=wp.int32),
+):
+    """loop[1] DEM steps of size dt[0] (dem_choose_substeps set both); the pair list rebuilt every
+    step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread."""
+    h = dt[0]
+    no_stale_check = wp.float64(-1.0)
+    for _step in range(loop[1]):
+        clear_contact_sums(0, n_bodies, contact_force, contact_torque)
+        drift_bodies(0, n_moving, moving_ids, motion, inv_mass, inv_inertia, presc_index, presc, release, h, time,
+                     no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
+                     external_torque, x_build, x, theta, v, omega, points, held, flags)
+        if pairs_enabled != 0:
+            find_pairs_rows(0, n_bodies, n_bodies, max_pairs, wp.uint64(0), wp.float64(0.0), skin, bound_radius,
+                            inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
+                            period)
+            pair_forces_rows(0, n_bodies, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
+                             new_count, new_pair, new_ft, pair_count, pair_j, pair_ft, pair_energy, pair_overlap,
+                             contact_force, contact_torque, period)
+        kick_bodies(0, n_dyn, dyn_ids, wp.float64(0.5), shapes, shape_id, mass, inv_mass, inv_inertia, damping,
+                    angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls, wall_point,
+                    wall_normal, h, x, theta, fluid_force, fluid_torque, external_force, external_torque, v, omega,
+                    contact_force, contact_torque, wall_ft, wall_energy, wall_overlap, force, torque, force_int,
+                    torque_int, flags)
+        time[0] = time[0] + h
+    loop[1] = 0
+    loop[0] = 0
