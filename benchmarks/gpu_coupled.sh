@@ -13,6 +13,11 @@
 # rest: what the first CUDA call (2026-12-17, `all` with LIMIT=330) left unfinished: compare
 #      sedimentation-64, DKT D/25.6 and VIV D/40 to their ends, compare dkt, the CUDA check; by LIMIT s
 #      (default 520; give the call timeout_s = LIMIT + 60 so that the archive is written).
+# final: issues 11 and 13 in one call, by LIMIT s: rcfdem compare sedimentation-64 from the start; the
+#      CUDA check beside it (its compile warms the kernel cache); then rcfdem compare dkt (its resolved
+#      folder is also the validate dkt run: plot_coupled.py dkt DIR with DIR/d25.6 -> compare-dkt/resolved)
+#      and VIV D/40 to t = 150. If the DEM's one-thread pass failed the check, the installed package falls
+#      back to the launched steps (SERIAL_BODIES_CUDA = 0) before those start.
 set -u
 export PYTHONUNBUFFERED=1
 part=${1:-first}
@@ -56,6 +61,20 @@ case $part in
     (timeout -k 15 $LONG $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
         > "$OUT/log_e.txt" 2>&1) &
+    wait ;;
+  final)
+    LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
+        --progress log > "$OUT/log_f.txt" 2>&1) &
+    timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
+    if ! grep -q "DEM one-thread pass .*: ok" "$OUT/log_check.txt"; then
+      f=$(python3 -c "import rcfdem_warp.dem.solver as s; print(s.__file__)")
+      sed -i 's/^SERIAL_BODIES_CUDA = 8$/SERIAL_BODIES_CUDA = 0/' "$f" && echo "== fallback: SERIAL_BODIES_CUDA = 0 in $f" >> "$OUT/log_check.txt"
+    fi
+    (timeout -k 15 $(left) python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
+        > "$OUT/log_e.txt" 2>&1) &
+    (timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
   many)  # issue 12: the 64 disks at the seed's 480² to t = 15 s (target: under 5 minutes alone on an H100),
          # then the 64 squares; beside them the suspension benchmark (its timings share the GPU)

@@ -15,16 +15,14 @@ included, from them (``benchmarks/plot_coupled.py compare-CASE DIR``: a GPU run 
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 
 from ..scenes.coupled import DKT, GLOWINSKI, dkt as dkt_scene, sedimentation as sedimentation_scene
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
-from ..simulation import Simulation
 from . import register
 from .coupled import (SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, draw_sedimentation, load_run,
-                      save_run, sedimentation_metrics)
+                      run_coupled, sedimentation_metrics)
 from .report import Report
 from .suspension import _metrics as bed_metrics
 
@@ -35,16 +33,7 @@ def _run(scene, device, mode: str, output_dir: str | None = None, from_dir: str 
     """Run one mode's scene (records and cost saved under output_dir/mode), or load it from from_dir/mode."""
     if from_dir is not None:
         return load_run(os.path.join(from_dir, mode))
-    sim = Simulation(scene, device=device, write_outputs=False)
-    t0 = time.perf_counter()
-    summary = sim.run(whole=True)
-    wall = time.perf_counter() - t0
-    st = sim.stepper
-    out = {"rec": sim.step_records(), "wall": wall, "steps": summary.iterations, "device": summary.device,
-           "grid": f"{st.grid.nx} x {st.grid.ny}", "cells": st.grid.cells, "wall_gap": getattr(st, "wall_gap", 0.0)}
-    if output_dir is not None:
-        save_run(out, os.path.join(output_dir, mode))
-    return out
+    return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, mode))
 
 
 def _cost(rep: Report, runs: dict) -> float:

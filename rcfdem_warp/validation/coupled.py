@@ -45,9 +45,11 @@ SEED_KISS, SEED_TOGETHER_UNTIL = 1.2, 2.4  # s
 
 
 def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progress: str | None = None) -> dict:
-    """Run a coupled scene (no field output); return its per-step records and its cost. With
-    ``output_dir`` the records and the cost are also saved there (records.npz, run.json), from which
-    :func:`load_run` rebuilds the result (a GPU machine without matplotlib: plots made elsewhere)."""
+    """Run a coupled scene, resolved or unresolved (no field output); return its per-step records and
+    its cost. With ``output_dir`` the records and the cost are also saved there (records.npz,
+    run.json), from which :func:`load_run` rebuilds the result (a GPU machine without matplotlib: plots
+    made elsewhere). The same records serve ``validate`` and ``compare`` (``rcfdem compare dkt``'s
+    resolved folder is a ``validate dkt`` run folder)."""
     sim = Simulation(scene, device=device, write_outputs=False, progress=progress)
     t0 = time.perf_counter()
     summary = sim.run(whole=True)
@@ -56,11 +58,14 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     rec = sim.step_records()
     it = rec["coupling_iterations"]
     out = {"rec": rec, "wall": wall, "steps": summary.iterations, "cells": st.grid.cells, "device": summary.device,
-           "markers": st.model.marker_count, "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
-           "nonconverged": int(np.sum(rec["coupling_converged"] == 0)), "h": st.model.h, "wall_gap": st.wall_gap,
-           "tolerances": [st.tol_position, st.tol_velocity, st.tol_force],
-           "mean_inner": float(summary.final.get("ibm_mean_inner_iterations", float("nan"))),
-           "mean_outer": float(summary.final.get("ibm_mean_outer_iterations", float("nan")))}
+           "grid": f"{st.grid.nx} x {st.grid.ny}", "wall_gap": getattr(st, "wall_gap", 0.0),
+           "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
+           "nonconverged": int(np.sum(rec["coupling_converged"] == 0))}
+    if hasattr(st, "model"):  # the immersed boundary (the unresolved mode has none)
+        out.update({"markers": st.model.marker_count, "h": st.model.h,
+                    "tolerances": [st.tol_position, st.tol_velocity, st.tol_force],
+                    "mean_inner": float(summary.final.get("ibm_mean_inner_iterations", float("nan"))),
+                    "mean_outer": float(summary.final.get("ibm_mean_outer_iterations", float("nan")))})
     if output_dir is not None:
         save_run(out, output_dir)
     return out
