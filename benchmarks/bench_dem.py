@@ -4,7 +4,7 @@ For each size, a dense bed (a square lattice of bodies each touching its 4 neigh
 velocities, gravity, walls) is built and warmed up, then timed: the full DEM step (replayed from a captured graph, and/or launched from
 Python) and each phase alone, with ``wp.synchronize_device`` around every timed loop:
 
-  broad      HashGrid.build + candidate pairs with history merge (dem_find_pairs)
+  broad      spatial hash (cells_clear, cells_bin) + candidate pairs with history merge (dem_find_pairs)
   narrow     contact laws of every candidate pair (dem_pair_forces, + zeroing the accumulators)
   integrate  velocity-Verlet drift and kick (dem_drift, dem_kick: walls, body forces)
 

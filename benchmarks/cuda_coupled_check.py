@@ -1,5 +1,5 @@
 """CUDA checks of the coupled step (run on the GPU machine): the graph-captured step equals the eager
-one, CUDA agrees with the CPU on a short settling run (float64), and the DEM's one-thread adaptive pass
+one to round-off (bit for bit where no atomic sum reorders), CUDA agrees with the CPU on a short settling run (float64), and the DEM's one-thread adaptive pass
 (kernels/dem_serial.py) agrees with its launched steps on a pile of twelve bodies.
 
 The GPU machine's Warp has no CPU compiler, so the CPU side comes from a reference file written on a
@@ -60,7 +60,14 @@ def main() -> int:
     b, rb = _run("cuda", False)
     same = all(np.array_equal(ra[k], rb[k]) for k in KEYS)
     same = same and np.array_equal(a.stepper.fluid.interior("u"), b.stepper.fluid.interior("u"))
-    print(f"captured: {a._graph is not None}, steps {a.iteration}; CUDA graph == eager bit for bit: {same}")
+    # the marker forces are spread onto the grid with atomics: on CUDA their summation order, and so the
+    # last bits, may differ between any two runs; the graph must give the eager step to round-off
+    n_ab = min(len(ra["body_position"]), len(rb["body_position"]))
+    dx_ab = float(np.abs(ra["body_position"][:n_ab] - rb["body_position"][:n_ab]).max())
+    du_ab = float(np.abs(a.stepper.fluid.interior("u") - b.stepper.fluid.interior("u")).max())
+    close = a.iteration == b.iteration and dx_ab < 1e-12 and du_ab < 1e-9
+    print(f"captured: {a._graph is not None}, steps {a.iteration} / {b.iteration}; CUDA graph vs eager: bit for bit "
+          f"{same}, max |dx| {dx_ab:.3g} m, max |du| {du_ab:.3g} m/s: {'ok' if close else 'FAIL'}")
     rc = dict(np.load(REFERENCE))
     n = min(len(rc["body_position"]), len(ra["body_position"]))
     print(f"CUDA vs CPU (reference file, {n} steps): max |dx| "
@@ -70,7 +77,7 @@ def main() -> int:
           f"{len(ra['body_position'])} vs {len(rc['body_position'])}")
     serial_ok = _dem_serial_check()
     print(f"check took {time.perf_counter() - t0:.1f} s")
-    return 0 if same and serial_ok else 1
+    return 0 if close and serial_ok else 1
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ done. Statistics (float64 ``stats``, ``CSTAT_*`` slots).
 
 import warp as wp
 
+from .dem_cells import CellGrid, cell_span, wrap
 from .dem_contact import SHAPE_DISK, ShapeTable
 from .dem_integrate import MOTION_FIXED
 
@@ -205,7 +206,7 @@ def repulsion_forces(
     wall_normal: wp.array(dtype=wp.vec2d),
     reach: wp.float64,
     strength: wp.float64,
-    grid: wp.uint64,
+    grid: CellGrid,
     search: wp.float64,
     # Data in:
     x: wp.array(dtype=wp.vec2d),
@@ -215,21 +216,26 @@ def repulsion_forces(
     """Short-range repulsion (Glowinski et al. 1999, Wan & Turek 2006) between bounding circles whose
     gap g is below the reach: ``strength ((reach - g) / reach)^2`` along the line of centres (walls:
     along the wall normal). Added to the hydrodynamic force of the moving bodies: it stands in for
-    the lubrication pressure of the film that the grid does not resolve. Partners from the DEM's hash
-    grid (``grid != 0``, centres within ``search`` of body i: its radius + the largest radius + the
-    reach + the grid's staleness), or all bodies."""
+    the lubrication pressure of the film that the grid does not resolve. Partners from the DEM's spatial
+    hash (``grid.active``, centres within ``search`` of body i: its radius + the largest radius + the
+    reach + the hash's staleness), or all bodies."""
     i = wp.tid()
     if inv_mass[i] <= wp.float64(0.0):
         return
     xi = x[i]
     ri = shapes.radius[shape_id[i]]
     f = wp.vec2d()
-    if grid != wp.uint64(0):
-        q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)), ri + search)
-        j = int(0)
-        while wp.hash_grid_query_next(q, j):
-            if j != i and j < n_bodies:
-                f = f + pair_repulsion(xi, x[j], ri, shapes.radius[shape_id[j]], reach, strength)
+    if grid.active != 0:
+        sx = cell_span(xi[0], ri + search, grid.inv_cell, grid.dim_x)
+        sy = cell_span(xi[1], ri + search, grid.inv_cell, grid.dim_y)
+        for a in range(sx[1]):
+            cx = wrap(sx[0] + a, grid.dim_x)
+            for b in range(sy[1]):
+                c = wrap(sy[0] + b, grid.dim_y) * grid.dim_x + cx
+                for k in range(wp.min(grid.count[c], grid.cap)):
+                    j = grid.bodies[c * grid.cap + k]
+                    if j != i:
+                        f = f + pair_repulsion(xi, x[j], ri, shapes.radius[shape_id[j]], reach, strength)
     else:
         for j in range(n_bodies):
             if j != i:

@@ -1,9 +1,9 @@
-"""DEM broad phase (device code): candidate pairs from a ``wp.HashGrid`` on body centroids, or from
-all pairs when there are few bodies.
+"""DEM broad phase (device code): candidate pairs from the spatial hash of body centroids
+(``dem_cells.CellGrid``), or from all pairs when there are few bodies.
 
 Body i keeps, in its row of ``max_pairs`` slots, the partners j > i whose bounding circles come
 within ``skin`` of each other, sorted by j (so the list, and the force summation order on the CPU,
-does not depend on the hash grid's cell order). The tangential history of a pair that stays a
+does not depend on the hash's binning order). The tangential history of a pair that stays a
 candidate is carried from the old row to the new one by a merge of the two sorted rows; a pair
 that left the list loses its history. Pairs of two bodies that cannot move (fixed, prescribed)
 are never listed.
@@ -11,6 +11,7 @@ are never listed.
 
 import warp as wp
 
+from .dem_cells import CellGrid, cell_span, wrap
 from .dem_geometry import min_image
 
 
@@ -75,7 +76,7 @@ def find_pairs_rows(
     i1: int,
     n_bodies: int,
     max_pairs: int,
-    grid: wp.uint64,
+    grid: CellGrid,
     r_max: wp.float64,
     skin: wp.float64,
     bound_radius: wp.array(dtype=wp.float64),
@@ -98,12 +99,17 @@ def find_pairs_rows(
         base = i * max_pairs
         static_i = inv_mass[i] == wp.float64(0.0)
         cnt = int(0)
-        if grid != wp.uint64(0):
-            q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)), ri + r_max + skin)
-            j = int(0)
-            while wp.hash_grid_query_next(q, j):
-                cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
-                                     pair_new, period)
+        if grid.active != 0:
+            r = ri + r_max + skin
+            sx = cell_span(xi[0], r, grid.inv_cell, grid.dim_x)
+            sy = cell_span(xi[1], r, grid.inv_cell, grid.dim_y)
+            for a in range(sx[1]):
+                cx = wrap(sx[0] + a, grid.dim_x)
+                for b in range(sy[1]):
+                    c = wrap(sy[0] + b, grid.dim_y) * grid.dim_x + cx
+                    for k in range(wp.min(grid.count[c], grid.cap)):
+                        cnt = _add_candidate(i, grid.bodies[c * grid.cap + k], xi, ri, static_i, base, cnt, max_pairs,
+                                             skin, bound_radius, inv_mass, x, pair_new, period)
         else:
             for j in range(i + 1, n_bodies):
                 cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,
@@ -117,7 +123,7 @@ def dem_find_pairs(
     n_bodies: int,
     chunk: int,
     max_pairs: int,
-    grid: wp.uint64,
+    grid: CellGrid,
     r_max: wp.float64,
     skin: wp.float64,
     # Model:
@@ -136,9 +142,9 @@ def dem_find_pairs(
     flags: wp.array(dtype=wp.int32),
     period: wp.vec2d,
 ):
-    """Candidates from the hash grid (``grid != 0``), or from all bodies (``grid == 0``: few bodies,
-    where building the grid costs far more than testing every pair, or periodic axes, whose images the
-    grid does not see); distances to the nearest periodic image."""
+    """Candidates from the spatial hash (``grid.active``), or from all bodies (few bodies, where binning
+    costs more than testing every pair, or periodic axes that no whole number of cells fits); distances
+    to the nearest periodic image."""
     i0 = wp.tid() * chunk
     find_pairs_rows(i0, wp.min(i0 + chunk, n_bodies), n_bodies, max_pairs, grid, r_max, skin, bound_radius, inv_mass,
                     x, count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build, flags, period)

@@ -15,6 +15,7 @@ Velocity-dependent forces use the half-step velocity (the usual DEM velocity Ver
 
 import warp as wp
 
+from .dem_cells import CellGrid, cell_span, wrap
 from .dem_geometry import min_image
 from .dem_contact import ContactGeom, ContactParams, ShapeTable, SHAPE_DISK, contact_response, disk_wall, polygon_wall
 
@@ -87,7 +88,6 @@ def drift_bodies(
     v: wp.array(dtype=wp.vec2d),
     omega: wp.array(dtype=wp.float64),
     # Out:
-    points: wp.array(dtype=wp.vec3d),
     held: wp.array(dtype=wp.int32),
     flags: wp.array(dtype=wp.int32),
 ):
@@ -121,7 +121,6 @@ def drift_bodies(
             omega[b] = wb
             theta[b] = theta[b] + h * wb
         x[b] = xb
-        points[b] = wp.vec3d(xb[0], xb[1], wp.float64(0.0))
         if stale_r2 >= wp.float64(0.0):
             dx = xb - x_build[b]
             if wp.dot(dx, dx) > stale_r2:
@@ -165,7 +164,6 @@ def dem_drift(
     v: wp.array(dtype=wp.vec2d),
     omega: wp.array(dtype=wp.float64),
     # Out:
-    points: wp.array(dtype=wp.vec3d),
     held: wp.array(dtype=wp.int32),
     flags: wp.array(dtype=wp.int32),
     n_all: int,
@@ -180,7 +178,7 @@ def dem_drift(
     k0 = tid * chunk
     drift_bodies(k0, wp.min(k0 + chunk, n_ids), ids, motion, inv_mass, inv_inertia, presc_index, presc, release,
                  dt[0], time, stale_r2, force_int, torque_int, fluid_force, fluid_torque, external_force,
-                 external_torque, x_build, x, theta, v, omega, points, held, flags)
+                 external_torque, x_build, x, theta, v, omega, held, flags)
 
 
 @wp.func
@@ -364,14 +362,6 @@ def dem_kick(
 
 
 @wp.kernel
-def dem_points(x: wp.array(dtype=wp.vec2d), points: wp.array(dtype=wp.vec3d)):
-    """The hash grid's points from the positions (a coupling loop may have put the state back since the
-    last drift wrote them)."""
-    b = wp.tid()
-    points[b] = wp.vec3d(x[b][0], x[b][1], wp.float64(0.0))
-
-
-@wp.kernel
 def dem_reach(
     n_bodies: int,
     inv_mass: wp.array(dtype=wp.float64),
@@ -411,7 +401,7 @@ def dem_contact_horizon(
     n_ids: int,
     ids: wp.array(dtype=wp.int32),
     n_bodies: int,
-    grid: wp.uint64,
+    grid: CellGrid,
     r_max: wp.float64,
     # Model:
     shapes: ShapeTable,
@@ -429,7 +419,7 @@ def dem_contact_horizon(
 ):
     """near[0] = 1 if moving body ids[k] may touch a wall or another body within the step: a gap
     between bounding circles below twice the distance the two can close (``dem_reach``). Candidates
-    from the hash grid (``grid != 0``: within the largest distance that can close), or all bodies."""
+    from the spatial hash (``grid.active``: within the largest distance that can close), or all bodies."""
     k = wp.tid()
     i = ids[k]
     ri = shapes.radius[shape_id[i]]
@@ -438,14 +428,19 @@ def dem_contact_horizon(
     for w in range(n_walls):
         if wp.dot(x[i] - wall_point[w], wall_normal[w]) - ri < two * reach_i:
             near[0] = 1
-    if grid != wp.uint64(0):
+    if grid.active != 0:
         xi = x[i]
-        q = wp.hash_grid_query(grid, wp.vec3d(xi[0], xi[1], wp.float64(0.0)),
-                               ri + r_max + two * (reach_i + reach_max[0]))
-        j = int(0)
-        while wp.hash_grid_query_next(q, j):
-            if j != i and j < n_bodies and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
-                near[0] = 1
+        r = ri + r_max + two * (reach_i + reach_max[0])
+        sx = cell_span(xi[0], r, grid.inv_cell, grid.dim_x)
+        sy = cell_span(xi[1], r, grid.inv_cell, grid.dim_y)
+        for a in range(sx[1]):
+            cx = wrap(sx[0] + a, grid.dim_x)
+            for b in range(sy[1]):
+                c = wrap(sy[0] + b, grid.dim_y) * grid.dim_x + cx
+                for k in range(wp.min(grid.count[c], grid.cap)):
+                    j = grid.bodies[c * grid.cap + k]
+                    if j != i and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
+                        near[0] = 1
     else:
         for j in range(n_bodies):
             if j != i and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:

@@ -15,6 +15,7 @@ checks the size.
 import warp as wp
 
 from .dem_broadphase import find_pairs_rows
+from .dem_cells import CellGrid
 from .dem_contact import ContactParams, ShapeTable, pair_forces_rows
 from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
 
@@ -74,7 +75,6 @@ def dem_serial_steps(
     wall_ft: wp.array(dtype=wp.float64),
     # Out (and scratch):
     x_build: wp.array(dtype=wp.vec2d),
-    points: wp.array(dtype=wp.vec3d),
     held: wp.array(dtype=wp.int32),
     new_count: wp.array(dtype=wp.int32),
     new_pair: wp.array(dtype=wp.int32),
@@ -94,13 +94,15 @@ def dem_serial_steps(
     step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread."""
     h = dt[0]
     no_stale_check = wp.float64(-1.0)
+    all_pairs = CellGrid()  # inactive: every pair is tested
+    all_pairs.active = 0
     for _step in range(loop[1]):
         clear_contact_sums(0, n_bodies, contact_force, contact_torque)
         drift_bodies(0, n_moving, moving_ids, motion, inv_mass, inv_inertia, presc_index, presc, release, h, time,
                      no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
-                     external_torque, x_build, x, theta, v, omega, points, held, flags)
+                     external_torque, x_build, x, theta, v, omega, held, flags)
         if pairs_enabled != 0:
-            find_pairs_rows(0, n_bodies, n_bodies, max_pairs, wp.uint64(0), wp.float64(0.0), skin, bound_radius,
+            find_pairs_rows(0, n_bodies, n_bodies, max_pairs, all_pairs, wp.float64(0.0), skin, bound_radius,
                             inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
                             period)
             pair_forces_rows(0, n_bodies, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,

@@ -182,7 +182,7 @@ def test_repulsion_acts_within_its_range_only():
 
         wp.launch(KC.repulsion_forces, dim=1, inputs=[1, dm.shapes, dm.shape_id, dm.inv_mass, dm.wall_count,
                                                       dm.wall_point, dm.wall_normal, wp.float64(st.rep_reach),
-                                                      wp.float64(st.rep_strength), wp.uint64(0), wp.float64(0.0),
+                                                      wp.float64(st.rep_strength), st.dem.cells, wp.float64(0.0),
                                                       st.dem.state.x, st.hydro_force])
         f = st.hydro_force.numpy()[0]
         # F = strength ((reach - g) / reach)^2 from the bottom wall only (the others are > 2 h away)

@@ -170,7 +170,7 @@ def test_periodic_contacts_from_the_hash_grid_equal_all_pairs():
                       safety=0.025, period=(L, L), broad_phase=bp)
         for _ in range(int(0.6 * R / V0 / s.dt_max) + 1):
             s.step()
-        out.append((s.grid is not None, s.arrays()["velocity"][:4]))
+        out.append((bool(s.cells.active), s.arrays()["velocity"][:4]))
     (grid_used, v_grid), (all_used, v_all) = out
     assert grid_used and not all_used
     assert v_grid[0, 0] > 0 and v_grid[1, 0] < 0 and v_grid[2, 1] < 0 and v_grid[3, 1] > 0  # both pairs bounced

@@ -42,6 +42,7 @@ from dem_helpers import CP, adaptive_passes as _adaptive_passes, granular as _gr
         (lambda: ElasticMount(stiffness=(-1.0, 0.0)), "stiffness"),
         (lambda: BroadPhase(rebuild_interval=4), "skin"),
         (lambda: BroadPhase(skin=-1.0), "skin"),
+        (lambda: BroadPhase(cell_capacity=0), r"cell_capacity = 0 .* integer >= 1"),
         (lambda: Wall(point=(0, 0), normal=(0, 0)), "normal"),
         (lambda: box_walls((0, 0), (-1, 1)), "upper"),
     ],
@@ -170,7 +171,7 @@ def test_advance_can_be_captured_whole():
 # ---------------------------------------------------------------------------------------------- broad phase
 def test_broad_phase_finds_every_pair_whose_bounding_circles_meet():
     s = _granular(150, seed=4, broad_phase=BroadPhase(skin=0.012, rebuild_interval=1))
-    assert s.grid is not None  # 150 bodies: the hash grid
+    assert s.cells.active  # 150 bodies: the spatial hash
     for _ in range(3):
         s.advance(1e-3)
     x = s.arrays()["position"]
@@ -192,7 +193,7 @@ def test_all_pairs_broad_phase_equals_the_hash_grid_bitwise():
     either way, so the force sums and the trajectories are the same to the bit."""
     grid = _granular(40, seed=3, broad_phase=BroadPhase(all_pairs_below=0))
     pairs = _granular(40, seed=3)
-    assert grid.grid is not None and pairs.grid is None
+    assert grid.cells.active and not pairs.cells.active
     for _ in range(10):
         grid.advance(2e-3)
         pairs.advance(2e-3)
@@ -308,10 +309,40 @@ def test_slot_overflow_is_detected():
         s.check()
 
 
+def test_full_hash_cell_is_detected_and_names_the_setting():
+    """A cell of the spatial hash that cannot hold its bodies loses candidates: flagged, not silent."""
+    with pytest.raises(SimulationError, match=r"cell of the broad phase's spatial hash had \d+ bodies but holds 1; "
+                                              r"raise broad_phase.cell_capacity"):
+        _granular(100, broad_phase=BroadPhase(all_pairs_below=0, cell_capacity=1, skin=0.05)).check()
+    _granular(100, broad_phase=BroadPhase(all_pairs_below=0, skin=0.05)).check()  # the automatic capacity holds them
+
+
+def test_adaptive_pass_with_the_spatial_hash_captures_and_replays_bit_for_bit():
+    """Above all_pairs_below the adaptive pass bins the bodies every DEM step inside its capture_while body
+    (kernels only: Warp's HashGrid.build, which copies from host memory, is not allowed there on CUDA);
+    captured and replayed it equals the eager pass."""
+    n = 80
+    eager, captured = _granular(n, seed=6), _granular(n, seed=6)
+    assert eager.cells.active and captured.cells.active
+    push = np.tile([[1.0, -2.0]], (n, 1))
+    ra, touching = _adaptive_passes(eager, [4e-3] * 6, push)
+    clock = wp.zeros(2, dtype=wp.float64, device="cpu")
+    clock.assign(np.array([0.0, 4e-3]))
+    captured.state.fluid_force.assign(push)
+    with wp.ScopedCapture(device="cpu") as cap:
+        captured.run_adaptive(clock, 1)
+    for k in range(6):
+        wp.capture_launch(cap.graph)
+        for key in ra[k]:
+            assert np.array_equal(ra[k][key], captured.arrays()[key]), (k, key)
+    assert touching >= 8  # contacts between bodies and with walls
+    captured.check()
+
+
 def test_single_body_skips_the_broad_phase_and_fixed_pairs_are_not_listed():
     one = DemSolver([Body(shape=square(0.1), density=1.0, position=(0.5, 0.5))], contact=CP,
                     walls=box_walls((0, 0), (1, 1)), device="cpu")
-    assert one.grid is None and not one._pairs_enabled
+    assert not one.cells.active and not one._pairs_enabled
     one.advance(0.01)
     assert one.arrays()["position"][0, 1] < 0.5
     wall = [Body(shape=square(0.1), density=1.0, position=(0.1 * k, 0.0), motion=Motion.FIXED) for k in range(5)]

@@ -21,7 +21,7 @@ def _solvers():
               device="cpu", dt_unlimited=1e-2)
     grid = DemSolver(bodies, **kw)
     every = DemSolver(bodies, broad_phase=BroadPhase(all_pairs_below=10_000), **kw)
-    assert grid.grid is not None and every.grid is None
+    assert grid.cells.active and not every.cells.active
     return grid, every
 
 
@@ -60,11 +60,11 @@ def test_repulsion_from_the_hash_grid_equals_all_pairs():
     n = m.body_count
     reach, strength = 0.01, 1.0
     out = []
-    for g in (grid.grid.id, 0):
+    for g in (grid.cells, every.cells):  # the spatial hash, and an inactive one (all pairs)
         f = wp.zeros(n, dtype=wp.vec2d, device="cpu")
         wp.launch(KC.repulsion_forces, dim=n,
                   inputs=[n, m.shapes, m.shape_id, m.inv_mass, m.wall_count, m.wall_point, m.wall_normal,
-                          wp.float64(reach), wp.float64(strength), wp.uint64(g),
+                          wp.float64(reach), wp.float64(strength), g,
                           wp.float64(m.r_max + reach + grid.broad_phase.skin), st.x, f], device="cpu")
         out.append(f.numpy())
     assert np.count_nonzero(np.abs(out[1]).sum(axis=1)) > 10  # many bodies feel a neighbour

@@ -235,11 +235,11 @@ class CoupledStepper(IBMStepper):
         d, dm, st, n = self.device, self.dem.model, self.dem.state, self.model.count
         self.correct(self.body_n.v, self.body_n.omega, self.hydro_force, self.hydro_torque, restart=True)
         if self.coupling.repulsion is not None:
-            grid = self.dem.grid  # built by the DEM's last broad phase (None below all_pairs_below bodies)
+            # the DEM's spatial hash as its last broad phase binned it (inactive below all_pairs_below bodies)
             search = dm.r_max + self.rep_reach + self.dem.broad_phase.skin
             wp.launch(KC.repulsion_forces, dim=n,
                       inputs=[n, dm.shapes, dm.shape_id, dm.inv_mass, dm.wall_count, dm.wall_point, dm.wall_normal,
-                              F64(self.rep_reach), F64(self.rep_strength), wp.uint64(grid.id if grid else 0),
+                              F64(self.rep_reach), F64(self.rep_strength), self.dem.cells,
                               F64(search), st.x, self.hydro_force], device=d)
         wp.launch(KC.relax_forces, dim=n,
                   inputs=[dm.inv_mass, self.length, self.w_initial, self.relax_mode, F64(AITKEN_MIN), self.ctl_c,

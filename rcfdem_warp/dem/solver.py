@@ -9,8 +9,9 @@ Typical use::
         solver.advance(dt_outer)     # as many DEM sub-steps as stability needs
 
 ``advance`` makes no allocation and no host read-back, so it can run inside a graph capture
-(``wp.ScopedCapture``; ``HashGrid.build`` is capturable in Warp 1.19 on CPU and CUDA once the grid
-is reserved, which the solver does at construction). ``save(snapshot)`` / ``restore(snapshot)``
+(``wp.ScopedCapture``), also inside a ``wp.capture_while`` body: the broad phase's spatial hash is two
+kernels (``kernels/dem_cells.py``), not Warp's ``HashGrid``, whose build uploads its descriptor from
+host memory, a copy CUDA does not allow in a conditional graph body. ``save(snapshot)`` / ``restore(snapshot)``
 copy the evolving state on the device, for coupling iterations that repeat a step.
 """
 
@@ -25,10 +26,11 @@ import warp as wp
 
 from ..errors import ConfigError, SimulationError
 from ..kernels.dem_broadphase import dem_find_pairs
+from ..kernels.dem_cells import CellGrid, cells_bin, cells_clear
 from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import dem_pair_forces
-from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_drift, dem_kick,
-                                     dem_points, dem_reach, dem_set_scalar)
+from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_drift, dem_kick, dem_reach,
+                                     dem_set_scalar)
 from ..kernels.dem_serial import dem_serial_steps
 from ..launch import loop_flag
 from ..bodies import Body
@@ -50,9 +52,9 @@ SERIAL_BODIES_CUDA = 8
 class BroadPhase:
     """Broad-phase settings.
 
-    The hash grid's cell is ``2 R_max + skin`` (R_max the largest bounding radius) and body i asks
+    The spatial hash's cell is ``2 R_max + skin`` (R_max the largest bounding radius) and body i asks
     for neighbours within ``R_i + R_max + skin``; a pair is a candidate when the bounding circles
-    come within ``skin``. With ``rebuild_interval = 1`` (default) the grid and the pair list are
+    come within ``skin``. With ``rebuild_interval = 1`` (default) the hash and the pair list are
     rebuilt every DEM step and ``skin`` may be 0. With ``rebuild_interval = k > 1`` they are rebuilt
     every k steps (and at the start of every ``advance``), so ``skin`` must cover twice the distance
     any body travels in k steps; a device flag records a body that moved more than ``skin / 2``
@@ -66,10 +68,12 @@ class BroadPhase:
     max_pairs_per_body: int | None = None
     """Candidate slots per body (partners j > i); default from the size distribution (see _auto_slots)."""
     grid_dim: int | None = None
-    """Hash grid cells per axis; default from the initial extent of the bodies."""
+    """Hash cells per axis; default from the initial extent of the bodies."""
+    cell_capacity: int | None = None
+    """Bodies a hash cell holds; default from the size distribution (``_auto_cell_capacity``)."""
     all_pairs_below: int = 64
-    """Up to this many bodies every pair is tested instead of building the hash grid (measured on the
-    CPU with 2 bodies: the grid's build takes 56 of the 64 us of a DEM step)."""
+    """Up to this many bodies every pair is tested instead of binning them (measured on the CPU with 2
+    bodies and Warp's HashGrid: its build took 56 of the 64 us of a DEM step)."""
 
     def __post_init__(self):
         skin = float(self.skin)
@@ -91,6 +95,9 @@ class BroadPhase:
             )
         if self.grid_dim is not None and (not isinstance(self.grid_dim, (int, np.integer)) or self.grid_dim < 1):
             raise ConfigError(f"broad_phase.grid_dim = {self.grid_dim!r} is not allowed: must be an integer >= 1")
+        c = self.cell_capacity
+        if c is not None and (isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 1):
+            raise ConfigError(f"broad_phase.cell_capacity = {c!r} is not allowed: must be an integer >= 1")
         a = self.all_pairs_below
         if isinstance(a, bool) or not isinstance(a, (int, np.integer)) or a < 0:
             raise ConfigError(f"broad_phase.all_pairs_below = {a!r} is not allowed: must be an integer >= 0")
@@ -107,6 +114,14 @@ def _device_params(p: ContactParams) -> DeviceContactParams:
     d.zeta_poly = p.zeta_linear
     d.zeta_t = p.zeta_t
     return d
+
+
+def _auto_cell_capacity(model: DemModel, cell: float) -> int:
+    """Bodies whose centroids a square cell of side ``cell`` can hold: they lie inside the cell grown by
+    R_max on each side and barely overlap, so at most (cell + 2 R_max)^2 / A_min of them; 4 more for
+    far cells that share the bucket."""
+    k = math.ceil((cell + 2.0 * float(model.bound_np.max())) ** 2 / float(model.area_np.min()))
+    return int(min(k + 4, 1024))
 
 
 def _auto_slots(model: DemModel, skin: float) -> int:
@@ -143,10 +158,10 @@ class DemSolver:
     dt_unlimited: the step to use when no contact or spring limits it (a coupled scene passes its
         largest fluid step); without it such a scene needs ``dt``.
     period: the domain's period along x and y (m; 0: not periodic). Contacts then act between a body
-        and the nearest image of another (the unresolved mode's periodic boxes); the hash grid's cell is
+        and the nearest image of another (the unresolved mode's periodic boxes); the spatial hash's cell is
         widened so that each period is a whole number of cells (``_grid_dims``). Positions are not
         wrapped here: the caller keeps them in the box.
-    serial_below: up to this many bodies, when every pair is tested (no hash grid), ``run_adaptive``
+    serial_below: up to this many bodies, when every pair is tested (no spatial hash), ``run_adaptive``
         runs all the DEM steps of a pass in one kernel on one thread instead of four launches per step
         (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU, where
         launches are cheap (DKT at D/12.8 to t = 1.5 s, contact from 1.21 s: 86 s serial, 80 s launched).
@@ -248,11 +263,7 @@ class DemSolver:
         self._new_count = wp.zeros(max(n, 1), dtype=wp.int32, device=d)
         self._new_pair = wp.full(max(n, 1) * self.max_pairs, -1, dtype=wp.int32, device=d)
         self._new_ft = wp.zeros(max(n, 1) * self.max_pairs, dtype=wp.float64, device=d)
-        pts = np.zeros((max(n, 1), 3))
-        pts[:n, :2] = m.position0
-        self._points = wp.array(pts, dtype=wp.vec3d, device=d)
         self.cell = 2.0 * m.r_max + self.broad_phase.skin
-        self.grid = None
         # periodic axes (the fluid domain's period, 0: none): contacts with the nearest image
         per = tuple(float(p) for p in period)
         if len(per) != 2 or not all(math.isfinite(p) and p >= 0 for p in per):
@@ -260,12 +271,20 @@ class DemSolver:
         self._period = wp.vec2d(*per)
         dims = None
         if not n <= self.broad_phase.all_pairs_below:
-            dims = self._grid_dims(pts[:n, :2], per)
+            dims = self._grid_dims(np.asarray(m.position0)[:n], per)
         self._all_pairs = dims is None
+        self.cells = CellGrid()
+        """The spatial hash (``cells.active`` = 0: every pair is tested)."""
+        self.cells.active = 0
+        self.cells.inv_cell, self.cells.dim_x, self.cells.dim_y, self.cells.cap = 1.0, 1, 1, 1
         if self._pairs_enabled and not self._all_pairs:
-            self.grid = wp.HashGrid(dims[0], dims[1], 1, device=d, dtype=wp.float64)
-            self.grid.reserve(n)
             self.grid_dim = dims
+            cap = self.broad_phase.cell_capacity or _auto_cell_capacity(m, self.cell)
+            self.cells.active = 1
+            self.cells.inv_cell, self.cells.dim_x, self.cells.dim_y, self.cells.cap = 1.0 / self.cell, dims[0], dims[1], cap
+        cells = self.cells.dim_x * self.cells.dim_y
+        self.cells.count = wp.zeros(cells, dtype=wp.int32, device=d)
+        self.cells.bodies = wp.zeros(cells * self.cells.cap, dtype=wp.int32, device=d)
         if serial_below is None:
             serial_below = 0 if d.is_cpu else SERIAL_BODIES_CUDA
         if isinstance(serial_below, bool) or not isinstance(serial_below, (int, np.integer)) or serial_below < 0:
@@ -288,7 +307,7 @@ class DemSolver:
     # ----------------------------------------------------------------------------------------
     # set-up helpers
     def _grid_dims(self, pos: np.ndarray, period: tuple[float, float]) -> tuple[int, int] | None:
-        """Cells of the hash grid per axis. The grid hashes cell indices modulo its dimensions, so on a
+        """Cells of the spatial hash per axis. The hash takes cell indices modulo its dimensions, so on a
         periodic axis whose period is a whole number of cells (the cell widened to fit) a query near one
         side sees the bodies near the other: their nearest images. Both axes periodic need one cell
         width for both periods; where none fits, None: test all pairs."""
@@ -341,7 +360,7 @@ class DemSolver:
                 m.moving_count, chunk, m.moving_ids, m.motion, m.inv_mass, m.inv_inertia, m.presc_index, m.presc,
                 m.release, self._dt_arr, s.time, stale_r2, s.force_int, s.torque_int, s.fluid_force, s.fluid_torque,
                 s.external_force, s.external_torque, s.x_build, s.x, s.theta, s.v, s.omega,
-                self._points, s.held, self.flags, m.body_count, math.ceil(m.body_count / dim), s.contact_force,
+                s.held, self.flags, m.body_count, math.ceil(m.body_count / dim), s.contact_force,
                 s.contact_torque,
             ],
             device=self.device,
@@ -350,21 +369,26 @@ class DemSolver:
     def _broad_phase(self) -> None:
         m, s = self.model, self.state
         n = m.body_count
-        grid_id = 0
-        if not self._all_pairs:
-            self.grid.build(self._points, self.cell)
-            grid_id = self.grid.id
+        if self.cells.active:
+            self._bin_bodies()
         dim, chunk = self._dims(n)
         wp.launch(
             dem_find_pairs,
             dim=dim,
             inputs=[
-                n, chunk, self.max_pairs, wp.uint64(grid_id), m.r_max, self.broad_phase.skin, m.bound_radius, m.inv_mass,
+                n, chunk, self.max_pairs, self.cells, m.r_max, self.broad_phase.skin, m.bound_radius, m.inv_mass,
                 s.x, s.pair_count, s.pair_j, s.pair_ft, self._new_count, self._new_pair, self._new_ft, s.x_build,
                 self.flags, self._period,
             ],
             device=self.device,
         )
+
+    def _bin_bodies(self) -> None:
+        """The spatial hash of the current positions (two launches)."""
+        c = self.cells
+        wp.launch(cells_clear, dim=c.dim_x * c.dim_y, inputs=[c.count], device=self.device)
+        wp.launch(cells_bin, dim=self.model.body_count, inputs=[self.model.body_count, self.state.x, c, self.flags],
+                  device=self.device)
 
     def _pair_forces(self, from_scratch: bool) -> None:
         m, s = self.model, self.state
@@ -530,15 +554,12 @@ class DemSolver:
         wp.launch(dem_reach, dim=m.body_count,
                   inputs=[m.body_count, m.inv_mass, dt_source, dt_index, s.v, s.force_int, s.fluid_force,
                           s.external_force, self._reach, self._reach_max], device=d)
-        grid_id = 0
-        if self.grid is not None:
-            # the grid of the current positions: a coupling iteration or a checkpoint may have put the
-            # state back since the last DEM step built it
-            wp.launch(dem_points, dim=m.body_count, inputs=[s.x, self._points], device=d)
-            self.grid.build(self._points, self.cell)
-            grid_id = self.grid.id
+        if self.cells.active:
+            # the hash of the current positions: a coupling iteration or a checkpoint may have put the
+            # state back since the last DEM step binned them
+            self._bin_bodies()
         wp.launch(dem_contact_horizon, dim=m.moving_count,
-                  inputs=[m.moving_count, m.moving_ids, m.body_count, wp.uint64(grid_id), m.r_max, m.shapes,
+                  inputs=[m.moving_count, m.moving_ids, m.body_count, self.cells, m.r_max, m.shapes,
                           m.shape_id, m.wall_count, m.wall_point, m.wall_normal, s.x, self._reach,
                           self._reach_max, self._period, self._near], device=d)
 
@@ -573,7 +594,7 @@ class DemSolver:
                 m.presc_index, m.presc, m.release, m.damping, m.angular_damping, m.mount_anchor, m.mount_k,
                 m.mount_c, m.wall_count, m.wall_point, m.wall_normal, self._dt_arr, s.fluid_force, s.fluid_torque,
                 s.external_force, s.external_torque, s.time, s.x, s.theta, s.v, s.omega, s.force_int,
-                s.torque_int, s.pair_count, s.pair_j, s.pair_ft, s.wall_ft, s.x_build, self._points, s.held,
+                s.torque_int, s.pair_count, s.pair_j, s.pair_ft, s.wall_ft, s.x_build, s.held,
                 self._new_count, self._new_pair, self._new_ft, s.pair_energy, s.pair_overlap, s.contact_force,
                 s.contact_torque, s.wall_energy, s.wall_overlap, s.force, s.torque, self.flags, self._loop,
             ],
@@ -619,6 +640,11 @@ class DemSolver:
             msgs.append(
                 f"DEM: a body had {int(f[0])} candidate partners but only {self.max_pairs} slots; "
                 "raise broad_phase.max_pairs_per_body"
+            )
+        if f[3]:
+            msgs.append(
+                f"DEM: a cell of the broad phase's spatial hash had {int(f[3])} bodies but holds "
+                f"{self.cells.cap}; raise broad_phase.cell_capacity"
             )
         if f[1]:
             msgs.append(
