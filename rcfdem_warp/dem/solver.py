@@ -72,8 +72,8 @@ class BroadPhase:
     cell_capacity: int | None = None
     """Bodies a hash cell holds; default from the size distribution (``_auto_cell_capacity``)."""
     all_pairs_below: int = 64
-    """Up to this many bodies every pair is tested instead of binning them (measured on the CPU with 2
-    bodies and Warp's HashGrid: its build took 56 of the 64 us of a DEM step)."""
+    """Up to this many bodies every pair is tested instead of binning them (cheaper for few bodies:
+    docs/dem.md)."""
 
     def __post_init__(self):
         skin = float(self.skin)
@@ -164,7 +164,7 @@ class DemSolver:
     serial_below: up to this many bodies, when every pair is tested (no spatial hash), ``run_adaptive``
         runs all the DEM steps of a pass in one kernel on one thread instead of four launches per step
         (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU, where
-        launches are cheap (DKT at D/12.8 to t = 1.5 s, contact from 1.21 s: 86 s serial, 80 s launched).
+        launches are cheap and it does not gain (docs/dem.md).
     """
 
     def __init__(
