@@ -23,7 +23,7 @@ done. Statistics (float64 ``stats``, ``CSTAT_*`` slots).
 
 import warp as wp
 
-from .dem_cells import CellGrid, cell_span, wrap
+from .dem_cells import CellGrid, cell_fill, cell_window, window_cell
 from .dem_contact import SHAPE_DISK, ShapeTable
 from .dem_integrate import MOTION_FIXED
 
@@ -226,16 +226,13 @@ def repulsion_forces(
     ri = shapes.radius[shape_id[i]]
     f = wp.vec2d()
     if grid.active != 0:
-        sx = cell_span(xi[0], ri + search, grid.inv_cell, grid.dim_x)
-        sy = cell_span(xi[1], ri + search, grid.inv_cell, grid.dim_y)
-        for a in range(sx[1]):
-            cx = wrap(sx[0] + a, grid.dim_x)
-            for b in range(sy[1]):
-                c = wrap(sy[0] + b, grid.dim_y) * grid.dim_x + cx
-                for k in range(wp.min(grid.count[c], grid.cap)):
-                    j = grid.bodies[c * grid.cap + k]
-                    if j != i:
-                        f = f + pair_repulsion(xi, x[j], ri, shapes.radius[shape_id[j]], reach, strength)
+        win = cell_window(grid, xi, ri + search)
+        for w in range(win.count):
+            c = window_cell(grid, win, w)
+            for k in range(cell_fill(grid, c)):
+                j = grid.bodies[c * grid.cap + k]
+                if j != i:
+                    f = f + pair_repulsion(xi, x[j], ri, shapes.radius[shape_id[j]], reach, strength)
     else:
         for j in range(n_bodies):
             if j != i:

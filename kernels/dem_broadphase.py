@@ -11,7 +11,7 @@ are never listed.
 
 import warp as wp
 
-from .dem_cells import CellGrid, cell_span, wrap
+from .dem_cells import CellGrid, cell_fill, cell_window, window_cell
 from .dem_geometry import min_image
 
 
@@ -100,16 +100,12 @@ def find_pairs_rows(
         static_i = inv_mass[i] == wp.float64(0.0)
         cnt = int(0)
         if grid.active != 0:
-            r = ri + r_max + skin
-            sx = cell_span(xi[0], r, grid.inv_cell, grid.dim_x)
-            sy = cell_span(xi[1], r, grid.inv_cell, grid.dim_y)
-            for a in range(sx[1]):
-                cx = wrap(sx[0] + a, grid.dim_x)
-                for b in range(sy[1]):
-                    c = wrap(sy[0] + b, grid.dim_y) * grid.dim_x + cx
-                    for k in range(wp.min(grid.count[c], grid.cap)):
-                        cnt = _add_candidate(i, grid.bodies[c * grid.cap + k], xi, ri, static_i, base, cnt, max_pairs,
-                                             skin, bound_radius, inv_mass, x, pair_new, period)
+            win = cell_window(grid, xi, ri + r_max + skin)
+            for w in range(win.count):
+                c = window_cell(grid, win, w)
+                for k in range(cell_fill(grid, c)):
+                    cnt = _add_candidate(i, grid.bodies[c * grid.cap + k], xi, ri, static_i, base, cnt, max_pairs,
+                                         skin, bound_radius, inv_mass, x, pair_new, period)
         else:
             for j in range(i + 1, n_bodies):
                 cnt = _add_candidate(i, j, xi, ri, static_i, base, cnt, max_pairs, skin, bound_radius, inv_mass, x,

@@ -9,7 +9,13 @@ Cell ``(ix mod dim_x, iy mod dim_y)`` holds up to ``cap`` bodies, ``ix = floor(x
 share a bucket (their bodies are candidates that the distance test rejects), and on a periodic axis
 whose period is a whole number of cells a query near one side sees the bodies near the other. A body
 that finds its cell full raises ``flags[3]`` (``DemSolver.check`` names the setting). A query visits
-the cells that the disk of radius r around a point touches, each bucket once.
+the cells that the disk of radius r around a point touches, each bucket once::
+
+    win = cell_window(grid, x, r)
+    for w in range(win.count):
+        c = window_cell(grid, win, w)
+        for k in range(cell_fill(grid, c)):
+            j = grid.bodies[c * grid.cap + k]   # a candidate (the caller tests the distance)
 """
 
 import warp as wp
@@ -39,6 +45,42 @@ def cell_span(x: wp.float64, r: wp.float64, inv_cell: wp.float64, dim: int) -> w
     lo = int(wp.floor((x - r) * inv_cell))
     hi = int(wp.floor((x + r) * inv_cell))
     return wp.vec2i(lo, wp.min(hi - lo + 1, dim))
+
+
+@wp.struct
+class CellWindow:
+    """The cells a query visits: n_x x n_y from (lo_x, lo_y), unwrapped indices."""
+
+    lo_x: int
+    lo_y: int
+    n_x: int
+    n_y: int
+    count: int
+
+
+@wp.func
+def cell_window(g: CellGrid, p: wp.vec2d, r: wp.float64) -> CellWindow:
+    sx = cell_span(p[0], r, g.inv_cell, g.dim_x)
+    sy = cell_span(p[1], r, g.inv_cell, g.dim_y)
+    w = CellWindow()
+    w.lo_x = sx[0]
+    w.n_x = sx[1]
+    w.lo_y = sy[0]
+    w.n_y = sy[1]
+    w.count = sx[1] * sy[1]
+    return w
+
+
+@wp.func
+def window_cell(g: CellGrid, w: CellWindow, k: int) -> int:
+    """The bucket of the window's k-th cell (x outer, y inner)."""
+    return wrap(w.lo_y + k % w.n_y, g.dim_y) * g.dim_x + wrap(w.lo_x + k // w.n_y, g.dim_x)
+
+
+@wp.func
+def cell_fill(g: CellGrid, c: int) -> int:
+    """Bodies listed in bucket c (a full bucket's overflow is flagged when binning)."""
+    return wp.min(g.count[c], g.cap)
 
 
 @wp.func

@@ -15,7 +15,7 @@ Velocity-dependent forces use the half-step velocity (the usual DEM velocity Ver
 
 import warp as wp
 
-from .dem_cells import CellGrid, cell_span, wrap
+from .dem_cells import CellGrid, cell_fill, cell_window, window_cell
 from .dem_geometry import min_image
 from .dem_contact import ContactGeom, ContactParams, ShapeTable, SHAPE_DISK, contact_response, disk_wall, polygon_wall
 
@@ -430,17 +430,13 @@ def dem_contact_horizon(
             near[0] = 1
     if grid.active != 0:
         xi = x[i]
-        r = ri + r_max + two * (reach_i + reach_max[0])
-        sx = cell_span(xi[0], r, grid.inv_cell, grid.dim_x)
-        sy = cell_span(xi[1], r, grid.inv_cell, grid.dim_y)
-        for a in range(sx[1]):
-            cx = wrap(sx[0] + a, grid.dim_x)
-            for b in range(sy[1]):
-                c = wrap(sy[0] + b, grid.dim_y) * grid.dim_x + cx
-                for k in range(wp.min(grid.count[c], grid.cap)):
-                    j = grid.bodies[c * grid.cap + k]
-                    if j != i and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
-                        near[0] = 1
+        win = cell_window(grid, xi, ri + r_max + two * (reach_i + reach_max[0]))
+        for w in range(win.count):
+            c = window_cell(grid, win, w)
+            for k in range(cell_fill(grid, c)):
+                j = grid.bodies[c * grid.cap + k]
+                if j != i and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
+                    near[0] = 1
     else:
         for j in range(n_bodies):
             if j != i and may_meet(i, j, ri, shapes, shape_id, x, reach, period) != 0:
