@@ -16,8 +16,7 @@
 # final: issues 11 and 13 in one call, by LIMIT s: rcfdem compare sedimentation-64 from the start; the
 #      CUDA check beside it (its compile warms the kernel cache); then rcfdem compare dkt (its resolved
 #      folder is also the validate dkt run: plot_coupled.py dkt DIR with DIR/d25.6 -> compare-dkt/resolved)
-#      and VIV D/40 to t = 150. If the DEM's one-thread pass failed the check, the installed package falls
-#      back to the launched steps (SERIAL_BODIES_CUDA = 0) before those start.
+#      and VIV D/40 to t = 150.
 set -u
 export PYTHONUNBUFFERED=1
 part=${1:-first}
@@ -68,10 +67,6 @@ case $part in
     (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_f.txt" 2>&1) &
     timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
-    if ! grep -q "DEM one-thread pass .*: ok" "$OUT/log_check.txt"; then
-      f=$(python3 -c "import rcfdem_warp.dem.solver as s; print(s.__file__)")
-      sed -i 's/^SERIAL_BODIES_CUDA = 8$/SERIAL_BODIES_CUDA = 0/' "$f" && echo "== fallback: SERIAL_BODIES_CUDA = 0 in $f" >> "$OUT/log_check.txt"
-    fi
     (timeout -k 15 $(left) python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
         > "$OUT/log_e.txt" 2>&1) &
     (timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
