@@ -4,9 +4,15 @@ D/16, in a closed box sized to hold them, settling from rest.
     python benchmarks/bench_suspension.py --device cpu --bodies 64
     python benchmarks/bench_suspension.py --device cuda --bodies 64 1000 10000 --shape disk --markdown out.md
     python benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square
+    python benchmarks/bench_suspension.py --device cuda --bodies --seed64   # the seed's 64 disks at 480 x 480
 
 Each row: bodies, cells, device, ms per coupled step (after ``--warmup`` steps, which include the
-kernel compilation and the graph capture), coupling iterations per step, body-steps per second.
+kernel compilation and the graph capture), coupling iterations per step, body-steps per second, and
+the split of one more (eager) step's kernel time between the fluid, the IBM, the DEM and the coupling
+(by the kernels' modules: ``kernels/fluid``, ``line_smooth``, ``linalg``, ``boundary`` are the fluid;
+``ibm_*`` the IBM; ``dem_*`` the DEM; ``coupling`` the coupling's body updates and controls). On CUDA the
+split is Warp's kernel timing, on the CPU each launch's wall time; the graph-replayed step is shorter
+than the eager kernel sum by what the graph saves, so the split is a share, not a sum of the ms/step.
 """
 
 from __future__ import annotations
@@ -39,22 +45,77 @@ def scene_for(n: int, shape: str, fraction: float, resolution: int, steps: int):
     return sc.with_changes(time=replace(sc.time, end_time=steps * dt, dt=dt))
 
 
+PARTS = ("fluid", "IBM", "DEM", "coupling")
+
+
+def _part(module: str) -> str:
+    name = module.rsplit(".", 1)[-1]
+    if name.startswith("ibm"):
+        return "IBM"
+    if name.startswith("dem"):
+        return "DEM"
+    return "coupling" if name == "coupling" else "fluid"
+
+
+def split(sim) -> dict:
+    """Kernel time (ms) of one eager coupled step by part (see the module docstring)."""
+    st, dev = sim.stepper, sim.device
+    times = {k: 0.0 for k in PARTS}
+    module_of = {}
+    real_launch, real_tiled = wp.launch, wp.launch_tiled
+
+    def wrap(real):
+        def launch(kernel, *a, **kw):
+            module_of[kernel.key] = kernel.module.name
+            if dev.is_cuda:
+                return real(kernel, *a, **kw)
+            t0 = time.perf_counter()
+            out = real(kernel, *a, **kw)
+            times[_part(kernel.module.name)] += 1e3 * (time.perf_counter() - t0)
+            return out
+        return launch
+
+    wp.launch, wp.launch_tiled = wrap(real_launch), wrap(real_tiled)
+    try:
+        st.prepare(sim.t, sim.dt, sim.dt_prev)
+        if dev.is_cuda:
+            wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+        st.step()
+        results = wp.timing_end() if dev.is_cuda else []
+    finally:
+        wp.launch, wp.launch_tiled = real_launch, real_tiled
+    keys = sorted(module_of, key=len, reverse=True)  # the longest key that starts the CUDA name
+    for r in results:
+        key = next((k for k in keys if r.name.startswith(k)), None)
+        times[_part(module_of[key]) if key else "fluid"] += r.elapsed
+    return times
+
+
 def main(argv=None) -> int:
     from rcfdem_warp.simulation import Simulation
 
     p = argparse.ArgumentParser()
     p.add_argument("--device", default="cpu")
-    p.add_argument("--bodies", type=int, nargs="+", default=[64])
+    p.add_argument("--bodies", type=int, nargs="*", default=[64])
     p.add_argument("--shape", default="disk", choices=["disk", "square"])
     p.add_argument("--fraction", type=float, default=0.3)
     p.add_argument("--resolution", type=int, default=16)
     p.add_argument("--warmup", type=int, default=3)
     p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--seed64", action="store_true",
+                   help="also the seed's sedimentation-64 scene (480 x 480, --shape), early in its settling")
     p.add_argument("--markdown")
     args = p.parse_args(argv)
     rows = []
-    for n in args.bodies:
-        sc = scene_for(n, args.shape, args.fraction, args.resolution, args.warmup + args.steps)
+    cases = [("seed64", None)] * args.seed64 + [("box", n) for n in args.bodies]
+    for kind, n in cases:
+        if kind == "seed64":
+            from rcfdem_warp.scenes import make_builtin
+
+            sc = make_builtin("sedimentation-64", shape=args.shape, vtk_interval=None)
+            n = len(sc.bodies)
+        else:
+            sc = scene_for(n, args.shape, args.fraction, args.resolution, args.warmup + args.steps)
         sim = Simulation(sc, device=args.device, write_outputs=False)
         t0 = None
         for k in range(args.warmup + args.steps):
@@ -67,10 +128,14 @@ def main(argv=None) -> int:
         wall = time.perf_counter() - t0
         its = sim.stepper.drain_records()["coupling_iterations"][-args.steps:].mean()
         ms = 1e3 * wall / args.steps
-        rows.append([n, args.shape, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
-                     f"{n * args.steps / wall:.3g}"])
+        parts = split(sim)
+        total = max(sum(parts.values()), 1e-30)
+        rows.append([n if kind == "box" else f"{n} (seed 3.5)", args.shape, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
+                     f"{n * args.steps / wall:.3g}"]
+                    + [f"{parts[k]:.2f} ({100 * parts[k] / total:.0f} %)" for k in PARTS])
         print(rows[-1], flush=True)
-    head = "| bodies | shape | cells | device | ms/step | coupling its/step | body-steps/s |\n|---|---|---|---|---|---|---|\n"
+    head = ("| bodies | shape | cells | device | ms/step | coupling its/step | body-steps/s | "
+            + " | ".join(f"{k} ms (share)" for k in PARTS) + " |\n" + "|---" * (7 + len(PARTS)) + "|\n")
     table = head + "".join("| " + " | ".join(str(x) for x in r) + " |\n" for r in rows)
     print(table)
     if args.markdown:

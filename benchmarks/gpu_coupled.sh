@@ -71,19 +71,28 @@ case $part in
         > "$OUT/log_e.txt" 2>&1) &
     (timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
-  many)  # issue 12: the 64 disks at the seed's 480² to t = 15 s (target: under 5 minutes alone on an H100),
-         # then the 64 squares; beside them the suspension benchmark (its timings share the GPU)
-    LONG=${LIMIT:-520}
-    (end=$(( $(date +%s) + LONG ))
-     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
-     timeout -k 15 $(left) $V "sedimentation-64:shape=disk" > "$OUT/log_a.txt" 2>&1
-     timeout -k 15 $(left) $V "sedimentation-64:shape=square" > "$OUT/log_b.txt" 2>&1) &
-    (end=$(( $(date +%s) + LONG ))
-     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
-     timeout -k 15 $(left) python3 benchmarks/bench_suspension.py --device cuda --bodies 64 1000 10000 --shape disk \
+  many)  # issue 12, by LIMIT s: the scale benchmark first, alone on the GPU (its timings are the result),
+         # the CUDA check beside it (mostly compilation); then the seed's 64 disks at 480² to t = 25 s, seeds
+         # 0 and 1 side by side (a run the limit cuts keeps its records: rebuild the report here with
+         # rcfdem validate sedimentation-64 -p from_dir=DIR/sed64-disk)
+    LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    timeout -k 15 240 python3 benchmarks/bench_suspension.py --device cuda --seed64 --bodies 64 1000 10000 \
         --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
-     timeout -k 15 $(left) python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
-        --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1) &
+    timeout -k 15 90 python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
+        --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
+    for s in 0 1; do
+      (timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=$s;output_dir=$OUT/sed64-disk;progress=log" \
+          > "$OUT/log_a$s.txt" 2>&1) &
+    done
+    wait ;;
+  squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, seeds 0 and 1 side by side, by LIMIT s
+    LONG=${LIMIT:-520}
+    for s in 0 1; do
+      (timeout -k 15 $LONG $V "sedimentation-64:shape=square;seeds=$s;output_dir=$OUT/sed64-square;progress=log" \
+          > "$OUT/log_b$s.txt" 2>&1) &
+    done
     wait ;;
   compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
     LONG=${LIMIT:-530}
@@ -134,6 +143,18 @@ tail -n 40 "$OUT"/log_*.txt
 # size, 2026-12-17): the reports and logs in one archive, each run's records in one of its own (up to 7,
 # the largest left behind), the manifest in the first
 cd "$OUT" || exit 1
+# records of more than ~12 MiB (the 480² runs: 64 bodies x ~15,000 steps) keep every k-th step, in float32
+for f in $(find . -name records.npz -size +12M); do
+  python3 - "$f" <<'PY'
+import os, sys
+import numpy as np
+f = sys.argv[1]
+z = dict(np.load(f))
+k = int(np.ceil(os.path.getsize(f) / 10e6))
+np.savez_compressed(f, **{n: (v[::k].astype(np.float32) if v.dtype == np.float64 else v[::k]) for n, v in z.items()})
+print(f, "thinned to every", k, "steps", file=open(os.path.join(os.path.dirname(f), "thinned.txt"), "w"))
+PY
+done
 rm -f /tmp/rec_*.tgz; k=0
 for d in $(find . -name records.npz -printf '%h\n' | sort); do
   tar -czf "/tmp/rec_$k.tgz" "$d" && echo "rec_$k.tgz $d $(du -k "/tmp/rec_$k.tgz" | cut -f1) KiB" >> manifest.txt

@@ -42,10 +42,10 @@ def main(argv=None) -> int:
     for spec in args.cases:
         case, params = _case(spec)
         tag = spec.replace(":", "_").replace(";", "_").replace("=", "")
-        out = os.path.join(args.out, tag) if args.out else None
+        out = params.get("output_dir") or (os.path.join(args.out, tag) if args.out else None)
         if out:
             os.makedirs(out, exist_ok=True)
-            if case in ("sedimentation", "dkt", "viv"):
+            if case in ("sedimentation", "dkt", "viv", "sedimentation-64"):
                 params.setdefault("output_dir", out)
         t0 = time.perf_counter()
         try:

@@ -29,8 +29,10 @@ import time
 
 import numpy as np
 
+from ..errors import Interrupted
 from ..ibm.diagnostics import periodic_state
 from ..scenes.coupled import DKT, GLOWINSKI, viv as viv_scene, sedimentation as sedimentation_scene, dkt as dkt_scene
+from ..schedule import Schedule
 from ..simulation import Simulation
 from . import register
 from .cylinder import _parse_list
@@ -44,15 +46,23 @@ BLACKBURN_CENTRE = 0.62  # D, Blackburn & Karniadakis 1993 (the seed: 0.632)
 SEED_KISS, SEED_TOGETHER_UNTIL = 1.2, 2.4  # s
 
 
-def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progress: str | None = None) -> dict:
+def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progress: str | None = None,
+                divergence_every: int | None = None) -> dict:
     """Run a coupled scene, resolved or unresolved (no field output); return its per-step records and
     its cost. With ``output_dir`` the records and the cost are also saved there (records.npz,
     run.json), from which :func:`load_run` rebuilds the result (a GPU machine without matplotlib: plots
     made elsewhere). The same records serve ``validate`` and ``compare`` (``rcfdem compare dkt``'s
-    resolved folder is a ``validate dkt`` run folder)."""
+    resolved folder is a ``validate dkt`` run folder). ``divergence_every``: also the largest
+    max |div u| after the projection, read every that many steps (``max_divergence``; a host read).
+    A signal that ends the run early still saves the records so far (run.json: ``interrupted``), then
+    raises :class:`~rcfdem_warp.errors.Interrupted`: a GPU job cut by its time limit keeps its data."""
     sim = Simulation(scene, device=device, write_outputs=False, progress=progress)
+    div = []
+    if divergence_every:
+        sim.add_callback("divergence", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
+                         Schedule.every_iterations(int(divergence_every)))
     t0 = time.perf_counter()
-    summary = sim.run(whole=True)
+    summary = sim.run()
     wall = time.perf_counter() - t0
     st = sim.stepper
     rec = sim.step_records()
@@ -61,13 +71,19 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
            "grid": f"{st.grid.nx} x {st.grid.ny}", "wall_gap": getattr(st, "wall_gap", 0.0),
            "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
            "nonconverged": int(np.sum(rec["coupling_converged"] == 0))}
+    if divergence_every:
+        out["max_divergence"] = float(max(div)) if div else math.nan
     if hasattr(st, "model"):  # the immersed boundary (the unresolved mode has none)
         out.update({"markers": st.model.marker_count, "h": st.model.h,
                     "tolerances": [st.tol_position, st.tol_velocity, st.tol_force],
                     "mean_inner": float(summary.final.get("ibm_mean_inner_iterations", float("nan"))),
                     "mean_outer": float(summary.final.get("ibm_mean_outer_iterations", float("nan")))})
+    if summary.status == "interrupted":
+        out["interrupted"] = f"{summary.message} at t = {summary.time:.6g} of {scene.time.end_time:.6g}"
     if output_dir is not None:
         save_run(out, output_dir)
+    if summary.status == "interrupted":
+        raise Interrupted(f"{scene.name}: {out['interrupted']}", sim.interrupted or "SIGINT")
     return out
 
 

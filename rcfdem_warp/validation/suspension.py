@@ -22,14 +22,14 @@ are those of the settling, long before.
 from __future__ import annotations
 
 import math
-import time
+import os
 
 import numpy as np
 
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
-from ..schedule import Schedule
-from ..simulation import Simulation
 from . import register
+from .coupled import load_run, run_coupled
+from .cylinder import _parse_list
 from .report import Report
 
 GRAVITY = 9.81
@@ -39,14 +39,13 @@ disks at 15 s: kinetic energy 0.29 J/m, wall reaction 95.7 % of the buoyant weig
 25 s (99.98 %). Squares at 25 s: 94.7 %; at rest by 45 s (100.00 %)."""
 
 
-def _run(scene, device):
-    sim = Simulation(scene, device=device, write_outputs=False)
-    div = []
-    sim.add_callback("div", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
-                     Schedule.every_iterations(20))
-    t0 = time.perf_counter()
-    summary = sim.run(whole=True)
-    return sim, sim.step_records(), summary, time.perf_counter() - t0, float(max(div) if div else math.nan)
+def _run(scene, device, seed, output_dir, from_dir, progress):
+    """One seed's run (records under output_dir/seed<S>), or its records loaded from from_dir/seed<S>."""
+    tag = f"seed{seed}"
+    if from_dir is not None:
+        return load_run(os.path.join(from_dir, tag))
+    return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, tag), progress,
+                       divergence_every=20)
 
 
 def _metrics(scene, rec) -> dict:
@@ -82,26 +81,28 @@ def _metrics(scene, rec) -> dict:
 
 
 def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "disk", cells: int | None = None,
-                     end_time: float | None = None, seeds=None, **scene_params) -> Report:
+                     end_time: float | None = None, seeds=None, output_dir: str | None = None,
+                     from_dir: str | None = None, progress: str | None = None, **scene_params) -> Report:
     cells = int(cells or (120 if quick else SEED_64["cells"]))
     end = float(end_time or REST_TIME.get(shape, REST_TIME["disk"]))  # a bad shape: the scene says so
-    seeds = [int(s) for s in (seeds if seeds is not None else ([0] if quick else [0, 1]))]
+    seeds = _parse_list(seeds, int) or ([0] if quick else [0, 1])
     rep = Report(case="sedimentation-64", title=f"64 {shape}s settling in a closed box (seed 3.5)"
                  + (" [quick]" if quick else ""), device=device,
                  parameters={"shape": shape, "cells": cells, "end_time": end, "seeds": seeds, **scene_params})
-    rows, stats = [], {}
+    rows, stats, runs = [], {}, {}
     for seed in seeds:
         sc = scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
-        sim, rec, summary, wall, div = _run(sc, device)
+        run = _run(sc, device, seed, output_dir, from_dir, progress)
+        rec, wall, div = run["rec"], run["wall"], run["max_divergence"]
         mt = _metrics(sc, rec)
         mt["div"] = div
-        stats[seed] = mt
+        stats[seed], runs[seed] = mt, (sc, rec)
         it = rec["coupling_iterations"]
         rows.append([seed, round(mt["reaction"], 1), round(mt["weight"], 1),
                      f"{100 * (mt['reaction'] / mt['weight'] - 1):+.2f} %", f"{mt['ke_end'] / mt['ke_max']:.2e}",
                      round(mt["arrive_large"], 2), round(mt["arrive_small"], 2), round(mt["settled_90"], 2),
                      round(mt["bed_fraction"], 3), f"{mt.get('overlap', float('nan')):.2g}", f"{div:.2g}",
-                     summary.iterations, round(float(it.mean()), 2), int((rec["coupling_converged"] == 0).sum()),
+                     run["steps"], round(float(it.mean()), 2), int((rec["coupling_converged"] == 0).sum()),
                      round(wall, 1)])
         key = f"seed {seed}"
         rep.check(f"wall reaction = buoyant weight ({key})", mt["reaction"], mt["weight"],
@@ -129,7 +130,36 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
         rep.check("two seeds: 90 % arrival time agrees", abs(a["settled_90"] - b["settled_90"]),
                   0.2 * a["settled_90"], kind="max", unit="s", note="within 20 %")
     rep.wall_time = sum(r[-1] for r in rows)
+    rep.figure(f"sedimentation-64-{shape}.png", lambda fig: _draw(fig, runs, stats, shape))
     return rep
+
+
+def _draw(fig, runs: dict, stats: dict, shape: str) -> None:
+    """Per seed: every body's height against time (large and small bodies in two colours), and the bodies
+    at four instants (the start, half the 90 % arrival time, the 90 % arrival time, the end)."""
+    axes = fig.subplots(len(runs), 5, squeeze=False)
+    fig.set_size_inches(20, 4.2 * len(runs))
+    for row, (seed, (sc, rec)) in zip(axes, runs.items()):
+        t, x, ang = rec["time"], rec["body_position"], rec.get("body_angle")
+        large = [b.name.startswith("large") for b in sc.bodies]
+        for k, big in enumerate(large):
+            row[0].plot(t, x[:, k, 1], color="C0" if big else "C1", lw=0.7)
+        row[0].axvline(stats[seed]["settled_90"], color="grey", ls=":", lw=0.8)
+        row[0].set_xlabel("t (s)")
+        row[0].set_ylabel(f"seed {seed}: height (m); blue large, orange small")
+        t90 = stats[seed]["settled_90"]
+        for ax, when in zip(row[1:], (t[0], 0.5 * t90, t90, t[-1])):
+            s = int(np.argmin(np.abs(t - when)))
+            for k, b in enumerate(sc.bodies):
+                pts = b.shape.outline_points(b.shape.bounding_radius / 8).points
+                w = b.shape.world_points(pts, x[s, k], 0.0 if ang is None else float(ang[s, k]))
+                ax.fill(w[:, 0], w[:, 1], color="C0" if large[k] else "C1", alpha=0.8)
+            ax.set_xlim(0.0, SEED_64["box"])
+            ax.set_ylim(0.0, SEED_64["box"])
+            ax.set_aspect("equal")
+            ax.set_title(f"t = {t[s]:.2f} s")
+    fig.suptitle(f"64 {shape}s settling (seed 3.5, Figs. 17-20): heights against time (dotted: 90 % arrived) "
+                 "and the bodies at four instants")
 
 
 register("sedimentation-64", "rcfdem_warp.validation.suspension", "sedimentation_64",
