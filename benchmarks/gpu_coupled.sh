@@ -22,6 +22,21 @@ export PYTHONUNBUFFERED=1
 part=${1:-first}
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/log_gpu.txt" 2>&1
 V="python3 benchmarks/gpu_validate.py --device cuda --full --out $OUT"
+sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time
+  python3 -m rcfdem_warp.cli sweep cylinder -p re=100 -p resolution=20 --end-time 1 --device cuda --jobs 1 \
+      --out "$OUT/sweep0" > "$OUT/log_sweep0.txt" 2>&1  # compiles: the two timed sweeps find the cache warm
+  t0=$(date +%s)
+  python3 -m rcfdem_warp.cli sweep cylinder -p re=100 -p resolution=20 --end-time 30 --device cuda --jobs 1 \
+      --out "$OUT/sweep1" > "$OUT/log_sweep1.txt" 2>&1
+  t1=$(date +%s)
+  python3 -m rcfdem_warp.cli sweep cylinder -p re=60,70,80,90,100,110,120,130,140,150,160,170,180,190,200,210 \
+      -p resolution=20 --end-time 30 --device cuda --jobs 16 --out "$OUT/sweep16" > "$OUT/log_sweep16.txt" 2>&1
+  t2=$(date +%s)
+  echo "one case: $(( t1 - t0 )) s; 16 cases at 16 jobs: $(( t2 - t1 )) s (wall, each with the start-up)" \
+      > "$OUT/sweep_times.txt"
+  find "$OUT"/sweep* -name "*.h5" -delete
+}
+export -f sweep16; export OUT
 case $part in
   first)  # about 4 minutes: the seed resolutions of the three cases side by side (small grids do not fill
           # the GPU), the CUDA checks alongside
@@ -94,6 +109,15 @@ case $part in
           > "$OUT/log_b$s.txt" 2>&1) &
     done
     wait ;;
+  alone)  # issues 11 and 15: the three coupled cases at the seed's resolutions one after another, each alone on
+          # the GPU (their wall times are the result), by LIMIT s; then the 16-case D/20 sweep against one case
+    LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1
+    timeout -k 15 $(left) $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1
+    timeout -k 15 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1
+    timeout -k 15 $(left) bash -c sweep16 ;;
+  sweep) sweep16 ;;
   compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
     LONG=${LIMIT:-530}
     (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
