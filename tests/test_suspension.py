@@ -102,3 +102,16 @@ def test_too_many_markers_for_the_device_memory_is_refused_with_the_count(monkey
     monkeypatch.setattr(sim_mod, "available_memory", lambda device: int((cells + 0.5 * markers * sim_mod.BYTES_PER_MARKER) / 0.9))
     with pytest.raises(ConfigError, match=f"with 400 bodies and about {markers} markers is not allowed"):
         Simulation(scene, write_outputs=False)
+
+
+def test_validation_report_rebuilds_from_the_saved_records(tmp_path):
+    """``output_dir`` then ``from_dir`` (a GPU run's records, the report made elsewhere) give the same
+    report, and an empty run's checks fail (a short run cannot be at rest)."""
+    from rcfdem_warp.validation.suspension import sedimentation_64
+
+    kw = dict(quick=True, end_time=0.03, seeds="0")
+    ran = sedimentation_64(output_dir=str(tmp_path), **kw)
+    assert (tmp_path / "seed0" / "records.npz").exists()
+    loaded = sedimentation_64(from_dir=str(tmp_path), **kw)
+    assert ran.to_dict()["tables"] == loaded.to_dict()["tables"]
+    assert not ran.passed  # at t = 0.03 s the bodies are falling: no wall reaction yet

@@ -15,13 +15,15 @@ Checks (VALIDATION.md section 5), per random seed of the layout:
   statistics side by side.
 
 ``quick``: 120 x 120 cells and one seed (CPU, minutes); the full case: 480 x 480 and seeds 0 and 1.
+``output_dir`` keeps each seed's per-step records (``DIR/seed<S>``) and ``from_dir`` rebuilds the
+report from them, so that the seeds can run as separate processes (``-p seeds=1``) and the report of
+a GPU run, with its plot, can be made elsewhere.
 Disks run to t = 25 s, squares to 45 s (REST_TIME: the beds are at rest there); the arrival statistics
 are those of the settling, long before.
 """
 
 from __future__ import annotations
 
-import math
 import os
 
 import numpy as np
@@ -97,6 +99,8 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
         mt = _metrics(sc, rec)
         mt["div"] = div
         stats[seed], runs[seed] = mt, (sc, rec)
+        if run.get("interrupted"):
+            rep.notes.append(f"seed {seed}: the run was cut ({run['interrupted']}); its checks are of that state")
         it = rec["coupling_iterations"]
         rows.append([seed, round(mt["reaction"], 1), round(mt["weight"], 1),
                      f"{100 * (mt['reaction'] / mt['weight'] - 1):+.2f} %", f"{mt['ke_end'] / mt['ke_max']:.2e}",
