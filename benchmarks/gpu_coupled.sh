@@ -8,8 +8,8 @@
 #   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
-#   alone:   issues 11 and 15: VIV D/40, DKT D/25.6, sedimentation D/48 one after another, each alone on the
-#            GPU; then `sweep`.
+#   alone:   issues 11 and 15, one run at a time: VIV D/40, `sweep`, the DKT D/25.6 and sedimentation D/48
+#            speed-against-error rows (forcing 10x2 and 5x1).
 #   sweep:   issue 15: one D/20 cylinder to t = 30 against 16 of them as one `rcfdem sweep`.
 #   compare: issue 13's three comparisons on two lanes.
 #   more:    VIV D/20 and D/80, and the DKT speed-against-error rows (bench_coupled).
@@ -85,14 +85,18 @@ case $part in
           > "$OUT/log_b$s.txt" 2>&1) &
     done
     wait ;;
-  alone)  # issues 11 and 15: the three coupled cases at the seed's resolutions one after another, each alone on
-          # the GPU (their wall times are the result), by LIMIT s; then the 16-case D/20 sweep against one case
+  alone)  # issues 11 and 15, each run alone on the GPU (their wall times are the result), by LIMIT s: VIV D/40
+          # (validate, records kept), the 16-case sweep, then the speed-against-error rows of DKT D/25.6 and
+          # sedimentation D/48 (forcing 10x2 and 5x1, Aitken) as time allows
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1
-    timeout -k 15 $(left) $V "dkt:resolutions=25.6" > "$OUT/log_b.txt" 2>&1
-    timeout -k 15 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_a.txt" 2>&1
-    timeout -k 15 $(left) bash -c sweep16 ;;
+    timeout -k 15 $(left) bash -c sweep16
+    B="python3 benchmarks/bench_coupled.py --device cuda --forcing 10x2 5x1 --modes aitken"
+    timeout -k 15 $(left) $B --case dkt --resolutions 25.6 --budget $(( $(left) - 60 )) \
+        --markdown "$OUT/bench_dkt.md" > "$OUT/log_b.txt" 2>&1
+    timeout -k 15 $(left) $B --case sedimentation --resolutions 48 --budget $(( $(left) - 60 )) \
+        --markdown "$OUT/bench_sed.md" > "$OUT/log_a.txt" 2>&1 ;;
   sweep) sweep16 ;;
   compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
     LONG=${LIMIT:-530}
