@@ -7,6 +7,7 @@
 # PART (each by LIMIT s unless it says otherwise):
 #   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
+#   last:    bench_suspension and the CUDA check, then VIV D/40 alone, then `sweep` (LIMIT 420 by default).
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
 #   alone:   issues 11 and 15, one run at a time: VIV D/40, `sweep`, the DKT D/25.6 and sedimentation D/48
 #            speed-against-error rows (forcing 10x2 and 5x1).
@@ -78,6 +79,18 @@ case $part in
           > "$OUT/log_a$s.txt" 2>&1) &
     done
     wait ;;
+  last)  # one call for issues 11, 12 and 15 by LIMIT s: bench_suspension alone (the CUDA check beside it), then
+         # VIV D/40 alone (validate, records kept), then the 16-case sweep
+    LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    timeout -k 15 200 python3 benchmarks/bench_suspension.py --device cuda --seed64 --bodies 64 1000 10000 \
+        --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
+    timeout -k 15 60 python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
+        --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
+    wait
+    timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
+    timeout -k 15 $(left) bash -c sweep16 ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, seeds 0 and 1 side by side, by LIMIT s
     LONG=${LIMIT:-520}
     for s in 0 1; do
