@@ -58,6 +58,12 @@ DKT = {"diameter": 0.002, "density": 1010.0, "fluid_density": 1000.0, "viscosity
 """The seed's DKT set-up (section 3.4; SI units)."""
 GRAVITY = (0.0, -9.81)
 RETRACTION = 0.3
+COUPLED_FORCING = (5, 1)
+"""Forcing iterations (inner, outer) of the moving-body scenes: the coupling loop repeats the forcing
+and the projection, so one outer pass per iteration does; same-run CPU rows (docs/validation.md,
+"Speed against error"): 5 x 1 against 10 x 2 costs 0.55-0.59 of the time with the same errors within a
+point (VIV D/20 frequency -4.8 against -5.3 %, DKT D/12.8 kissing 1.194 against 1.209 s, sedimentation
+D/12 Re max 13.745 against 13.748)."""
 """Markers retracted 0.3 h into moving bodies (Breugem 2012): the diffuse interface otherwise makes a body
 look ~h/2 larger (added mass +13.7 % at D/20, +3.8 % retracted; sedimentation Re max grid-converged
 at D/12 instead of rising 13.75 -> 14.01 from D/12 to D/48; docs/coupling.md)."""
@@ -96,7 +102,7 @@ def viv(resolution: int = 40, end_time: float | None = None, release: float = 60
         mass_ratio: float = VIV["mass_ratio"], pretension: float = VIV["pretension"], mode: str = "strong",
         relaxation: str = "aitken", relaxation_factor: float | None = None, max_iterations: int = 10,
         velocity_tol: float | None = None, force_tol: float | None = None, position_tol: float | None = None,
-        inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations,
+        inner_iterations: int = COUPLED_FORCING[0], outer_iterations: int = COUPLED_FORCING[1],
         internal_momentum: str = "auto", retraction: float = RETRACTION, precision: str = "float32", cfl: float = 0.5,
         vtk_interval: float | None = None, diagnostics_every: int = 20, **cylinder_params) -> Scene:
     """Vortex-induced vibration of a cylinder on springs in x and y (see the module docstring)."""
@@ -149,8 +155,8 @@ def sedimentation(resolution: int = 24, end_time: float = 1.0, density: float = 
                   mode: str = "strong", relaxation: str = "aitken", relaxation_factor: float | None = None,
                   max_iterations: int = 10, velocity_tol: float | None = None, force_tol: float | None = None,
                   position_tol: float | None = None, repulsion: bool = False, repulsion_range: float = 2.0,
-                  repulsion_strength: float | None = None, inner_iterations: int = IBMSettings.inner_iterations,
-                  outer_iterations: int = IBMSettings.outer_iterations, internal_momentum: str = "auto", retraction: float = RETRACTION,
+                  repulsion_strength: float | None = None, inner_iterations: int = COUPLED_FORCING[0],
+                  outer_iterations: int = COUPLED_FORCING[1], internal_momentum: str = "auto", retraction: float = RETRACTION,
                   precision: str = "float64", cfl: float = 0.5, vtk_interval: float | None = 0.05,
                   diagnostics_every: int = 10, coupling: str = "resolved", unresolved_cells: int = 8,
                   smoothing: float = 2.0) -> Scene:
@@ -195,7 +201,7 @@ def dkt(resolution: float = 25.6, end_time: float = 4.0, sides: str = "wall", of
         relaxation_factor: float | None = None, max_iterations: int = 10, velocity_tol: float | None = None,
         force_tol: float | None = None, position_tol: float | None = None, repulsion: bool = False,
         repulsion_range: float = 2.0, repulsion_strength: float | None = None,
-        inner_iterations: int = IBMSettings.inner_iterations, outer_iterations: int = IBMSettings.outer_iterations,
+        inner_iterations: int = COUPLED_FORCING[0], outer_iterations: int = COUPLED_FORCING[1],
         internal_momentum: str = "auto", retraction: float = RETRACTION, precision: str = "float64", cfl: float = 0.5,
         vtk_interval: float | None = 0.1, diagnostics_every: int = 10, coupling: str = "resolved",
         unresolved_cells: int = 10, smoothing: float = 2.0) -> Scene:
