@@ -1,5 +1,6 @@
-"""Cost of the coupled step with many resolved bodies: disks (or squares) at a solid fraction of ~0.3,
-D/16, in a closed box sized to hold them, settling from rest.
+"""Cost of the coupled step with many resolved bodies: disks at a solid fraction of 0.3 (squares: 0.25,
+as random placement by bounding circles jams before a box of 1,000 squares reaches 0.3), D/16, in a
+closed box sized to hold them, settling from rest.
 
     python benchmarks/bench_suspension.py --device cpu --bodies 64
     python benchmarks/bench_suspension.py --device cuda --bodies 64 1000 10000 --shape disk --markdown out.md
@@ -98,7 +99,7 @@ def main(argv=None) -> int:
     p.add_argument("--device", default="cpu")
     p.add_argument("--bodies", type=int, nargs="*", default=[64])
     p.add_argument("--shape", default="disk", choices=["disk", "square"])
-    p.add_argument("--fraction", type=float, default=0.3)
+    p.add_argument("--fraction", type=float, help="solid fraction (default 0.3 for disks, 0.25 for squares)")
     p.add_argument("--resolution", type=int, default=16)
     p.add_argument("--warmup", type=int, default=3)
     p.add_argument("--steps", type=int, default=10)
@@ -106,6 +107,8 @@ def main(argv=None) -> int:
                    help="also the seed's sedimentation-64 scene (480 x 480, --shape), early in its settling")
     p.add_argument("--markdown")
     args = p.parse_args(argv)
+    if args.fraction is None:
+        args.fraction = 0.25 if args.shape == "square" else 0.3
     rows = []
     cases = [("seed64", None)] * args.seed64 + [("box", n) for n in args.bodies]
     for kind, n in cases:
