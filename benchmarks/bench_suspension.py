@@ -110,7 +110,7 @@ def main(argv=None) -> int:
     if args.fraction is None:
         args.fraction = 0.25 if args.shape == "square" else 0.3
     rows = []
-    cases = [("seed64", None)] * args.seed64 + [("box", n) for n in args.bodies]
+    cases = [("box", n) for n in args.bodies] + [("seed64", None)] * args.seed64
     for kind, n in cases:
         if kind == "seed64":
             from rcfdem_warp.scenes import make_builtin

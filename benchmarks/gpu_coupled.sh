@@ -85,7 +85,7 @@ case $part in
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     (timeout -k 15 $(( LONG < 150 ? LONG : 150 )) python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
     timeout -k 15 $(( LONG < 200 ? LONG * 3 / 4 : 200 )) python3 benchmarks/bench_suspension.py --device cuda --seed64 \
-        --bodies 64 1000 10000 --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
+        --bodies 10000 1000 64 --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
     timeout -k 15 $(( $(left) < 60 ? $(left) : 60 )) python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 \
         --shape square --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
     wait
