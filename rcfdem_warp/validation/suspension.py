@@ -167,4 +167,5 @@ def _draw(fig, runs: dict, stats: dict, shape: str) -> None:
 
 
 register("sedimentation-64", "rcfdem_warp.validation.suspension", "sedimentation_64",
-         "64 disks or squares settling in a closed box (seed 3.5): -p shape=disk|square; --quick: 120 x 120")
+         "64 disks or squares settling in a closed box (seed 3.5): -p shape=disk|square; --quick: 120 x 120; "
+         "-p seeds=0,1; -p output_dir=DIR keeps each seed's records, -p from_dir=DIR reports from them")
