@@ -133,7 +133,8 @@ def main(argv=None) -> int:
         ms = 1e3 * wall / args.steps
         parts = split(sim)
         total = max(sum(parts.values()), 1e-30)
-        rows.append([n if kind == "box" else f"{n} (seed 3.5)", args.shape, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
+        label = n if kind == "box" else f"{n} (seed 3.5)"
+        rows.append([label, args.shape, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
                      f"{n * args.steps / wall:.3g}"]
                     + [f"{parts[k]:.2f} ({100 * parts[k] / total:.0f} %)" for k in PARTS])
         print(rows[-1], flush=True)

@@ -58,15 +58,15 @@ DKT = {"diameter": 0.002, "density": 1010.0, "fluid_density": 1000.0, "viscosity
 """The seed's DKT set-up (section 3.4; SI units)."""
 GRAVITY = (0.0, -9.81)
 RETRACTION = 0.3
+"""Markers retracted 0.3 h into moving bodies (Breugem 2012): the diffuse interface otherwise makes a body
+look ~h/2 larger (added mass +13.7 % at D/20, +3.8 % retracted; sedimentation Re max grid-converged
+at D/12 instead of rising 13.75 -> 14.01 from D/12 to D/48; docs/coupling.md)."""
 COUPLED_FORCING = (5, 1)
 """Forcing iterations (inner, outer) of the moving-body scenes: the coupling loop repeats the forcing
 and the projection, so one outer pass per iteration does; same-run CPU rows (docs/validation.md,
 "Speed against error"): 5 x 1 against 10 x 2 costs 0.55-0.65 of the time with the same errors within a
 point (VIV D/20 frequency -4.8 against -5.3 %, DKT D/12.8 kissing 1.194 against 1.209 s, sedimentation
 D/12 Re max 14.117 against 14.120)."""
-"""Markers retracted 0.3 h into moving bodies (Breugem 2012): the diffuse interface otherwise makes a body
-look ~h/2 larger (added mass +13.7 % at D/20, +3.8 % retracted; sedimentation Re max grid-converged
-at D/12 instead of rising 13.75 -> 14.01 from D/12 to D/48; docs/coupling.md)."""
 
 
 def _coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,

@@ -95,7 +95,7 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
     for seed in seeds:
         sc = scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
         run = _run(sc, device, seed, output_dir, from_dir, progress)
-        rec, wall, div = run["rec"], run["wall"], run["max_divergence"]
+        rec, wall, div = run["rec"], run["wall"], run.get("max_divergence", float("nan"))
         mt = _metrics(sc, rec)
         mt["div"] = div
         stats[seed], runs[seed] = mt, (sc, rec)
