@@ -18,7 +18,7 @@
 #            issue 11 and 13's runs), kept to reproduce them.
 set -u
 export PYTHONUNBUFFERED=1
-part=${1:-first}
+part=${1:-last}
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/log_gpu.txt" 2>&1
 V="python3 benchmarks/gpu_validate.py --device cuda --full --out $OUT"
 sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time
