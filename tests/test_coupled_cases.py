@@ -1,5 +1,5 @@
-"""The three moving-body cases as validation runs. The default suite runs the quick DKT (the quick
-sedimentation is in test_coupling.py); the full cases are slow (hours on one CPU core; minutes on a
+"""The three moving-body cases as validation runs. The default suite runs the quick DKT and VIV (the
+quick sedimentation is in test_coupling.py); the full cases are slow (hours on one CPU core; minutes on a
 GPU: docs/validation.md records their results) and some of their checks are known to fail: the
 Glowinski Re max (docs/validation.md says why), the VIV frequency and centre below D/40."""
 
@@ -13,12 +13,13 @@ def test_dkt_quick_shows_drafting_then_kissing_without_overlap():
     assert rep.passed, rep.markdown()
 
 
-@pytest.mark.slow
-def test_viv_quick():
+def test_viv_quick_locks_in_with_a_figure_eight():
+    """D/10 on a reduced domain (~70 s on a CPU core): the self-consistency checks (in-line frequency
+    twice the cross-flow one, mean offset = mean drag / stiffness), locked-in cycles, every step
+    converged, and the frequency and centre within what D/10 gives (-7.4 % and -20 %: the report's
+    quick tolerances are 10 % and 25 %; the full D/40 targets, 3 % and 5 %, are the slow test's)."""
     rep = run_case("viv", quick=True)
-    names = {c.name.split(" (")[0]: c.passed for c in rep.checks}
-    # D/10 on a reduced domain: the self-consistency checks hold; frequency and centre are too low there
-    assert names["in-line frequency / cross-flow frequency"] and names["mean offset = mean drag / stiffness"]
+    assert rep.passed, rep.markdown()
 
 
 @pytest.mark.slow
