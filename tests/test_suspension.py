@@ -115,3 +115,47 @@ def test_validation_report_rebuilds_from_the_saved_records(tmp_path):
     loaded = sedimentation_64(from_dir=str(tmp_path), **kw)
     assert ran.to_dict()["tables"] == loaded.to_dict()["tables"]
     assert not ran.passed  # at t = 0.03 s the bodies are falling: no wall reaction yet
+
+
+def test_corner_sink_is_the_depth_a_square_corner_reaches_in_the_dem():
+    """The wall gap's allowance for polygons (coupling.stepper.corner_sink): a seed 3.5 large square
+    dropped corner-first on a wall at its settling-speed scale sinks the predicted depth in the DEM
+    (the allowance is that depth at twice the speed), and the sedimentation-64 squares' DEM walls
+    stand that much further in than the disks'."""
+    import math
+
+    from rcfdem_warp.coupling.stepper import corner_sink
+    from rcfdem_warp.dem import Body, ContactParams, DemSolver, Wall
+    from rcfdem_warp.shapes import square
+    from rcfdem_warp.steppers import build_stepper
+
+    a, rho, v, kp = 0.55, 2600.0, 3.5, 4.8e8
+    sq = square(a)
+    r = sq.bounding_radius
+    body = Body(shape=sq, density=rho, position=(0.0, r + 1e-3), angle=math.pi / 4, velocity=(0.0, -v))
+    s = DemSolver([body], contact=ContactParams(kn=kp, restitution=0.1, friction_angle=20.0),
+                  walls=[Wall(point=(0, 0), normal=(0, 1))], gravity=(0.0, 0.0), device="cpu")
+    deepest = 0.0
+    for _ in range(4000):
+        s.step()
+        arr = s.arrays()
+        y, th = arr["position"][0, 1], arr["angle"][0]
+        low = min(y + r * math.sin(th + math.pi / 4 + q * math.pi / 2) for q in range(4))
+        deepest = max(deepest, -low)
+        if arr["velocity"][0, 1] > 0 and low > 0:
+            break
+    predicted = corner_sink([body], v, kp)
+    # energy balance of the corner's potential, exact up to the damping (restitution 0.1) and the
+    # corner's turn during the impact: measured within 0.3 %, 2 % allowed
+    assert deepest == pytest.approx(predicted, rel=0.02)
+    gaps = {shape: build_stepper(make_builtin("sedimentation-64", shape=shape, cells=240, vtk_interval=None),
+                                 "cpu").wall_gap for shape in ("disk", "square")}
+    assert gaps["square"] - gaps["disk"] == pytest.approx(corner_sink(
+        make_builtin("sedimentation-64", shape="square", cells=240).bodies, 2.0 * _speed_scale(), kp), rel=1e-6)
+
+
+def _speed_scale():
+    """The coupled stepper's speed scale of sedimentation-64: the large squares' gravitational speed."""
+    import math
+
+    return math.sqrt(1.6 * 9.81 * 0.55 * math.sqrt(2.0))

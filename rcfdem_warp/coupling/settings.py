@@ -112,7 +112,8 @@ class CouplingSettings:
     wall_gap: float | None = None
     """Distance in cells (h) by which those DEM walls stand inside the fluid domain, so that a body in
     contact keeps its markers' delta support off the boundary; None: the delta kernel's half width
-    + 1/4 (roma3: 1.75 h)."""
+    + 1/4 (roma3: 1.75 h), plus for polygons the depth a corner may sink into a wall
+    (``coupling.stepper.corner_sink``)."""
     repulsion: Repulsion | None = None
     """Optional short-range repulsion (None: off)."""
     substeps: int | None = None

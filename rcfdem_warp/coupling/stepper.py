@@ -66,6 +66,20 @@ def gravitational_velocity(body: Body, rho_f: float, gravity) -> float:
     return math.sqrt(abs(body.density / rho_f - 1.0) * g * 2.0 * body.shape.bounding_radius)
 
 
+def corner_sink(bodies, speed: float, kp: float) -> float:
+    """How deep (m) a right-angle corner of the heaviest moving polygon sinks into a wall when it hits
+    it head-on at ``speed``: its kinetic energy 1/2 m v^2 taken up by the Munjiza corner energy
+    2 kp h^3 / R (docs/dem.md: F ~ 6 kp h^2 / H; R the bounding radius), h = (m v^2 R / (4 kp))^(1/3).
+    The DEM gives this depth within 1 % (``tests/test_suspension.py``). Disks (linear springs) sink far
+    less: 0 for them."""
+    sink = 0.0
+    for b in bodies:
+        if b.motion in MOVED_BY_FLUID and b.shape.kind != "disk":
+            m, r = b.density * b.shape.area, b.shape.bounding_radius
+            sink = max(sink, (m * speed * speed * r / (4.0 * kp)) ** (1.0 / 3.0))
+    return sink
+
+
 def domain_walls(grid: Grid, boundaries, gap: float) -> tuple[Wall, ...]:
     """DEM walls at the solid sides of the fluid domain, ``gap`` (m) inside it."""
     x0, x1 = float(grid.ax.faces[0]), float(grid.ax.faces[-1])
@@ -121,7 +135,14 @@ class CoupledStepper(IBMStepper):
         self.dt_bound = float(ts.dt or ts.dt_max or ts.cfl * h / u_ref)
         """The largest fluid step this run takes (fixed dt, dt_max, or the CFL step at the reference speed)."""
         walls = dems.all_walls()
-        self.wall_gap = (cs.wall_gap if cs.wall_gap is not None else DELTA_HALF_WIDTH[ibm.delta] + 0.25) * h
+        if cs.wall_gap is not None:
+            self.wall_gap = cs.wall_gap * h
+        else:  # the markers' delta support, a quarter cell, and room for a polygon's corner to sink: a
+            # head-on hit at twice the speed scale (seed 3.5's large squares: 2.0 cm; a body thrown against
+            # the wall by the bed, spinning, sank 1.3 cm at 240 x 240)
+            kp = (dems.wall_contact or dems.contact).kp
+            speed = max([u_ref] + [gravitational_velocity(b, rho_f, scene.gravity) for b in moved])
+            self.wall_gap = (DELTA_HALF_WIDTH[ibm.delta] + 0.25) * h + corner_sink(bodies, 2.0 * speed, kp)
         if not walls and cs.domain_walls:
             walls = domain_walls(grid, bcs, self.wall_gap)
         self.dem = DemSolver(bodies, contact=dems.contact, wall_contact=dems.wall_contact, walls=walls,
@@ -313,7 +334,9 @@ class CoupledStepper(IBMStepper):
             box = self.region_box_np
             msgs.append(f"{self.model.body_label(b)} left the uniform part of the grid where its markers fit "
                         f"(centre now at ({x[0]:.6g}, {x[1]:.6g}) m, allowed [{box[0]:.6g}, {box[1]:.6g}] x "
-                        f"[{box[2]:.6g}, {box[3]:.6g}] m for the outline): enlarge the uniform core or the domain")
+                        f"[{box[2]:.6g}, {box[3]:.6g}] m for the outline): enlarge the uniform core or the domain, "
+                        f"or, against a wall, move the DEM walls inward (coupling.wall_gap, now "
+                        f"{self.wall_gap / self.model.h:.3g} cells) or stiffen the wall contact")
         nc = int(self.cstats.numpy()[KC.CSTAT_NONCONVERGED])
         if nc > self._nonconverged_seen:
             log.warning("coupling: %d more step(s) reached the cap of %d iterations without meeting the "
