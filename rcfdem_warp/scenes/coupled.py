@@ -20,8 +20,8 @@
   after tumbling a disk can drift there (seen at D/12.8 near t = 3.4 s).
 
 Contacts come from the DEM; the solid sides of the fluid domain are its walls, 1.75 h inside
-(``CouplingSettings.wall_gap``) so that a body touching them keeps its markers' delta support in the
-grid. Units SI except ``viv``.
+(``CouplingSettings.wall_gap``; more with polygons, whose corners sink into a wall) so that a body
+touching them keeps its markers' delta support in the grid. Units SI except ``viv``.
 """
 
 from __future__ import annotations

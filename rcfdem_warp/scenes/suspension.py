@@ -47,7 +47,8 @@ SEED_64 = {"box": 10.0, "sizes": (0.550, 0.275), "fluid_density": 1000.0, "densi
 
 def layout_64(shape: str, seed: int = 0, h: float = 10.0 / 480) -> list[Body]:
     """The 64 bodies of ``sedimentation-64`` (see the module docstring); the rows keep the bodies
-    clear of the DEM's walls, which stand 1.75 cells of ``h`` inside the box."""
+    clear of the DEM's walls, which stand 1.75 cells of ``h`` inside the box (squares: 2 cm more, the
+    corner allowance of ``coupling.stepper.corner_sink``)."""
     require(shape in ("disk", "square"), "shape", shape, "'disk' or 'square'")
     rng = np.random.default_rng(seed)
     L, (big, small) = SEED_64["box"], SEED_64["sizes"]
