@@ -124,7 +124,7 @@ def test_corner_sink_is_the_depth_a_square_corner_reaches_in_the_dem():
     stand that much further in than the disks'."""
     import math
 
-    from rcfdem_warp.coupling.stepper import corner_sink
+    from rcfdem_warp.coupling.stepper import corner_sink, gravitational_velocity
     from rcfdem_warp.dem import Body, ContactParams, DemSolver, Wall
     from rcfdem_warp.shapes import square
     from rcfdem_warp.steppers import build_stepper
@@ -150,12 +150,6 @@ def test_corner_sink_is_the_depth_a_square_corner_reaches_in_the_dem():
     assert deepest == pytest.approx(predicted, rel=0.02)
     gaps = {shape: build_stepper(make_builtin("sedimentation-64", shape=shape, cells=240, vtk_interval=None),
                                  "cpu").wall_gap for shape in ("disk", "square")}
-    assert gaps["square"] - gaps["disk"] == pytest.approx(corner_sink(
-        make_builtin("sedimentation-64", shape="square", cells=240).bodies, 2.0 * _speed_scale(), kp), rel=1e-6)
-
-
-def _speed_scale():
-    """The coupled stepper's speed scale of sedimentation-64: the large squares' gravitational speed."""
-    import math
-
-    return math.sqrt(1.6 * 9.81 * 0.55 * math.sqrt(2.0))
+    squares = make_builtin("sedimentation-64", shape="square", cells=240, vtk_interval=None)
+    speed = max(gravitational_velocity(b, squares.fluid.density, squares.gravity) for b in squares.bodies)
+    assert gaps["square"] - gaps["disk"] == pytest.approx(corner_sink(squares.bodies, 2.0 * speed, kp), rel=1e-9)

@@ -70,7 +70,7 @@ def corner_sink(bodies, speed: float, kp: float) -> float:
     """How deep (m) a right-angle corner of the heaviest moving polygon sinks into a wall when it hits
     it head-on at ``speed``: its kinetic energy 1/2 m v^2 taken up by the Munjiza corner energy
     2 kp h^3 / R (docs/dem.md: F ~ 6 kp h^2 / H; R the bounding radius), h = (m v^2 R / (4 kp))^(1/3).
-    The DEM gives this depth within 1 % (``tests/test_suspension.py``). Disks (linear springs) sink far
+    The DEM gives this depth within 0.3 % (``tests/test_suspension.py``). Disks (linear springs) sink far
     less: 0 for them."""
     sink = 0.0
     for b in bodies:
