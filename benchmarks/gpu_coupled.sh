@@ -21,6 +21,15 @@ export PYTHONUNBUFFERED=1
 part=${1:-last}
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/log_gpu.txt" 2>&1
 V="python3 benchmarks/gpu_validate.py --device cuda --full --out $OUT"
+scale_bench() {  # issue 12's scale rows (10,000, 1,000, 64 disks, the seed's 480² scene; 1,000 squares), alone on
+  # the GPU but for the CUDA check beside them (mostly compilation); $1: the disks' time limit (s)
+  (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+  timeout -k 15 "$1" python3 benchmarks/bench_suspension.py --device cuda --seed64 --bodies 10000 1000 64 \
+      --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
+  timeout -k 15 60 python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
+      --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
+  wait
+}
 sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time
   python3 -m rcfdem_warp.cli sweep cylinder -p re=100 -p resolution=20 --end-time 1 --device cuda --jobs 1 \
       --out "$OUT/sweep0" > "$OUT/log_sweep0.txt" 2>&1  # compiles: the two timed sweeps find the cache warm
@@ -69,11 +78,7 @@ case $part in
          # rcfdem validate sedimentation-64 -p from_dir=DIR/sed64-disk)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
-    (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
-    timeout -k 15 240 python3 benchmarks/bench_suspension.py --device cuda --seed64 --bodies 64 1000 10000 \
-        --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
-    timeout -k 15 90 python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
-        --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
+    scale_bench 240
     for s in 0 1; do
       (timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=$s;output_dir=$OUT/sed64-disk;progress=log" \
           > "$OUT/log_a$s.txt" 2>&1) &
@@ -83,12 +88,7 @@ case $part in
          # VIV D/40 alone (validate, records kept), then the 16-case sweep
     LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
-    (timeout -k 15 $(( LONG < 150 ? LONG : 150 )) python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
-    timeout -k 15 $(( LONG < 200 ? LONG * 3 / 4 : 200 )) python3 benchmarks/bench_suspension.py --device cuda --seed64 \
-        --bodies 10000 1000 64 --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
-    timeout -k 15 $(( $(left) < 60 ? $(left) : 60 )) python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 \
-        --shape square --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
-    wait
+    scale_bench $(( LONG < 200 ? LONG * 3 / 4 : 200 ))
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, seeds 0 and 1 side by side, by LIMIT s
