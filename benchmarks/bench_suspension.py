@@ -9,7 +9,7 @@ closed box sized to hold them, settling from rest.
 
 Each row: bodies, cells, device, ms per coupled step (after ``--warmup`` steps, which include the
 kernel compilation and the graph capture), coupling iterations per step, body-steps per second, and
-the split of one more (eager) step's kernel time between the fluid, the IBM, the DEM and the coupling
+the split of one more (eager) step's kernel time (``profile_step.run_traced``) between the fluid, the IBM, the DEM and the coupling
 (by the kernels' modules: ``kernels/fluid``, ``line_smooth``, ``linalg``, ``boundary`` are the fluid;
 ``ibm_*`` the IBM; ``dem_*`` the DEM; ``coupling`` the coupling's body updates and controls). On CUDA the
 split is Warp's kernel timing, on the CPU each launch's wall time; the graph-replayed step is shorter
@@ -60,35 +60,21 @@ def _part(module: str) -> str:
 
 def split(sim) -> dict:
     """Kernel time (ms) of one eager coupled step by part (see the module docstring)."""
+    from profile_step import kernel_of, run_traced
+
     st, dev = sim.stepper, sim.device
     times = {k: 0.0 for k in PARTS}
-    module_of = {}
-    real_launch, real_tiled = wp.launch, wp.launch_tiled
+    kernels = {}
 
-    def wrap(real):
-        def launch(kernel, *a, **kw):
-            module_of[kernel.key] = kernel.module.name
-            if dev.is_cuda:
-                return real(kernel, *a, **kw)
-            t0 = time.perf_counter()
-            out = real(kernel, *a, **kw)
-            times[_part(kernel.module.name)] += 1e3 * (time.perf_counter() - t0)
-            return out
-        return launch
+    def on_launch(kernel, seconds):
+        kernels[kernel.key] = kernel
+        if not dev.is_cuda:
+            times[_part(kernel.module.name)] += 1e3 * seconds
 
-    wp.launch, wp.launch_tiled = wrap(real_launch), wrap(real_tiled)
-    try:
-        st.prepare(sim.t, sim.dt, sim.dt_prev)
-        if dev.is_cuda:
-            wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
-        st.step()
-        results = wp.timing_end() if dev.is_cuda else []
-    finally:
-        wp.launch, wp.launch_tiled = real_launch, real_tiled
-    keys = sorted(module_of, key=len, reverse=True)  # the longest key that starts the CUDA name
-    for r in results:
-        key = next((k for k in keys if r.name.startswith(k)), None)
-        times[_part(module_of[key]) if key else "fluid"] += r.elapsed
+    st.prepare(sim.t, sim.dt, sim.dt_prev)
+    results = run_traced(st.step, dev, on_launch)
+    for r, kernel in zip(results, kernel_of(results, kernels)):
+        times[_part(kernel.module.name) if kernel is not None else "fluid"] += r.elapsed
     return times
 
 

@@ -85,6 +85,45 @@ def _launchers(obj, depth=0):
             yield from _launchers(v, depth + 1)
 
 
+def run_traced(step, device, on_launch, on_copy=None) -> list:
+    """Run ``step()`` eagerly with every ``wp.launch`` / ``wp.launch_tiled`` reported to
+    ``on_launch(kernel, seconds)`` (seconds: the launch's host wall time, which on the CPU is the
+    kernel's own) and every ``wp.copy`` to ``on_copy()``; on CUDA return Warp's kernel timings of the
+    step (``wp.timing_end``), on the CPU []."""
+    import warp as wp
+
+    real_launch, real_tiled, real_copy = wp.launch, wp.launch_tiled, wp.copy
+
+    def wrap(real):
+        def launch(kernel, *a, **kw):
+            t0 = time.perf_counter()
+            out = real(kernel, *a, **kw)
+            on_launch(kernel, time.perf_counter() - t0)
+            return out
+        return launch
+
+    def copy(*a, **kw):
+        if on_copy is not None:
+            on_copy()
+        return real_copy(*a, **kw)
+
+    wp.launch, wp.launch_tiled, wp.copy = wrap(real_launch), wrap(real_tiled), copy
+    try:
+        if device.is_cuda:
+            wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+        step()
+        return wp.timing_end() if device.is_cuda else []
+    finally:
+        wp.launch, wp.launch_tiled, wp.copy = real_launch, real_tiled, real_copy
+
+
+def kernel_of(results, kernels: dict) -> list:
+    """For each CUDA timing result, the launched kernel whose key starts its CUDA name (the longest such
+    key; None if none): ``kernels`` maps key -> kernel."""
+    keys = sorted(kernels, key=len, reverse=True)
+    return [next((kernels[k] for k in keys if r.name.startswith(k)), None) for r in results]
+
+
 def profile(case: str, device: str, steps: int) -> None:
     import warp as wp
 
@@ -110,29 +149,12 @@ def profile(case: str, device: str, steps: int) -> None:
     # one eager step, counting the launches (the loops run on the host here, so every executed launch
     # is counted once; a captured graph holds the same kernels plus its conditional nodes)
     counts = collections.Counter()
-    real_launch, real_tiled, real_copy = wp.launch, wp.launch_tiled, wp.copy
 
-    def counting_launch(kernel, *a, **kw):
+    def count(kernel, seconds):
         counts[kernel.key] += 1
-        return real_launch(kernel, *a, **kw)
 
-    def counting_tiled(kernel, *a, **kw):
-        counts[kernel.key] += 1
-        return real_tiled(kernel, *a, **kw)
-
-    def counting_copy(*a, **kw):
-        counts["(wp.copy)"] += 1
-        return real_copy(*a, **kw)
-
-    wp.launch, wp.launch_tiled, wp.copy = counting_launch, counting_tiled, counting_copy
     st.prepare(t, dt, dt)
-    try:
-        if st.device.is_cuda:
-            wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
-        st.step()
-        results = wp.timing_end() if st.device.is_cuda else []
-    finally:
-        wp.launch, wp.launch_tiled, wp.copy = real_launch, real_tiled, real_copy
+    results = run_traced(st.step, st.device, count, on_copy=lambda: counts.update(["(wp.copy)"]))
     n = sum(counts.values())
     print(f"eager step: {n} launches and copies ({ms / max(n, 1) * 1e3:.2f} us of graph step per launch); most frequent:")
     print(", ".join(f"{k} {c}" for k, c in counts.most_common(12)))
