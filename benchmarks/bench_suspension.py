@@ -9,8 +9,8 @@ closed box sized to hold them, settling from rest.
 
 Each row: bodies, cells, device, ms per coupled step (after ``--warmup`` steps, which include the
 kernel compilation and the graph capture), coupling iterations per step, body-steps per second, and
-the split of one more (eager) step's kernel time (``profile_step.run_traced``) between the fluid, the IBM, the DEM and the coupling
-(by the kernels' modules: ``kernels/fluid``, ``line_smooth``, ``linalg``, ``boundary`` are the fluid;
+the split of one more (eager) step's kernel time (``profile_step.run_traced``) between the fluid, the
+IBM, the DEM and the coupling (by the kernels' modules: ``kernels/fluid``, ``line_smooth``, ``linalg``, ``boundary`` are the fluid;
 ``ibm_*`` the IBM; ``dem_*`` the DEM; ``coupling`` the coupling's body updates and controls). On CUDA the
 split is Warp's kernel timing, on the CPU each launch's wall time; the graph-replayed step is shorter
 than the eager kernel sum by what the graph saves, so the split is a share, not a sum of the ms/step.

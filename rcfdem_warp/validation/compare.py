@@ -14,26 +14,17 @@ included, from them (``benchmarks/plot_coupled.py compare-CASE DIR``: a GPU run 
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from ..scenes.coupled import DKT, GLOWINSKI, dkt as dkt_scene, sedimentation as sedimentation_scene
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
 from . import register
-from .coupled import (SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, draw_sedimentation, load_run,
-                      run_coupled, sedimentation_metrics)
+from .coupled import (SEED_ARRIVAL, SEED_KISS, SEED_TOGETHER_UNTIL, dkt_metrics, draw_sedimentation, run_or_load,
+                      sedimentation_metrics)
 from .report import Report
 from .suspension import _metrics as bed_metrics
 
 MODES = ("resolved", "unresolved")
-
-
-def _run(scene, device, mode: str, output_dir: str | None = None, from_dir: str | None = None) -> dict:
-    """Run one mode's scene (records and cost saved under output_dir/mode), or load it from from_dir/mode."""
-    if from_dir is not None:
-        return load_run(os.path.join(from_dir, mode))
-    return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, mode))
 
 
 def _cost(rep: Report, runs: dict) -> float:
@@ -60,7 +51,7 @@ def compare_sedimentation(device: str = "cpu", quick: bool = False, resolution: 
     for mode in MODES:
         sc = sedimentation_scene(resolution=res, end_time=end_time, coupling=mode, unresolved_cells=unresolved_cells,
                                  vtk_interval=None, **scene_params)
-        runs[mode] = r = _run(sc, device, mode, output_dir, from_dir)
+        runs[mode] = r = run_or_load(sc, device, output_dir, mode, None, from_dir)
         met[mode] = sedimentation_metrics(r["rec"], D, nu, D / 2 + r["wall_gap"])
     rep.table("one disk: maximum Reynolds number, arrival, approach to the floor",
               ["mode", "Re max", "arrival (s)", "gap at 0.9 v_max (D)", "gap at 0.5 v_max (D)"],
@@ -92,7 +83,7 @@ def compare_dkt(device: str = "cpu", quick: bool = False, resolution: float | No
     for mode in MODES:
         sc = dkt_scene(resolution=res, end_time=end, coupling=mode, unresolved_cells=unresolved_cells, vtk_interval=None,
                        **scene_params)
-        runs[mode] = r = _run(sc, device, mode, output_dir, from_dir)
+        runs[mode] = r = run_or_load(sc, device, output_dir, mode, None, from_dir)
         met[mode] = dkt_metrics(r["rec"], D)
     rep.table("stage times (s): kissing (gap < 0.05 D), tumbling (line of centres past 45 deg while together), "
               "separation (gap > 0.5 D)", ["mode", "kissing", "tumbling", "separation", "min gap (D)", "DKT in order"],
@@ -140,7 +131,7 @@ def compare_sedimentation_64(device: str = "cpu", quick: bool = False, cells: in
         sc = scene_64(cells=n, end_time=end_time, seed=seed, coupling=mode, unresolved_cells=unresolved_cells,
                       vtk_interval=None, **scene_params)
         scenes[mode] = sc
-        runs[mode] = r = _run(sc, device, mode, output_dir, from_dir)
+        runs[mode] = r = run_or_load(sc, device, output_dir, mode, None, from_dir)
         met[mode] = bed_metrics(sc, r["rec"])
     rep.table("settling and the final bed",
               ["mode", "large arrive (s)", "small arrive (s)", "90 % arrived (s)", "bed solid fraction",

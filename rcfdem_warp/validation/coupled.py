@@ -105,11 +105,13 @@ def load_run(directory: str) -> dict:
     return out
 
 
-def _run(scene, device, output_dir, tag, progress, from_dir):
-    """Run a scene (results saved under output_dir/tag), or load it from from_dir/tag."""
+def run_or_load(scene, device, output_dir, tag, progress, from_dir, **run_kw):
+    """Run a scene (results saved under output_dir/tag; ``run_kw`` for :func:`run_coupled`), or load it
+    from from_dir/tag."""
     if from_dir is not None:
         return load_run(os.path.join(from_dir, tag))
-    return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, tag), progress)
+    return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, tag), progress,
+                       **run_kw)
 
 
 def _cost_table(rep: Report, results: dict, label: str = "grid") -> None:
@@ -191,7 +193,7 @@ def sedimentation(device: str = "cpu", quick: bool = False, resolutions=None, en
     results, metrics = {}, {}
     for res in res_list:
         sc = sedimentation_scene(resolution=res, end_time=end, **scene_params)
-        r = _run(sc, device, output_dir, f"d{res:g}", progress, from_dir)
+        r = run_or_load(sc, device, output_dir, f"d{res:g}", progress, from_dir)
         key = f"D/{res:g}"
         results[key] = r
         metrics[key] = sedimentation_metrics(r["rec"], D, sc.fluid.kinematic_viscosity, D / 2 + r["wall_gap"])
@@ -284,7 +286,7 @@ def dkt(device: str = "cpu", quick: bool = False, resolutions=None, end_time: fl
     results, metrics = {}, {}
     for res in res_list:
         sc = dkt_scene(resolution=res, end_time=end, **scene_params)
-        r = _run(sc, device, output_dir, f"d{res:g}", progress, from_dir)
+        r = run_or_load(sc, device, output_dir, f"d{res:g}", progress, from_dir)
         key = f"D/{res:g}"
         results[key] = r
         metrics[key] = dkt_metrics(r["rec"], D)
@@ -381,7 +383,7 @@ def viv(device: str = "cpu", quick: bool = False, resolutions=None, end_time: fl
     results, metrics = {}, {}
     for res in res_list:
         sc = viv_scene(resolution=int(res), end_time=end, release=rel, **scene_params)
-        r = _run(sc, device, output_dir, f"d{res}", progress, from_dir)
+        r = run_or_load(sc, device, output_dir, f"d{res}", progress, from_dir)
         key = f"D/{res}"
         results[key] = r
         md = sc.metadata

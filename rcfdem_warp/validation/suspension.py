@@ -24,13 +24,12 @@ are those of the settling, long before.
 
 from __future__ import annotations
 
-import os
 
 import numpy as np
 
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
 from . import register
-from .coupled import load_run, run_coupled
+from .coupled import run_or_load
 from .cylinder import _parse_list
 from .report import Report
 
@@ -39,15 +38,6 @@ REST_TIME = {"disk": 25.0, "square": 45.0}
 """End of the runs: the bed at nu = 0.01 m^2/s still compacts at the seed's 15 s. At 120 x 120 cells,
 disks at 15 s: kinetic energy 0.29 J/m, wall reaction 95.7 % of the buoyant weight; at rest by
 25 s (99.98 %). Squares at 25 s: 94.7 %; at rest by 45 s (100.00 %)."""
-
-
-def _run(scene, device, seed, output_dir, from_dir, progress):
-    """One seed's run (records under output_dir/seed<S>), or its records loaded from from_dir/seed<S>."""
-    tag = f"seed{seed}"
-    if from_dir is not None:
-        return load_run(os.path.join(from_dir, tag))
-    return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, tag), progress,
-                       divergence_every=20)
 
 
 def _metrics(scene, rec) -> dict:
@@ -94,7 +84,7 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
     rows, stats, runs = [], {}, {}
     for seed in seeds:
         sc = scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
-        run = _run(sc, device, seed, output_dir, from_dir, progress)
+        run = run_or_load(sc, device, output_dir, f"seed{seed}", progress, from_dir, divergence_every=20)
         rec, wall, div = run["rec"], run["wall"], run.get("max_divergence", float("nan"))
         mt = _metrics(sc, rec)
         mt["div"] = div
