@@ -24,7 +24,6 @@ are those of the settling, long before.
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
