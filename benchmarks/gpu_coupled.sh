@@ -8,10 +8,12 @@
 #   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
 #   last:    bench_suspension and the CUDA check, then VIV D/40 alone, then `sweep` (LIMIT 420 by default).
+#   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
 #   alone:   issues 11 and 15, one run at a time: VIV D/40, `sweep`, the DKT D/25.6 and sedimentation D/48
 #            speed-against-error rows (forcing 10x2 and 5x1).
-#   sweep:   issue 15: one D/20 cylinder to t = 30 against 16 of them as one `rcfdem sweep`.
+#   sweep:   issue 15: one D/20 cylinder to t = 30 against 16 of them as one `rcfdem sweep`, in one process
+#            (--mode streams) and as 16 processes.
 #   compare: issue 13's three comparisons on two lanes.
 #   more:    VIV D/20 and D/80, and the DKT speed-against-error rows (bench_coupled).
 #   all, final: the calls that produced the CUDA numbers of 2026-12-17 in docs/ (everything side by side;
@@ -30,18 +32,34 @@ scale_bench() {  # issue 12's scale rows (10,000, 1,000, 64 disks, the seed's 48
       --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
   wait
 }
-sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time
-  python3 -m rcfdem_warp.cli sweep cylinder -p re=100 -p resolution=20 --end-time 1 --device cuda --jobs 1 \
-      --out "$OUT/sweep0" > "$OUT/log_sweep0.txt" 2>&1  # compiles: the two timed sweeps find the cache warm
+sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time,
+  # in one process with a stream each (--mode streams), then as 16 processes; the Re 100 case against the lone run
+  S="python3 -m rcfdem_warp.cli sweep cylinder -p resolution=20 --end-time"
+  RE=re=60,70,80,90,100,110,120,130,140,150,160,170,180,190,200,210
+  $S 1 -p re=100 --device cuda --jobs 1 --out "$OUT/sweep0" > "$OUT/log_sweep0.txt" 2>&1  # compiles: the cache is warm after
   t0=$(date +%s)
-  python3 -m rcfdem_warp.cli sweep cylinder -p re=100 -p resolution=20 --end-time 30 --device cuda --jobs 1 \
-      --out "$OUT/sweep1" > "$OUT/log_sweep1.txt" 2>&1
+  $S 30 -p re=100 --device cuda --jobs 1 --out "$OUT/sweep1" > "$OUT/log_sweep1.txt" 2>&1
   t1=$(date +%s)
-  python3 -m rcfdem_warp.cli sweep cylinder -p re=60,70,80,90,100,110,120,130,140,150,160,170,180,190,200,210 \
-      -p resolution=20 --end-time 30 --device cuda --jobs 16 --out "$OUT/sweep16" > "$OUT/log_sweep16.txt" 2>&1
+  $S 30 -p $RE --device cuda --jobs 16 --mode streams --out "$OUT/sweep16s" > "$OUT/log_sweep16s.txt" 2>&1
   t2=$(date +%s)
-  echo "one case: $(( t1 - t0 )) s; 16 cases at 16 jobs: $(( t2 - t1 )) s (wall, each with the start-up)" \
+  echo "one case: $(( t1 - t0 )) s; 16 cases, one process, a stream each: $(( t2 - t1 )) s (wall, with the start-up)" \
       > "$OUT/sweep_times.txt"
+  python3 - "$OUT/sweep1/resolution=20_re=100/timeseries.h5" "$OUT/sweep16s/resolution=20_re=100/timeseries.h5" \
+      >> "$OUT/sweep_times.txt" 2>&1 <<'PY'
+import sys, h5py, numpy as np
+def load(p):
+    out = {}
+    with h5py.File(p) as f:
+        f.visititems(lambda k, d: out.__setitem__(k, d[()]) if isinstance(d, h5py.Dataset) else None)
+    out.pop("wall_time", None)
+    return out
+a, b = load(sys.argv[1]), load(sys.argv[2])
+same = a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+print("Re 100 in the stream sweep equals the lone run, bit for bit:", same)
+PY
+  $S 30 -p $RE --device cuda --jobs 16 --out "$OUT/sweep16" > "$OUT/log_sweep16.txt" 2>&1
+  t3=$(date +%s)
+  echo "16 cases as 16 processes: $(( t3 - t2 )) s" >> "$OUT/sweep_times.txt"
   find "$OUT"/sweep* -name "*.h5" -delete
 }
 export -f sweep16; export OUT
@@ -91,6 +109,14 @@ case $part in
     scale_bench $(( LONG < 200 ? LONG * 3 / 4 : 200 ))
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
+  disks)  # issue 12: `many` without the scale benchmark (the seed's 64 disks at 480² to t = 25 s, seeds 0 and 1
+          # side by side), by LIMIT s
+    LONG=${LIMIT:-520}
+    for s in 0 1; do
+      (timeout -k 15 $LONG $V "sedimentation-64:shape=disk;seeds=$s;output_dir=$OUT/sed64-disk;progress=log" \
+          > "$OUT/log_a$s.txt" 2>&1) &
+    done
+    wait ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, seeds 0 and 1 side by side, by LIMIT s
     LONG=${LIMIT:-520}
     for s in 0 1; do

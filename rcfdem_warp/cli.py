@@ -138,7 +138,7 @@ def cmd_sweep(args) -> int:
         raise ConfigError(f"--jobs {args.jobs} is not allowed: a positive number of concurrent cases")
     out = args.out or os.path.join("sweeps", args.scene)
     rows = run_sweep(args.scene, lists, out, device=args.device, jobs=args.jobs, end_time=args.end_time,
-                     overwrite=args.overwrite)
+                     overwrite=args.overwrite, mode=args.mode)
     print(f"sweep: {len(rows)} cases; table in {os.path.join(out, 'sweep.md')}")
     return 0 if all(r["exit_code"] == 0 for r in rows) else 1
 
@@ -219,6 +219,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, help="cases at a time (default: the CPU cores; 4 on CUDA)")
     sw.add_argument("--end-time", type=float, help="override the scenes' end time [s]")
     sw.add_argument("--overwrite", action="store_true", help="allow writing into folders that hold runs")
+    sw.add_argument("--mode", choices=("processes", "streams"), default="processes",
+                    help="processes: one `rcfdem run` per case (default); streams: one process, one CUDA stream per "
+                    "case, the cases stepped in turn")
     sw.set_defaults(func=cmd_sweep)
     ls = sub.add_parser("list", help="list built-in scenes and validation cases")
     ls.set_defaults(func=cmd_list)

@@ -599,6 +599,20 @@ class Simulation:
         return summary
 
     def _run(self) -> RunSummary:
+        phases = self.run_phases()
+        while True:
+            try:
+                next(phases)
+            except StopIteration as done:
+                return done.value
+
+    def run_phases(self):
+        """The run as a generator (``run`` drives it to the end): it yields ``"dt"`` before choosing each
+        step's size, ``"launch"`` before the step's launches and ``"checks"`` before the health check and
+        the callbacks, and returns the :class:`RunSummary`. Host reads happen only in the ``dt`` and
+        ``checks`` phases, so a driver that steps several runs in turn, each phase for all of them
+        before the next (``sweep`` with one CUDA stream per case), has every case's step queued before
+        any read waits on the device. Signals are the driver's to catch."""
         scene = self.scene
         wall0 = self._wall0 = time.perf_counter()
         out = scene.outputs
@@ -632,8 +646,11 @@ class Simulation:
         status, message = "completed", f"reached end time {scene.time.end_time:g}"
         end = scene.time.end_time
         while self.t < end * (1 - 1e-12):
+            yield "dt"
             self.dt = self._choose_dt()
+            yield "launch"
             self._advance()
+            yield "checks"
             wall = time.perf_counter() - wall0
             if self.iteration % self.health_interval == 0 or self.t >= end * (1 - 1e-12):
                 self._check()

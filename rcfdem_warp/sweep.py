@@ -1,13 +1,21 @@
 """Parameter sweeps: ``rcfdem sweep SCENE -p re=100,150,200 -p resolution=20,40`` runs every case of the
 product, each in its own folder, and writes a summary table.
 
-Design: each case is an ``rcfdem run`` in its own process, at most ``jobs`` at a time. On the CPU
-Warp runs a process on one core, so ``jobs`` defaults to the core count. On CUDA the processes share
-the GPU, which interleaves their kernels and graph launches; small grids, which cannot fill the GPU
-alone, then overlap. A case in a sweep is therefore the same computation as the case run alone, bit
-for bit. Before any case starts, every case's scene is built, so a bad value stops the sweep with a
-clear error before anything is written. The first case's step is compiled once in this process, so
-the cases do not all compile the same kernels at once.
+Two ways to run the cases, at most ``jobs`` at a time (``mode``):
+
+- ``processes`` (the default): each case is an ``rcfdem run`` in its own process. On the CPU Warp
+  runs a process on one core, so ``jobs`` defaults to the core count. On CUDA the processes' contexts
+  take turns on the GPU (time slices, without MPS), so their small kernels do not overlap.
+- ``streams``: one process, one CUDA stream per case. The runs are stepped in turn
+  (``Simulation.run_phases``), each phase for every case before the next, so that every case's step
+  is queued on its stream before a host read waits for the device (Warp's streams synchronise with
+  the default stream that its reads use), and the cases' kernels run side by side. On the CPU the
+  same driver steps the cases in turn on one core: no gain, but the same results (the tests).
+
+Either way a case is the same computation as the case run alone, bit for bit. Before any case
+starts, every case's scene is built, so a bad value stops the sweep with a clear error before
+anything is written. The first case's step is compiled once in this process, so the cases do not
+all compile the same kernels at once.
 """
 
 from __future__ import annotations
@@ -18,12 +26,16 @@ import math
 import os
 import subprocess
 import sys
+import signal
 import time
+from contextlib import nullcontext
 
-from .errors import ConfigError
+from .errors import ConfigError, SimulationError
 from .io.atomic import write_text
 
-__all__ = ["expand", "case_folder", "run_sweep"]
+__all__ = ["expand", "case_folder", "run_sweep", "MODES"]
+
+MODES = ("processes", "streams")
 
 
 def expand(param_lists: dict[str, list]) -> list[dict]:
@@ -53,16 +65,26 @@ def _precompile(scene, device) -> None:
 
 
 def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: str = "cpu", jobs: int | None = None,
-              end_time: float | None = None, overwrite: bool = False, make_scene=None, echo=print) -> list[dict]:
+              end_time: float | None = None, overwrite: bool = False, make_scene=None, echo=print,
+              mode: str = "processes") -> list[dict]:
     """Run every case of ``param_lists`` for the built-in scene ``scene_name``; write ``out/<case>/`` per
-    case and ``out/sweep.json``, ``out/sweep.md``. Returns the summary rows."""
+    case and ``out/sweep.json``, ``out/sweep.md``. ``mode``: ``processes`` or ``streams`` (module
+    docstring). Returns the summary rows."""
+    from dataclasses import replace
+
     from .scenes import make_builtin
 
+    if mode not in MODES:
+        raise ConfigError(f"mode = {mode!r} is not allowed: one of {list(MODES)}")
     make_scene = make_scene or make_builtin
     cases = expand(param_lists)
     if not cases:
         raise ConfigError("sweep has no cases: give at least one -p NAME=V1,V2,...")
     scenes = [make_scene(scene_name, **c) for c in cases]  # every case checked before anything runs
+    if end_time is not None:  # as `rcfdem run --end-time` does
+        scenes = [sc.with_changes(time=replace(sc.time, end_time=float(end_time))) for sc in scenes]
+        for sc in scenes:
+            type(sc.time).__post_init__(sc.time)
     folders = [os.path.join(out, case_folder(c)) for c in cases]
     if len(set(folders)) != len(folders):
         raise ConfigError(f"sweep parameters {param_lists} give repeated cases")
@@ -75,10 +97,37 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
         raise ConfigError(f"jobs = {jobs} is not allowed: a positive number of concurrent cases")
     os.makedirs(os.path.join(out, "logs"), exist_ok=True)
     _precompile(scenes[0], device)
+    t_sweep = time.perf_counter()
+    if mode == "streams":
+        finished = _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, overwrite, echo)
+    else:
+        finished = _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, out, echo)
+    rows = []
+    for k, c in enumerate(cases):
+        row = {"case": case_folder(c), "params": c, "exit_code": finished[k][0], "process_wall_s": finished[k][1]}
+        path = os.path.join(folders[k], "summary.json")
+        if os.path.isfile(path):
+            with open(path) as f:
+                s = json.load(f)
+            row.update(status=s.get("status"), time=s.get("time"), steps=s.get("iterations"),
+                       run_wall_s=s.get("wall_time"),
+                       final={key: v for key, v in (s.get("final") or {}).items()
+                              if isinstance(v, (int, float)) and key not in ("time", "iteration", "wall_time")})
+        else:
+            row.update(status="no summary (see logs/)", time=math.nan, steps=0, run_wall_s=math.nan, final={})
+        rows.append(row)
+    total = time.perf_counter() - t_sweep
+    info = {"scene": scene_name, "device": device, "mode": mode, "jobs": jobs, "wall_s": total, "cases": rows}
+    write_text(os.path.join(out, "sweep.json"), json.dumps(info, indent=2, default=str))
+    write_text(os.path.join(out, "sweep.md"), _markdown(info))
+    return rows
+
+
+def _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, out, echo) -> dict:
+    """Each case as an ``rcfdem run`` process, ``jobs`` at a time: {case index: (exit code, wall s)}."""
     pending = list(range(len(cases)))
     running: dict[int, tuple[subprocess.Popen, float, object]] = {}
     finished: dict[int, tuple[int, float]] = {}
-    t_sweep = time.perf_counter()
     while pending or running:
         while pending and len(running) < jobs:
             k = pending.pop(0)
@@ -101,25 +150,70 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
                 finished[k] = (proc.returncode, time.perf_counter() - t0)
                 del running[k]
                 echo(f"sweep: {case_folder(cases[k])} ended with code {proc.returncode} after {finished[k][1]:.1f} s")
-    rows = []
-    for k, c in enumerate(cases):
-        row = {"case": case_folder(c), "params": c, "exit_code": finished[k][0], "process_wall_s": finished[k][1]}
-        path = os.path.join(folders[k], "summary.json")
-        if os.path.isfile(path):
-            with open(path) as f:
-                s = json.load(f)
-            row.update(status=s.get("status"), time=s.get("time"), steps=s.get("iterations"),
-                       run_wall_s=s.get("wall_time"),
-                       final={key: v for key, v in (s.get("final") or {}).items()
-                              if isinstance(v, (int, float)) and key not in ("time", "iteration", "wall_time")})
-        else:
-            row.update(status="no summary (see logs/)", time=math.nan, steps=0, run_wall_s=math.nan, final={})
-        rows.append(row)
-    total = time.perf_counter() - t_sweep
-    info = {"scene": scene_name, "device": device, "jobs": jobs, "wall_s": total, "cases": rows}
-    write_text(os.path.join(out, "sweep.json"), json.dumps(info, indent=2, default=str))
-    write_text(os.path.join(out, "sweep.md"), _markdown(info))
-    return rows
+    return finished
+
+
+def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, overwrite, echo) -> dict:
+    """The cases in this process, ``jobs`` at a time, each on its own CUDA stream, stepped phase by phase
+    in turn (``Simulation.run_phases``): {case index: (exit code, wall s)}. A case is admitted only while
+    the running ones wait before a step's ``dt`` phase, where its own first wait is: all stay in step."""
+    import warp as wp
+
+    from .simulation import Simulation, resolve_device
+
+    dev = resolve_device(device)
+    new_stream = (lambda: None) if dev.is_cpu else (lambda: wp.Stream(dev))
+    on = (lambda st: nullcontext()) if dev.is_cpu else (lambda st: wp.ScopedStream(st, sync_enter=False))
+    pending = list(range(len(cases)))
+    running: dict[int, list] = {}  # case: [simulation, its phases, its stream, the phase it waits before, start]
+    finished: dict[int, tuple[int, float]] = {}
+    signalled: list[str] = []
+
+    def stop(sim) -> None:
+        sim.interrupted = signalled[0]
+        sim.stop_requested = f"interrupted by {signalled[0]}"
+
+    def handler(signum, frame):  # as one run's: every running case ends after its step, outputs written
+        if signalled:
+            raise KeyboardInterrupt
+        signalled.append(signal.Signals(signum).name)
+        pending.clear()
+        for r in running.values():
+            stop(r[0])
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while pending or running:
+            while pending and len(running) < jobs and all(r[3] in ("checks", None) for r in running.values()):
+                k = pending.pop(0)
+                stream = new_stream()
+                with on(stream):
+                    sim = Simulation(scenes[k], device=device, out_dir=folders[k], overwrite=overwrite)
+                sim.source = {"scene": scene_name, "params": [f"{n}={v}" for n, v in cases[k].items()],
+                              "end_time": end_time}  # as `rcfdem run` writes it: the checkpoint resumes
+                running[k] = [sim, sim.run_phases(), stream, None, time.perf_counter()]
+                echo(f"sweep: started {case_folder(cases[k])} ({len(finished) + len(running)}/{len(cases)})")
+            for k in list(running):
+                sim, phases, stream, _, t0 = running[k]
+                try:
+                    with on(stream):
+                        running[k][3] = next(phases)
+                    continue
+                except StopIteration as done:
+                    code = (128 + int(getattr(signal, sim.interrupted)) if done.value.status == "interrupted"
+                            else 0)
+                except SimulationError as exc:  # the run wrote its last good state and its summary
+                    echo(f"sweep: {case_folder(cases[k])}: {exc}")
+                    code = 1
+                finished[k] = (code, time.perf_counter() - t0)
+                del running[k]
+                echo(f"sweep: {case_folder(cases[k])} ended with code {code} after {finished[k][1]:.1f} s")
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+    for k in pending:  # not started (a signal came): no summary
+        finished[k] = (128 + int(getattr(signal, signalled[0])), 0.0)
+    return finished
 
 
 def _markdown(info: dict) -> str:
@@ -129,7 +223,8 @@ def _markdown(info: dict) -> str:
         k in r.get("final", {}) for r in rows)]
     head = params + ["status", "t", "steps", "run wall s"] + finals
     lines = [f"# Sweep of `{info['scene']}` on `{info['device']}`", "",
-             f"{len(rows)} cases, at most {info['jobs']} at a time, {info['wall_s']:.1f} s in all.", "",
+             f"{len(rows)} cases, at most {info['jobs']} at a time ({info.get('mode', 'processes')}), "
+             f"{info['wall_s']:.1f} s in all.", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         vals = [r["params"][p] for p in params] + [r.get("status"), r.get("time"), r.get("steps"),

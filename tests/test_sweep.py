@@ -37,3 +37,34 @@ def test_a_bad_value_stops_the_sweep_before_any_output(in_tmp, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "re = -5 is not allowed" in err and "Traceback" not in err
     assert not os.path.exists("sw")
+
+
+def test_cases_stepped_in_turn_in_one_process_equal_the_cases_run_alone(in_tmp, capsys):
+    """--mode streams (one CUDA stream per case, the runs stepped phase by phase in turn): on the CPU the
+    same driver interleaves the runs on one core, so this checks that runs sharing a process do not
+    share state. The coupled scene covers the IBM, the DEM, the coupling loop and its per-step records."""
+    rc = main(["sweep", "sedimentation", "-p", "resolution=8", "-p", "density=1250,1500", "--end-time", "0.03",
+               "--mode", "streams", "--jobs", "2", "--out", "sw"])
+    assert rc == 0
+    info = json.load(open(os.path.join("sw", "sweep.json")))
+    assert info["mode"] == "streams"
+    assert all(r["status"] == "completed" and r["exit_code"] == 0 for r in info["cases"])
+    for density in (1250, 1500):
+        out = f"alone{density}"
+        assert main(["run", "sedimentation", "-p", "resolution=8", "-p", f"density={density}", "--end-time", "0.03",
+                     "--out", out]) == 0
+        a = series(os.path.join("sw", f"resolution=8_density={density}", "timeseries.h5"))
+        b = series(os.path.join(out, "timeseries.h5"))
+        assert a.keys() == b.keys() and "steps/body_velocity" in a  # the per-step records came through
+        for k in a:
+            assert np.array_equal(a[k], b[k]), (density, k)
+
+
+def test_a_bad_sweep_mode_is_refused():
+    import pytest
+
+    from rcfdem_warp.errors import ConfigError
+    from rcfdem_warp.sweep import run_sweep
+
+    with pytest.raises(ConfigError, match="mode = 'threads' is not allowed"):
+        run_sweep("cavity", {"re": [100]}, "sw", mode="threads")
