@@ -117,6 +117,36 @@ def test_validation_report_rebuilds_from_the_saved_records(tmp_path):
     assert not ran.passed  # at t = 0.03 s the bodies are falling: no wall reaction yet
 
 
+def test_bed_solid_fraction_is_exact_for_a_layer_and_robust_to_a_body_on_top():
+    """The bed's fraction from its solid centroid (H = 2 y_c): a row of equal touching disks on the floor
+    is pi/4 of the band it fills, to round-off. Lifting one of 18 into a notch of the row changes it by
+    a fifth of what the top of the highest body would (0.785 -> 0.717 against 0.421; with 64 bodies in
+    ~2.5 layers, as in the seed's box, the centroid moves ~1 % where the top moves ~50 %)."""
+    from types import SimpleNamespace
+
+    from rcfdem_warp.bodies import Body
+    from rcfdem_warp.shapes import Disk
+    from rcfdem_warp.validation.suspension import _metrics
+
+    r, gap, n = 0.275, 0.05, 18  # 18 diameters fill the 9.9 m between the DEM walls
+    bodies = [Body(shape=Disk(r), density=2600.0, position=(0.0, 5.0), name=f"large{k}") for k in range(n)]
+    scene = SimpleNamespace(bodies=bodies, fluid=SimpleNamespace(density=1000.0))
+    x = np.stack([gap + r * (2 * np.arange(n) + 1), np.full(n, gap + r)], axis=1)
+
+    def fraction(pos):
+        rec = {"time": np.array([0.0, 1.0]), "body_position": np.stack([pos + [0, 1], pos]),
+               "body_velocity": np.zeros((2, n, 2)), "body_contact_force": np.zeros((2, n, 2))}
+        return _metrics(scene, rec, gap)["bed_fraction"]
+
+    layer = fraction(x)
+    assert abs(layer - np.pi / 4) < 1e-12
+    perched = x.copy()
+    perched[0] = [gap + 4 * r, gap + r + np.sqrt(3) * r]  # in the notch between the next two
+    by_top = layer * 2 * r / (perched[0, 1] + r - gap)  # the band up to the highest body's top
+    assert abs(fraction(perched) - layer / (1 + np.sqrt(3) / n)) < 1e-12
+    assert abs(fraction(perched) - layer) < 0.25 * (layer - by_top)
+
+
 def test_corner_sink_is_the_depth_a_square_corner_reaches_in_the_dem():
     """The wall gap's allowance for polygons (coupling.stepper.corner_sink): a seed 3.5 large square
     dropped corner-first on a wall at its settling-speed scale sinks the predicted depth in the DEM

@@ -132,7 +132,7 @@ def compare_sedimentation_64(device: str = "cpu", quick: bool = False, cells: in
                       vtk_interval=None, **scene_params)
         scenes[mode] = sc
         runs[mode] = r = run_or_load(sc, device, output_dir, mode, None, from_dir)
-        met[mode] = bed_metrics(sc, r["rec"])
+        met[mode] = bed_metrics(sc, r["rec"], r["wall_gap"])
     rep.table("settling and the final bed",
               ["mode", "large arrive (s)", "small arrive (s)", "90 % arrived (s)", "bed solid fraction",
                "wall reaction / buoyant weight", "max overlap (D)"],

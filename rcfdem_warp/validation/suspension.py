@@ -39,7 +39,7 @@ disks at 15 s: kinetic energy 0.29 J/m, wall reaction 95.7 % of the buoyant weig
 25 s (99.98 %). Squares at 25 s: 94.7 %; at rest by 45 s (100.00 %)."""
 
 
-def _metrics(scene, rec) -> dict:
+def _metrics(scene, rec, wall_gap: float) -> dict:
     bodies = scene.bodies
     t = rec["time"]
     x, v = rec["body_position"], rec["body_velocity"]
@@ -58,8 +58,14 @@ def _metrics(scene, rec) -> dict:
     out = {"weight": weight, "reaction": reaction, "ke_max": float(ke.max()), "ke_end": float(ke[-1]),
            "arrive_large": float(arrived[large].mean()), "arrive_small": float(arrived[~large].mean()),
            "settled_90": float(np.quantile(arrived, 0.9))}
-    top = max(y[-1, k] + b.shape.bounding_radius for k, b in enumerate(bodies))
-    out["bed_fraction"] = float(sum(b.shape.area for b in bodies) / (SEED_64["box"] * top))
+    # The bed's solid fraction from its height: a bed of uniform fraction phi and height H between the DEM's
+    # walls (wall_gap inside the box) has its solid centroid at H / 2 above the floor, so H = 2 y_c. The
+    # top of the highest body would let one body perched on the bed (a large disk is half the bed's height
+    # here) change the fraction by a third; the centroid moves by 1/64 of that.
+    area = np.array([b.shape.area for b in bodies])
+    floor, width = wall_gap, SEED_64["box"] - 2 * wall_gap
+    centroid = float((area * (y[-1] - floor)).sum() / area.sum())
+    out["bed_fraction"] = float(area.sum() / (width * 2 * centroid))
     if all(type(b.shape).__name__ == "Disk" for b in bodies):
         r = np.array([b.shape.radius for b in bodies])
         worst = 0.0
@@ -85,7 +91,7 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
         sc = scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
         run = run_or_load(sc, device, output_dir, f"seed{seed}", progress, from_dir, divergence_every=20)
         rec, wall, div = run["rec"], run["wall"], run.get("max_divergence", float("nan"))
-        mt = _metrics(sc, rec)
+        mt = _metrics(sc, rec, run["wall_gap"])
         mt["div"] = div
         stats[seed], runs[seed] = mt, (sc, rec)
         if run.get("interrupted"):
