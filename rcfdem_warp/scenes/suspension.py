@@ -41,7 +41,7 @@ from .coupled import GRAVITY, RETRACTION, _coupling, unresolved_mode
 __all__ = ["sedimentation_64", "settling_box", "SEED_64"]
 
 SEED_64 = {"box": 10.0, "sizes": (0.550, 0.275), "fluid_density": 1000.0, "density_ratio": 2.6, "stiffness": 4.8e8,
-           "cells": 480, "unresolved_cells": 144}
+           "cells": 480, "unresolved_cells": 144, "end_time": 15.0}
 """The seed's section 3.5 (VALIDATION.md section 5; SI units)."""
 
 
@@ -97,7 +97,7 @@ def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, s
     )
 
 
-def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_time: float = 15.0,
+def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_time: float = SEED_64["end_time"],
                      viscosity: float = 10.0, friction_angle: float = 20.0, restitution: float = 0.1,
                      seed: int = 0, cfl: float = 0.5, precision: str | None = None,
                      inner_iterations: int = IBMSettings.inner_iterations,

@@ -55,13 +55,16 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     resolved folder is a ``validate dkt`` run folder). ``divergence_every``: also the largest
     max |div u| after the projection, read every that many steps (``max_divergence``; a host read).
     A signal that ends the run early still saves the records so far (run.json: ``interrupted``), then
-    raises :class:`~rcfdem_warp.errors.Interrupted`: a GPU job cut by its time limit keeps its data."""
+    raises :class:`~rcfdem_warp.errors.Interrupted`: a GPU job cut by its time limit keeps its data.
+    ``clock``: (t, wall seconds) every 100 steps and at the end, for the wall time to any t."""
     sim = Simulation(scene, device=device, write_outputs=False, progress=progress)
     div = []
     if divergence_every:
         sim.add_callback("divergence", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
                          Schedule.every_iterations(int(divergence_every)))
+    clock = []  # (simulated time, wall time): the time to reach any t of the run (a host-side note, no read)
     t0 = time.perf_counter()
+    sim.add_callback("clock", lambda s: clock.append((s.t, time.perf_counter() - t0)), Schedule.every_iterations(100))
     summary = sim.run()
     wall = time.perf_counter() - t0
     st = sim.stepper
@@ -70,7 +73,8 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     out = {"rec": rec, "wall": wall, "steps": summary.iterations, "cells": st.grid.cells, "device": summary.device,
            "grid": f"{st.grid.nx} x {st.grid.ny}", "wall_gap": getattr(st, "wall_gap", 0.0),
            "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
-           "nonconverged": int(np.sum(rec["coupling_converged"] == 0))}
+           "nonconverged": int(np.sum(rec["coupling_converged"] == 0)),
+           "clock": clock + [(summary.time, wall)]}
     if divergence_every:
         out["max_divergence"] = float(max(div)) if div else math.nan
     if hasattr(st, "model"):  # the immersed boundary (the unresolved mode has none)

@@ -94,6 +94,10 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
         mt = _metrics(sc, rec, run["wall_gap"])
         mt["div"] = div
         stats[seed], runs[seed] = mt, (sc, rec)
+        clock = np.array(run.get("clock") or [[0.0, 0.0]])
+        if clock[-1, 0] >= SEED_64["end_time"]:
+            rep.notes.append(f"seed {seed}: wall time to the seed's t = {SEED_64['end_time']:g} s: "
+                             f"{np.interp(SEED_64['end_time'], clock[:, 0], clock[:, 1]):.0f} s on {run['device']}")
         if run.get("interrupted"):
             rep.notes.append(f"seed {seed}: the run was cut ({run['interrupted']}); its checks are of that state")
         it = rec["coupling_iterations"]
