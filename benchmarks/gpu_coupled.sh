@@ -106,7 +106,7 @@ case $part in
          # VIV D/40 alone (validate, records kept), then the 16-case sweep
     LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
-    scale_bench $(( LONG < 200 ? LONG * 3 / 4 : 200 ))
+    scale_bench $(( LONG * 3 / 8 < 200 ? LONG * 3 / 8 : 200 ))
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
   disks)  # issue 12: `many` without the scale benchmark (the seed's 64 disks at 480² to t = 25 s, seeds 0 and 1
