@@ -18,7 +18,7 @@ Checks (VALIDATION.md section 5), per random seed of the layout:
 ``output_dir`` keeps each seed's per-step records (``DIR/seed<S>``) and ``from_dir`` rebuilds the
 report from them, so that the seeds can run as separate processes (``-p seeds=1``) and the report of
 a GPU run, with its plot, can be made elsewhere.
-Disks run to t = 25 s, squares to 45 s (REST_TIME: the beds are at rest there); the arrival statistics
+Disks run to t = 35 s, squares to 45 s (REST_TIME: the beds are at rest there); the arrival statistics
 are those of the settling, long before.
 """
 
@@ -33,10 +33,12 @@ from .cylinder import _parse_list
 from .report import Report
 
 GRAVITY = 9.81
-REST_TIME = {"disk": 25.0, "square": 45.0}
-"""End of the runs: the bed at nu = 0.01 m^2/s still compacts at the seed's 15 s. At 120 x 120 cells,
-disks at 15 s: kinetic energy 0.29 J/m, wall reaction 95.7 % of the buoyant weight; at rest by
-25 s (99.98 %). Squares at 25 s: 94.7 %; at rest by 45 s (100.00 %)."""
+REST_TIME = {"disk": 35.0, "square": 45.0}
+"""End of the runs: the bed at nu = 0.01 m^2/s still compacts at the seed's 15 s (120 x 120, disks: the
+walls carry 95.5 % of the buoyant weight). At 25 s a small disk of layout seed 0
+(120 x 120) still sinks through a gap between two large ones at 3 cm/s, its walls carrying 98.6 %; at
+35 s that bed is at rest (100.00 %, kinetic energy 1e-12 of its maximum). Squares at 25 s: 94.7 %; at
+rest by 45 s (100.00 %)."""
 
 
 def _metrics(scene, rec, wall_gap: float) -> dict:
