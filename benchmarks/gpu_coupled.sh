@@ -8,6 +8,7 @@
 #   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
 #   last:    bench_suspension and the CUDA check, then VIV D/40 alone, then `sweep` (LIMIT 420 by default).
+#   short:   a D/10 VIV (compilation), VIV D/40 alone, then `sweep` (LIMIT 330 by default).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
 #   alone:   issues 11 and 15, one run at a time: VIV D/40, `sweep`, the DKT D/25.6 and sedimentation D/48
@@ -34,7 +35,7 @@ scale_bench() {  # issue 12's scale rows (10,000, 1,000, 64 disks, the seed's 48
 }
 sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time,
   # in one process with a stream each (--mode streams), then as 16 processes; the Re 100 case against the lone run
-  S="python3 -m rcfdem_warp.cli sweep cylinder -p resolution=20 --end-time"
+  S="python3 -m rcfdem_warp.cli sweep cylinder --no-vtk -p resolution=20 --end-time"  # no pyvista there
   RE=re=60,70,80,90,100,110,120,130,140,150,160,170,180,190,200,210
   $S 1 -p re=100 --device cuda --jobs 1 --out "$OUT/sweep0" > "$OUT/log_sweep0.txt" 2>&1  # compiles: the cache is warm after
   t0=$(date +%s)
@@ -107,6 +108,15 @@ case $part in
     LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     scale_bench $(( LONG * 3 / 8 < 200 ? LONG * 3 / 8 : 200 ))
+    timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
+    timeout -k 15 $(left) bash -c sweep16 ;;
+  short)  # issues 11 and 15 in a short call, by LIMIT s: a D/10 VIV for the compilation, then VIV D/40 alone
+          # (validate, records kept), then `sweep`
+    LONG=${LIMIT:-330}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    timeout -k 15 90 python3 -c "from rcfdem_warp.scenes import make_builtin; from rcfdem_warp.simulation import \
+Simulation; Simulation(make_builtin('viv', resolution=10, release=1, end_time=1.5), device='cuda', \
+write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine has no pyvista
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
   disks)  # issue 12: `many` without the scale benchmark (the seed's 64 disks at 480² to t = 25 s, seeds 0 and 1

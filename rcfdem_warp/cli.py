@@ -65,7 +65,7 @@ def cmd_run(args) -> int:
     if scene_arg is not None and scene_arg.endswith((".toml", ".py")) and os.path.isfile(scene_arg):
         # a resumed run may start from another folder
         scene_arg = os.path.abspath(scene_arg)
-    source = {"scene": scene_arg, "params": args.param or []}
+    source = {"scene": scene_arg, "params": args.param or [], "no_vtk": args.no_vtk}
     if args.resume:
         if args.scene is not None or args.param:
             raise ConfigError("--resume takes the scene and its parameters from the checkpoint: give no scene or -p")
@@ -76,10 +76,13 @@ def cmd_run(args) -> int:
                               "the Python API); resume it with Simulation(scene, resume=...)")
         if args.end_time is None:
             args.end_time = source.get("end_time")
+        args.no_vtk = args.no_vtk or source.get("no_vtk", False)  # the scene the checkpoint holds
     scene = _load_scene(source["scene"], _params(source["params"]))
     if args.end_time is not None:
         scene = scene.with_changes(time=replace(scene.time, end_time=args.end_time))
         TimeSettings.__post_init__(scene.time)
+    if args.no_vtk:
+        scene = scene.without_vtk()
     sim = Simulation(scene, device=args.device, out_dir=args.out, progress=args.progress, capture=not args.no_capture,
                      overwrite=args.overwrite, resume=args.resume)
     sim.source = {**source, "end_time": args.end_time}
@@ -138,7 +141,7 @@ def cmd_sweep(args) -> int:
         raise ConfigError(f"--jobs {args.jobs} is not allowed: a positive number of concurrent cases")
     out = args.out or os.path.join("sweeps", args.scene)
     rows = run_sweep(args.scene, lists, out, device=args.device, jobs=args.jobs, end_time=args.end_time,
-                     overwrite=args.overwrite, mode=args.mode)
+                     overwrite=args.overwrite, mode=args.mode, vtk=not args.no_vtk)
     print(f"sweep: {len(rows)} cases; table in {os.path.join(out, 'sweep.md')}")
     return 0 if all(r["exit_code"] == 0 for r in rows) else 1
 
@@ -189,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--end-time", type=float, help="override the scene's end time [s]")
     r.add_argument("--progress", default="auto", choices=["auto", "bar", "log"], help="progress display")
     r.add_argument("--no-capture", action="store_true", help="launch kernels one by one instead of a captured graph")
+    r.add_argument("--no-vtk", action="store_true", help="write no VTK (the time series and checkpoints only)")
     r.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR (or a checkpoint file) from its "
                    "checkpoint, into the same folder (--end-time may extend it)")
     r.set_defaults(func=cmd_run)
@@ -219,6 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, help="cases at a time (default: the CPU cores; 4 on CUDA)")
     sw.add_argument("--end-time", type=float, help="override the scenes' end time [s]")
     sw.add_argument("--overwrite", action="store_true", help="allow writing into folders that hold runs")
+    sw.add_argument("--no-vtk", action="store_true", help="write no VTK (the time series and checkpoints only)")
     sw.add_argument("--mode", choices=("processes", "streams"), default="processes",
                     help="processes: one `rcfdem run` per case (default); streams: one process, one CUDA stream per "
                     "case, the cases stepped in turn")

@@ -89,6 +89,10 @@ class OutputSettings:
     """Write VTK at t = 0."""
     vtk_final: bool = True
     """Write VTK at the end of the run."""
+
+    @property
+    def writes_vtk(self) -> bool:
+        return self.vtk is not None or self.vtk_initial or self.vtk_final
     health_interval: int | None = None
     """Steps between NaN/solver checks (default: 10 on the CPU, 20 on CUDA)."""
     probes: tuple = ()
@@ -195,6 +199,10 @@ class Scene:
 
     def with_changes(self, **changes) -> "Scene":
         return replace(self, **changes)
+
+    def without_vtk(self) -> "Scene":
+        """The scene with no VTK output (``rcfdem run --no-vtk``): the time series and checkpoints only."""
+        return replace(self, outputs=replace(self.outputs, vtk=None, vtk_initial=False, vtk_final=False))
 
     def to_dict(self) -> dict:
         """JSON-serialisable description (functions by name)."""

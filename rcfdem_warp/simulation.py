@@ -8,6 +8,7 @@ run with a clear message after the last good state has been written.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import logging
 import math
@@ -275,6 +276,10 @@ class Simulation:
             self._check_resumable(self._resume_info)
             out_dir = out_dir or os.path.dirname(os.path.abspath(self._resume_path))
             overwrite = True
+        if write_outputs and scene.outputs.writes_vtk and importlib.util.find_spec("pyvista") is None:
+            raise ConfigError("the scene's outputs include VTK, which needs pyvista, and pyvista is not installed: "
+                              "install it (python -m pip install pyvista) or run without VTK (rcfdem run --no-vtk, "
+                              "Scene.without_vtk())")
         if write_outputs:
             self.out_dir = prepare_output_dir(out_dir or scene.outputs.directory, scene.name, overwrite)
         self.t = 0.0

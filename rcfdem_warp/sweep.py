@@ -66,10 +66,10 @@ def _precompile(scene, device) -> None:
 
 def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: str = "cpu", jobs: int | None = None,
               end_time: float | None = None, overwrite: bool = False, make_scene=None, echo=print,
-              mode: str = "processes") -> list[dict]:
+              mode: str = "processes", vtk: bool = True) -> list[dict]:
     """Run every case of ``param_lists`` for the built-in scene ``scene_name``; write ``out/<case>/`` per
     case and ``out/sweep.json``, ``out/sweep.md``. ``mode``: ``processes`` or ``streams`` (module
-    docstring). Returns the summary rows."""
+    docstring); ``vtk`` False: the cases write no VTK (``rcfdem run --no-vtk``). Returns the summary rows."""
     from dataclasses import replace
 
     from .scenes import make_builtin
@@ -85,6 +85,8 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
         scenes = [sc.with_changes(time=replace(sc.time, end_time=float(end_time))) for sc in scenes]
         for sc in scenes:
             type(sc.time).__post_init__(sc.time)
+    if not vtk:
+        scenes = [sc.without_vtk() for sc in scenes]
     folders = [os.path.join(out, case_folder(c)) for c in cases]
     if len(set(folders)) != len(folders):
         raise ConfigError(f"sweep parameters {param_lists} give repeated cases")
@@ -99,9 +101,9 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
     _precompile(scenes[0], device)
     t_sweep = time.perf_counter()
     if mode == "streams":
-        finished = _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, overwrite, echo)
+        finished = _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, overwrite, vtk, echo)
     else:
-        finished = _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, out, echo)
+        finished = _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, vtk, out, echo)
     rows = []
     for k, c in enumerate(cases):
         row = {"case": case_folder(c), "params": c, "exit_code": finished[k][0], "process_wall_s": finished[k][1]}
@@ -123,7 +125,7 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
     return rows
 
 
-def _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, out, echo) -> dict:
+def _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, vtk, out, echo) -> dict:
     """Each case as an ``rcfdem run`` process, ``jobs`` at a time: {case index: (exit code, wall s)}."""
     pending = list(range(len(cases)))
     running: dict[int, tuple[subprocess.Popen, float, object]] = {}
@@ -139,6 +141,8 @@ def _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite
                 argv += ["--end-time", repr(float(end_time))]
             if overwrite:
                 argv.append("--overwrite")
+            if not vtk:
+                argv.append("--no-vtk")
             log = open(os.path.join(out, "logs", case_folder(cases[k]) + ".log"), "w")
             running[k] = (subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT), time.perf_counter(), log)
             echo(f"sweep: started {case_folder(cases[k])} ({len(finished) + len(running)}/{len(cases)})")
@@ -153,7 +157,7 @@ def _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite
     return finished
 
 
-def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, overwrite, echo) -> dict:
+def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, overwrite, vtk, echo) -> dict:
     """The cases in this process, ``jobs`` at a time, each on its own CUDA stream, stepped phase by phase
     in turn (``Simulation.run_phases``): {case index: (exit code, wall s)}. A case is admitted only while
     the running ones wait before a step's ``dt`` phase, where its own first wait is: all stay in step."""
@@ -190,7 +194,7 @@ def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, ove
                 with on(stream):
                     sim = Simulation(scenes[k], device=device, out_dir=folders[k], overwrite=overwrite)
                 sim.source = {"scene": scene_name, "params": [f"{n}={v}" for n, v in cases[k].items()],
-                              "end_time": end_time}  # as `rcfdem run` writes it: the checkpoint resumes
+                              "no_vtk": not vtk, "end_time": end_time}  # as `rcfdem run` writes it: it resumes
                 running[k] = [sim, sim.run_phases(), stream, None, time.perf_counter()]
                 echo(f"sweep: started {case_folder(cases[k])} ({len(finished) + len(running)}/{len(cases)})")
             for k in list(running):

@@ -123,3 +123,24 @@ def test_kill_9_loses_at_most_one_checkpoint_interval(in_tmp):
         assert json.load(f)["status"] == "completed"
     t = series("run/timeseries.h5")["time"]
     assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(info["time"] + 0.2)
+
+
+def test_a_run_without_vtk_writes_none_and_resumes_without_it(in_tmp):
+    assert main(["run", "cavity", "-p", "n=16", "-p", "steady_tolerance=none", "--end-time", "0.1", "--no-vtk",
+                 "--out", "c"]) == 0
+    assert not [f for f in os.listdir("c") if f.endswith((".vtr", ".vtp", ".pvd"))]
+    assert main(["run", "--resume", "c", "--end-time", "0.2"]) == 0  # the same scene: still without VTK
+    assert not [f for f in os.listdir("c") if f.endswith((".vtr", ".vtp", ".pvd"))]
+    assert json.load(open("c/summary.json"))["time"] == pytest.approx(0.2)
+
+
+def test_vtk_without_pyvista_is_a_clear_error_before_any_output(in_tmp, monkeypatch, capsys):
+    import importlib.util
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pyvista" else find_spec(name, *a))
+    assert main(["run", "cavity", "-p", "n=16", "--end-time", "0.1", "--out", "c"]) == 2
+    err = capsys.readouterr().err
+    assert "needs pyvista" in err and "--no-vtk" in err and "Traceback" not in err
+    assert not os.path.exists("c")
+    assert main(["run", "cavity", "-p", "n=16", "--end-time", "0.1", "--no-vtk", "--out", "c"]) == 0
