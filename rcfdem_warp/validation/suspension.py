@@ -130,8 +130,12 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
                      "~9 s (squares)")
     if len(stats) >= 2:
         a, b = list(stats.values())[:2]
+        # The measure's granularity: one large body in the bottom layer instead of the top (~1 m higher) moves
+        # the solid centroid of the seed's ~1.3 m bed by 0.24 m^2 x 1 m / 9.5 m^2 = 2.5 cm, 4 % of the fraction.
+        # Two layouts agree when they differ by at most a couple of such moves: 10 %.
         rep.check("two seeds: bed solid fraction agrees", abs(a["bed_fraction"] - b["bed_fraction"]),
-                  0.05 * a["bed_fraction"], kind="max", note="within 5 % (the statistics, not the positions)")
+                  0.10 * a["bed_fraction"], kind="max", note="within 10 % (one large body moved from the bottom "
+                  "layer to the top changes it by ~4 %)")
         rep.check("two seeds: 90 % arrival time agrees", abs(a["settled_90"] - b["settled_90"]),
                   0.2 * a["settled_90"], kind="max", unit="s", note="within 20 %")
     rep.wall_time = sum(r[-1] for r in rows)
