@@ -110,11 +110,12 @@ case $part in
     scale_bench $(( LONG * 3 / 8 < 200 ? LONG * 3 / 8 : 200 ))
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
-  short)  # issues 11 and 15 in a short call, by LIMIT s: a D/10 VIV for the compilation, then VIV D/40 alone
-          # (validate, records kept), then `sweep`
+  short)  # issues 11 and 15 in a short call, by LIMIT s: a D/10 VIV for the compilation (WARM=0: none; the
+          # records' clock then tells the compilation from the run), then VIV D/40 alone (validate, records
+          # kept), then `sweep`
     LONG=${LIMIT:-330}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
-    timeout -k 15 90 python3 -c "from rcfdem_warp.scenes import make_builtin; from rcfdem_warp.simulation import \
+    [ "${WARM:-1}" = 0 ] || timeout -k 15 90 python3 -c "from rcfdem_warp.scenes import make_builtin; from rcfdem_warp.simulation import \
 Simulation; Simulation(make_builtin('viv', resolution=10, release=1, end_time=1.5), device='cuda', \
 write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine has no pyvista
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
