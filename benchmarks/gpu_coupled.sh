@@ -147,7 +147,7 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
         --markdown "$OUT/bench_dkt.md" > "$OUT/log_b.txt" 2>&1
     timeout -k 15 $(left) $B --case sedimentation --resolutions 48 --budget $(( $(left) - 60 )) \
         --markdown "$OUT/bench_sed.md" > "$OUT/log_a.txt" 2>&1 ;;
-  sweep) sweep16 ;;
+  sweep) timeout -k 15 "${LIMIT:-600}" bash -c sweep16 ;;
   compare)  # issue 13's three comparisons on two lanes (each run shares the GPU with one other), by LIMIT s
     LONG=${LIMIT:-530}
     (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
