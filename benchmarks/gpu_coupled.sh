@@ -33,6 +33,14 @@ scale_bench() {  # issue 12's scale rows (10,000, 1,000, 64 disks, the seed's 48
       --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
   wait
 }
+two_seeds() {  # issue 12: validate sedimentation-64 at 480², shape $1, layout seeds 0 and 1 side by side, each
+  # by $2 s; a run the limit cuts keeps its records (rebuild the report elsewhere with -p from_dir=DIR/sed64-$1)
+  for s in 0 1; do
+    (timeout -k 15 "$2" $V "sedimentation-64:shape=$1;seeds=$s;output_dir=$OUT/sed64-$1;progress=log" \
+        > "$OUT/log_$1$s.txt" 2>&1) &
+  done
+  wait
+}
 sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time,
   # in one process with a stream each (--mode streams), then as 16 processes; the Re 100 case against the lone run
   S="python3 -m rcfdem_warp.cli sweep cylinder --no-vtk -p resolution=20 --end-time"  # no pyvista there
@@ -92,17 +100,12 @@ case $part in
     (timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
   many)  # issue 12, by LIMIT s: the scale benchmark first, alone on the GPU (its timings are the result),
-         # the CUDA check beside it (mostly compilation); then the seed's 64 disks at 480² to t = 25 s, seeds
-         # 0 and 1 side by side (a run the limit cuts keeps its records: rebuild the report here with
-         # rcfdem validate sedimentation-64 -p from_dir=DIR/sed64-disk)
+         # the CUDA check beside it (mostly compilation); then the seed's 64 disks at 480² to t = 35 s, seeds
+         # 0 and 1 side by side (two_seeds)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     scale_bench 240
-    for s in 0 1; do
-      (timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=$s;output_dir=$OUT/sed64-disk;progress=log" \
-          > "$OUT/log_a$s.txt" 2>&1) &
-    done
-    wait ;;
+    two_seeds disk $(left) ;;
   last)  # one call for issues 11, 12 and 15 by LIMIT s: bench_suspension alone (the CUDA check beside it), then
          # VIV D/40 alone (validate, records kept), then the 16-case sweep
     LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
@@ -120,21 +123,10 @@ Simulation; Simulation(make_builtin('viv', resolution=10, release=1, end_time=1.
 write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine has no pyvista
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
-  disks)  # issue 12: `many` without the scale benchmark (the seed's 64 disks at 480² to t = 25 s, seeds 0 and 1
-          # side by side), by LIMIT s
-    LONG=${LIMIT:-520}
-    for s in 0 1; do
-      (timeout -k 15 $LONG $V "sedimentation-64:shape=disk;seeds=$s;output_dir=$OUT/sed64-disk;progress=log" \
-          > "$OUT/log_a$s.txt" 2>&1) &
-    done
-    wait ;;
-  squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, seeds 0 and 1 side by side, by LIMIT s
-    LONG=${LIMIT:-520}
-    for s in 0 1; do
-      (timeout -k 15 $LONG $V "sedimentation-64:shape=square;seeds=$s;output_dir=$OUT/sed64-square;progress=log" \
-          > "$OUT/log_b$s.txt" 2>&1) &
-    done
-    wait ;;
+  disks)  # issue 12: `many` without the scale benchmark, by LIMIT s
+    two_seeds disk "${LIMIT:-520}" ;;
+  squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, by LIMIT s
+    two_seeds square "${LIMIT:-520}" ;;
   alone)  # issues 11 and 15, each run alone on the GPU (their wall times are the result), by LIMIT s: VIV D/40
           # (validate, records kept), the 16-case sweep, then the speed-against-error rows of DKT D/25.6 and
           # sedimentation D/48 (forcing 10x2 and 5x1, Aitken) as time allows
