@@ -90,9 +90,6 @@ class OutputSettings:
     vtk_final: bool = True
     """Write VTK at the end of the run."""
 
-    @property
-    def writes_vtk(self) -> bool:
-        return self.vtk is not None or self.vtk_initial or self.vtk_final
     health_interval: int | None = None
     """Steps between NaN/solver checks (default: 10 on the CPU, 20 on CUDA)."""
     probes: tuple = ()
@@ -109,6 +106,10 @@ class OutputSettings:
         if self.health_interval is not None:
             require(isinstance(self.health_interval, int) and self.health_interval >= 1, "outputs.health_interval",
                     self.health_interval, "a positive integer or None")
+
+    @property
+    def writes_vtk(self) -> bool:
+        return self.vtk is not None or self.vtk_initial or self.vtk_final
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -24,9 +24,9 @@ import itertools
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
-import signal
 import time
 from contextlib import nullcontext
 
@@ -97,6 +97,15 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
     jobs = int(jobs or ((os.cpu_count() or 1) if is_cpu else 4))
     if jobs < 1:
         raise ConfigError(f"jobs = {jobs} is not allowed: a positive number of concurrent cases")
+    if mode == "streams":  # the cases share this process's device memory: the largest `jobs` of them at once
+        from .simulation import available_memory, estimated_memory, resolve_device
+
+        need = sum(sorted((estimated_memory(sc) for sc in scenes), reverse=True)[:jobs])
+        free = available_memory(resolve_device(device))
+        if free is not None and need > 0.9 * free:
+            raise ConfigError(f"jobs = {jobs} is not allowed with --mode streams on {device}: the largest cases "
+                              f"need about {need / 2**30:.3g} GiB together and {free / 2**30:.3g} GiB are free; "
+                              "lower --jobs")
     os.makedirs(os.path.join(out, "logs"), exist_ok=True)
     _precompile(scenes[0], device)
     t_sweep = time.perf_counter()

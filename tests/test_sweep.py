@@ -68,3 +68,20 @@ def test_a_bad_sweep_mode_is_refused():
 
     with pytest.raises(ConfigError, match="mode = 'threads' is not allowed"):
         run_sweep("cavity", {"re": [100]}, "sw", mode="threads")
+
+
+def test_streams_that_cannot_fit_together_are_refused_before_any_output(in_tmp, monkeypatch):
+    import pytest
+
+    import rcfdem_warp.simulation as sim_mod
+    from rcfdem_warp.errors import ConfigError
+    from rcfdem_warp.sweep import run_sweep
+
+    from rcfdem_warp.scenes import make_builtin
+
+    one = sim_mod.estimated_memory(make_builtin("cavity", n=64))
+    monkeypatch.setattr(sim_mod, "available_memory", lambda device: int(1.5 * one / 0.9))  # one fits, two do not
+    with pytest.raises(ConfigError, match="jobs = 2 is not allowed with --mode streams"):
+        run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=2)
+    run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=1, end_time=0.01)  # one at a time
+    assert not os.path.exists("sw")
