@@ -83,5 +83,5 @@ def test_streams_that_cannot_fit_together_are_refused_before_any_output(in_tmp, 
     monkeypatch.setattr(sim_mod, "available_memory", lambda device: int(1.5 * one / 0.9))  # one fits, two do not
     with pytest.raises(ConfigError, match="jobs = 2 is not allowed with --mode streams"):
         run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=2)
-    run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=1, end_time=0.01)  # one at a time
     assert not os.path.exists("sw")
+    run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=1, end_time=0.01)  # one at a time
