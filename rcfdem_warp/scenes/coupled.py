@@ -66,7 +66,8 @@ COUPLED_FORCING = (5, 1)
 and the projection, so one outer pass per iteration does; same-run CPU rows (docs/validation.md,
 "Speed against error"): 5 x 1 against 10 x 2 costs 0.55-0.65 of the time with the same errors within a
 point (VIV D/20 frequency -4.8 against -5.3 %, DKT D/12.8 kissing 1.194 against 1.209 s, sedimentation
-D/12 Re max 14.117 against 14.120)."""
+D/12 Re max 14.117 against 14.120). sedimentation-64 at 240 x 240, two layout seeds each: disks in 0.55
+and squares in 0.86 of the time, every check passing, the statistics within the seeds' spread."""
 
 
 def _coupling(mode, relaxation, relaxation_factor, max_iterations, velocity_tol, force_tol, position_tol,

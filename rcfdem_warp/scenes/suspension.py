@@ -36,7 +36,7 @@ from ..scene import OutputSettings, Scene, TimeSettings
 from ..schedule import Schedule
 from ..shapes import Disk, square
 from . import register
-from .coupled import GRAVITY, RETRACTION, _coupling, unresolved_mode
+from .coupled import COUPLED_FORCING, GRAVITY, RETRACTION, _coupling, unresolved_mode
 
 __all__ = ["sedimentation_64", "settling_box", "SEED_64"]
 
@@ -100,8 +100,8 @@ def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, s
 def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_time: float = SEED_64["end_time"],
                      viscosity: float = 10.0, friction_angle: float = 20.0, restitution: float = 0.1,
                      seed: int = 0, cfl: float = 0.5, precision: str | None = None,
-                     inner_iterations: int = IBMSettings.inner_iterations,
-                     outer_iterations: int = IBMSettings.outer_iterations, retraction: float = RETRACTION,
+                     inner_iterations: int = COUPLED_FORCING[0],
+                     outer_iterations: int = COUPLED_FORCING[1], retraction: float = RETRACTION,
                      max_iterations: int = 10, repulsion: bool = False, vtk_interval: float | None = 0.1,
                      coupling: str = "resolved", unresolved_cells: int = SEED_64["unresolved_cells"],
                      smoothing: float = 2.0) -> Scene:
