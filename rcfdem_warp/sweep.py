@@ -106,7 +106,7 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
             raise ConfigError(f"jobs = {jobs} is not allowed with --mode streams on {device}: the largest cases "
                               f"need about {need / 2**30:.3g} GiB together and {free / 2**30:.3g} GiB are free; "
                               "lower --jobs")
-    os.makedirs(os.path.join(out, "logs"), exist_ok=True)
+    os.makedirs(out, exist_ok=True)
     _precompile(scenes[0], device)
     t_sweep = time.perf_counter()
     if mode == "streams":
@@ -125,7 +125,7 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
                        final={key: v for key, v in (s.get("final") or {}).items()
                               if isinstance(v, (int, float)) and key not in ("time", "iteration", "wall_time")})
         else:
-            row.update(status="no summary (see logs/)", time=math.nan, steps=0, run_wall_s=math.nan, final={})
+            row.update(status="no summary (see the log)", time=math.nan, steps=0, run_wall_s=math.nan, final={})
         rows.append(row)
     total = time.perf_counter() - t_sweep
     info = {"scene": scene_name, "device": device, "mode": mode, "jobs": jobs, "wall_s": total, "cases": rows}
@@ -135,7 +135,9 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
 
 
 def _run_processes(scene_name, cases, folders, device, jobs, end_time, overwrite, vtk, out, echo) -> dict:
-    """Each case as an ``rcfdem run`` process, ``jobs`` at a time: {case index: (exit code, wall s)}."""
+    """Each case as an ``rcfdem run`` process, ``jobs`` at a time, its output in out/logs/<case>.log:
+    {case index: (exit code, wall s)}."""
+    os.makedirs(os.path.join(out, "logs"), exist_ok=True)
     pending = list(range(len(cases)))
     running: dict[int, tuple[subprocess.Popen, float, object]] = {}
     finished: dict[int, tuple[int, float]] = {}
