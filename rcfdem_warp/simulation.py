@@ -124,10 +124,15 @@ def available_memory(device) -> int | None:
     return None
 
 
+MEMORY_SHARE = 0.9
+"""The share of the device's free memory a run's estimate may take (the estimate leaves out Warp's own
+buffers and the solvers' scratch)."""
+
+
 def check_memory(scene: Scene, device) -> None:
     """Refuse a grid that cannot fit before anything is allocated, with the estimate."""
     need, free = estimated_memory(scene), available_memory(device)
-    if free is not None and need > 0.9 * free:
+    if free is not None and need > MEMORY_SHARE * free:
         markers = estimated_markers(scene)
         what = f"grid = {scene.grid.nx} x {scene.grid.ny} cells"
         if scene.bodies:

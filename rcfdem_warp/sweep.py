@@ -98,11 +98,11 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
     if jobs < 1:
         raise ConfigError(f"jobs = {jobs} is not allowed: a positive number of concurrent cases")
     if mode == "streams":  # the cases share this process's device memory: the largest `jobs` of them at once
-        from .simulation import available_memory, estimated_memory, resolve_device
+        from .simulation import MEMORY_SHARE, available_memory, estimated_memory, resolve_device
 
         need = sum(sorted((estimated_memory(sc) for sc in scenes), reverse=True)[:jobs])
         free = available_memory(resolve_device(device))
-        if free is not None and need > 0.9 * free:
+        if free is not None and need > MEMORY_SHARE * free:
             raise ConfigError(f"jobs = {jobs} is not allowed with --mode streams on {device}: the largest cases "
                               f"need about {need / 2**30:.3g} GiB together and {free / 2**30:.3g} GiB are free; "
                               "lower --jobs")
@@ -185,21 +185,20 @@ def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, ove
     signalled: list[str] = []
 
     def stop(sim) -> None:
-        sim.interrupted = signalled[0]
-        sim.stop_requested = f"interrupted by {signalled[0]}"
+        sim.interrupted, sim.stop_requested = signalled[0], f"interrupted by {signalled[0]}"
 
-    def handler(signum, frame):  # as one run's: every running case ends after its step, outputs written
-        if signalled:
+    def handler(signum, frame):  # as one run's: every running case ends after its step, outputs written;
+        if signalled:  # the cases not started stay so
             raise KeyboardInterrupt
         signalled.append(signal.Signals(signum).name)
-        pending.clear()
         for r in running.values():
             stop(r[0])
 
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        while pending or running:
-            while pending and len(running) < jobs and all(r[3] in ("checks", None) for r in running.values()):
+        while (pending and not signalled) or running:
+            while (pending and not signalled and len(running) < jobs
+                   and all(r[3] in ("checks", None) for r in running.values())):
                 k = pending.pop(0)
                 stream = new_stream()
                 with on(stream):
@@ -207,6 +206,8 @@ def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, ove
                 sim.source = {"scene": scene_name, "params": [f"{n}={v}" for n, v in cases[k].items()],
                               "no_vtk": not vtk, "end_time": end_time}  # as `rcfdem run` writes it: it resumes
                 running[k] = [sim, sim.run_phases(), stream, None, time.perf_counter()]
+                if signalled:  # it came while the case was being built
+                    stop(sim)
                 echo(f"sweep: started {case_folder(cases[k])} ({len(finished) + len(running)}/{len(cases)})")
             for k in list(running):
                 sim, phases, stream, _, t0 = running[k]
@@ -226,7 +227,7 @@ def _run_in_turn(scene_name, cases, scenes, folders, device, jobs, end_time, ove
     finally:
         for sig, h in previous.items():
             signal.signal(sig, h)
-    for k in pending:  # not started (a signal came): no summary
+    for k in pending:  # not started (a signal came): no summary, the signal's exit code
         finished[k] = (128 + int(getattr(signal, signalled[0])), 0.0)
     return finished
 

@@ -85,3 +85,21 @@ def test_streams_that_cannot_fit_together_are_refused_before_any_output(in_tmp, 
         run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=2)
     assert not os.path.exists("sw")
     run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=1, end_time=0.01)  # one at a time
+
+
+def test_a_signal_ends_the_running_cases_with_their_outputs_and_starts_no_more(in_tmp):
+    """SIGINT during an in-process sweep: the running case stops after its step with its summary written
+    (status interrupted, exit code 130); the case not yet started is reported with the signal's code."""
+    import signal
+
+    from rcfdem_warp.sweep import run_sweep
+
+    def echo(text):
+        if "started" in text:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    rows = run_sweep("cavity", {"n": [16], "re": [100, 200]}, "sw", mode="streams", jobs=1, end_time=0.5, echo=echo)
+    first, second = rows
+    assert first["status"] == "interrupted" and first["exit_code"] == 130 and first["time"] < 0.5
+    assert second["exit_code"] == 130 and second["status"].startswith("no summary")
+    assert os.path.exists(os.path.join("sw", first["case"], "checkpoint.h5"))  # resumable from there
