@@ -63,7 +63,8 @@ def _metrics(scene, rec, wall_gap: float) -> dict:
     # The bed's solid fraction from its height: a bed of uniform fraction phi and height H between the DEM's
     # walls (wall_gap inside the box) has its solid centroid at H / 2 above the floor, so H = 2 y_c. The
     # top of the highest body would let one body perched on the bed (a large disk is half the bed's height
-    # here) change the fraction by a third; the centroid moves by 1/64 of that.
+    # here) change the fraction by a third; with 64 bodies the centroid moves it by ~1 %
+    # (tests/test_suspension.py: 18 disks in a row, a fifth of the top-based change).
     area = np.array([b.shape.area for b in bodies])
     floor, width = wall_gap, SEED_64["box"] - 2 * wall_gap
     centroid = float((area * (y[-1] - floor)).sum() / area.sum())
