@@ -66,7 +66,7 @@ def main() -> int:
     dx_ab = float(np.abs(ra["body_position"][:n_ab] - rb["body_position"][:n_ab]).max())
     du_ab = float(np.abs(a.stepper.fluid.interior("u") - b.stepper.fluid.interior("u")).max())
     close = a.iteration == b.iteration and dx_ab < 1e-12 and du_ab < 1e-9
-    print(f"captured: {a._graph is not None}, steps {a.iteration} / {b.iteration}; CUDA graph vs eager: bit for bit "
+    print(f"captured: {bool(a._graphs)}, steps {a.iteration} / {b.iteration}; CUDA graph vs eager: bit for bit "
           f"{same}, max |dx| {dx_ab:.3g} m, max |du| {du_ab:.3g} m/s: {'ok' if close else 'FAIL'}")
     rc = dict(np.load(REFERENCE))
     n = min(len(rc["body_position"]), len(ra["body_position"]))

@@ -13,7 +13,7 @@ aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``dee
 to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
 cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FUSE_CELLS_CUDA cells fuse
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
-CPU default), ``chunkN`` (N columns per thread in the row kernels; by default
+CPU default), ``mgmom`` (the multigrid-preconditioned momentum solve), ``chunkN`` (N columns per thread in the row kernels; by default
 ``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default).
 """
 
@@ -47,6 +47,7 @@ def build(case: str, device: str):
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N[:VARIANTS] or cylinder:RES[:VARIANTS]")
     change, chunk, block = {}, None, None  # the pressure solver's settings (linsolve.SolverSettings) to change
+    momentum = None
     for v in variants:
         if v == "point":
             change["smoother"] = "point"
@@ -58,6 +59,8 @@ def build(case: str, device: str):
             from rcfdem_warp.linsolve import FUSE_CELLS_CUDA
 
             change["fuse_cells"] = FUSE_CELLS_CUDA if v == "fused" else 0
+        elif v == "mgmom":
+            momentum = "multigrid"
         elif v.startswith("chunk"):
             chunk = int(v[5:])
         elif v.startswith("block"):
@@ -67,6 +70,8 @@ def build(case: str, device: str):
     if change:
         num = sc.numerics
         sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, **change)))
+    if momentum:
+        sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner=momentum))
     st = build_stepper(sc, device)
     for lau in {id(o): o for o in _launchers(st)}.values():
         lau.chunk = chunk or lau.chunk

@@ -179,6 +179,7 @@ class FluidSolver:
         self.rhs_u = wp.zeros(shape_u, dtype=dtype, device=dev)
         self.rhs_v = wp.zeros(shape_v, dtype=dtype, device=dev)
         self.implicit = settings.diffusion == Diffusion.CRANK_NICOLSON
+        self._momentum_multigrids: list = []  # the V-cycles of the momentum preconditioner, if any
         if self.implicit:
             self.du = wp.zeros(shape_u, dtype=dtype, device=dev)
             self.dv = wp.zeros(shape_v, dtype=dtype, device=dev)
@@ -199,6 +200,7 @@ class FluidSolver:
                        Multigrid(self.L, grid.ax, face_control_volumes(grid.ay),
                                  (_tangential_end(cl), _tangential_end(cr)), normal(grid.ay), dtype,
                                  fine_op=self.op_v)]
+                self._momentum_multigrids = pre
             self.momentum_solver = CGSolver(self.L, mom, [(self.op_u, self.du, self.bu), (self.op_v, self.dv, self.bv)],
                                             dtype, preconditioner=pre)
             self.wu = (wp.array(self.su_x.w, dtype=wp.float64, device=dev), wp.array(self.su_y.w, dtype=wp.float64, device=dev))
@@ -268,6 +270,14 @@ class FluidSolver:
         self.clock.assign(np.array([t, dt, dt_prev], dtype=np.float64))
         if self.implicit:
             self.op_u.ab.assign(np.array([0.5 * self.nu * dt, 1.0]))
+            for mg in self._momentum_multigrids:
+                mg.active_depth = mg.depth_for(0.5 * self.nu * dt)
+
+    @property
+    def graph_key(self) -> tuple:
+        """What the launch sequence of a step depends on besides the device data: the momentum V-cycles'
+        depths, which follow dt (a captured step is valid for one key)."""
+        return tuple(mg.active_depth for mg in self._momentum_multigrids)
 
     def fill_velocity_ghosts(self) -> None:
         L = self.L

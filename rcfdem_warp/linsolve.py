@@ -49,6 +49,13 @@ V-cycle, a few microseconds, and it replaces the 4-5 coarsest levels, ~11 launch
 on an H100: the 128² cavity step 1.56 ms instead of 2.81 ms)."""
 MAX_DIRECT_COARSE_CELLS = 4096
 LINE_SMOOTHER_ASPECT = 16.0
+MASS_DOMINATED = 0.25
+"""A Helmholtz level ``V - alpha Laplacian`` with a = alpha / h_min^2 at most this is within a factor
+1 + 4a = 2 of its mass term: point Jacobi contracts its error by 4a / (1 + 4a) <= 1/2 per sweep and
+red-black Gauss-Seidel by about the square, so the two symmetric sweep pairs of the momentum V-cycle
+solve it to about 1 % and it goes no coarser (Multigrid.depth_for). Measured on the Re 100 cavity: the
+full depth's iterations per step (2.0 at 128^2, 3.9 at 512^2 to tol 1e-6; 3.3 at 128^2 to 1e-9); 0.5
+keeps them at 1e-6 but takes 4.2 instead of 3.3 at 1e-9."""
 """``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
 point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
 (aspect <= 8.2), but 40 / 75 / 151 (to 1e-6) on the cylinder grids of D/10, D/20, D/40 (aspect 19,
@@ -429,6 +436,12 @@ class Multigrid:
             gx = cx if cx is not None else gx
             gy = cy if cy is not None else gy
         self._scratch = wp.zeros(1, dtype=wp.float64, device=dev)
+        # a Helmholtz cycle stops at the first level where the mass term dominates (depth_for); the
+        # levels below stay allocated, so a longer time step deepens it without an allocation
+        self.helmholtz = fine_op is not None
+        self.stiffness = [1.0 / min(_inner_min(lv["gx"].widths), _inner_min(lv["gy"].widths)) ** 2
+                          for lv in self.levels]
+        self.active_depth = len(self.levels)
         coarse_op = self.levels[-1]["op"]
         coarse = coarse_op.shape
         # symmetric Gauss-Seidel sweeps in one thread on <= 4x4 cells: cheap, so solve it well
@@ -440,6 +453,17 @@ class Multigrid:
 
     @property
     def depth(self) -> int:
+        return len(self.levels)
+
+    def depth_for(self, alpha: float) -> int:
+        """The levels a V-cycle of the Helmholtz operator ``V - alpha Laplacian`` needs: down to the first
+        on which alpha / h_min^2 <= MASS_DOMINATED (its smoothing sweeps solve it), all of them for the
+        Poisson operator. A function of alpha alone, so a restarted run takes the same cycle."""
+        if not self.helmholtz:
+            return len(self.levels)
+        for k, stiffness in enumerate(self.stiffness):
+            if alpha * stiffness <= MASS_DOMINATED:
+                return k + 1
         return len(self.levels)
 
     zero_coarse_guess = False
@@ -455,17 +479,22 @@ class Multigrid:
         self.L.launch(K.rbgs_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, color, NB])
 
     def vcycle(self, r: wp.array, z: wp.array, acc: wp.array | None = None, sums: bool = False) -> None:
-        """z = V-cycle approximation of A^-1 r (zero initial guess); with ``acc``: acc[RZ_NEW] += r . z, and with
-        ``sums`` also acc[SUM_Z] += sum z, acc[SUM_R] += sum r (what CG needs next; the point smoother
-        accumulates them in its last sweep)."""
+        """z = V-cycle approximation of A^-1 r (zero initial guess) over the ``active_depth`` finest levels;
+        with ``acc``: acc[RZ_NEW] += r . z, and with ``sums`` also acc[SUM_Z] += sum z, acc[SUM_R] += sum r
+        (what CG needs next; the point smoother accumulates them in its last sweep)."""
         L = self.L
-        nlev = len(self.levels)
+        nlev = self.active_depth
+        truncated = nlev < len(self.levels)
         xs = [z] + [lv["x"] for lv in self.levels[1:]]
         bs = [r] + [lv["b"] for lv in self.levels[1:]]
         # downward
         for k in range(nlev):
             lv = self.levels[k]
             op = lv["op"]
+            if k == nlev - 1 and truncated:  # a mass-dominated level: symmetric smoothing solves it
+                self.pre_smooth(k, xs[k], bs[k])
+                self.post_smooth(k, xs[k], bs[k], acc if k == 0 else None, sums, first_done=False)
+                break
             if k == nlev - 1:
                 if self.coarse_inverse is not None:
                     L.blocks(K.dense_coarse_solve, op.shape[0] * op.shape[1], [self.coarse_inverse, bs[k], xs[k]],
@@ -485,7 +514,7 @@ class Multigrid:
         # upward
         for k in range(nlev - 2, -1, -1):
             self.correct_and_smooth(k, xs[k + 1], xs[k], bs[k], acc if k == 0 else None, sums)
-        if nlev == 1 and acc is not None:  # the coarsest solve alone: no sweep to carry the reduction
+        if nlev == 1 and not truncated and acc is not None:  # the coarsest solve alone: no sweep carries the reduction
             self.reduce(r, z, acc, sums)
 
     def reduce(self, r, z, acc, sums: bool) -> None:
@@ -515,18 +544,30 @@ class Multigrid:
         symmetric); with ``acc`` the last sweep adds r . x (and the sums) to it (see vcycle)."""
         lv = self.levels[k]
         op = lv["op"]
-        if self._fused(k):
+        if self._fused(k):  # the correction and the first black sweep in one pass
             self.L.launch(K.prolong_sweep, op.shape, [x, b, op.sx, op.sy, op.ab, 1, xc, *lv["prolong"], NB])
         else:
             self.L.launch(K.prolong_add, op.shape, [xc, *lv["prolong"], NB, x])
             self._sweep(k, x, b, 1)
+        self.post_smooth(k, x, b, acc, sums, first_done=True)
+
+    def post_smooth(self, k: int, x, b, acc, sums: bool, first_done: bool) -> None:
+        """The black-red sweep pairs after the coarse correction (``first_done``: its first black sweep has
+        run); with ``acc`` the last red sweep adds r . x (and the sums) to it."""
+        op = self.levels[k]["op"]
         for s in range(self.smoothing):
-            if s > 0:
+            if s > 0 or not first_done:
                 self._sweep(k, x, b, 1)
             if acc is not None and s == self.smoothing - 1:
                 self.L.launch(K.rbgs_sweep_dot, op.shape, [x, b, op.sx, op.sy, op.ab, 0, NB, acc, 1 if sums else 0])
             else:
                 self._sweep(k, x, b, 0)
+
+
+def _inner_min(widths: np.ndarray) -> float:
+    """The narrowest cell but for the end ones: a face axis's half cells at the walls and a coarse level's
+    unmerged last cell are single cells, which the smoothing handles; a stretched grid's fine core is inside."""
+    return float(widths[1:-1].min() if len(widths) > 2 else widths.min())
 
 
 def dense_inverse(a: np.ndarray, null_space: bool) -> np.ndarray:

@@ -295,7 +295,7 @@ class Simulation:
         self.stop_requested: str | None = None
         self.interrupted: str | None = None  # the signal's name once SIGINT/SIGTERM arrived
         self.source: dict | None = None  # how the command line built the scene (stored in checkpoints)
-        self._graph = None
+        self._graphs: dict = {}  # captured steps by the stepper's graph_key
         self._wall0 = time.perf_counter()
         self._series = None
         self._vtk = None
@@ -431,15 +431,17 @@ class Simulation:
     # -- the loop -------------------------------------------------------------------------------------
     def _advance(self) -> None:
         self.stepper.prepare(self.t, self.dt, self.dt_prev)
-        if self._graph is not None:
-            wp.capture_launch(self._graph)
+        key = getattr(self.stepper, "graph_key", None)  # the launch sequence can follow dt (FluidSolver.graph_key)
+        graph = self._graphs.get(key)
+        if graph is not None:
+            wp.capture_launch(graph)
         else:
             self.stepper.step()
             if self.capture and self.stepper.capturable and self.iteration >= 1:
                 # recording does not execute (CUDA graphs and the CPU's APIC alike): this step ran above
                 with wp.ScopedCapture(device=self.device) as cap:
                     self.stepper.step()
-                self._graph = cap.graph
+                self._graphs[key] = cap.graph
         self.t += self.dt
         self.dt_prev = self.dt
         self.iteration += 1

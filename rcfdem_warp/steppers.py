@@ -52,6 +52,10 @@ class FluidStepper:
     def step(self) -> None:
         self.fluid.step()
 
+    @property
+    def graph_key(self) -> tuple:
+        return self.fluid.graph_key
+
     def stable_dt(self, cfl: float) -> float:
         return self.fluid.stable_step(cfl, self.reference_speed())
 

@@ -106,7 +106,7 @@ def test_graph_captured_coupled_step_equals_eager():
     sc = box_scene(end_time=0.01)
     a, ra = run(sc, capture=True)
     b, rb = run(sc, capture=False)
-    assert a.stepper.capturable and a._graph is not None and b._graph is None
+    assert a.stepper.capturable and bool(a._graphs) and not b._graphs
     for key in ("body_position", "body_velocity", "body_force", "coupling_iterations"):
         np.testing.assert_array_equal(ra[key], rb[key])
     np.testing.assert_array_equal(a.stepper.fluid.interior("u"), b.stepper.fluid.interior("u"))

@@ -55,3 +55,43 @@ def test_multigrid_momentum_iterations_stay_flat_under_refinement():
     assert its["multigrid", 128] <= its["multigrid", 32] + 1.5 and its["multigrid", 128] <= 4.0
     for n in (32, 64, 128):
         assert its["multigrid", n] < 0.3 * its["jacobi", n]
+
+
+def test_multigrid_momentum_depth_follows_dt_and_each_depth_has_its_graph():
+    # Re 5 cavity at 32^2 from a small first step that doubles every step: nu dt / (2 h^2) grows from 0.1
+    # to 3.2 (the step of CFL 1), so the V-cycle goes from the fine level alone to three levels of five
+    sc = make_builtin("cavity", re=5.0, n=32, end_time=0.3, steady_tolerance=None)
+    sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid"),
+                         time=replace(sc.time, cfl=1.0, dt_initial=1e-3, max_dt_growth=2.0, dt_update_interval=1))
+    runs = {}
+    for capture in (False, True):
+        sim = Simulation(sc, write_outputs=False, capture=capture)
+        depths = []
+        for phase in sim.run_phases():
+            if phase == "checks":  # after the step: the depth its prepare chose
+                depths.append(sim.stepper.fluid._momentum_multigrids[0].active_depth)
+        runs[capture] = sim
+    sim = runs[True]
+    mg = sim.stepper.fluid._momentum_multigrids[0]
+    assert depths[0] == 1 and max(depths) >= 3 and max(depths) < mg.depth  # truncated: short of the 4x4 level
+    # one captured graph per depth (the last one is captured from the step after it first occurs)
+    assert len(sim._graphs) >= 2
+    # replayed graphs run the same launches as the eager steps: bit for bit
+    for name in ("u", "v", "p"):
+        assert np.array_equal(runs[True].stepper.fluid.interior(name), runs[False].stepper.fluid.interior(name))
+
+
+def test_depth_for_stops_at_the_first_mass_dominated_level():
+    from rcfdem_warp.linsolve import MASS_DOMINATED
+
+    sc = make_builtin("cavity", n=64, end_time=0.1, steady_tolerance=None)
+    sim = Simulation(sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid")),
+                     write_outputs=False)
+    mg = sim.stepper.fluid._momentum_multigrids[0]
+    h = 1.0 / 64
+    assert mg.depth_for(0.99 * MASS_DOMINATED * h * h) == 1  # a = alpha / h^2 just below the limit: the fine level alone
+    assert mg.depth_for(1.01 * MASS_DOMINATED * h * h) == 2  # just above: one coarser level (2h)
+    assert mg.depth_for(3.9 * MASS_DOMINATED * h * h) == 2  # a = 1.95 on the fine level is 0.49 on the 2h level
+    assert mg.depth_for(1e9) == mg.depth  # diffusion everywhere: the whole hierarchy
+    depths = [mg.depth_for(a) for a in np.geomspace(1e-8, 1.0, 50)]
+    assert depths == sorted(depths)  # deeper as alpha grows, never shallower

@@ -309,6 +309,10 @@ class IBMStepper:
         wp.launch(KFo.record_step_stats, dim=1, inputs=[fl.clock, self.stats, self.step_counter, self.step_hist],
                   device=d)
 
+    @property
+    def graph_key(self) -> tuple:
+        return self.fluid.graph_key
+
     def step(self) -> None:
         m, st = self.model, self.state
         self.begin_step()

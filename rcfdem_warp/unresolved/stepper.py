@@ -201,6 +201,10 @@ class UnresolvedStepper:
         if self.fluid.bcs.time_dependent:
             self.fluid.update_boundary_values(t + dt)
 
+    @property
+    def graph_key(self) -> tuple:
+        return self.fluid.graph_key
+
     def step(self) -> None:
         fl, d, n, dm, st = self.fluid, self.device, self.count, self.dem.model, self.dem.state
         u0, u1, v0, v1 = self._faces()

@@ -230,7 +230,7 @@ def graph_capture(device: str = "cpu", quick: bool = False) -> Report:
         t0 = time.perf_counter()
         summary = sim.run(whole=True)
         out[capture] = (sim.stepper.fluid.interior("u"), sim.stepper.fluid.interior("p"), summary.iterations,
-                        time.perf_counter() - t0, sim._graph is not None)
+                        time.perf_counter() - t0, bool(sim._graphs))
     du = float(np.abs(out[True][0] - out[False][0]).max())
     dp = float(np.abs(out[True][1] - out[False][1]).max())
     rep.check("graph was captured", float(out[True][4]), 1.0, kind="min")
