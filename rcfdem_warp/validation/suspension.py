@@ -41,6 +41,11 @@ walls carry 95.5 % of the buoyant weight). At 25 s a small disk of layout seed 0
 rest by 45 s (100.00 %)."""
 
 
+def _mean_or_nan(a: np.ndarray) -> float:
+    """The mean, NaN for a scene without bodies of that size (no warning)."""
+    return float(a.mean()) if a.size else float("nan")
+
+
 def _metrics(scene, rec, wall_gap: float) -> dict:
     bodies = scene.bodies
     t = rec["time"]
@@ -58,7 +63,7 @@ def _metrics(scene, rec, wall_gap: float) -> dict:
     arrived = np.array([t[np.argmax(y[:, k] <= y[-1, k] + 0.05 * max(drop[k], 1e-9))] for k in range(len(bodies))])
     large = np.array([b.name.startswith("large") for b in bodies])
     out = {"weight": weight, "reaction": reaction, "ke_max": float(ke.max()), "ke_end": float(ke[-1]),
-           "arrive_large": float(arrived[large].mean()), "arrive_small": float(arrived[~large].mean()),
+           "arrive_large": _mean_or_nan(arrived[large]), "arrive_small": _mean_or_nan(arrived[~large]),
            "settled_90": float(np.quantile(arrived, 0.9))}
     # The bed's solid fraction from its height: a bed of uniform fraction phi and height H between the DEM's
     # walls (wall_gap inside the box) has its solid centroid at H / 2 above the floor, so H = 2 y_c. The
