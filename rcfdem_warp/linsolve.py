@@ -49,6 +49,10 @@ V-cycle, a few microseconds, and it replaces the 4-5 coarsest levels, ~11 launch
 on an H100: the 128² cavity step 1.56 ms instead of 2.81 ms)."""
 MAX_DIRECT_COARSE_CELLS = 4096
 LINE_SMOOTHER_ASPECT = 16.0
+"""``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
+point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
+(aspect <= 8.2), but 40 / 75 / 151 (to 1e-6) on the cylinder grids of D/10, D/20, D/40 (aspect 19,
+39, 76), where the line smoother needs 5-6."""
 MASS_DOMINATED = 0.25
 """A Helmholtz level ``V - alpha Laplacian`` with a = alpha / h_min^2 at most this is within a factor
 1 + 4a = 2 of its mass term: point Jacobi contracts its error by 4a / (1 + 4a) <= 1/2 per sweep and
@@ -56,10 +60,6 @@ red-black Gauss-Seidel by about the square, so the two symmetric sweep pairs of 
 solve it to about 1 % and it goes no coarser (Multigrid.depth_for). Measured on the Re 100 cavity: the
 full depth's iterations per step (2.0 at 128^2, 3.9 at 512^2 to tol 1e-6; 3.3 at 128^2 to 1e-9); 0.5
 keeps them at 1e-6 but takes 4.2 instead of 3.3 at 1e-9."""
-"""``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
-point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
-(aspect <= 8.2), but 40 / 75 / 151 (to 1e-6) on the cylinder grids of D/10, D/20, D/40 (aspect 19,
-39, 76), where the line smoother needs 5-6."""
 
 
 def pure_neumann(ends_x: tuple[str, str], ends_y: tuple[str, str]) -> bool:
@@ -377,7 +377,8 @@ class Multigrid:
     symmetric preconditioner. Prolongation: bilinear in the cell centres; restriction: its transpose
     (the fine operator is volume-weighted, so this is the consistent pair). Coarse operators are
     re-discretised on the coarse geometry with the same boundary kinds. Coarsest level: symmetric
-    Gauss-Seidel sweeps.
+    Gauss-Seidel sweeps. A Helmholtz cycle (``fine_op``) runs only its ``active_depth`` finest levels
+    (``depth_for``), the last of them smoothed, not solved.
     """
 
     def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x: tuple[str, str],
