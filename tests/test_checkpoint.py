@@ -23,11 +23,17 @@ from rcfdem_warp.simulation import Simulation
 
 def _scenes():
     cavity = make_builtin("cavity", n=16, end_time=0.6, steady_tolerance=None)
+    # the momentum V-cycle's depth follows dt (2 levels until step 30, then 3; the run stops at step 23):
+    # the resumed run must take the same cycles
+    slow = make_builtin("cavity", re=5.0, n=32, end_time=0.3, steady_tolerance=None)
+    slow = slow.with_changes(numerics=replace(slow.numerics, momentum_preconditioner="multigrid"),
+                             time=replace(slow.time, cfl=1.0, dt_initial=3e-3, max_dt_growth=1.5))
     probe = Probe(name="centre", points=((0.5, 0.5), (0.5, 0.9)), every=Schedule.every_iterations(3))
     return {
         "fluid": cavity.with_changes(outputs=replace(cavity.outputs, probes=(probe,))),  # probes continue too
         "ibm": cylinder(re=100.0, resolution=8, end_time=1.2, length=20.0, width=12.0, upstream=5.0,
                         core=(-1.5, 2.5, 1.5)),
+        "fluid, multigrid momentum": slow,
         "dem": make_builtin("dry-pour", n_disks=12, n_squares=6, end_time=0.05, vtk_interval=0.02),
         "coupled": box_scene(end_time=0.05),
         "unresolved": make_builtin("sedimentation", coupling="unresolved", end_time=1.0, vtk_interval=0.3),  # floor at 0.78 s
@@ -40,7 +46,7 @@ def _stop_at(k):
     return stop
 
 
-@pytest.mark.parametrize("kind", ["fluid", "ibm", "dem", "coupled", "unresolved"])
+@pytest.mark.parametrize("kind", ["fluid", "fluid, multigrid momentum", "ibm", "dem", "coupled", "unresolved"])
 def test_stop_and_resume_equals_one_run(in_tmp, kind):
     scene = _scenes()[kind]
     whole = Simulation(scene, out_dir="whole")
