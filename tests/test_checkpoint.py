@@ -23,8 +23,8 @@ from rcfdem_warp.simulation import Simulation
 
 def _scenes():
     cavity = make_builtin("cavity", n=16, end_time=0.6, steady_tolerance=None)
-    # the momentum V-cycle's depth follows dt (2 levels until step 30, then 3; the run stops at step 23):
-    # the resumed run must take the same cycles
+    # the momentum V-cycle's depth follows dt (2 levels for 30 steps, then 3, 2 and 3 again as the landing on
+    # the end time shortens dt; the first run stops at step 23): the resumed run must take the same cycles
     slow = make_builtin("cavity", re=5.0, n=32, end_time=0.3, steady_tolerance=None)
     slow = slow.with_changes(numerics=replace(slow.numerics, momentum_preconditioner="multigrid"),
                              time=replace(slow.time, cfl=1.0, dt_initial=3e-3, max_dt_growth=1.5))
