@@ -919,8 +919,8 @@ def gauss_seidel_from(bv: Any, xm: Any, xp: Any, xjm: Any, xjp: Any, sy: Any, al
     return (bv + off) / d
 
 
-@wp.kernel
-def rbgs_sweep(
+@wp.func
+def rbgs_sweep_rows(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
     sx: Any,
@@ -928,9 +928,9 @@ def rbgs_sweep(
     ab: wp.array(dtype=wp.float64),
     color: int,
     nb: int,
+    tid: int,
 ):
-    """Gauss-Seidel update of the cells with (i + j) % 2 == color."""
-    tid = wp.tid()
+    """rbgs_sweep's work of thread tid (the row layout)."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
         alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
@@ -951,6 +951,67 @@ def rbgs_sweep(
 
 
 @wp.kernel
+def rbgs_sweep(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    nb: int,
+):
+    """Gauss-Seidel update of the cells with (i + j) % 2 == color."""
+    rbgs_sweep_rows(x, b, sx, sy, ab, color, nb, wp.tid())
+
+
+@wp.kernel
+def rbgs_sweep_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    n0: int,
+    color: int,
+):
+    """rbgs_sweep of two systems in one launch (the u and v V-cycles of the momentum solve; see
+    apply_operator_pair)."""
+    tid = wp.tid()
+    if tid < n0:
+        rbgs_sweep_rows(x0, b0, sx0, sy0, ab0, color, nb0, tid)
+    else:
+        rbgs_sweep_rows(x1, b1, sx1, sy1, ab1, color, nb1, tid - n0)
+
+
+@wp.func
+def rbgs_first_sweep_rows(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+    tid: int,
+):
+    """rbgs_first_sweep's work of thread tid (the row layout)."""
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        for j in range(j0, j1, js):
+            val = x.dtype(0.0)
+            if (i + j) % 2 == 0:
+                val = jacobi_z(sy, alpha, bw, aw, dgx, j, b[i, j])
+            x[i, j] = val
+
+
+@wp.kernel
 def rbgs_first_sweep(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
@@ -961,15 +1022,31 @@ def rbgs_first_sweep(
 ):
     """The red sweep of Gauss-Seidel from a zero initial guess: x = b / diag on red cells, 0 on black
     (replaces zero-filling x and a red sweep: one pass instead of two)."""
+    rbgs_first_sweep_rows(x, b, sx, sy, ab, nb, wp.tid())
+
+
+@wp.kernel
+def rbgs_first_sweep_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    n0: int,
+):
+    """rbgs_first_sweep of two systems in one launch (see rbgs_sweep_pair)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    if i < x.shape[0]:
-        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        for j in range(j0, j1, js):
-            val = x.dtype(0.0)
-            if (i + j) % 2 == 0:
-                val = jacobi_z(sy, alpha, bw, aw, dgx, j, b[i, j])
-            x[i, j] = val
+    if tid < n0:
+        rbgs_first_sweep_rows(x0, b0, sx0, sy0, ab0, nb0, tid)
+    else:
+        rbgs_first_sweep_rows(x1, b1, sx1, sy1, ab1, nb1, tid - n0)
 
 
 @wp.func
@@ -982,18 +1059,17 @@ def first_sweep_value(b: wp.array2d(dtype=Any), sx: Any, sy: Any, ab: wp.array(d
     return val
 
 
-@wp.kernel
-def rbgs_first_two_sweeps(
+@wp.func
+def rbgs_first_two_sweeps_rows(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
     sx: Any,
     sy: Any,
     ab: wp.array(dtype=wp.float64),
     nb: int,
+    tid: int,
 ):
-    """rbgs_first_sweep and the black sweep after it in one pass: a black cell takes its Gauss-Seidel
-    value from the red values b / diag, computed here from b instead of read from x (the same numbers)."""
-    tid = wp.tid()
+    """rbgs_first_two_sweeps' work of thread tid (the row layout)."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     if i < x.shape[0]:
         alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
@@ -1015,7 +1091,45 @@ def rbgs_first_two_sweeps(
 
 
 @wp.kernel
-def rbgs_sweep_dot(
+def rbgs_first_two_sweeps(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    nb: int,
+):
+    """rbgs_first_sweep and the black sweep after it in one pass: a black cell takes its Gauss-Seidel
+    value from the red values b / diag, computed here from b instead of read from x (the same numbers)."""
+    rbgs_first_two_sweeps_rows(x, b, sx, sy, ab, nb, wp.tid())
+
+
+@wp.kernel
+def rbgs_first_two_sweeps_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    n0: int,
+):
+    """rbgs_first_two_sweeps of two systems in one launch (see rbgs_sweep_pair)."""
+    tid = wp.tid()
+    if tid < n0:
+        rbgs_first_two_sweeps_rows(x0, b0, sx0, sy0, ab0, nb0, tid)
+    else:
+        rbgs_first_two_sweeps_rows(x1, b1, sx1, sy1, ab1, nb1, tid - n0)
+
+
+@wp.func
+def rbgs_sweep_dot_rows(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
     sx: Any,
@@ -1023,13 +1137,9 @@ def rbgs_sweep_dot(
     ab: wp.array(dtype=wp.float64),
     color: int,
     nb: int,
-    acc: wp.array(dtype=wp.float64),
-    sums: int,
+    tid: int,
 ):
-    """rbgs_sweep, the last sweep of a V-cycle, with CG's next reduction: acc[4] += b . x and, when ``sums``
-    is non-zero, acc[10] += sum x, acc[11] += sum b (dot_and_sums; x is z and b is r on the finest level).
-    The other colour's cells are final here: their values are read, not written."""
-    tid = wp.tid()
+    """rbgs_sweep_dot's work of thread tid (the row layout); returns its shares of b . x, sum x, sum b."""
     i, j0, j1, js = row_range(tid, nb, x.shape[1])
     s = wp.float64(0.0)
     sz = wp.float64(0.0)
@@ -1054,6 +1164,59 @@ def rbgs_sweep_dot(
             s += bo * xo
             sz += xo
             sr += bo
+    return s, sz, sr
+
+
+@wp.kernel
+def rbgs_sweep_dot(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    nb: int,
+    acc: wp.array(dtype=wp.float64),
+    sums: int,
+):
+    """rbgs_sweep, the last sweep of a V-cycle, with CG's next reduction: acc[4] += b . x and, when ``sums``
+    is non-zero, acc[10] += sum x, acc[11] += sum b (dot_and_sums; x is z and b is r on the finest level).
+    The other colour's cells are final here: their values are read, not written."""
+    s, sz, sr = rbgs_sweep_dot_rows(x, b, sx, sy, ab, color, nb, wp.tid())
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
+    if sums != 0:
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
+
+
+@wp.kernel
+def rbgs_sweep_dot_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    nb0: int,
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    nb1: int,
+    n0: int,
+    color: int,
+    acc: wp.array(dtype=wp.float64),
+    sums: int,
+):
+    """rbgs_sweep_dot of two systems in one launch, into one set of sums (see rbgs_sweep_pair)."""
+    tid = wp.tid()
+    s = wp.float64(0.0)
+    sz = wp.float64(0.0)
+    sr = wp.float64(0.0)
+    if tid < n0:
+        s, sz, sr = rbgs_sweep_dot_rows(x0, b0, sx0, sy0, ab0, color, nb0, tid)
+    else:
+        s, sz, sr = rbgs_sweep_dot_rows(x1, b1, sx1, sy1, ab1, color, nb1, tid - n0)
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
     if sums != 0:
         wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
@@ -1197,6 +1360,42 @@ def residual_value(
     return b[i, j] - row_apply(x, sy, alpha, bw, aw, exx, cmx, cpx, im, ip, i, j)
 
 
+@wp.func
+def residual_restrict_rows(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    kx: wp.array2d(dtype=wp.int32),
+    wx: wp.array2d(dtype=Any),
+    ky: wp.array2d(dtype=wp.int32),
+    wy: wp.array2d(dtype=Any),
+    nb: int,
+    bc: wp.array2d(dtype=Any),
+    xc: wp.array2d(dtype=Any),
+    zero_xc: int,
+    tid: int,
+):
+    """residual_restrict's work of thread tid (the row layout of the coarse shape)."""
+    I, j0, j1, js = row_range(tid, nb, bc.shape[1])
+    if I < bc.shape[0]:
+        zero = bc.dtype(0.0)
+        for J in range(j0, j1, js):
+            s = zero
+            for a in range(4):
+                wa = wx[I, a]
+                if wa != zero:
+                    ka = kx[I, a]
+                    for c in range(4):
+                        wc = wy[J, c]
+                        if wc != zero:
+                            s += wa * wc * residual_value(x, b, sx, sy, ab, ka, ky[J, c])
+            bc[I, J] = s
+            if zero_xc != 0:
+                xc[I, J] = zero
+
+
 @wp.kernel
 def residual_restrict(
     x: wp.array2d(dtype=Any),
@@ -1216,23 +1415,84 @@ def residual_restrict(
     """residual and restrict_residual in one pass, on the coarse shape: each coarse cell evaluates the
     fine residuals of its support (each up to four times over, for one launch and no fine residual array:
     for levels where a launch costs more than the arithmetic); ``zero_xc`` as in restrict_residual."""
+    residual_restrict_rows(x, b, sx, sy, ab, kx, wx, ky, wy, nb, bc, xc, zero_xc, wp.tid())
+
+
+@wp.kernel
+def residual_restrict_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    kx0: wp.array2d(dtype=wp.int32),
+    wx0: wp.array2d(dtype=Any),
+    ky0: wp.array2d(dtype=wp.int32),
+    wy0: wp.array2d(dtype=Any),
+    nb0: int,
+    bc0: wp.array2d(dtype=Any),
+    xc0: wp.array2d(dtype=Any),
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    kx1: wp.array2d(dtype=wp.int32),
+    wx1: wp.array2d(dtype=Any),
+    ky1: wp.array2d(dtype=wp.int32),
+    wy1: wp.array2d(dtype=Any),
+    nb1: int,
+    bc1: wp.array2d(dtype=Any),
+    xc1: wp.array2d(dtype=Any),
+    n0: int,
+    zero_xc: int,
+):
+    """residual_restrict of two systems in one launch (see rbgs_sweep_pair)."""
     tid = wp.tid()
-    I, j0, j1, js = row_range(tid, nb, bc.shape[1])
-    if I < bc.shape[0]:
-        zero = bc.dtype(0.0)
-        for J in range(j0, j1, js):
-            s = zero
-            for a in range(4):
-                wa = wx[I, a]
-                if wa != zero:
-                    ka = kx[I, a]
-                    for c in range(4):
-                        wc = wy[J, c]
-                        if wc != zero:
-                            s += wa * wc * residual_value(x, b, sx, sy, ab, ka, ky[J, c])
-            bc[I, J] = s
-            if zero_xc != 0:
-                xc[I, J] = zero
+    if tid < n0:
+        residual_restrict_rows(x0, b0, sx0, sy0, ab0, kx0, wx0, ky0, wy0, nb0, bc0, xc0, zero_xc, tid)
+    else:
+        residual_restrict_rows(x1, b1, sx1, sy1, ab1, kx1, wx1, ky1, wy1, nb1, bc1, xc1, zero_xc, tid - n0)
+
+
+@wp.func
+def prolong_sweep_rows(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    color: int,
+    xc: wp.array2d(dtype=Any),
+    pxa: wp.array(dtype=wp.int32),
+    pxb: wp.array(dtype=wp.int32),
+    pxw: wp.array(dtype=Any),
+    pya: wp.array(dtype=wp.int32),
+    pyb: wp.array(dtype=wp.int32),
+    pyw: wp.array(dtype=Any),
+    nb: int,
+    tid: int,
+):
+    """prolong_sweep's work of thread tid (the row layout)."""
+    i, j0, j1, js = row_range(tid, nb, x.shape[1])
+    if i < x.shape[0]:
+        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
+        nj = x.shape[1]
+        zero = x.dtype(0.0)
+        ia = pxa[i]
+        ib = pxb[i]
+        wa = pxw[i]
+        for j in range((i + color) % 2 + 2 * j0, j1, 2 * js):
+            d = row_diag(sy, alpha, bw, aw, dgx, j)
+            if d > zero:
+                jm, jp = neighbours_y(sy, j, nj)
+                xm = x[im, j] + prolong_value(xc, pxa[im], pxb[im], pxw[im], pya, pyb, pyw, j)
+                xp = x[ip, j] + prolong_value(xc, pxa[ip], pxb[ip], pxw[ip], pya, pyb, pyw, j)
+                xjm = x[i, jm] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jm)
+                xjp = x[i, jp] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jp)
+                x[i, j] = gauss_seidel_from(b[i, j], xm, xp, xjm, xjp, sy, alpha, aw, cmx, cpx, d, j)
+            else:
+                x[i, j] = x[i, j] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, j)
 
 
 @wp.kernel
@@ -1256,26 +1516,46 @@ def prolong_sweep(
     take their Gauss-Seidel value from the other colour's corrected values x + P xc, computed here and not
     stored (the next sweep overwrites those cells from this colour's values alone; compact arrays have a
     diagonal everywhere). For levels where a launch costs more than the arithmetic."""
+    prolong_sweep_rows(x, b, sx, sy, ab, color, xc, pxa, pxb, pxw, pya, pyb, pyw, nb, wp.tid())
+
+
+@wp.kernel
+def prolong_sweep_pair(
+    x0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    sx0: Any,
+    sy0: Any,
+    ab0: wp.array(dtype=wp.float64),
+    xc0: wp.array2d(dtype=Any),
+    pxa0: wp.array(dtype=wp.int32),
+    pxb0: wp.array(dtype=wp.int32),
+    pxw0: wp.array(dtype=Any),
+    pya0: wp.array(dtype=wp.int32),
+    pyb0: wp.array(dtype=wp.int32),
+    pyw0: wp.array(dtype=Any),
+    nb0: int,
+    x1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    sx1: Any,
+    sy1: Any,
+    ab1: wp.array(dtype=wp.float64),
+    xc1: wp.array2d(dtype=Any),
+    pxa1: wp.array(dtype=wp.int32),
+    pxb1: wp.array(dtype=wp.int32),
+    pxw1: wp.array(dtype=Any),
+    pya1: wp.array(dtype=wp.int32),
+    pyb1: wp.array(dtype=wp.int32),
+    pyw1: wp.array(dtype=Any),
+    nb1: int,
+    n0: int,
+    color: int,
+):
+    """prolong_sweep of two systems in one launch (see rbgs_sweep_pair)."""
     tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, x.shape[1])
-    if i < x.shape[0]:
-        alpha, bw, aw, dgx, exx, cmx, cpx, im, ip = row_constants(sx, ab, i)
-        nj = x.shape[1]
-        zero = x.dtype(0.0)
-        ia = pxa[i]
-        ib = pxb[i]
-        wa = pxw[i]
-        for j in range((i + color) % 2 + 2 * j0, j1, 2 * js):
-            d = row_diag(sy, alpha, bw, aw, dgx, j)
-            if d > zero:
-                jm, jp = neighbours_y(sy, j, nj)
-                xm = x[im, j] + prolong_value(xc, pxa[im], pxb[im], pxw[im], pya, pyb, pyw, j)
-                xp = x[ip, j] + prolong_value(xc, pxa[ip], pxb[ip], pxw[ip], pya, pyb, pyw, j)
-                xjm = x[i, jm] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jm)
-                xjp = x[i, jp] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, jp)
-                x[i, j] = gauss_seidel_from(b[i, j], xm, xp, xjm, xjp, sy, alpha, aw, cmx, cpx, d, j)
-            else:
-                x[i, j] = x[i, j] + prolong_value(xc, ia, ib, wa, pya, pyb, pyw, j)
+    if tid < n0:
+        prolong_sweep_rows(x0, b0, sx0, sy0, ab0, color, xc0, pxa0, pxb0, pxw0, pya0, pyb0, pyw0, nb0, tid)
+    else:
+        prolong_sweep_rows(x1, b1, sx1, sy1, ab1, color, xc1, pxa1, pxb1, pxw1, pya1, pyb1, pyw1, nb1, tid - n0)
 
 
 from ._generic import register_float_overloads  # noqa: E402

@@ -233,6 +233,10 @@ class CGSolver(IterativeSolver):
     constant, fed back through r.z, made CG diverge (the unresolved 64-disk bed, residual 18).
     """
 
+    pair_vcycles = True
+    """Two blocks with a V-cycle each (the u and v momentum components) enqueue their cycles side by side,
+    like kernels as one launch (paired_vcycles); False: one cycle after the other (the tests' reference)."""
+
     def __init__(self, launcher: Launcher, settings: SolverSettings, blocks: list[tuple[Operator2D, wp.array, wp.array]],
                  dtype, preconditioner="jacobi", null_space: bool = False):
         super().__init__(launcher, settings)
@@ -292,8 +296,11 @@ class CGSolver(IterativeSolver):
                        lambda bk: [bk.r, bk.op.sx, bk.op.sy, bk.op.ab, NB, bk.z], [self.acc])
         else:
             pre = self.preconditioner if isinstance(self.preconditioner, (list, tuple)) else [self.preconditioner]
-            for bk, mg in zip(self.blocks, pre):
-                mg.vcycle(bk.r, bk.z, self.acc)
+            if self._paired and self.pair_vcycles:
+                paired_vcycles(self.L, [(mg, bk.r, bk.z) for bk, mg in zip(self.blocks, pre)], self.acc)
+            else:
+                for bk, mg in zip(self.blocks, pre):
+                    mg.vcycle(bk.r, bk.z, self.acc)
 
     def _project_rhs(self) -> None:
         bk = self.blocks[0]
@@ -563,6 +570,80 @@ class Multigrid:
                 self.L.launch(K.rbgs_sweep_dot, op.shape, [x, b, op.sx, op.sy, op.ab, 0, NB, acc, 1 if sums else 0])
             else:
                 self._sweep(k, x, b, 0)
+
+
+# the V-cycle kernels that have a *_pair form (kernels/linalg.py), with the positions of their arguments
+# that both systems share (the rest are per system)
+_PAIRED_VCYCLE_KERNELS = {
+    K.rbgs_sweep: (K.rbgs_sweep_pair, (5,)),  # color
+    K.rbgs_first_sweep: (K.rbgs_first_sweep_pair, ()),
+    K.rbgs_first_two_sweeps: (K.rbgs_first_two_sweeps_pair, ()),
+    K.rbgs_sweep_dot: (K.rbgs_sweep_dot_pair, (5, 7, 8)),  # color, acc, sums
+    K.residual_restrict: (K.residual_restrict_pair, (12,)),  # zero_xc
+    K.prolong_sweep: (K.prolong_sweep_pair, (5,)),  # color
+}
+
+
+class _LaunchRecorder:
+    """Takes a Launcher's place while a V-cycle is enqueued and keeps its launches, in order."""
+
+    def __init__(self):
+        self.calls: list[tuple] = []
+
+    def launch(self, kernel, shape, inputs):
+        self.calls.append(("launch", kernel, shape, inputs))
+
+    def single(self, kernel, inputs):
+        self.calls.append(("single", kernel, None, inputs))
+
+    def blocks(self, kernel, n, inputs, traffic=0.0):
+        self.calls.append(("blocks", kernel, (n, traffic), inputs))
+
+
+def _replay(L: Launcher, call: tuple) -> None:
+    how, kernel, shape, inputs = call
+    if how == "launch":
+        L.launch(kernel, shape, inputs)
+    elif how == "single":
+        L.single(kernel, inputs)
+    else:
+        L.blocks(kernel, shape[0], inputs, traffic=shape[1])
+
+
+def _same(a, b) -> bool:
+    return a is b if isinstance(a, wp.array) else a == b
+
+
+def paired_vcycles(L: Launcher, cycles: list[tuple["Multigrid", wp.array, wp.array]], acc: wp.array) -> None:
+    """The V-cycles of two systems (z = M^-1 r each, r . z of both into acc) with their like kernels paired:
+    where both cycles launch the same kernel at the same place with the same shared arguments (a colour,
+    the accumulator), one ``*_pair`` launch runs both (the u and v face grids of the momentum solve have
+    the same levels unless a grid is very elongated); elsewhere each launch runs alone. The two systems
+    share no array, so only each cycle's own order matters, and it is kept."""
+    recorded = []
+    for mg, r, z in cycles:
+        rec, real = _LaunchRecorder(), mg.L
+        mg.L = rec
+        try:
+            mg.vcycle(r, z, acc)
+        finally:
+            mg.L = real
+        recorded.append(rec.calls)
+    a, b = recorded
+    for k in range(max(len(a), len(b))):
+        ca = a[k] if k < len(a) else None
+        cb = b[k] if k < len(b) else None
+        pair = None
+        if ca is not None and cb is not None and ca[0] == cb[0] == "launch" and ca[1] is cb[1]:
+            pair = _PAIRED_VCYCLE_KERNELS.get(ca[1])
+        if pair is not None and all(_same(ca[3][i], cb[3][i]) for i in pair[1]):
+            kernel, shared = pair
+            per = lambda args: [v for i, v in enumerate(args) if i not in shared]  # noqa: E731
+            L.pair(kernel, (ca[2], cb[2]), per(ca[3]), per(cb[3]), [ca[3][i] for i in shared])
+            continue
+        for call in (ca, cb):
+            if call is not None:
+                _replay(L, call)
 
 
 def _inner_min(widths: np.ndarray) -> float:

@@ -2,6 +2,7 @@
 one (to the solve's tolerance), on walls, periodic sides and stretched grids with outflow, in a
 number of iterations that stays flat as the grid is refined."""
 
+import collections
 from dataclasses import replace
 
 import numpy as np
@@ -95,3 +96,47 @@ def test_depth_for_stops_at_the_first_mass_dominated_level():
     assert mg.depth_for(1e9) == mg.depth  # diffusion everywhere: the whole hierarchy
     depths = [mg.depth_for(a) for a in np.geomspace(1e-8, 1.0, 50)]
     assert depths == sorted(depths)  # deeper as alpha grows, never shallower
+
+
+@pytest.mark.parametrize("fused", [False, True])
+def test_paired_u_and_v_vcycles_equal_one_after_the_other(fused):
+    import warp as wp
+
+    # the 3-level cycle of the Re 5 cavity at 32^2 (CFL 1), fused (CUDA's small levels) or not (the CPU's)
+    sc = make_builtin("cavity", re=5.0, n=32, end_time=0.2, steady_tolerance=None)
+    sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid"),
+                         time=replace(sc.time, cfl=1.0))
+    fields, launches = {}, {}
+    for paired in (False, True):
+        sim = Simulation(sc, write_outputs=False, capture=False)
+        f = sim.stepper.fluid
+        f.momentum_solver.pair_vcycles = paired
+        for mg in f._momentum_multigrids:
+            mg.fuse_cells = 1 << 30 if fused else 0
+        keys = []
+        real = wp.launch
+
+        def counting(kernel, *a, **kw):
+            keys.append(kernel.key)
+            return real(kernel, *a, **kw)
+
+        wp.launch = counting
+        try:
+            sim.run()
+        finally:
+            wp.launch = real
+        fields[paired] = [f.interior(n) for n in ("u", "v", "p")]
+        launches[paired] = collections.Counter(keys)
+    # the same kernels on the same cells, the sums accumulated in the same order on the CPU: bit for bit
+    for a, b in zip(fields[False], fields[True]):
+        assert np.array_equal(a, b)
+    # the u and v face grids have the same levels here, so every V-cycle launch pairs up: each *_pair
+    # launch replaces two launches of its kernel (the pressure V-cycle's stay), and nothing else changes
+    vcycle = [k for k in launches[True] if k.endswith("_pair") and k.startswith(("rbgs", "residual_restrict",
+                                                                                   "prolong_sweep"))]
+    assert len(vcycle) >= 3
+    for k in vcycle:
+        single = k.removesuffix("_pair")
+        assert launches[False][single] - launches[True][single] == 2 * launches[True][k]
+    saved = sum(launches[True][k] for k in vcycle)
+    assert sum(launches[False].values()) - sum(launches[True].values()) == saved
