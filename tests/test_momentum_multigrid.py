@@ -60,7 +60,7 @@ def test_multigrid_momentum_iterations_stay_flat_under_refinement():
 
 def test_multigrid_momentum_depth_follows_dt_and_each_depth_has_its_graph():
     # Re 5 cavity at 32^2 from a small first step that doubles every step: nu dt / (2 h^2) grows from 0.1
-    # to 3.2 (the step of CFL 1), so the V-cycle goes from the fine level alone to three levels of five
+    # to 3.2 (the step of CFL 1), so the V-cycle goes from the fine level alone to three levels of four
     sc = make_builtin("cavity", re=5.0, n=32, end_time=0.3, steady_tolerance=None)
     sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid"),
                          time=replace(sc.time, cfl=1.0, dt_initial=1e-3, max_dt_growth=2.0, dt_update_interval=1))
