@@ -7,6 +7,8 @@
 # PART (each by LIMIT s unless it says otherwise):
 #   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
+#   first:   issue 15's momentum benchmark (Jacobi-PCG against the truncated, paired multigrid at 2048², 512²,
+#            4096², ~100 s), then `last` by LIMIT s (timeout_s = LIMIT + 180).
 #   last:    bench_suspension and the CUDA check, then VIV D/40 alone, then `sweep` (LIMIT 420 by default).
 #   short:   a D/10 VIV (compilation), VIV D/40 alone, then `sweep` (LIMIT 330 by default).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
@@ -106,6 +108,10 @@ case $part in
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     scale_bench 240
     two_seeds disk $(left) ;;
+  first)
+    timeout -k 15 150 python3 benchmarks/bench_fluid.py --device cuda --sizes 2048 512 4096 --solvers mgpcg \
+        --momentum jacobi multigrid --warmup 5 --markdown "$OUT/momentum_cuda.md" > "$OUT/log_momentum.txt" 2>&1
+    ;&
   last)  # one call for issues 11, 12 and 15 by LIMIT s: bench_suspension alone (the CUDA check beside it), then
          # VIV D/40 alone (validate, records kept), then the 16-case sweep
     LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
