@@ -362,6 +362,16 @@ def dot(a: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), nb: int, acc: wp.arr
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
 
 
+@wp.func
+def add_dot_and_sums(acc: wp.array(dtype=wp.float64), s: wp.float64, sz: wp.float64, sr: wp.float64, sums: int):
+    """The block sums of a thread's shares into acc[4] (r . z) and, when ``sums`` is non-zero, acc[10]
+    (sum z) and acc[11] (sum r): one atomic add per block and slot."""
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
+    if sums != 0:
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
+        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
+
+
 @wp.kernel
 def dot_and_sums(r: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64)):
     """acc[4] += r.z, acc[10] += sum z, acc[11] += sum r: what ``cg_direction_mean_free`` needs to use
@@ -378,9 +388,7 @@ def dot_and_sums(r: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, ac
             s += rv * zv
             sz += zv
             sr += rv
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
+    add_dot_and_sums(acc, s, sz, sr, 1)
 
 
 @wp.kernel
@@ -1183,10 +1191,7 @@ def rbgs_sweep_dot(
     is non-zero, acc[10] += sum x, acc[11] += sum b (dot_and_sums; x is z and b is r on the finest level).
     The other colour's cells are final here: their values are read, not written."""
     s, sz, sr = rbgs_sweep_dot_rows(x, b, sx, sy, ab, color, nb, wp.tid())
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
-    if sums != 0:
-        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
-        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
+    add_dot_and_sums(acc, s, sz, sr, sums)
 
 
 @wp.kernel
@@ -1217,10 +1222,7 @@ def rbgs_sweep_dot_pair(
         s, sz, sr = rbgs_sweep_dot_rows(x0, b0, sx0, sy0, ab0, color, nb0, tid)
     else:
         s, sz, sr = rbgs_sweep_dot_rows(x1, b1, sx1, sy1, ab1, color, nb1, tid - n0)
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=4)
-    if sums != 0:
-        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sz)), offset=10)
-        wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(sr)), offset=11)
+    add_dot_and_sums(acc, s, sz, sr, sums)
 
 
 @wp.kernel
