@@ -89,7 +89,6 @@ class OutputSettings:
     """Write VTK at t = 0."""
     vtk_final: bool = True
     """Write VTK at the end of the run."""
-
     health_interval: int | None = None
     """Steps between NaN/solver checks (default: 10 on the CPU, 20 on CUDA)."""
     probes: tuple = ()

@@ -129,10 +129,18 @@ MEMORY_SHARE = 0.9
 buffers and the solvers' scratch)."""
 
 
+def memory_short(need: float, device) -> int | None:
+    """The device's free bytes when ``need`` bytes exceed their MEMORY_SHARE, else None (it fits, or the
+    device does not say)."""
+    free = available_memory(device)
+    return free if free is not None and need > MEMORY_SHARE * free else None
+
+
 def check_memory(scene: Scene, device) -> None:
     """Refuse a grid that cannot fit before anything is allocated, with the estimate."""
-    need, free = estimated_memory(scene), available_memory(device)
-    if free is not None and need > MEMORY_SHARE * free:
+    need = estimated_memory(scene)
+    free = memory_short(need, device)
+    if free is not None:
         markers = estimated_markers(scene)
         what = f"grid = {scene.grid.nx} x {scene.grid.ny} cells"
         if scene.bodies:

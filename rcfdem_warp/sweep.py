@@ -98,11 +98,11 @@ def run_sweep(scene_name: str, param_lists: dict[str, list], out: str, device: s
     if jobs < 1:
         raise ConfigError(f"jobs = {jobs} is not allowed: a positive number of concurrent cases")
     if mode == "streams":  # the cases share this process's device memory: the largest `jobs` of them at once
-        from .simulation import MEMORY_SHARE, available_memory, estimated_memory, resolve_device
+        from .simulation import estimated_memory, memory_short, resolve_device
 
         need = sum(sorted((estimated_memory(sc) for sc in scenes), reverse=True)[:jobs])
-        free = available_memory(resolve_device(device))
-        if free is not None and need > MEMORY_SHARE * free:
+        free = memory_short(need, resolve_device(device))
+        if free is not None:
             raise ConfigError(f"jobs = {jobs} is not allowed with --mode streams on {device}: the largest cases "
                               f"need about {need / 2**30:.3g} GiB together and {free / 2**30:.3g} GiB are free; "
                               "lower --jobs")

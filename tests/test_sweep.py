@@ -80,7 +80,7 @@ def test_streams_that_cannot_fit_together_are_refused_before_any_output(in_tmp, 
     from rcfdem_warp.scenes import make_builtin
 
     one = sim_mod.estimated_memory(make_builtin("cavity", n=64))
-    monkeypatch.setattr(sim_mod, "available_memory", lambda device: int(1.5 * one / 0.9))  # one fits, two do not
+    monkeypatch.setattr(sim_mod, "available_memory", lambda device: int(1.5 * one / sim_mod.MEMORY_SHARE))  # one fits, two do not
     with pytest.raises(ConfigError, match="jobs = 2 is not allowed with --mode streams"):
         run_sweep("cavity", {"n": [64], "re": [100, 200]}, "sw", mode="streams", jobs=2)
     assert not os.path.exists("sw")
