@@ -1225,8 +1225,8 @@ def rbgs_sweep_dot_pair(
     add_dot_and_sums(acc, s, sz, sr, sums)
 
 
-@wp.kernel
-def coarse_solve(
+@wp.func
+def coarse_solve_cells(
     x: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
     sx: Any,
@@ -1234,8 +1234,7 @@ def coarse_solve(
     ab: wp.array(dtype=wp.float64),
     sweeps: int,
 ):
-    """Symmetric Gauss-Seidel sweeps (forward then backward) on the tiny coarsest grid, from zero, in one
-    thread: one launch instead of two per sweep."""
+    """coarse_solve's work (one thread)."""
     ni = x.shape[0]
     nj = x.shape[1]
     zero = x.dtype(0.0)
@@ -1256,6 +1255,20 @@ def coarse_solve(
 
 
 @wp.kernel
+def coarse_solve(
+    x: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    sx: Any,
+    sy: Any,
+    ab: wp.array(dtype=wp.float64),
+    sweeps: int,
+):
+    """Symmetric Gauss-Seidel sweeps (forward then backward) on the tiny coarsest grid, from zero, in one
+    thread: one launch instead of two per sweep."""
+    coarse_solve_cells(x, b, sx, sy, ab, sweeps)
+
+
+@wp.kernel
 def dense_coarse_solve(inverse: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any), x: wp.array2d(dtype=Any)):
     """x = inverse b on the coarsest grid, cells in row-major order: thread block k forms row k's dot
     product (its threads read neighbouring entries of the row, then combine; one thread per row on the CPU)."""
@@ -1270,6 +1283,36 @@ def dense_coarse_solve(inverse: wp.array2d(dtype=Any), b: wp.array2d(dtype=Any),
     if lane == 0:
         ki = k // nj
         x[ki, k - ki * nj] = x.dtype(total[0])
+
+
+@wp.func
+def restrict_residual_rows(
+    r: wp.array2d(dtype=Any),
+    kx: wp.array2d(dtype=wp.int32),
+    wx: wp.array2d(dtype=Any),
+    ky: wp.array2d(dtype=wp.int32),
+    wy: wp.array2d(dtype=Any),
+    nb: int,
+    bc: wp.array2d(dtype=Any),
+    xc: wp.array2d(dtype=Any),
+    zero_xc: int,
+    tid: int,
+):
+    """restrict_residual's work of thread tid (the row layout of the coarse shape)."""
+    I, j0, j1, js = row_range(tid, nb, bc.shape[1])
+    if I < bc.shape[0]:
+        zero = bc.dtype(0.0)
+        for J in range(j0, j1, js):
+            s = zero
+            for a in range(4):
+                wa = wx[I, a]
+                if wa != zero:
+                    ka = kx[I, a]
+                    for c in range(4):
+                        s += wa * wy[J, c] * r[ka, ky[J, c]]
+            bc[I, J] = s
+            if zero_xc != 0:
+                xc[I, J] = zero
 
 
 @wp.kernel
@@ -1287,21 +1330,7 @@ def restrict_residual(
     """bc[I, J] = sum_a sum_b wx[I, a] wy[J, b] r[kx[I, a], ky[J, b]]  (the transpose of prolongation), in the
     precision of the unknowns (a sum of at most 16 terms); with ``zero_xc``, xc = 0 too (the coarse level's
     initial guess, for a smoother that reads it: one launch less than a fill)."""
-    tid = wp.tid()
-    I, j0, j1, js = row_range(tid, nb, bc.shape[1])
-    if I < bc.shape[0]:
-        zero = bc.dtype(0.0)
-        for J in range(j0, j1, js):
-            s = zero
-            for a in range(4):
-                wa = wx[I, a]
-                if wa != zero:
-                    ka = kx[I, a]
-                    for c in range(4):
-                        s += wa * wy[J, c] * r[ka, ky[J, c]]
-            bc[I, J] = s
-            if zero_xc != 0:
-                xc[I, J] = zero
+    restrict_residual_rows(r, kx, wx, ky, wy, nb, bc, xc, zero_xc, wp.tid())
 
 
 @wp.func
@@ -1317,8 +1346,8 @@ def prolong_value(xc: wp.array2d(dtype=Any), ia: int, ib: int, wa: Any, pya: wp.
     return wa * (va * xc[ia, ja] + vb * xc[ia, jb]) + (one - wa) * (va * xc[ib, ja] + vb * xc[ib, jb])
 
 
-@wp.kernel
-def prolong_add(
+@wp.func
+def prolong_add_rows(
     xc: wp.array2d(dtype=Any),
     pxa: wp.array(dtype=wp.int32),
     pxb: wp.array(dtype=wp.int32),
@@ -1328,9 +1357,9 @@ def prolong_add(
     pyw: wp.array(dtype=Any),
     nb: int,
     xf: wp.array2d(dtype=Any),
+    tid: int,
 ):
-    """xf[i, j] += bilinear interpolation of the coarse correction (weights pxw to pxa, 1-pxw to pxb)."""
-    tid = wp.tid()
+    """prolong_add's work of thread tid (the row layout)."""
     i, j0, j1, js = row_range(tid, nb, xf.shape[1])
     if i < xf.shape[0]:
         ia = pxa[i]
@@ -1345,6 +1374,22 @@ def prolong_add(
             xf[i, j] = xa + ea
             if has_b != 0:
                 xf[i, jb] = xb + eb
+
+
+@wp.kernel
+def prolong_add(
+    xc: wp.array2d(dtype=Any),
+    pxa: wp.array(dtype=wp.int32),
+    pxb: wp.array(dtype=wp.int32),
+    pxw: wp.array(dtype=Any),
+    pya: wp.array(dtype=wp.int32),
+    pyb: wp.array(dtype=wp.int32),
+    pyw: wp.array(dtype=Any),
+    nb: int,
+    xf: wp.array2d(dtype=Any),
+):
+    """xf[i, j] += bilinear interpolation of the coarse correction (weights pxw to pxa, 1-pxw to pxb)."""
+    prolong_add_rows(xc, pxa, pxb, pxw, pya, pyb, pyw, nb, xf, wp.tid())
 
 
 @wp.func

@@ -85,6 +85,13 @@ class Launcher:
         dim = math.ceil(n / self.block_dim) * self.block_dim
         return dim, nb
 
+    def block_rows(self, ni: int, nj: int, threads: int) -> int:
+        """Threads per row (nb) of the row layout inside one block of ``threads`` threads for an ni x nj
+        array: the block's threads spread over the rows (one thread, so nb = 1, on the CPU)."""
+        if self.is_cpu:
+            return 1
+        return max(1, min(nj, math.ceil(threads / ni)))
+
     def launch(self, kernel, shape: tuple[int, int], inputs: list) -> None:
         dim, nb = self.rows(shape[0], shape[1])
         args = [nb if a is NB else _f64(a) for a in inputs]
@@ -109,13 +116,13 @@ class Launcher:
             self.traffic += TRAFFIC.get(name, 0) * (ni0 * nj0 + ni1 * nj1) * _itemsize(args)
         wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
 
-    def blocks(self, kernel, n: int, inputs: list, traffic: float = 0.0) -> None:
-        """n thread blocks of a tiled kernel (a block of 256 threads on CUDA, one thread on the CPU);
-        ``traffic``: its compulsory traffic in array elements."""
+    def blocks(self, kernel, n: int, inputs: list, traffic: float = 0.0, block_dim: int = 256) -> None:
+        """n thread blocks of a tiled kernel (blocks of ``block_dim`` threads on CUDA, one thread on the
+        CPU); ``traffic``: its compulsory traffic in array elements."""
         if self.traffic is not None:
             self.traffic += traffic * _itemsize(inputs)
         wp.launch_tiled(kernel, dim=n, inputs=[_f64(a) for a in inputs], device=self.device,
-                        block_dim=1 if self.is_cpu else 256)
+                        block_dim=1 if self.is_cpu else block_dim)
 
     def single(self, kernel, inputs: list) -> None:
         """A one-thread control kernel."""

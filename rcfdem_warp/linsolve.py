@@ -18,6 +18,7 @@ import numpy as np
 import warp as wp
 
 from rcfdem_warp.kernels import linalg as K
+from rcfdem_warp.kernels import vcycle_tail as KT
 
 from .errors import ConfigError, require
 from .grid import AxisGeometry
@@ -48,6 +49,13 @@ DIRECT_COARSE_CELLS_CUDA = 1024
 V-cycle, a few microseconds, and it replaces the 4-5 coarsest levels, ~11 launches each (measured
 on an H100: the 128² cavity step 1.56 ms instead of 2.81 ms)."""
 MAX_DIRECT_COARSE_CELLS = 4096
+TAIL_CELLS_CPU = 4096
+"""Auto ``tail_cells`` on the CPU: the levels from the first of at most 64² cells down run as one launch
+(kernels/vcycle_tail.py), the level-by-level cycle's numbers bit for bit with ~8 launches less per level.
+CUDA: off (0) until timed on a GPU (benchmarks/profile_step.py variant ``tail``)."""
+TAIL_DIRECT_CELLS = 256
+"""The largest dense coarsest level inside a one-launch tail: one thread block forms its product (an
+inverse of 256² entries is 256 KB in float32; the CUDA auto size's 4 MB would take one block ~20 us)."""
 LINE_SMOOTHER_ASPECT = 16.0
 """``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
 point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
@@ -108,6 +116,12 @@ class SolverSettings:
     prolongation with the next sweep (fewer launches, more arithmetic; the same numbers). None (auto):
     FUSE_CELLS_CUDA on CUDA, 0 on the CPU."""
 
+    tail_cells: int | None = None
+    """Point-smoother multigrid: the levels from the first of at most this many cells (below the finest)
+    down to the coarsest, and back up, run in one launch of one thread block (kernels/vcycle_tail.py; the
+    same numbers). 0: off. None (auto): TAIL_CELLS_CPU on the CPU, 0 on CUDA. With a tail the auto dense
+    coarsest level is at most TAIL_DIRECT_CELLS."""
+
     def __post_init__(self):
         try:
             object.__setattr__(self, "kind", PressureSolverKind(self.kind))
@@ -130,6 +144,8 @@ class SolverSettings:
                 f"none (auto) or an integer in [0, {MAX_DIRECT_COARSE_CELLS}]")
         require(self.fuse_cells is None or (isinstance(self.fuse_cells, (int, np.integer)) and self.fuse_cells >= 0),
                 "solver fuse_cells", self.fuse_cells, "none (auto) or a non-negative integer")
+        require(self.tail_cells is None or (isinstance(self.tail_cells, (int, np.integer)) and self.tail_cells >= 0),
+                "solver tail_cells", self.tail_cells, "none (auto) or a non-negative integer")
 
     def fuse_cells_on(self, device) -> int:
         """fuse_cells with auto resolved for ``device``."""
@@ -141,7 +157,15 @@ class SolverSettings:
         """direct_coarse_cells with auto resolved for ``device``."""
         if self.direct_coarse_cells is not None:
             return int(self.direct_coarse_cells)
-        return 0 if wp.get_device(device).is_cpu else DIRECT_COARSE_CELLS_CUDA
+        if wp.get_device(device).is_cpu:
+            return 0
+        return TAIL_DIRECT_CELLS if self.tail_cells_on(device) else DIRECT_COARSE_CELLS_CUDA
+
+    def tail_cells_on(self, device) -> int:
+        """tail_cells with auto resolved for ``device``."""
+        if self.tail_cells is not None:
+            return int(self.tail_cells)
+        return TAIL_CELLS_CPU if wp.get_device(device).is_cpu else 0
 
 
 @dataclass
@@ -391,13 +415,15 @@ class Multigrid:
     def __init__(self, launcher: Launcher, ax: AxisGeometry, ay: AxisGeometry, ends_x: tuple[str, str],
                  ends_y: tuple[str, str], dtype, smoothing: int = 2, coarse_sweeps: int | None = None,
                  min_cells: int = 4, direct_cells: int = 0, fine_op: Operator2D | None = None,
-                 fuse_cells: int | None = None):
+                 fuse_cells: int | None = None, tail_cells: int = 0):
         """``fine_op``: the operator of the finest level as it is (a Helmholtz operator ``beta V - alpha
         Laplacian`` of the momentum equations, on the control volumes ``ax`` x ``ay``); the coarse levels
         re-discretise it with the same (device) coefficients, so the V-cycle follows a changing time
         step. Without it: the Poisson operator on cell axes with ``ends_x``/``ends_y``.
         ``fuse_cells``: levels of at most this many cells fuse the residual with the restriction and the
-        prolongation with the next sweep (FUSE_CELLS_CUDA on CUDA, 0 on the CPU by default)."""
+        prolongation with the next sweep (FUSE_CELLS_CUDA on CUDA, 0 on the CPU by default).
+        ``tail_cells``: the levels from the first of at most this many cells down run as one launch
+        (SolverSettings.tail_cells; 0: level by level)."""
         self.L = launcher
         dev = launcher.device
         self.smoothing = smoothing
@@ -458,6 +484,45 @@ class Multigrid:
         if coarse[0] * coarse[1] <= direct_cells:
             inv = dense_inverse(coarse_op.dense(), pure_neumann(ends_x, ends_y))
             self.coarse_inverse = wp.array(inv, dtype=dtype, device=dev)
+        self.tail_from = self._tail_start(tail_cells)
+        self._tail_inputs = self._tail_arguments(dtype) if self.tail_from is not None else None
+
+    def _tail_start(self, tail_cells: int) -> int | None:
+        """The first level of the one-launch tail: the first below the finest with at most ``tail_cells``
+        cells, or lower where the tail would need more than TAIL_SLOTS levels; None: no tail (off, a
+        Helmholtz cycle, whose depth follows dt, or a smoother of its own)."""
+        if tail_cells <= 0 or self.helmholtz or type(self).pre_smooth is not Multigrid.pre_smooth:
+            return None
+        n = len(self.levels)
+        for k in range(1, n - 1):
+            op = self.levels[k]["op"]
+            if op.shape[0] * op.shape[1] <= tail_cells:
+                return max(k, n - KT.TAIL_SLOTS)
+        return None
+
+    def _tail_arguments(self, dtype) -> list:
+        """vcycle_tail's inputs: a TailLevel per level of the tail (the last one repeated in the unused
+        slots: never read), then the cycle's constants."""
+        slots = []
+        for k in range(self.tail_from, len(self.levels)):
+            lv = self.levels[k]
+            op = lv["op"]
+            t = KT.TAIL_TYPES[dtype]()
+            t.x, t.b, t.r = lv["x"], lv["b"], lv["r"]
+            t.sx, t.sy, t.ab = op.sx, op.sy, op.ab
+            ni, nj = op.shape
+            t.nb = self.L.block_rows(ni, nj, KT.TAIL_BLOCK)
+            t.fused = 1 if self._fused(k) else 0
+            if "restrict" in lv:
+                t.kx, t.wx, t.ky, t.wy = lv["restrict"]
+                t.pxa, t.pxb, t.pxw, t.pya, t.pyb, t.pyw = lv["prolong"]
+            slots.append(t)
+        smoothed = len(slots) - 1
+        slots += [slots[-1]] * (KT.TAIL_SLOTS - len(slots))
+        direct = self.coarse_inverse is not None
+        inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=self.L.device)
+        return slots + [smoothed, self.smoothing, 1 if self.zero_coarse_guess else 0, inverse, int(direct),
+                        self.coarse_sweeps // 2]
 
     @property
     def depth(self) -> int:
@@ -496,9 +561,14 @@ class Multigrid:
         xs = [z] + [lv["x"] for lv in self.levels[1:]]
         bs = [r] + [lv["b"] for lv in self.levels[1:]]
         # downward
+        bottom = nlev - 1  # the level where the descent turns
         for k in range(nlev):
             lv = self.levels[k]
             op = lv["op"]
+            if k == self.tail_from and not truncated:  # this level and all below in one launch
+                L.blocks(KT.vcycle_tail, 1, self._tail_inputs, block_dim=KT.TAIL_BLOCK)
+                bottom = k
+                break
             if k == nlev - 1 and truncated:  # a mass-dominated level: symmetric smoothing solves it
                 self.pre_smooth(k, xs[k], bs[k])
                 self.post_smooth(k, xs[k], bs[k], acc if k == 0 else None, sums, first_done=False)
@@ -520,7 +590,7 @@ class Multigrid:
                 L.launch(K.residual, op.shape, [xs[k], bs[k], op.sx, op.sy, op.ab, NB, lv["r"], self._scratch, 0, 0])
                 L.launch(K.restrict_residual, nxt.shape, [lv["r"], *lv["restrict"], NB, bs[k + 1], xs[k + 1], zero])
         # upward
-        for k in range(nlev - 2, -1, -1):
+        for k in range(bottom - 1, -1, -1):
             self.correct_and_smooth(k, xs[k + 1], xs[k], bs[k], acc if k == 0 else None, sums)
         if nlev == 1 and not truncated and acc is not None:  # the coarsest solve alone: no sweep carries the reduction
             self.reduce(r, z, acc, sums)
@@ -596,8 +666,8 @@ class _LaunchRecorder:
     def single(self, kernel, inputs):
         self.calls.append(("single", kernel, None, inputs))
 
-    def blocks(self, kernel, n, inputs, traffic=0.0):
-        self.calls.append(("blocks", kernel, (n, traffic), inputs))
+    def blocks(self, kernel, n, inputs, traffic=0.0, block_dim=256):
+        self.calls.append(("blocks", kernel, (n, traffic, block_dim), inputs))
 
 
 def _replay(L: Launcher, call: tuple) -> None:
@@ -607,7 +677,7 @@ def _replay(L: Launcher, call: tuple) -> None:
     elif how == "single":
         L.single(kernel, inputs)
     else:
-        L.blocks(kernel, shape[0], inputs, traffic=shape[1])
+        L.blocks(kernel, shape[0], inputs, traffic=shape[1], block_dim=shape[2])
 
 
 def _same(a, b) -> bool:

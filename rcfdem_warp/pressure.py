@@ -38,5 +38,6 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
                                 direct_cells=settings.direct_cells_on(dev), fuse_cells=settings.fuse_cells_on(dev))
         else:
             pre = Multigrid(launcher, ax, ay, ends_x, ends_y, dtype, smoothing=settings.smoothing,
-                            direct_cells=settings.direct_cells_on(dev), fuse_cells=settings.fuse_cells_on(dev))
+                            direct_cells=settings.direct_cells_on(dev), fuse_cells=settings.fuse_cells_on(dev),
+                            tail_cells=settings.tail_cells_on(dev))
     return CGSolver(launcher, settings, [(op, x, b)], dtype, preconditioner=pre, null_space=null_space)

@@ -140,7 +140,8 @@ def test_launches_per_solver_iteration():
     launches"): the paired u/v Jacobi-PCG iteration is 4 launches (operator, update, direction, control);
     an MGPCG iteration with the point smoother and CUDA's fused levels is 4 + the V-cycle, whose smoothed
     levels take 8 launches each (two fused sweeps, two sweeps, the fused residual-restriction; the fused
-    correction-sweep, three sweeps, the last carrying r.z) and the dense coarsest level 1."""
+    correction-sweep, three sweeps, the last carrying r.z) and the dense coarsest level 1. With the
+    one-launch tail (kernels/vcycle_tail.py) the V-cycle is the finest level's 8 and the tail's 1."""
     from rcfdem_warp.grid import AxisGeometry
     from rcfdem_warp.linsolve import CGSolver, Operator2D
     from rcfdem_warp.stencil import cell_axis, face_axis
@@ -165,10 +166,10 @@ def test_launches_per_solver_iteration():
     rhs = rng.standard_normal((g.nx, g.ny))
     rhs -= rhs.mean()
 
-    def pressure(tol):
+    def pressure(tol, tail_cells=0, direct=1024):
         x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
-        return make_pressure_solver(L, SolverSettings(kind="mgpcg", tol=tol, smoother="point", direct_coarse_cells=1024,
-                                                      fuse_cells=1 << 16),
+        return make_pressure_solver(L, SolverSettings(kind="mgpcg", tol=tol, smoother="point", direct_coarse_cells=direct,
+                                                      fuse_cells=1 << 16, tail_cells=tail_cells),
                                     g.ax, g.ay, ("neumann", "neumann"), ("neumann", "neumann"), x,
                                     wp.array(rhs, dtype=wp.float64), wp.float64)
 
@@ -179,3 +180,10 @@ def test_launches_per_solver_iteration():
     # the all-Neumann setup: projection and mean removal (3 each), clear, start residual, a V-cycle, first
     # direction, begin, finish
     assert setup == 3 + 1 + 1 + (8 * smoothed_levels + 1) + 1 + 1 + 1 + 3, setup
+    # the tail's layout (the dense coarsest of 256 cells): 128² alone, then 64², 32², 16² in one launch
+    def pressure_tail(tol):
+        return pressure(tol, tail_cells=4096, direct=256)
+
+    assert pressure_tail(1e-6).preconditioner.tail_from == 1
+    per, setup = _per_iteration(pressure_tail)
+    assert per == 4 + 8 + 1, per

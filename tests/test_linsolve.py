@@ -251,6 +251,15 @@ def test_direct_coarse_cells_setting():
     assert SolverSettings(fuse_cells=4096).fuse_cells_on("cpu") == 4096
     with pytest.raises(Exception, match="fuse_cells"):
         SolverSettings(fuse_cells=-1)
+    from rcfdem_warp.linsolve import TAIL_CELLS_CPU, TAIL_DIRECT_CELLS
+
+    assert SolverSettings().tail_cells_on("cpu") == TAIL_CELLS_CPU  # auto: the one-launch tail on the CPU
+    assert SolverSettings(tail_cells=0).tail_cells_on("cpu") == 0
+    with pytest.raises(Exception, match="tail_cells"):
+        SolverSettings(tail_cells=-1)
+    # with a tail the auto dense coarsest level is one a thread block multiplies quickly (CUDA only: the
+    # CPU's auto is 0); an explicit size stays
+    assert TAIL_DIRECT_CELLS <= 256 and SolverSettings(tail_cells=64, direct_coarse_cells=1024).direct_cells_on("cpu") == 1024
 
 
 @pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
@@ -291,6 +300,76 @@ def test_fused_vcycle_is_the_unfused_one(ends, dtype):
     acc2 = wp.zeros(12, dtype=wp.float64)
     L.launch(K.dot_and_sums, (g.nx, g.ny), [r, wp.array(out[0][0], dtype=dtype), NB, acc2])
     np.testing.assert_allclose(acc2.numpy()[[4, 10, 11]], acc[[4, 10, 11]], rtol=1e-12, atol=1e-12 * np.abs(rv).sum())
+
+
+def _vcycle_outputs(mg, r, dtype):
+    z = wp.zeros(r.shape, dtype=dtype)
+    acc = wp.zeros(12, dtype=wp.float64)
+    mg.vcycle(r, z, acc, sums=True)
+    return z.numpy(), acc.numpy()
+
+
+def _launches_of_vcycle(mg, r, dtype) -> int:
+    from rcfdem_warp.linsolve import _LaunchRecorder
+
+    rec, real = _LaunchRecorder(), mg.L
+    mg.L = rec
+    try:
+        mg.vcycle(r, wp.zeros(r.shape, dtype=dtype), wp.zeros(12, dtype=wp.float64), sums=True)
+    finally:
+        mg.L = real
+    return len(rec.calls)
+
+
+@pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
+@pytest.mark.parametrize("fuse,direct", [(0, 0), (1 << 20, 256)])
+@pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
+                                  (("periodic", "periodic"), ("dirichlet", "dirichlet"))])
+@pytest.mark.parametrize("layout", ["cpu", "cuda"])
+def test_vcycle_tail_is_the_level_by_level_cycle(monkeypatch, ends, fuse, direct, dtype, layout):
+    """The coarse levels in one launch (kernels/vcycle_tail.py) run the level-by-level cycle's row functions
+    in its order: on the CPU (one thread) the V-cycle is bit-identical, fused or not, with the dense or the
+    swept coarsest level, and also with CUDA's threads per row inside the block (layout "cuda": nb > 1; the
+    block barriers themselves only run on a GPU). The tail takes the levels from the first of at most
+    tail_cells cells below the finest and replaces their launches with one."""
+    import math
+
+    periodic = ends[0][0] == "periodic"
+    x = UniformAxis(lo=0, hi=4, cells=48) if periodic else StretchedAxis(lo=0, hi=4, core_lo=1, core_hi=3, h=1 / 16,
+                                                                          max_ratio=1.08)
+    g = Grid(GridSpec(x=x, y=UniformAxis(lo=0, hi=1, cells=37)), periodic_x=periodic)
+    if layout == "cuda":
+        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: max(1, min(nj, math.ceil(threads / ni))))
+    L = Launcher("cpu")
+    r = wp.array(np.random.default_rng(3).standard_normal((g.nx, g.ny)), dtype=dtype)
+    level = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse, direct_cells=direct)
+    tail = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse, direct_cells=direct, tail_cells=4096)
+    assert level.tail_from is None and tail.tail_from == 1 and tail.depth == level.depth >= 3
+    assert (tail.coarse_inverse is not None) == (direct > 0)
+    a, b = _vcycle_outputs(level, r, dtype), _vcycle_outputs(tail, r, dtype)
+    np.testing.assert_array_equal(b[0], a[0])
+    np.testing.assert_array_equal(b[1], a[1])
+    # the smoothed levels below the finest take 8 launches each fused (11 unfused), all gone; the coarsest
+    # solve's launch becomes the tail's
+    per_level = 8 if fuse else 11
+    assert _launches_of_vcycle(level, r, dtype) - _launches_of_vcycle(tail, r, dtype) == per_level * (level.depth - 2)
+
+
+def test_vcycle_tail_holds_at_most_its_slots():
+    """A hierarchy with more small levels than the tail's slots starts the tail lower (2048 x 2 cells: ten
+    levels, all of at most 4096 cells): the same cycle, bit for bit."""
+    from rcfdem_warp.kernels.vcycle_tail import TAIL_SLOTS
+
+    g = Grid(GridSpec(x=UniformAxis(lo=0, hi=1024, cells=2048), y=UniformAxis(lo=0, hi=1, cells=2)))
+    ends = (("neumann", "dirichlet"), ("neumann", "neumann"))
+    L = Launcher("cpu")
+    r = wp.array(np.random.default_rng(4).standard_normal((g.nx, g.ny)), dtype=wp.float64)
+    level = Multigrid(L, g.ax, g.ay, *ends, wp.float64)
+    tail = Multigrid(L, g.ax, g.ay, *ends, wp.float64, tail_cells=4096)
+    assert tail.depth > TAIL_SLOTS + 1 and tail.tail_from == tail.depth - TAIL_SLOTS
+    a, b = _vcycle_outputs(level, r, wp.float64), _vcycle_outputs(tail, r, wp.float64)
+    np.testing.assert_array_equal(b[0], a[0])
+    np.testing.assert_array_equal(b[1], a[1])
 
 
 def test_paired_two_block_cg_is_the_block_by_block_one():

@@ -65,7 +65,8 @@ class VolumeAveragedFluid(FluidSolver):
         op = Operator2D(cell_axis(g.ax, *ends_x), cell_axis(g.ay, *ends_y), 1.0, 0.0, dev, self.dtype)
         ps = self.settings.pressure
         mg = Multigrid(self.L, g.ax, g.ay, ends_x, ends_y, self.dtype, smoothing=ps.smoothing,
-                       direct_cells=ps.direct_cells_on(dev), fuse_cells=ps.fuse_cells_on(dev))
+                       direct_cells=ps.direct_cells_on(dev), fuse_cells=ps.fuse_cells_on(dev),
+                       tail_cells=ps.tail_cells_on(dev))
         return WeightedPoissonCG(self.L, ps, op, self.phi_view, self.div_b, self.eps_x, self.eps_y, mg,
                                  pure_neumann(ends_x, ends_y), self.dtype)
 

@@ -1,0 +1,228 @@
+"""The coarse end of a multigrid V-cycle in one launch (host side: rcfdem_warp/linsolve.py Multigrid).
+
+Why: below a few thousand cells a level's sweeps, residual and transfers are each a launch whose
+arithmetic costs less than the launch (~3-5 us of a CUDA graph). One thread block runs every level
+from ``l0`` down to the coarsest solve and back up, with a block barrier between the phases, the
+same row functions in the same order as the level-by-level cycle (kernels/linalg.py): on the CPU,
+where the block is one thread, the result is the level-by-level cycle's bit for bit.
+
+A level is a :class:`TailLevel` (float64) or :class:`TailLevel32` (float32): its arrays, stencils,
+threads per row ``nb`` of the block's row layout, whether it fuses the residual with the restriction
+(``fused``, as Multigrid._fused), and its transfers to the next coarser level. Up to TAIL_SLOTS levels
+(the last one the coarsest, solved by its dense inverse or by Gauss-Seidel sweeps in one thread).
+"""
+
+from typing import Any
+
+import warp as wp
+
+from .linalg import (
+    Stencil1D,
+    Stencil1D32,
+    coarse_solve_cells,
+    prolong_add_rows,
+    prolong_sweep_rows,
+    rbgs_first_sweep_rows,
+    rbgs_first_two_sweeps_rows,
+    rbgs_sweep_rows,
+    residual_restrict_rows,
+    residual_rows,
+    restrict_residual_rows,
+)
+
+wp.set_module_options({"enable_backward": False})
+
+TAIL_BLOCK = wp.constant(1024)  # threads of the block on CUDA (the CPU runs one)
+TAIL_SLOTS = 6  # levels one launch holds: 5 smoothed and the coarsest (vcycle_tail's arguments)
+
+
+@wp.struct
+class TailLevel:
+    x: wp.array2d(dtype=wp.float64)
+    b: wp.array2d(dtype=wp.float64)
+    r: wp.array2d(dtype=wp.float64)  # the residual of an unfused level
+    sx: Stencil1D
+    sy: Stencil1D
+    ab: wp.array(dtype=wp.float64)
+    nb: int
+    fused: int
+    kx: wp.array2d(dtype=wp.int32)  # restriction to the next level
+    wx: wp.array2d(dtype=wp.float64)
+    ky: wp.array2d(dtype=wp.int32)
+    wy: wp.array2d(dtype=wp.float64)
+    pxa: wp.array(dtype=wp.int32)  # prolongation from the next level
+    pxb: wp.array(dtype=wp.int32)
+    pxw: wp.array(dtype=wp.float64)
+    pya: wp.array(dtype=wp.int32)
+    pyb: wp.array(dtype=wp.int32)
+    pyw: wp.array(dtype=wp.float64)
+
+
+@wp.struct
+class TailLevel32:
+    """TailLevel for float32 unknowns."""
+
+    x: wp.array2d(dtype=wp.float32)
+    b: wp.array2d(dtype=wp.float32)
+    r: wp.array2d(dtype=wp.float32)
+    sx: Stencil1D32
+    sy: Stencil1D32
+    ab: wp.array(dtype=wp.float64)
+    nb: int
+    fused: int
+    kx: wp.array2d(dtype=wp.int32)
+    wx: wp.array2d(dtype=wp.float32)
+    ky: wp.array2d(dtype=wp.int32)
+    wy: wp.array2d(dtype=wp.float32)
+    pxa: wp.array(dtype=wp.int32)
+    pxb: wp.array(dtype=wp.int32)
+    pxw: wp.array(dtype=wp.float32)
+    pya: wp.array(dtype=wp.int32)
+    pyb: wp.array(dtype=wp.int32)
+    pyw: wp.array(dtype=wp.float32)
+
+
+TAIL_TYPES = {wp.float32: TailLevel32, wp.float64: TailLevel}
+
+
+@wp.func
+def _barrier(t: Any):
+    """A barrier across the thread block (a masked scatter that writes nothing); on CUDA a __syncthreads,
+    which also orders the block's global memory accesses."""
+    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
+
+
+@wp.func
+def _sweep(lv: Any, color: int, lane: int, nt: int, bar: Any):
+    for tid in range(lane, lv.x.shape[0] * lv.nb, nt):
+        rbgs_sweep_rows(lv.x, lv.b, lv.sx, lv.sy, lv.ab, color, lv.nb, tid)
+    _barrier(bar)
+
+
+@wp.func
+def _down(fine: Any, coarse: Any, smoothing: int, zero_coarse: int, lane: int, nt: int, bar: Any):
+    """Multigrid.pre_smooth on ``fine`` from x = 0, then its residual restricted to ``coarse``."""
+    n = fine.x.shape[0] * fine.nb
+    if fine.fused != 0:
+        for tid in range(lane, n, nt):
+            rbgs_first_two_sweeps_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.nb, tid)
+        _barrier(bar)
+    else:
+        for tid in range(lane, n, nt):
+            rbgs_first_sweep_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.nb, tid)
+        _barrier(bar)
+        _sweep(fine, 1, lane, nt, bar)
+    for _s in range(smoothing - 1):
+        _sweep(fine, 0, lane, nt, bar)
+        _sweep(fine, 1, lane, nt, bar)
+    nc = coarse.x.shape[0] * coarse.nb
+    if fine.fused != 0:
+        for tid in range(lane, nc, nt):
+            residual_restrict_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.kx, fine.wx, fine.ky, fine.wy,
+                                   coarse.nb, coarse.b, coarse.x, zero_coarse, tid)
+    else:
+        for tid in range(lane, n, nt):
+            residual_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.nb, fine.r, tid)
+        _barrier(bar)
+        for tid in range(lane, nc, nt):
+            restrict_residual_rows(fine.r, fine.kx, fine.wx, fine.ky, fine.wy, coarse.nb, coarse.b, coarse.x,
+                                   zero_coarse, tid)
+    _barrier(bar)
+
+
+@wp.func
+def _up(fine: Any, coarse: Any, smoothing: int, lane: int, nt: int, bar: Any):
+    """Multigrid.correct_and_smooth on ``fine`` from the solution on ``coarse``."""
+    n = fine.x.shape[0] * fine.nb
+    if fine.fused != 0:
+        for tid in range(lane, n, nt):
+            prolong_sweep_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, 1, coarse.x, fine.pxa, fine.pxb, fine.pxw,
+                               fine.pya, fine.pyb, fine.pyw, fine.nb, tid)
+        _barrier(bar)
+    else:
+        for tid in range(lane, n, nt):
+            prolong_add_rows(coarse.x, fine.pxa, fine.pxb, fine.pxw, fine.pya, fine.pyb, fine.pyw, fine.nb, fine.x, tid)
+        _barrier(bar)
+        _sweep(fine, 1, lane, nt, bar)
+    for s in range(smoothing):
+        if s > 0:
+            _sweep(fine, 1, lane, nt, bar)
+        _sweep(fine, 0, lane, nt, bar)
+
+
+@wp.func
+def _coarsest(lv: Any, inverse: wp.array2d(dtype=Any), direct: int, sweeps: int, lane: int, nt: int, bar: Any):
+    """The coarsest level: x = inverse b (a thread per row, float64 sums in the cells' row-major order, as
+    dense_coarse_solve on one thread) or, without an inverse, Gauss-Seidel sweeps in one thread."""
+    nj = lv.x.shape[1]
+    n = lv.x.shape[0] * nj
+    if direct != 0:
+        for k in range(lane, n, nt):
+            s = wp.float64(0.0)
+            for m in range(n):
+                mi = m // nj
+                s += wp.float64(inverse[k, m]) * wp.float64(lv.b[mi, m - mi * nj])
+            ki = k // nj
+            lv.x[ki, k - ki * nj] = lv.x.dtype(s)
+    elif lane == 0:
+        coarse_solve_cells(lv.x, lv.b, lv.sx, lv.sy, lv.ab, sweeps)
+    _barrier(bar)
+
+
+@wp.kernel(launch_bounds=TAIL_BLOCK)  # caps the registers so that a block of TAIL_BLOCK threads can launch
+def vcycle_tail(
+    l0: Any,
+    l1: Any,
+    l2: Any,
+    l3: Any,
+    l4: Any,
+    l5: Any,
+    smoothed: int,
+    smoothing: int,
+    zero_coarse: int,
+    inverse: wp.array2d(dtype=Any),
+    direct: int,
+    coarse_sweeps: int,
+):
+    """z on ``l0`` = the V-cycle of l0.b over l0 .. l{smoothed} (l{smoothed} the coarsest), in one thread block;
+    ``direct``: solve the coarsest level by its dense ``inverse`` (else ``coarse_sweeps`` sweeps)."""
+    _blk, lane = wp.tid()
+    nt = wp.block_dim()
+    bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
+    if smoothed > 0:
+        _down(l0, l1, smoothing, zero_coarse, lane, nt, bar)
+    if smoothed > 1:
+        _down(l1, l2, smoothing, zero_coarse, lane, nt, bar)
+    if smoothed > 2:
+        _down(l2, l3, smoothing, zero_coarse, lane, nt, bar)
+    if smoothed > 3:
+        _down(l3, l4, smoothing, zero_coarse, lane, nt, bar)
+    if smoothed > 4:
+        _down(l4, l5, smoothing, zero_coarse, lane, nt, bar)
+    if smoothed == 0:
+        _coarsest(l0, inverse, direct, coarse_sweeps, lane, nt, bar)
+    elif smoothed == 1:
+        _coarsest(l1, inverse, direct, coarse_sweeps, lane, nt, bar)
+    elif smoothed == 2:
+        _coarsest(l2, inverse, direct, coarse_sweeps, lane, nt, bar)
+    elif smoothed == 3:
+        _coarsest(l3, inverse, direct, coarse_sweeps, lane, nt, bar)
+    elif smoothed == 4:
+        _coarsest(l4, inverse, direct, coarse_sweeps, lane, nt, bar)
+    else:
+        _coarsest(l5, inverse, direct, coarse_sweeps, lane, nt, bar)
+    if smoothed > 4:
+        _up(l4, l5, smoothing, lane, nt, bar)
+    if smoothed > 3:
+        _up(l3, l4, smoothing, lane, nt, bar)
+    if smoothed > 2:
+        _up(l2, l3, smoothing, lane, nt, bar)
+    if smoothed > 1:
+        _up(l1, l2, smoothing, lane, nt, bar)
+    if smoothed > 0:
+        _up(l0, l1, smoothing, lane, nt, bar)
+
+
+from ._generic import register_float_overloads  # noqa: E402
+
+register_float_overloads(globals(), TAIL_TYPES)
