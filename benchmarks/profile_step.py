@@ -59,10 +59,10 @@ def build(case: str, device: str):
             from rcfdem_warp.linsolve import FUSE_CELLS_CUDA
 
             change["fuse_cells"] = FUSE_CELLS_CUDA if v == "fused" else 0
-        elif v in ("tail", "notail"):  # (imported here, as above)
+        elif v in ("tail", "notail") or (v.startswith("tail") and v[4:].isdigit()):  # (imported here, as above)
             from rcfdem_warp.linsolve import TAIL_CELLS_CPU
 
-            change["tail_cells"] = TAIL_CELLS_CPU if v == "tail" else 0
+            change["tail_cells"] = 0 if v == "notail" else int(v[4:] or TAIL_CELLS_CPU)
         elif v == "mgmom":
             momentum = "multigrid"
         elif v.startswith("chunk"):

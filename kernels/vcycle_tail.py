@@ -19,11 +19,13 @@ import warp as wp
 from .linalg import (
     Stencil1D,
     Stencil1D32,
+    add_dot_and_sums,
     coarse_solve_cells,
     prolong_add_rows,
     prolong_sweep_rows,
     rbgs_first_sweep_rows,
     rbgs_first_two_sweeps_rows,
+    rbgs_sweep_dot_rows,
     rbgs_sweep_rows,
     residual_restrict_rows,
     residual_rows,
@@ -133,6 +135,39 @@ def _down(fine: Any, coarse: Any, smoothing: int, zero_coarse: int, lane: int, n
 @wp.func
 def _up(fine: Any, coarse: Any, smoothing: int, lane: int, nt: int, bar: Any):
     """Multigrid.correct_and_smooth on ``fine`` from the solution on ``coarse``."""
+    _correct(fine, coarse, lane, nt, bar)
+    for s in range(smoothing):
+        if s > 0:
+            _sweep(fine, 1, lane, nt, bar)
+        _sweep(fine, 0, lane, nt, bar)
+
+
+@wp.func
+def _up_finest(fine: Any, coarse: Any, smoothing: int, acc: wp.array(dtype=wp.float64), sums: int, lane: int,
+               nt: int, bar: Any):
+    """_up on the finest level, whose last sweep adds r . z (and with ``sums`` the sums of z and r) to acc,
+    as rbgs_sweep_dot: each thread's shares over its rows, then one block sum."""
+    _correct(fine, coarse, lane, nt, bar)
+    for s in range(smoothing - 1):
+        if s > 0:
+            _sweep(fine, 1, lane, nt, bar)
+        _sweep(fine, 0, lane, nt, bar)
+    if smoothing > 1:
+        _sweep(fine, 1, lane, nt, bar)
+    rz = wp.float64(0.0)
+    sz = wp.float64(0.0)
+    sr = wp.float64(0.0)
+    for tid in range(lane, fine.x.shape[0] * fine.nb, nt):
+        a, c, d = rbgs_sweep_dot_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, 0, fine.nb, tid)
+        rz += a
+        sz += c
+        sr += d
+    add_dot_and_sums(acc, rz, sz, sr, sums)
+
+
+@wp.func
+def _correct(fine: Any, coarse: Any, lane: int, nt: int, bar: Any):
+    """x += P xc on ``fine`` and its first (black) sweep: fused in one pass or one after the other."""
     n = fine.x.shape[0] * fine.nb
     if fine.fused != 0:
         for tid in range(lane, n, nt):
@@ -144,10 +179,6 @@ def _up(fine: Any, coarse: Any, smoothing: int, lane: int, nt: int, bar: Any):
             prolong_add_rows(coarse.x, fine.pxa, fine.pxb, fine.pxw, fine.pya, fine.pyb, fine.pyw, fine.nb, fine.x, tid)
         _barrier(bar)
         _sweep(fine, 1, lane, nt, bar)
-    for s in range(smoothing):
-        if s > 0:
-            _sweep(fine, 1, lane, nt, bar)
-        _sweep(fine, 0, lane, nt, bar)
 
 
 @wp.func
@@ -183,9 +214,14 @@ def vcycle_tail(
     inverse: wp.array2d(dtype=Any),
     direct: int,
     coarse_sweeps: int,
+    acc: wp.array(dtype=wp.float64),
+    finest: int,
+    sums: int,
 ):
     """z on ``l0`` = the V-cycle of l0.b over l0 .. l{smoothed} (l{smoothed} the coarsest), in one thread block;
-    ``direct``: solve the coarsest level by its dense ``inverse`` (else ``coarse_sweeps`` sweeps)."""
+    ``direct``: solve the coarsest level by its dense ``inverse`` (else ``coarse_sweeps`` sweeps). ``finest``:
+    l0 is the finest level, z and r of the cycle, and its last sweep adds r . z (and with ``sums`` the sums
+    of z and r) to acc, as Multigrid.post_smooth."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
@@ -219,7 +255,9 @@ def vcycle_tail(
         _up(l2, l3, smoothing, lane, nt, bar)
     if smoothed > 1:
         _up(l1, l2, smoothing, lane, nt, bar)
-    if smoothed > 0:
+    if smoothed > 0 and finest != 0:
+        _up_finest(l0, l1, smoothing, acc, sums, lane, nt, bar)
+    elif smoothed > 0:
         _up(l0, l1, smoothing, lane, nt, bar)
 
 

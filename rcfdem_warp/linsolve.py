@@ -488,13 +488,13 @@ class Multigrid:
         self._tail_inputs = self._tail_arguments(dtype) if self.tail_from is not None else None
 
     def _tail_start(self, tail_cells: int) -> int | None:
-        """The first level of the one-launch tail: the first below the finest with at most ``tail_cells``
-        cells, or lower where the tail would need more than TAIL_SLOTS levels; None: no tail (off, a
-        Helmholtz cycle, whose depth follows dt, or a smoother of its own)."""
+        """The first level of the one-launch tail: the first with at most ``tail_cells`` cells (the finest
+        too), or lower where the tail would need more than TAIL_SLOTS levels; None: no tail (off, a
+        Helmholtz cycle, whose depth follows dt, a smoother of its own, or a single level)."""
         if tail_cells <= 0 or self.helmholtz or type(self).pre_smooth is not Multigrid.pre_smooth:
             return None
         n = len(self.levels)
-        for k in range(1, n - 1):
+        for k in range(n - 1):
             op = self.levels[k]["op"]
             if op.shape[0] * op.shape[1] <= tail_cells:
                 return max(k, n - KT.TAIL_SLOTS)
@@ -502,16 +502,17 @@ class Multigrid:
 
     def _tail_arguments(self, dtype) -> list:
         """vcycle_tail's inputs: a TailLevel per level of the tail (the last one repeated in the unused
-        slots: never read), then the cycle's constants."""
+        slots: never read; the finest level's x and b are set per call), then the cycle's constants."""
         slots = []
         for k in range(self.tail_from, len(self.levels)):
             lv = self.levels[k]
             op = lv["op"]
             t = KT.TAIL_TYPES[dtype]()
-            t.x, t.b, t.r = lv["x"], lv["b"], lv["r"]
+            if k > 0:
+                t.x, t.b = lv["x"], lv["b"]
+            t.r = lv["r"]
             t.sx, t.sy, t.ab = op.sx, op.sy, op.ab
-            ni, nj = op.shape
-            t.nb = self.L.block_rows(ni, nj, KT.TAIL_BLOCK)
+            t.nb = self.L.block_rows(op.shape[0], op.shape[1], KT.TAIL_BLOCK)
             t.fused = 1 if self._fused(k) else 0
             if "restrict" in lv:
                 t.kx, t.wx, t.ky, t.wy = lv["restrict"]
@@ -520,9 +521,21 @@ class Multigrid:
         smoothed = len(slots) - 1
         slots += [slots[-1]] * (KT.TAIL_SLOTS - len(slots))
         direct = self.coarse_inverse is not None
-        inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=self.L.device)
+        dev = self.L.device
+        inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=dev)
+        self._no_acc = wp.zeros(12, dtype=wp.float64, device=dev)
         return slots + [smoothed, self.smoothing, 1 if self.zero_coarse_guess else 0, inverse, int(direct),
                         self.coarse_sweeps // 2]
+
+    def _tail(self, r, z, acc, sums: bool) -> None:
+        """The levels from tail_from down and back up in one launch (from the finest: with r . z into acc)."""
+        inputs = self._tail_inputs
+        finest = self.tail_from == 0
+        if finest:
+            inputs[0].x, inputs[0].b = z, r
+        reduce = finest and acc is not None
+        self.L.blocks(KT.vcycle_tail, 1, inputs + [acc if reduce else self._no_acc, int(reduce), int(sums)],
+                      block_dim=KT.TAIL_BLOCK)
 
     @property
     def depth(self) -> int:
@@ -566,7 +579,7 @@ class Multigrid:
             lv = self.levels[k]
             op = lv["op"]
             if k == self.tail_from and not truncated:  # this level and all below in one launch
-                L.blocks(KT.vcycle_tail, 1, self._tail_inputs, block_dim=KT.TAIL_BLOCK)
+                self._tail(r, z, acc, sums)
                 bottom = k
                 break
             if k == nlev - 1 and truncated:  # a mass-dominated level: symmetric smoothing solves it

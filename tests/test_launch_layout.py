@@ -141,7 +141,8 @@ def test_launches_per_solver_iteration():
     an MGPCG iteration with the point smoother and CUDA's fused levels is 4 + the V-cycle, whose smoothed
     levels take 8 launches each (two fused sweeps, two sweeps, the fused residual-restriction; the fused
     correction-sweep, three sweeps, the last carrying r.z) and the dense coarsest level 1. With the
-    one-launch tail (kernels/vcycle_tail.py) the V-cycle is the finest level's 8 and the tail's 1."""
+    one-launch tail (kernels/vcycle_tail.py) the V-cycle is the finest level's 8 and the tail's 1, or the
+    tail's 1 alone."""
     from rcfdem_warp.grid import AxisGeometry
     from rcfdem_warp.linsolve import CGSolver, Operator2D
     from rcfdem_warp.stencil import cell_axis, face_axis
@@ -187,3 +188,11 @@ def test_launches_per_solver_iteration():
     assert pressure_tail(1e-6).preconditioner.tail_from == 1
     per, setup = _per_iteration(pressure_tail)
     assert per == 4 + 8 + 1, per
+    # and from the finest level (tail_cells 128²): the V-cycle, r . z included, is one launch
+
+    def pressure_whole(tol):
+        return pressure(tol, tail_cells=128 * 128, direct=256)
+
+    assert pressure_whole(1e-6).preconditioner.tail_from == 0
+    per, setup = _per_iteration(pressure_whole)
+    assert per == 4 + 1, per

@@ -331,7 +331,8 @@ def test_vcycle_tail_is_the_level_by_level_cycle(monkeypatch, ends, fuse, direct
     in its order: on the CPU (one thread) the V-cycle is bit-identical, fused or not, with the dense or the
     swept coarsest level, and also with CUDA's threads per row inside the block (layout "cuda": nb > 1; the
     block barriers themselves only run on a GPU). The tail takes the levels from the first of at most
-    tail_cells cells below the finest and replaces their launches with one."""
+    tail_cells cells and replaces their launches with one; from the finest level it also carries CG's
+    r . z and sums."""
     import math
 
     periodic = ends[0][0] == "periodic"
@@ -343,16 +344,30 @@ def test_vcycle_tail_is_the_level_by_level_cycle(monkeypatch, ends, fuse, direct
     L = Launcher("cpu")
     r = wp.array(np.random.default_rng(3).standard_normal((g.nx, g.ny)), dtype=dtype)
     level = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse, direct_cells=direct)
-    tail = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse, direct_cells=direct, tail_cells=4096)
-    assert level.tail_from is None and tail.tail_from == 1 and tail.depth == level.depth >= 3
-    assert (tail.coarse_inverse is not None) == (direct > 0)
-    a, b = _vcycle_outputs(level, r, dtype), _vcycle_outputs(tail, r, dtype)
-    np.testing.assert_array_equal(b[0], a[0])
-    np.testing.assert_array_equal(b[1], a[1])
-    # the smoothed levels below the finest take 8 launches each fused (11 unfused), all gone; the coarsest
-    # solve's launch becomes the tail's
-    per_level = 8 if fuse else 11
-    assert _launches_of_vcycle(level, r, dtype) - _launches_of_vcycle(tail, r, dtype) == per_level * (level.depth - 2)
+    assert level.tail_from is None and level.depth >= 3
+    a = _vcycle_outputs(level, r, dtype)
+    n_level = _launches_of_vcycle(level, r, dtype)
+    # 48 x 37 = 1776 cells: the tail from level 1 (24 x 19) with tail_cells 1024, the whole cycle with 4096
+    for tail_cells, start in ((1024, 1), (4096, 0)):
+        tail = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse, direct_cells=direct, tail_cells=tail_cells)
+        assert tail.tail_from == start and tail.depth == level.depth
+        assert (tail.coarse_inverse is not None) == (direct > 0)
+        b = _vcycle_outputs(tail, r, dtype)
+        np.testing.assert_array_equal(b[0], a[0])
+        # r . z, sum z, sum r: the tail adds one total of the rows' shares, level by level each row's share
+        # is added in turn (the same order from zero on the CPU); with CUDA's rows inside the block the
+        # shares are other partial sums (float64 sums of ~2000 terms: rounding, 1e-13 relative)
+        if layout == "cpu":
+            np.testing.assert_array_equal(b[1], a[1])
+        else:
+            np.testing.assert_allclose(b[1], a[1], rtol=1e-13, atol=0)
+        if start == 1:
+            # the smoothed levels below the finest take 8 launches each fused (11 unfused), all gone; the
+            # coarsest solve's launch becomes the tail's
+            per_level = 8 if fuse else 11
+            assert n_level - _launches_of_vcycle(tail, r, dtype) == per_level * (level.depth - 2)
+        else:
+            assert _launches_of_vcycle(tail, r, dtype) == 1
 
 
 def test_vcycle_tail_holds_at_most_its_slots():
