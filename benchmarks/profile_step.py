@@ -47,6 +47,7 @@ def build(case: str, device: str):
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N[:VARIANTS] or cylinder:RES[:VARIANTS]")
     change, chunk, block = {}, None, None  # the pressure solver's settings (linsolve.SolverSettings) to change
+    num_change = {}  # and the fluid solver's (fluid.FluidSettings)
     momentum = None
     for v in variants:
         if v == "point":
@@ -63,6 +64,8 @@ def build(case: str, device: str):
             from rcfdem_warp.linsolve import TAIL_CELLS_CPU
 
             change["tail_cells"] = 0 if v == "notail" else int(v[4:] or TAIL_CELLS_CPU)
+        elif v in ("onecg", "noonecg"):  # the Jacobi-PCG momentum solve in one launch, or launch by launch
+            num_change["momentum_one_launch_cells"] = (1 << 16) if v == "onecg" else 0
         elif v == "mgmom":
             momentum = "multigrid"
         elif v.startswith("chunk"):
@@ -76,6 +79,8 @@ def build(case: str, device: str):
         sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, **change)))
     if momentum:
         sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner=momentum))
+    if num_change:
+        sc = sc.with_changes(numerics=replace(sc.numerics, **num_change))
     st = build_stepper(sc, device)
     for lau in {id(o): o for o in _launchers(st)}.values():
         lau.chunk = chunk or lau.chunk

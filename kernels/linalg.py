@@ -819,11 +819,10 @@ def take_rz(acc: wp.array(dtype=wp.float64), count: wp.float64, mean_free: int):
     acc[4] = wp.float64(0.0)
 
 
-@wp.kernel
-def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
-             count: wp.float64, mean_free: int):
-    """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate (mean-free: rz of
-    z minus its mean, as in cg_end_iteration)."""
+@wp.func
+def cg_begin_control(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64,
+                     max_iter: int, count: wp.float64, mean_free: int):
+    """cg_begin's work (one thread)."""
     take_rz(acc, count, mean_free)
     acc[6] = acc[2]
     acc[9] = wp.max(acc[9], acc[3])
@@ -846,11 +845,17 @@ def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol
 
 
 @wp.kernel
-def cg_end_iteration(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
-                     count: wp.float64, mean_free: int):
-    """The one control kernel of a CG iteration, after x, r, p are updated and rr, rz_new accumulated:
-    count the iteration, test convergence on rr, rz <- rz_new (mean-free: r.(z - mean z), from the sums
-    of the preconditioner's last pass, ``count`` cells) and clear the next iteration's accumulators."""
+def cg_begin(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
+             count: wp.float64, mean_free: int):
+    """After r, z, rz, rr, bb of the initial guess are accumulated: decide whether to iterate (mean-free: rz of
+    z minus its mean, as in cg_end_iteration)."""
+    cg_begin_control(acc, ctl, tol, max_iter, count, mean_free)
+
+
+@wp.func
+def cg_end_control(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64,
+                   max_iter: int, count: wp.float64, mean_free: int):
+    """cg_end_iteration's work (one thread)."""
     ctl[1] = ctl[1] + 1
     ctl[5] = ctl[5] + 1
     acc[6] = acc[2]
@@ -866,6 +871,15 @@ def cg_end_iteration(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int
     take_rz(acc, count, mean_free)
     acc[1] = wp.float64(0.0)
     acc[2] = wp.float64(0.0)
+
+
+@wp.kernel
+def cg_end_iteration(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32), tol: wp.float64, max_iter: int,
+                     count: wp.float64, mean_free: int):
+    """The one control kernel of a CG iteration, after x, r, p are updated and rr, rz_new accumulated:
+    count the iteration, test convergence on rr, rz <- rz_new (mean-free: r.(z - mean z), from the sums
+    of the preconditioner's last pass, ``count`` cells) and clear the next iteration's accumulators."""
+    cg_end_control(acc, ctl, tol, max_iter, count, mean_free)
 
 
 @wp.kernel
@@ -889,8 +903,9 @@ def jacobi_check(
     acc[2] = wp.float64(0.0)
 
 
-@wp.kernel
-def cg_finish(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32)):
+@wp.func
+def cg_finish_control(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32)):
+    """cg_finish's work (one thread)."""
     if ctl[2] == 0:  # keep what the failed solve reached: a later solve of the step may converge
         ctl[3] = ctl[3] + 1
         ctl[6] = ctl[1]
@@ -903,9 +918,20 @@ def cg_finish(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32)):
 
 
 @wp.kernel
-def clear_slots(acc: wp.array(dtype=wp.float64), first: int, count: int):
+def cg_finish(acc: wp.array(dtype=wp.float64), ctl: wp.array(dtype=wp.int32)):
+    cg_finish_control(acc, ctl)
+
+
+@wp.func
+def clear_acc(acc: wp.array(dtype=wp.float64), first: int, count: int):
+    """clear_slots's work (one thread)."""
     for k in range(first, first + count):
         acc[k] = wp.float64(0.0)
+
+
+@wp.kernel
+def clear_slots(acc: wp.array(dtype=wp.float64), first: int, count: int):
+    clear_acc(acc, first, count)
 
 
 # ---- multigrid ---------------------------------------------------------------------------------

@@ -8,8 +8,8 @@ where the block is one thread, the result is the level-by-level cycle's bit for 
 
 A level is a :class:`TailLevel` (float64) or :class:`TailLevel32` (float32): its arrays, stencils,
 threads per row ``nb`` of the block's row layout, whether it fuses the residual with the restriction
-(``fused``, as Multigrid._fused), and its transfers to the next coarser level. Up to TAIL_SLOTS levels
-(the last one the coarsest, solved by its dense inverse or by Gauss-Seidel sweeps in one thread).
+(``fused``, as Multigrid._fused), and its transfers to the next coarser level; the tail takes an array
+of them, the last one the coarsest (solved by its dense inverse or by Gauss-Seidel sweeps in one thread).
 """
 
 from typing import Any
@@ -35,7 +35,6 @@ from .linalg import (
 wp.set_module_options({"enable_backward": False})
 
 TAIL_BLOCK = wp.constant(1024)  # threads of the block on CUDA (the CPU runs one)
-TAIL_SLOTS = 6  # levels one launch holds: 5 smoothed and the coarsest (vcycle_tail's arguments)
 
 
 @wp.struct
@@ -202,13 +201,7 @@ def _coarsest(lv: Any, inverse: wp.array2d(dtype=Any), direct: int, sweeps: int,
 
 @wp.kernel(launch_bounds=TAIL_BLOCK)  # caps the registers so that a block of TAIL_BLOCK threads can launch
 def vcycle_tail(
-    l0: Any,
-    l1: Any,
-    l2: Any,
-    l3: Any,
-    l4: Any,
-    l5: Any,
-    smoothed: int,
+    levels: wp.array(dtype=Any),
     smoothing: int,
     zero_coarse: int,
     inverse: wp.array2d(dtype=Any),
@@ -218,49 +211,26 @@ def vcycle_tail(
     finest: int,
     sums: int,
 ):
-    """z on ``l0`` = the V-cycle of l0.b over l0 .. l{smoothed} (l{smoothed} the coarsest), in one thread block;
-    ``direct``: solve the coarsest level by its dense ``inverse`` (else ``coarse_sweeps`` sweeps). ``finest``:
-    l0 is the finest level, z and r of the cycle, and its last sweep adds r . z (and with ``sums`` the sums
-    of z and r) to acc, as Multigrid.post_smooth."""
+    """z on ``levels[0]`` = the V-cycle of its b over all ``levels`` (the last one the coarsest), in one
+    thread block. ``direct``: solve the coarsest level by its dense ``inverse`` (else ``coarse_sweeps``
+    sweeps). ``finest``: levels[0] is the finest level, z and r of the cycle, and its last sweep adds
+    r . z (and with ``sums`` the sums of z and r) to acc, as Multigrid.post_smooth."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
-    if smoothed > 0:
-        _down(l0, l1, smoothing, zero_coarse, lane, nt, bar)
-    if smoothed > 1:
-        _down(l1, l2, smoothing, zero_coarse, lane, nt, bar)
-    if smoothed > 2:
-        _down(l2, l3, smoothing, zero_coarse, lane, nt, bar)
-    if smoothed > 3:
-        _down(l3, l4, smoothing, zero_coarse, lane, nt, bar)
-    if smoothed > 4:
-        _down(l4, l5, smoothing, zero_coarse, lane, nt, bar)
-    if smoothed == 0:
-        _coarsest(l0, inverse, direct, coarse_sweeps, lane, nt, bar)
-    elif smoothed == 1:
-        _coarsest(l1, inverse, direct, coarse_sweeps, lane, nt, bar)
-    elif smoothed == 2:
-        _coarsest(l2, inverse, direct, coarse_sweeps, lane, nt, bar)
-    elif smoothed == 3:
-        _coarsest(l3, inverse, direct, coarse_sweeps, lane, nt, bar)
-    elif smoothed == 4:
-        _coarsest(l4, inverse, direct, coarse_sweeps, lane, nt, bar)
-    else:
-        _coarsest(l5, inverse, direct, coarse_sweeps, lane, nt, bar)
-    if smoothed > 4:
-        _up(l4, l5, smoothing, lane, nt, bar)
-    if smoothed > 3:
-        _up(l3, l4, smoothing, lane, nt, bar)
-    if smoothed > 2:
-        _up(l2, l3, smoothing, lane, nt, bar)
-    if smoothed > 1:
-        _up(l1, l2, smoothing, lane, nt, bar)
-    if smoothed > 0 and finest != 0:
-        _up_finest(l0, l1, smoothing, acc, sums, lane, nt, bar)
-    elif smoothed > 0:
-        _up(l0, l1, smoothing, lane, nt, bar)
+    smoothed = levels.shape[0] - 1
+    for k in range(smoothed):
+        _down(levels[k], levels[k + 1], smoothing, zero_coarse, lane, nt, bar)
+    _coarsest(levels[smoothed], inverse, direct, coarse_sweeps, lane, nt, bar)
+    for m in range(smoothed):
+        k = smoothed - 1 - m
+        if k == 0 and finest != 0:
+            _up_finest(levels[0], levels[1], smoothing, acc, sums, lane, nt, bar)
+        else:
+            _up(levels[k], levels[k + 1], smoothing, lane, nt, bar)
 
 
-from ._generic import register_float_overloads  # noqa: E402
+from ._generic import FLOAT_TYPES  # noqa: E402
 
-register_float_overloads(globals(), TAIL_TYPES)
+for _dtype in FLOAT_TYPES:  # both precisions at import: the module compiles once (kernels/_generic.py)
+    wp.overload(vcycle_tail, {"levels": wp.array(dtype=TAIL_TYPES[_dtype]), "inverse": wp.array2d(dtype=_dtype)})

@@ -88,6 +88,9 @@ class FluidSettings:
     step's change is far below the discretisation error; tighten it for time-convergence studies)."""
     momentum_max_iter: int = 200
     """Iteration cap of the Crank-Nicolson momentum solve."""
+    momentum_one_launch_cells: int | None = None
+    """The Jacobi-PCG momentum solve of at most this many unknowns (u and v) runs in one launch
+    (SolverSettings.one_launch_cells; None: auto by device)."""
     momentum_preconditioner: str = "jacobi"
     """Preconditioner of the Crank-Nicolson momentum CG: jacobi (cheap iterations; their number grows
     with nu dt / h^2, ~45 at 2048^2) or multigrid (a V-cycle per component on the face grids: few
@@ -110,6 +113,9 @@ class FluidSettings:
             raise ConfigError(f"pressure = {self.pressure!r} is not allowed: a SolverSettings")
         require(0 < self.momentum_tol < 1, "momentum_tol", self.momentum_tol, "a relative tolerance in (0, 1)")
         require(self.momentum_max_iter >= 1, "momentum_max_iter", self.momentum_max_iter, "a positive integer")
+        require(self.momentum_one_launch_cells is None or (isinstance(self.momentum_one_launch_cells, int)
+                                                           and self.momentum_one_launch_cells >= 0),
+                "momentum_one_launch_cells", self.momentum_one_launch_cells, "none (auto) or a non-negative integer")
         require(self.momentum_preconditioner in ("jacobi", "multigrid"), "momentum_preconditioner",
                 self.momentum_preconditioner, "'jacobi' or 'multigrid'")
 
@@ -191,7 +197,8 @@ class FluidSolver:
             self.op_u = Operator2D(self.su_x, self.su_y, 0.0, 1.0, dev, dtype)
             self.op_v = Operator2D(self.sv_x, self.sv_y, 0.0, 1.0, dev, dtype)
             self.op_v.ab = self.op_u.ab  # one device array of coefficients [nu dt / 2, 1] for both
-            mom = SolverSettings(kind="cg", tol=settings.momentum_tol, max_iter=settings.momentum_max_iter)
+            mom = SolverSettings(kind="cg", tol=settings.momentum_tol, max_iter=settings.momentum_max_iter,
+                                 one_launch_cells=settings.momentum_one_launch_cells)
             pre = "jacobi"
             if settings.momentum_preconditioner == "multigrid":
                 normal = lambda ax: ("periodic",) * 2 if ax.periodic else ("dirichlet",) * 2  # noqa: E731

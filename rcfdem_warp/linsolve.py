@@ -17,6 +17,7 @@ from enum import Enum
 import numpy as np
 import warp as wp
 
+from rcfdem_warp.kernels import block_cg as KB
 from rcfdem_warp.kernels import linalg as K
 from rcfdem_warp.kernels import vcycle_tail as KT
 
@@ -53,6 +54,10 @@ TAIL_CELLS_CPU = 4096
 """Auto ``tail_cells`` on the CPU: the levels from the first of at most 64² cells down run as one launch
 (kernels/vcycle_tail.py), the level-by-level cycle's numbers bit for bit with ~8 launches less per level.
 CUDA: off (0) until timed on a GPU (benchmarks/profile_step.py variant ``tail``)."""
+ONE_LAUNCH_CELLS_CPU = 1 << 16
+"""Auto ``one_launch_cells`` on the CPU: a paired Jacobi-PCG solve (the momentum solve) of at most 2^16
+unknowns runs in one launch (kernels/block_cg.py), the launch-by-launch solve's numbers bit for bit.
+CUDA: off (0) until timed."""
 TAIL_DIRECT_CELLS = 256
 """The largest dense coarsest level inside a one-launch tail: one thread block forms its product (an
 inverse of 256² entries is 256 KB in float32; the CUDA auto size's 4 MB would take one block ~20 us)."""
@@ -122,6 +127,11 @@ class SolverSettings:
     same numbers). 0: off. None (auto): TAIL_CELLS_CPU on the CPU, 0 on CUDA. With a tail the auto dense
     coarsest level is at most TAIL_DIRECT_CELLS."""
 
+    one_launch_cells: int | None = None
+    """CG with the Jacobi preconditioner on two blocks (the u and v momentum solve): a solve of at most
+    this many unknowns runs in one launch of one thread block (kernels/block_cg.py; the same numbers).
+    0: off. None (auto): ONE_LAUNCH_CELLS_CPU on the CPU, 0 on CUDA."""
+
     def __post_init__(self):
         try:
             object.__setattr__(self, "kind", PressureSolverKind(self.kind))
@@ -146,6 +156,9 @@ class SolverSettings:
                 "solver fuse_cells", self.fuse_cells, "none (auto) or a non-negative integer")
         require(self.tail_cells is None or (isinstance(self.tail_cells, (int, np.integer)) and self.tail_cells >= 0),
                 "solver tail_cells", self.tail_cells, "none (auto) or a non-negative integer")
+        require(self.one_launch_cells is None or (isinstance(self.one_launch_cells, (int, np.integer))
+                                                  and self.one_launch_cells >= 0),
+                "solver one_launch_cells", self.one_launch_cells, "none (auto) or a non-negative integer")
 
     def fuse_cells_on(self, device) -> int:
         """fuse_cells with auto resolved for ``device``."""
@@ -160,6 +173,12 @@ class SolverSettings:
         if wp.get_device(device).is_cpu:
             return 0
         return TAIL_DIRECT_CELLS if self.tail_cells_on(device) else DIRECT_COARSE_CELLS_CUDA
+
+    def one_launch_cells_on(self, device) -> int:
+        """one_launch_cells with auto resolved for ``device``."""
+        if self.one_launch_cells is not None:
+            return int(self.one_launch_cells)
+        return ONE_LAUNCH_CELLS_CPU if wp.get_device(device).is_cpu else 0
 
     def tail_cells_on(self, device) -> int:
         """tail_cells with auto resolved for ``device``."""
@@ -266,6 +285,7 @@ class CGSolver(IterativeSolver):
         super().__init__(launcher, settings)
         dev = launcher.device
         self.blocks = [_Block(op, x, b, dtype, dev) for op, x, b in blocks]
+        self._system_structs = None
         self.preconditioner = preconditioner
         self.null_space = null_space
         if null_space and len(self.blocks) != 1:
@@ -299,6 +319,28 @@ class CGSolver(IterativeSolver):
         """Two blocks of the plain operator (the u and v momentum blocks): their row kernels run as one
         launch each (kernels/linalg.py ``*_pair``), which halves the launches of a small-grid solve."""
         return len(self.blocks) == 2 and self._plain_operator
+
+    @property
+    def _one_launch(self) -> bool:
+        """The paired Jacobi-PCG solve of at most one_launch_cells unknowns: one launch (kernels/block_cg.py)."""
+        if not (self._paired and self.preconditioner == "jacobi" and not self.null_space):
+            return False
+        cells = sum(bk.op.shape[0] * bk.op.shape[1] for bk in self.blocks)
+        return cells <= self.settings.one_launch_cells_on(self.L.device)
+
+    def _systems(self) -> list:
+        """pcg_jacobi_pair's CGSystem structs (built once: the arrays are the solver's own)."""
+        if self._system_structs is None:
+            dtype = self.blocks[0].x.dtype
+            out = []
+            for bk in self.blocks:
+                t = KB.SYSTEM_TYPES[dtype]()
+                t.x, t.b, t.r, t.z, t.p, t.q = bk.x, bk.b, bk.r, bk.z, bk.p, bk.q
+                t.sx, t.sy, t.ab = bk.op.sx, bk.op.sy, bk.op.ab
+                t.nb = self.L.block_rows(bk.op.shape[0], bk.op.shape[1], KB.SOLVE_BLOCK)
+                out.append(t)
+            self._system_structs = out
+        return self._system_structs
 
     def _each(self, kernel, pair_kernel, args, shared: list) -> None:
         """``kernel`` once per block with ``args(block) + shared``, or ``pair_kernel`` once for both."""
@@ -373,6 +415,10 @@ class CGSolver(IterativeSolver):
     def solve(self) -> None:
         """Enqueue the whole solve (x holds the initial guess on entry, the solution on exit)."""
         L, acc = self.L, self.acc
+        if self._one_launch:
+            L.blocks(KB.pcg_jacobi_pair, 1, [*self._systems(), acc, self.ctl, self.settings.tol,
+                                             self.settings.max_iter, self._cells], block_dim=KB.SOLVE_BLOCK)
+            return
         if self.null_space:
             self._project_rhs()
         L.single(K.clear_slots, [acc, 0, 5])
@@ -489,53 +535,55 @@ class Multigrid:
 
     def _tail_start(self, tail_cells: int) -> int | None:
         """The first level of the one-launch tail: the first with at most ``tail_cells`` cells (the finest
-        too), or lower where the tail would need more than TAIL_SLOTS levels; None: no tail (off, a
-        Helmholtz cycle, whose depth follows dt, a smoother of its own, or a single level)."""
+        too); None: no tail (off, a Helmholtz cycle, whose depth follows dt, a smoother of its own, or a
+        single level)."""
         if tail_cells <= 0 or self.helmholtz or type(self).pre_smooth is not Multigrid.pre_smooth:
             return None
-        n = len(self.levels)
-        for k in range(n - 1):
+        for k in range(len(self.levels) - 1):
             op = self.levels[k]["op"]
             if op.shape[0] * op.shape[1] <= tail_cells:
-                return max(k, n - KT.TAIL_SLOTS)
+                return k
         return None
 
+    def _tail_level(self, k: int, dtype, x, b):
+        """The TailLevel of level k (kernels/vcycle_tail.py) with the unknowns x and right-hand side b."""
+        lv = self.levels[k]
+        op = lv["op"]
+        t = KT.TAIL_TYPES[dtype]()
+        t.x, t.b, t.r = x, b, lv["r"]
+        t.sx, t.sy, t.ab = op.sx, op.sy, op.ab
+        t.nb = self._tail_launcher.block_rows(op.shape[0], op.shape[1], KT.TAIL_BLOCK)
+        t.fused = 1 if self._fused(k) else 0
+        if "restrict" in lv:
+            t.kx, t.wx, t.ky, t.wy = lv["restrict"]
+            t.pxa, t.pxb, t.pxw, t.pya, t.pyb, t.pyw = lv["prolong"]
+        return t
+
     def _tail_arguments(self, dtype) -> list:
-        """vcycle_tail's inputs: a TailLevel per level of the tail (the last one repeated in the unused
-        slots: never read; the finest level's x and b are set per call), then the cycle's constants."""
-        slots = []
-        for k in range(self.tail_from, len(self.levels)):
-            lv = self.levels[k]
-            op = lv["op"]
-            t = KT.TAIL_TYPES[dtype]()
-            if k > 0:
-                t.x, t.b = lv["x"], lv["b"]
-            t.r = lv["r"]
-            t.sx, t.sy, t.ab = op.sx, op.sy, op.ab
-            t.nb = self.L.block_rows(op.shape[0], op.shape[1], KT.TAIL_BLOCK)
-            t.fused = 1 if self._fused(k) else 0
-            if "restrict" in lv:
-                t.kx, t.wx, t.ky, t.wy = lv["restrict"]
-                t.pxa, t.pxb, t.pxw, t.pya, t.pyb, t.pyw = lv["prolong"]
-            slots.append(t)
-        smoothed = len(slots) - 1
-        slots += [slots[-1]] * (KT.TAIL_SLOTS - len(slots))
-        direct = self.coarse_inverse is not None
+        """vcycle_tail's inputs after its levels: the cycle's constants."""
         dev = self.L.device
-        inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=dev)
+        self._tail_launcher = self.L  # the device's (a _LaunchRecorder may stand in for self.L later)
+        self._tail_dtype = dtype
+        self._tail_levels = {}  # the levels' device array, per (r, z) of the finest level's calls
         self._no_acc = wp.zeros(12, dtype=wp.float64, device=dev)
-        return slots + [smoothed, self.smoothing, 1 if self.zero_coarse_guess else 0, inverse, int(direct),
-                        self.coarse_sweeps // 2]
+        direct = self.coarse_inverse is not None
+        inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=dev)
+        return [self.smoothing, 1 if self.zero_coarse_guess else 0, inverse, int(direct), self.coarse_sweeps // 2]
 
     def _tail(self, r, z, acc, sums: bool) -> None:
         """The levels from tail_from down and back up in one launch (from the finest: with r . z into acc)."""
-        inputs = self._tail_inputs
         finest = self.tail_from == 0
-        if finest:
-            inputs[0].x, inputs[0].b = z, r
+        key = (r.ptr, z.ptr) if finest else None
+        levels = self._tail_levels.get(key)
+        if levels is None:  # once per solver (a solve's r and z stay the same arrays)
+            dtype = self._tail_dtype
+            structs = [self._tail_level(k, dtype, *((z, r) if k == 0 else (self.levels[k]["x"], self.levels[k]["b"])))
+                       for k in range(self.tail_from, len(self.levels))]
+            levels = self._tail_levels[key] = wp.array(structs, dtype=KT.TAIL_TYPES[dtype],
+                                                       device=self._tail_launcher.device)
         reduce = finest and acc is not None
-        self.L.blocks(KT.vcycle_tail, 1, inputs + [acc if reduce else self._no_acc, int(reduce), int(sums)],
-                      block_dim=KT.TAIL_BLOCK)
+        self.L.blocks(KT.vcycle_tail, 1, [levels, *self._tail_inputs, acc if reduce else self._no_acc, int(reduce),
+                                          int(sums)], block_dim=KT.TAIL_BLOCK)
 
     @property
     def depth(self) -> int:

@@ -24,11 +24,17 @@ def _interleaved_rows(self, ni, nj):
     return ni * nb, nb
 
 
-def _cavity_step_fields(steps=3):
+def _cavity_step_fields(steps=3, precision="float64", **numerics):
+    from dataclasses import replace
+
     from rcfdem_warp.scenes.fluid import lid_driven_cavity
     from rcfdem_warp.steppers import FluidStepper
 
-    sc = lid_driven_cavity(re=100, n=24, precision="float64")
+    sc = lid_driven_cavity(re=100, n=24, precision=precision)
+    if numerics:
+        num = sc.numerics
+        pressure = {k: numerics.pop(k) for k in list(numerics) if k in ("tail_cells",)}
+        sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, **pressure), **numerics))
     st = FluidStepper(sc, "cpu")
     dt, t = 0.5 / 24, 0.0
     for k in range(steps):
@@ -47,6 +53,17 @@ def test_fluid_step_is_the_same_in_the_cuda_layout(monkeypatch):
     got = _cavity_step_fields()
     for a, b in zip(ref, got):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-11 * max(1.0, np.abs(a).max()))
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_fluid_step_is_the_same_in_one_launch_solves(precision):
+    """The CPU's defaults run the momentum solve in one launch (kernels/block_cg.py) and the pressure
+    V-cycle of the 24² cavity in one launch (kernels/vcycle_tail.py): the fields after three steps are
+    those of the launch-by-launch solves, bit for bit."""
+    ref = _cavity_step_fields(precision=precision, momentum_one_launch_cells=0, tail_cells=0)
+    got = _cavity_step_fields(precision=precision)
+    for a, b in zip(ref, got):
+        np.testing.assert_array_equal(b, a)
 
 
 @pytest.mark.parametrize("smoother,fuse_cells", [("point", 0), ("point", 1 << 16), ("line", 0), ("line", 1 << 16)])
@@ -137,7 +154,8 @@ def _per_iteration(make_solver) -> tuple[float, int]:
 
 def test_launches_per_solver_iteration():
     """The launch budget of the solvers, which small grids on a GPU pay per launch (docs/fluid.md "Fewer
-    launches"): the paired u/v Jacobi-PCG iteration is 4 launches (operator, update, direction, control);
+    launches"): the paired u/v Jacobi-PCG iteration is 4 launches (operator, update, direction, control),
+    and the whole solve one in one launch (one_launch_cells);
     an MGPCG iteration with the point smoother and CUDA's fused levels is 4 + the V-cycle, whose smoothed
     levels take 8 launches each (two fused sweeps, two sweeps, the fused residual-restriction; the fused
     correction-sweep, three sweeps, the last carrying r.z) and the dense coarsest level 1. With the
@@ -158,10 +176,15 @@ def test_launches_per_solver_iteration():
         for op in ops:
             op.ab.assign(np.array([2.0, 1.0]))
             blocks.append((op, wp.zeros(op.shape, dtype=wp.float64), wp.array(rng.standard_normal(op.shape))))
-        return CGSolver(L, SolverSettings(kind="cg", tol=tol, max_iter=500), blocks, wp.float64)
+        return CGSolver(L, SolverSettings(kind="cg", tol=tol, max_iter=500, one_launch_cells=cells), blocks,
+                        wp.float64)
 
+    cells = 0
     per, setup = _per_iteration(momentum)
     assert per == 4 and setup <= 6, (per, setup)
+    cells = 1 << 16  # the whole solve in one launch (kernels/block_cg.py)
+    per, setup = _per_iteration(momentum)
+    assert per == 0 and setup == 1, (per, setup)
 
     g = Grid(GridSpec(x=UniformAxis(lo=0, hi=1, cells=128), y=UniformAxis(lo=0, hi=1, cells=128)))
     rhs = rng.standard_normal((g.nx, g.ny))

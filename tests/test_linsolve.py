@@ -370,18 +370,16 @@ def test_vcycle_tail_is_the_level_by_level_cycle(monkeypatch, ends, fuse, direct
             assert _launches_of_vcycle(tail, r, dtype) == 1
 
 
-def test_vcycle_tail_holds_at_most_its_slots():
-    """A hierarchy with more small levels than the tail's slots starts the tail lower (2048 x 2 cells: ten
-    levels, all of at most 4096 cells): the same cycle, bit for bit."""
-    from rcfdem_warp.kernels.vcycle_tail import TAIL_SLOTS
-
+def test_vcycle_tail_of_many_levels():
+    """A tall hierarchy in the tail (2048 x 2 cells: ten levels, all of at most 4096 cells): the same cycle,
+    bit for bit."""
     g = Grid(GridSpec(x=UniformAxis(lo=0, hi=1024, cells=2048), y=UniformAxis(lo=0, hi=1, cells=2)))
     ends = (("neumann", "dirichlet"), ("neumann", "neumann"))
     L = Launcher("cpu")
     r = wp.array(np.random.default_rng(4).standard_normal((g.nx, g.ny)), dtype=wp.float64)
     level = Multigrid(L, g.ax, g.ay, *ends, wp.float64)
-    tail = Multigrid(L, g.ax, g.ay, *ends, wp.float64, tail_cells=4096)
-    assert tail.depth > TAIL_SLOTS + 1 and tail.tail_from == tail.depth - TAIL_SLOTS
+    tail = Multigrid(L, g.ax, g.ay, *ends, wp.float64, tail_cells=2048)
+    assert tail.depth >= 10 and tail.tail_from == 1
     a, b = _vcycle_outputs(level, r, wp.float64), _vcycle_outputs(tail, r, wp.float64)
     np.testing.assert_array_equal(b[0], a[0])
     np.testing.assert_array_equal(b[1], a[1])
@@ -410,8 +408,8 @@ def test_paired_two_block_cg_is_the_block_by_block_one():
             op.ab.assign(np.array([0.3, 1.0]))
             blocks.append((op, wp.zeros(op.shape, dtype=wp.float64), wp.array(rng.standard_normal(op.shape))))
         rng = np.random.default_rng(4)
-        s = cls(L, SolverSettings(kind="cg", tol=1e-10, max_iter=200), blocks, wp.float64)
-        assert s._paired == (cls is CGSolver)
+        s = cls(L, SolverSettings(kind="cg", tol=1e-10, max_iter=200, one_launch_cells=0), blocks, wp.float64)
+        assert s._paired == (cls is CGSolver) and not s._one_launch
         s.solve()
         st = s.stats()
         assert st.converged and st.iterations > 5
@@ -419,6 +417,63 @@ def test_paired_two_block_cg_is_the_block_by_block_one():
     assert res[CGSolver][1] == res[BlockByBlock][1]
     for a, b in zip(res[CGSolver][0], res[BlockByBlock][0]):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
+@pytest.mark.parametrize("layout", ["cpu", "cuda"])
+def test_one_launch_cg_is_the_launch_by_launch_one(monkeypatch, dtype, layout):
+    """The paired Jacobi-PCG solve in one launch (kernels/block_cg.py) runs the pair kernels' work in their
+    order: on the CPU (one thread) the solution, the iterations and every statistic are the launch-by-launch
+    solve's, bit for bit, for a converged solve, one stopped at max_iter and the solve after it (the sticky
+    failure count); with CUDA's threads per row in the block (layout "cuda") the reductions add other
+    partial sums, so to rounding."""
+    import math
+
+    from rcfdem_warp.linsolve import CGSolver
+
+    if layout == "cuda":
+        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: max(1, min(nj, math.ceil(threads / ni))))
+    ax = AxisGeometry(np.cumsum(np.r_[0.0, 0.05 * 1.06 ** np.arange(30)]))
+    ay = AxisGeometry(np.linspace(0, 1, 24))
+    L = Launcher("cpu")
+    res = {}
+    for cells in (0, 1 << 16):
+        rng = np.random.default_rng(4)
+        ops = [Operator2D(face_axis(ax), cell_axis(ay, "dirichlet", "dirichlet"), 0.0, 1.0, "cpu", dtype),
+               Operator2D(cell_axis(ax, "dirichlet", "neumann"), face_axis(ay), 0.0, 1.0, "cpu", dtype)]
+        blocks = []
+        for op in ops:
+            op.ab.assign(np.array([0.3, 1.0]))
+            blocks.append((op, wp.zeros(op.shape, dtype=dtype), wp.array(rng.standard_normal(op.shape), dtype=dtype)))
+        out = []
+        for tol, max_iter in ((1e-5, 200), (1e-9, 4), (1e-5, 200)):
+            for _, x, _b in blocks:
+                x.zero_()
+            s = CGSolver(L, SolverSettings(kind="cg", tol=tol, max_iter=max_iter, one_launch_cells=cells), blocks,
+                         dtype)
+            assert s._one_launch == (cells > 0)
+            if out:  # the counters carry over from solve to solve, as in a run
+                s.acc.assign(prev.acc)
+                s.ctl.assign(prev.ctl)
+            s.solve()
+            st = s.stats()
+            out.append(([b[1].numpy() for b in blocks], st, s.acc.numpy(), s.ctl.numpy()))
+            prev = s
+        res[cells] = out
+    for (xa, sa, acca, ctla), (xb, sb, accb, ctlb) in zip(res[0], res[1 << 16]):
+        assert sa.iterations == sb.iterations and sa.converged == sb.converged
+        assert sa.failed_solves == sb.failed_solves and sa.total_iterations == sb.total_iterations
+        np.testing.assert_array_equal(ctla, ctlb)
+        for a, b in zip(xa, xb):
+            if layout == "cpu":
+                np.testing.assert_array_equal(b, a)
+            else:  # other partial sums of alpha and beta: float32 unknowns move by rounding
+                np.testing.assert_allclose(b, a, rtol=0, atol=(1e-4 if dtype == wp.float32 else 1e-12) * np.abs(a).max())
+        if layout == "cpu":
+            np.testing.assert_array_equal(accb, acca)
+        else:
+            np.testing.assert_allclose(accb, acca, rtol=1e-3 if dtype == wp.float32 else 1e-10, atol=0)
+    assert [o[1].converged for o in res[0]] == [True, False, True] and res[0][1][1].failed_solves == 1
 
 
 @pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),

@@ -1,0 +1,182 @@
+"""A whole small CG solve in one launch (host side: rcfdem_warp/linsolve.py CGSolver).
+
+Why: a small grid's solve is launch-bound on a GPU (~4 launches per Jacobi-PCG iteration of ~3-5 us
+each, on grids whose arithmetic takes less). One thread block runs the solve's launches as phases,
+in their order, with a block barrier between them: the same row functions (kernels/linalg.py), the
+block sums of the reductions, and the one-thread control kernels as work of the block's first thread.
+The loop runs on the device until the control flag drops, as the captured solve's conditional node
+does. On the CPU, where the block is one thread, the solve is the launch-by-launch one bit for bit.
+
+A system is a :class:`CGSystem` (float64) or :class:`CGSystem32` (float32): its arrays, stencils, and
+threads per row ``nb`` of the block's row layout.
+"""
+
+from typing import Any
+
+import warp as wp
+
+from .linalg import (
+    Stencil1D,
+    Stencil1D32,
+    apply_rows,
+    cg_begin_control,
+    cg_direction_rows,
+    cg_end_control,
+    cg_finish_control,
+    cg_step_jacobi_rows,
+    clear_acc,
+    copy_rows,
+    dot_rows,
+    jacobi_precondition_rows,
+    residual_rows,
+)
+
+wp.set_module_options({"enable_backward": False})
+
+SOLVE_BLOCK = wp.constant(1024)  # threads of the block on CUDA (the CPU runs one)
+
+
+@wp.struct
+class CGSystem:
+    x: wp.array2d(dtype=wp.float64)
+    b: wp.array2d(dtype=wp.float64)
+    r: wp.array2d(dtype=wp.float64)
+    z: wp.array2d(dtype=wp.float64)
+    p: wp.array2d(dtype=wp.float64)
+    q: wp.array2d(dtype=wp.float64)
+    sx: Stencil1D
+    sy: Stencil1D
+    ab: wp.array(dtype=wp.float64)
+    nb: int
+
+
+@wp.struct
+class CGSystem32:
+    """CGSystem for float32 unknowns."""
+
+    x: wp.array2d(dtype=wp.float32)
+    b: wp.array2d(dtype=wp.float32)
+    r: wp.array2d(dtype=wp.float32)
+    z: wp.array2d(dtype=wp.float32)
+    p: wp.array2d(dtype=wp.float32)
+    q: wp.array2d(dtype=wp.float32)
+    sx: Stencil1D32
+    sy: Stencil1D32
+    ab: wp.array(dtype=wp.float64)
+    nb: int
+
+
+SYSTEM_TYPES = {wp.float32: CGSystem32, wp.float64: CGSystem}
+
+
+@wp.func
+def _barrier(t: Any):
+    """A barrier across the thread block (kernels/vcycle_tail.py)."""
+    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
+
+
+@wp.func
+def _add(acc: wp.array(dtype=wp.float64), slot: int, s: wp.float64):
+    """acc[slot] += the block's sum of the threads' shares s (one atomic add)."""
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.func
+def _rows(s0: Any, s1: Any):
+    """The row-layout work items of the two systems, as one pair launch numbers them: [0, n0) for s0."""
+    return s0.x.shape[0] * s0.nb, s0.x.shape[0] * s0.nb + s1.x.shape[0] * s1.nb
+
+
+@wp.kernel(launch_bounds=SOLVE_BLOCK)  # caps the registers so that a block of SOLVE_BLOCK threads can launch
+def pcg_jacobi_pair(
+    s0: Any,
+    s1: Any,
+    acc: wp.array(dtype=wp.float64),
+    ctl: wp.array(dtype=wp.int32),
+    tol: wp.float64,
+    max_iter: int,
+    count: wp.float64,
+):
+    """CGSolver.solve of two systems with one inner product and the Jacobi preconditioner (the u and v
+    blocks of the momentum solve): the pair kernels' work, phase by phase, in one thread block."""
+    _blk, lane = wp.tid()
+    nt = wp.block_dim()
+    bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
+    n0, n = _rows(s0, s1)
+    if lane == 0:
+        clear_acc(acc, 0, 5)
+    _barrier(bar)
+    # initial_residual_pair: r = b - A x, acc[RR] += r . r, acc[BB] += b . b
+    srr = wp.float64(0.0)
+    sbb = wp.float64(0.0)
+    for tid in range(lane, n, nt):
+        if tid < n0:
+            srr += residual_rows(s0.x, s0.b, s0.sx, s0.sy, s0.ab, s0.nb, s0.r, tid)
+            sbb += dot_rows(s0.b, s0.b, s0.nb, tid)
+        else:
+            srr += residual_rows(s1.x, s1.b, s1.sx, s1.sy, s1.ab, s1.nb, s1.r, tid - n0)
+            sbb += dot_rows(s1.b, s1.b, s1.nb, tid - n0)
+    _add(acc, 2, srr)
+    _add(acc, 3, sbb)
+    _barrier(bar)
+    # jacobi_precondition_pair: z = r / diag, acc[RZ_NEW] += r . z
+    srz = wp.float64(0.0)
+    for tid in range(lane, n, nt):
+        if tid < n0:
+            srz += jacobi_precondition_rows(s0.r, s0.sx, s0.sy, s0.ab, s0.nb, s0.z, tid)
+        else:
+            srz += jacobi_precondition_rows(s1.r, s1.sx, s1.sy, s1.ab, s1.nb, s1.z, tid - n0)
+    _add(acc, 4, srz)
+    _barrier(bar)
+    # copy2d_pair: p = z
+    for tid in range(lane, n, nt):
+        if tid < n0:
+            copy_rows(s0.z, s0.p, s0.nb, tid)
+        else:
+            copy_rows(s1.z, s1.p, s1.nb, tid - n0)
+    _barrier(bar)
+    if lane == 0:
+        cg_begin_control(acc, ctl, tol, max_iter, count, 0)
+    _barrier(bar)
+    while ctl[0] != 0:
+        # apply_operator_pair: q = A p, acc[PQ] += p . q
+        spq = wp.float64(0.0)
+        for tid in range(lane, n, nt):
+            if tid < n0:
+                spq += apply_rows(s0.p, s0.sx, s0.sy, s0.ab, s0.nb, s0.q, tid)
+            else:
+                spq += apply_rows(s1.p, s1.sx, s1.sy, s1.ab, s1.nb, s1.q, tid - n0)
+        _add(acc, 1, spq)
+        _barrier(bar)
+        # cg_step_jacobi_pair: x += a p, r -= a q, z = r / diag; acc[RR] += r . r, acc[RZ_NEW] += r . z
+        srr = wp.float64(0.0)
+        srz = wp.float64(0.0)
+        for tid in range(lane, n, nt):
+            a = wp.float64(0.0)
+            c = wp.float64(0.0)
+            if tid < n0:
+                a, c = cg_step_jacobi_rows(s0.x, s0.r, s0.p, s0.q, s0.sx, s0.sy, s0.ab, acc, s0.nb, s0.z, tid)
+            else:
+                a, c = cg_step_jacobi_rows(s1.x, s1.r, s1.p, s1.q, s1.sx, s1.sy, s1.ab, acc, s1.nb, s1.z, tid - n0)
+            srr += a
+            srz += c
+        _add(acc, 2, srr)
+        _add(acc, 4, srz)
+        _barrier(bar)
+        # cg_direction_pair: p = z + beta p
+        for tid in range(lane, n, nt):
+            if tid < n0:
+                cg_direction_rows(s0.p, s0.z, acc, s0.nb, tid)
+            else:
+                cg_direction_rows(s1.p, s1.z, acc, s1.nb, tid - n0)
+        _barrier(bar)
+        if lane == 0:
+            cg_end_control(acc, ctl, tol, max_iter, count, 0)
+        _barrier(bar)
+    if lane == 0:
+        cg_finish_control(acc, ctl)
+
+
+from ._generic import register_float_overloads  # noqa: E402
+
+register_float_overloads(globals(), SYSTEM_TYPES)
