@@ -64,8 +64,8 @@ def build(case: str, device: str):
             from rcfdem_warp.linsolve import TAIL_CELLS_CPU
 
             change["tail_cells"] = 0 if v == "notail" else int(v[4:] or TAIL_CELLS_CPU)
-        elif v in ("onecg", "noonecg"):  # the Jacobi-PCG momentum solve in one launch, or launch by launch
-            num_change["momentum_one_launch_cells"] = (1 << 16) if v == "onecg" else 0
+        elif v in ("onecg", "noonecg"):  # small solves in one launch, or launch by launch
+            num_change["momentum_one_launch_cells"] = change["one_launch_cells"] = (1 << 16) if v == "onecg" else 0
         elif v == "mgmom":
             momentum = "multigrid"
         elif v.startswith("chunk"):

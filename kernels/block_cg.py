@@ -20,16 +20,22 @@ from .linalg import (
     Stencil1D32,
     apply_rows,
     cg_begin_control,
+    cg_direction_mean_free_rows,
     cg_direction_rows,
     cg_end_control,
     cg_finish_control,
+    cg_first_direction_mean_free_rows,
     cg_step_jacobi_rows,
+    cg_step_rows,
     clear_acc,
     copy_rows,
     dot_rows,
     jacobi_precondition_rows,
     residual_rows,
+    subtract_mean_rows,
+    total_rows,
 )
+from .vcycle_tail import TAIL_TYPES, vcycle_levels
 
 wp.set_module_options({"enable_backward": False})
 
@@ -177,6 +183,103 @@ def pcg_jacobi_pair(
         cg_finish_control(acc, ctl)
 
 
-from ._generic import register_float_overloads  # noqa: E402
+@wp.func
+def _remove_mean(a: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), count: wp.float64, lane: int,
+                 nt: int, bar: Any):
+    """IterativeSolver._subtract_mean: a -= mean(a), with acc[SUM] (5) for the sum."""
+    if lane == 0:
+        acc[5] = wp.float64(0.0)
+    _barrier(bar)
+    s = wp.float64(0.0)
+    for tid in range(lane, a.shape[0] * nb, nt):
+        s += total_rows(a, nb, tid)
+    _add(acc, 5, s)
+    _barrier(bar)
+    for tid in range(lane, a.shape[0] * nb, nt):
+        subtract_mean_rows(a, acc, 5, count, nb, tid)
+    _barrier(bar)
 
-register_float_overloads(globals(), SYSTEM_TYPES)
+
+@wp.kernel(launch_bounds=SOLVE_BLOCK)
+def mgpcg(
+    s0: Any,
+    levels: wp.array(dtype=Any),
+    smoothing: int,
+    zero_coarse: int,
+    inverse: wp.array2d(dtype=Any),
+    direct: int,
+    coarse_sweeps: int,
+    acc: wp.array(dtype=wp.float64),
+    ctl: wp.array(dtype=wp.int32),
+    tol: wp.float64,
+    max_iter: int,
+    count: wp.float64,
+    null_space: int,
+):
+    """CGSolver.solve of one system with a multigrid preconditioner whose whole V-cycle runs in one block
+    (``levels``, kernels/vcycle_tail.py), phase by phase in one thread block. ``null_space``: the all-Neumann
+    problem (b projected, the directions kept mean-free, the mean of x removed at the end)."""
+    _blk, lane = wp.tid()
+    nt = wp.block_dim()
+    bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
+    n = s0.x.shape[0] * s0.nb
+    if null_space != 0:
+        _remove_mean(s0.b, s0.nb, acc, count, lane, nt, bar)
+    if lane == 0:
+        clear_acc(acc, 0, 5)
+    _barrier(bar)
+    # initial_residual: r = b - A x, acc[RR] += r . r, acc[BB] += b . b
+    srr = wp.float64(0.0)
+    sbb = wp.float64(0.0)
+    for tid in range(lane, n, nt):
+        srr += residual_rows(s0.x, s0.b, s0.sx, s0.sy, s0.ab, s0.nb, s0.r, tid)
+        sbb += dot_rows(s0.b, s0.b, s0.nb, tid)
+    _add(acc, 2, srr)
+    _add(acc, 3, sbb)
+    _barrier(bar)
+    # z = M^-1 r with acc[RZ_NEW] += r . z (mean-free: and the sums), then the first direction
+    vcycle_levels(levels, smoothing, zero_coarse, inverse, direct, coarse_sweeps, acc, 1, null_space, lane, nt, bar)
+    for tid in range(lane, n, nt):
+        if null_space != 0:
+            cg_first_direction_mean_free_rows(s0.p, s0.z, acc, count, s0.nb, tid)
+        else:
+            copy_rows(s0.z, s0.p, s0.nb, tid)
+    _barrier(bar)
+    if lane == 0:
+        cg_begin_control(acc, ctl, tol, max_iter, count, null_space)
+    _barrier(bar)
+    while ctl[0] != 0:
+        spq = wp.float64(0.0)
+        for tid in range(lane, n, nt):
+            spq += apply_rows(s0.p, s0.sx, s0.sy, s0.ab, s0.nb, s0.q, tid)
+        _add(acc, 1, spq)
+        _barrier(bar)
+        srr = wp.float64(0.0)
+        for tid in range(lane, n, nt):
+            srr += cg_step_rows(s0.x, s0.r, s0.p, s0.q, acc, s0.nb, tid)
+        _add(acc, 2, srr)
+        _barrier(bar)
+        vcycle_levels(levels, smoothing, zero_coarse, inverse, direct, coarse_sweeps, acc, 1, null_space, lane, nt,
+                      bar)
+        for tid in range(lane, n, nt):
+            if null_space != 0:
+                cg_direction_mean_free_rows(s0.p, s0.z, acc, count, s0.nb, tid)
+            else:
+                cg_direction_rows(s0.p, s0.z, acc, s0.nb, tid)
+        _barrier(bar)
+        if lane == 0:
+            cg_end_control(acc, ctl, tol, max_iter, count, null_space)
+        _barrier(bar)
+    if lane == 0:
+        cg_finish_control(acc, ctl)
+    _barrier(bar)
+    if null_space != 0:
+        _remove_mean(s0.x, s0.nb, acc, count, lane, nt, bar)
+
+
+from ._generic import FLOAT_TYPES  # noqa: E402
+
+for _dtype in FLOAT_TYPES:  # both precisions at import: the module compiles once (kernels/_generic.py)
+    wp.overload(pcg_jacobi_pair, {"s0": SYSTEM_TYPES[_dtype], "s1": SYSTEM_TYPES[_dtype]})
+    wp.overload(mgpcg, {"s0": SYSTEM_TYPES[_dtype], "levels": wp.array(dtype=TAIL_TYPES[_dtype]),
+                        "inverse": wp.array2d(dtype=_dtype)})

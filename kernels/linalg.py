@@ -391,26 +391,38 @@ def dot_and_sums(r: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), nb: int, ac
     add_dot_and_sums(acc, s, sz, sr, 1)
 
 
-@wp.kernel
-def total(a: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
-    tid = wp.tid()
+@wp.func
+def total_rows(a: wp.array2d(dtype=Any), nb: int, tid: int):
+    """total's work of thread tid: its share of sum a."""
     i, j0, j1, js = row_range(tid, nb, a.shape[1])
     s = wp.float64(0.0)
     if i < a.shape[0]:
         for j in range(j0, j1, js):
             s += wp.float64(a[i, j])
-    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+    return s
 
 
 @wp.kernel
-def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64, nb: int):
-    """a -= acc[slot] / count (removes the constant null-space component)."""
-    tid = wp.tid()
+def total(a: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float64), slot: int):
+    s = total_rows(a, nb, wp.tid())
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
+
+
+@wp.func
+def subtract_mean_rows(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64,
+                       nb: int, tid: int):
+    """subtract_mean's work of thread tid."""
     i, j0, j1, js = row_range(tid, nb, a.shape[1])
     if i < a.shape[0]:
         m = a.dtype(acc[slot] / count)
         for j in range(j0, j1, js):
             a[i, j] = a[i, j] - m
+
+
+@wp.kernel
+def subtract_mean(a: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64), slot: int, count: wp.float64, nb: int):
+    """a -= acc[slot] / count (removes the constant null-space component)."""
+    subtract_mean_rows(a, acc, slot, count, nb, wp.tid())
 
 
 @wp.func
@@ -704,12 +716,10 @@ def cg_direction_pair(
         cg_direction_rows(p1, z1, acc, nb1, tid - n0)
 
 
-@wp.kernel
-def cg_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64),
-                           count: wp.float64, nb: int):
-    """p = (z - mean z) + beta p with beta = (r.z - sum z sum r / count) / rz: the preconditioned residual
-    without its constant (null-space) part, from the sums of ``dot_and_sums``."""
-    tid = wp.tid()
+@wp.func
+def cg_direction_mean_free_rows(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64),
+                                count: wp.float64, nb: int, tid: int):
+    """cg_direction_mean_free's work of thread tid."""
     i, j0, j1, js = row_range(tid, nb, p.shape[1])
     if i < p.shape[0]:
         b64 = wp.float64(0.0)
@@ -726,12 +736,31 @@ def cg_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), a
                 p[i, jb] = vb
 
 
+@wp.kernel
+def cg_direction_mean_free(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any), acc: wp.array(dtype=wp.float64),
+                           count: wp.float64, nb: int):
+    """p = (z - mean z) + beta p with beta = (r.z - sum z sum r / count) / rz: the preconditioned residual
+    without its constant (null-space) part, from the sums of ``dot_and_sums``."""
+    cg_direction_mean_free_rows(p, z, acc, count, nb, wp.tid())
+
+
 @wp.func
 def copy_rows(src: wp.array2d(dtype=Any), dst: wp.array2d(dtype=Any), nb: int, tid: int):
     i, j0, j1, js = row_range(tid, nb, src.shape[1])
     if i < src.shape[0]:
         for j in range(j0, j1, js):
             dst[i, j] = src[i, j]
+
+
+@wp.func
+def cg_first_direction_mean_free_rows(p: wp.array2d(dtype=Any), z: wp.array2d(dtype=Any),
+                                      acc: wp.array(dtype=wp.float64), count: wp.float64, nb: int, tid: int):
+    """cg_first_direction_mean_free's work of thread tid."""
+    i, j0, j1, js = row_range(tid, nb, p.shape[1])
+    if i < p.shape[0]:
+        zbar = p.dtype(acc[10] / count)
+        for j in range(j0, j1, js):
+            p[i, j] = z[i, j] - zbar
 
 
 @wp.kernel
@@ -743,12 +772,7 @@ def cg_first_direction_mean_free(
     nb: int,
 ):
     """p = z - mean z, the mean from the sum of z that the V-cycle's last sweep accumulated (acc[10])."""
-    tid = wp.tid()
-    i, j0, j1, js = row_range(tid, nb, p.shape[1])
-    if i < p.shape[0]:
-        zbar = p.dtype(acc[10] / count)
-        for j in range(j0, j1, js):
-            p[i, j] = z[i, j] - zbar
+    cg_first_direction_mean_free_rows(p, z, acc, count, nb, wp.tid())
 
 
 @wp.kernel

@@ -199,6 +199,36 @@ def _coarsest(lv: Any, inverse: wp.array2d(dtype=Any), direct: int, sweeps: int,
     _barrier(bar)
 
 
+@wp.func
+def vcycle_levels(
+    levels: wp.array(dtype=Any),
+    smoothing: int,
+    zero_coarse: int,
+    inverse: wp.array2d(dtype=Any),
+    direct: int,
+    coarse_sweeps: int,
+    acc: wp.array(dtype=wp.float64),
+    finest: int,
+    sums: int,
+    lane: int,
+    nt: int,
+    bar: Any,
+):
+    """vcycle_tail's work by the calling thread block, ending on a barrier (kernels/block_cg.py runs it
+    inside a whole solve)."""
+    smoothed = levels.shape[0] - 1
+    for k in range(smoothed):
+        _down(levels[k], levels[k + 1], smoothing, zero_coarse, lane, nt, bar)
+    _coarsest(levels[smoothed], inverse, direct, coarse_sweeps, lane, nt, bar)
+    for m in range(smoothed):
+        k = smoothed - 1 - m
+        if k == 0 and finest != 0:
+            _up_finest(levels[0], levels[1], smoothing, acc, sums, lane, nt, bar)
+        else:
+            _up(levels[k], levels[k + 1], smoothing, lane, nt, bar)
+    _barrier(bar)
+
+
 @wp.kernel(launch_bounds=TAIL_BLOCK)  # caps the registers so that a block of TAIL_BLOCK threads can launch
 def vcycle_tail(
     levels: wp.array(dtype=Any),
@@ -216,18 +246,9 @@ def vcycle_tail(
     sweeps). ``finest``: levels[0] is the finest level, z and r of the cycle, and its last sweep adds
     r . z (and with ``sums`` the sums of z and r) to acc, as Multigrid.post_smooth."""
     _blk, lane = wp.tid()
-    nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
-    smoothed = levels.shape[0] - 1
-    for k in range(smoothed):
-        _down(levels[k], levels[k + 1], smoothing, zero_coarse, lane, nt, bar)
-    _coarsest(levels[smoothed], inverse, direct, coarse_sweeps, lane, nt, bar)
-    for m in range(smoothed):
-        k = smoothed - 1 - m
-        if k == 0 and finest != 0:
-            _up_finest(levels[0], levels[1], smoothing, acc, sums, lane, nt, bar)
-        else:
-            _up(levels[k], levels[k + 1], smoothing, lane, nt, bar)
+    vcycle_levels(levels, smoothing, zero_coarse, inverse, direct, coarse_sweeps, acc, finest, sums, lane,
+                  wp.block_dim(), bar)
 
 
 from ._generic import FLOAT_TYPES  # noqa: E402

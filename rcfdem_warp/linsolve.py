@@ -322,11 +322,16 @@ class CGSolver(IterativeSolver):
 
     @property
     def _one_launch(self) -> bool:
-        """The paired Jacobi-PCG solve of at most one_launch_cells unknowns: one launch (kernels/block_cg.py)."""
-        if not (self._paired and self.preconditioner == "jacobi" and not self.null_space):
-            return False
+        """A solve of at most one_launch_cells unknowns in one launch (kernels/block_cg.py): the paired
+        Jacobi-PCG solve (the momentum solve), or one block with a multigrid whose whole V-cycle is one
+        launch (a small pressure solve)."""
         cells = sum(bk.op.shape[0] * bk.op.shape[1] for bk in self.blocks)
-        return cells <= self.settings.one_launch_cells_on(self.L.device)
+        if cells > self.settings.one_launch_cells_on(self.L.device):
+            return False
+        if self._paired and self.preconditioner == "jacobi" and not self.null_space:
+            return True
+        return (len(self.blocks) == 1 and self._plain_operator and isinstance(self.preconditioner, Multigrid)
+                and self.preconditioner.tail_from == 0)
 
     def _systems(self) -> list:
         """pcg_jacobi_pair's CGSystem structs (built once: the arrays are the solver's own)."""
@@ -416,8 +421,13 @@ class CGSolver(IterativeSolver):
         """Enqueue the whole solve (x holds the initial guess on entry, the solution on exit)."""
         L, acc = self.L, self.acc
         if self._one_launch:
-            L.blocks(KB.pcg_jacobi_pair, 1, [*self._systems(), acc, self.ctl, self.settings.tol,
-                                             self.settings.max_iter, self._cells], block_dim=KB.SOLVE_BLOCK)
+            control = [acc, self.ctl, self.settings.tol, self.settings.max_iter, self._cells]
+            if self.preconditioner == "jacobi":
+                L.blocks(KB.pcg_jacobi_pair, 1, [*self._systems(), *control], block_dim=KB.SOLVE_BLOCK)
+            else:
+                mg, bk = self.preconditioner, self.blocks[0]
+                L.blocks(KB.mgpcg, 1, [self._systems()[0], mg.tail_levels(bk.r, bk.z), *mg.tail_constants(), *control,
+                                       int(self.null_space)], block_dim=KB.SOLVE_BLOCK)
             return
         if self.null_space:
             self._project_rhs()
@@ -570,20 +580,30 @@ class Multigrid:
         inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=dev)
         return [self.smoothing, 1 if self.zero_coarse_guess else 0, inverse, int(direct), self.coarse_sweeps // 2]
 
-    def _tail(self, r, z, acc, sums: bool) -> None:
-        """The levels from tail_from down and back up in one launch (from the finest: with r . z into acc)."""
+    def tail_levels(self, r, z) -> wp.array:
+        """The tail's levels as a device array of TailLevel structs (the finest one, if in the tail, with the
+        cycle's r and z), built at the first call per (r, z): a solve's r and z stay the same arrays."""
         finest = self.tail_from == 0
         key = (r.ptr, z.ptr) if finest else None
         levels = self._tail_levels.get(key)
-        if levels is None:  # once per solver (a solve's r and z stay the same arrays)
+        if levels is None:
             dtype = self._tail_dtype
             structs = [self._tail_level(k, dtype, *((z, r) if k == 0 else (self.levels[k]["x"], self.levels[k]["b"])))
                        for k in range(self.tail_from, len(self.levels))]
             levels = self._tail_levels[key] = wp.array(structs, dtype=KT.TAIL_TYPES[dtype],
                                                        device=self._tail_launcher.device)
-        reduce = finest and acc is not None
-        self.L.blocks(KT.vcycle_tail, 1, [levels, *self._tail_inputs, acc if reduce else self._no_acc, int(reduce),
-                                          int(sums)], block_dim=KT.TAIL_BLOCK)
+        return levels
+
+    def tail_constants(self) -> list:
+        """vcycle_tail's arguments after ``levels``, up to ``acc`` (kernels/block_cg.py mgpcg takes them too)."""
+        return self._tail_inputs
+
+    def _tail(self, r, z, acc, sums: bool) -> None:
+        """The levels from tail_from down and back up in one launch (from the finest: with r . z into acc)."""
+        reduce = self.tail_from == 0 and acc is not None
+        self.L.blocks(KT.vcycle_tail, 1, [self.tail_levels(r, z), *self._tail_inputs,
+                                          acc if reduce else self._no_acc, int(reduce), int(sums)],
+                      block_dim=KT.TAIL_BLOCK)
 
     @property
     def depth(self) -> int:

@@ -160,7 +160,7 @@ def test_launches_per_solver_iteration():
     levels take 8 launches each (two fused sweeps, two sweeps, the fused residual-restriction; the fused
     correction-sweep, three sweeps, the last carrying r.z) and the dense coarsest level 1. With the
     one-launch tail (kernels/vcycle_tail.py) the V-cycle is the finest level's 8 and the tail's 1, or the
-    tail's 1 alone."""
+    tail's 1 alone, and then the whole solve can be one launch too."""
     from rcfdem_warp.grid import AxisGeometry
     from rcfdem_warp.linsolve import CGSolver, Operator2D
     from rcfdem_warp.stencil import cell_axis, face_axis
@@ -190,10 +190,11 @@ def test_launches_per_solver_iteration():
     rhs = rng.standard_normal((g.nx, g.ny))
     rhs -= rhs.mean()
 
-    def pressure(tol, tail_cells=0, direct=1024):
+    def pressure(tol, tail_cells=0, direct=1024, one_launch=0):
         x = wp.zeros((g.nx, g.ny), dtype=wp.float64)
         return make_pressure_solver(L, SolverSettings(kind="mgpcg", tol=tol, smoother="point", direct_coarse_cells=direct,
-                                                      fuse_cells=1 << 16, tail_cells=tail_cells),
+                                                      fuse_cells=1 << 16, tail_cells=tail_cells,
+                                                      one_launch_cells=one_launch),
                                     g.ax, g.ay, ("neumann", "neumann"), ("neumann", "neumann"), x,
                                     wp.array(rhs, dtype=wp.float64), wp.float64)
 
@@ -219,3 +220,6 @@ def test_launches_per_solver_iteration():
     assert pressure_whole(1e-6).preconditioner.tail_from == 0
     per, setup = _per_iteration(pressure_whole)
     assert per == 4 + 1, per
+    # and the whole solve in one launch (one_launch_cells, kernels/block_cg.py)
+    per, setup = _per_iteration(lambda tol: pressure(tol, tail_cells=128 * 128, direct=256, one_launch=128 * 128))
+    assert per == 0 and setup == 1, (per, setup)

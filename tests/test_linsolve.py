@@ -476,6 +476,47 @@ def test_one_launch_cg_is_the_launch_by_launch_one(monkeypatch, dtype, layout):
     assert [o[1].converged for o in res[0]] == [True, False, True] and res[0][1][1].failed_solves == 1
 
 
+@pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
+@pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
+                                  (("neumann", "dirichlet"), ("neumann", "neumann"))])
+@pytest.mark.parametrize("layout", ["cpu", "cuda"])
+def test_one_launch_mgpcg_is_the_launch_by_launch_one(monkeypatch, ends, dtype, layout):
+    """The pressure MGPCG solve in one launch (kernels/block_cg.py mgpcg, with the V-cycle of
+    kernels/vcycle_tail.py inside): the launch-by-launch solve with the same one-launch V-cycle, bit for bit
+    on the CPU (solution, iterations, accumulators), for the all-Neumann problem (b projected, mean-free
+    directions, mean of x removed) and a Dirichlet one, converged and stopped at max_iter; with CUDA's
+    threads per row in the block to rounding."""
+    import math
+
+    if layout == "cuda":
+        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: max(1, min(nj, math.ceil(threads / ni))))
+    g = Grid(GridSpec(x=StretchedAxis(lo=0, hi=4, core_lo=1, core_hi=3, h=1 / 16, max_ratio=1.08),
+                      y=UniformAxis(lo=0, hi=1, cells=37)))
+    rhs = np.random.default_rng(3).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
+    res = {}
+    for cells in (0, 1 << 16):
+        out = []
+        for tol, max_iter in ((1e-6, 100), (1e-12, 2)):
+            x = wp.zeros((g.nx, g.ny), dtype=dtype)
+            s = make_pressure_solver(Launcher("cpu"), SolverSettings(kind="mgpcg", tol=tol, max_iter=max_iter,
+                                                                     smoother="point", tail_cells=4096,
+                                                                     one_launch_cells=cells),
+                                     g.ax, g.ay, *ends, x, wp.array(rhs, dtype=dtype), dtype)
+            assert s.preconditioner.tail_from == 0 and s._one_launch == (cells > 0)
+            s.solve()
+            out.append((x.numpy(), s.stats(), s.acc.numpy(), s.ctl.numpy()))
+        res[cells] = out
+    for (xa, sa, acca, ctla), (xb, sb, accb, ctlb) in zip(res[0], res[1 << 16]):
+        assert sa.iterations == sb.iterations and sa.converged == sb.converged
+        np.testing.assert_array_equal(ctlb, ctla)
+        if layout == "cpu":
+            np.testing.assert_array_equal(xb, xa)
+            np.testing.assert_array_equal(accb, acca)
+        else:  # other partial sums in the reductions: rounding of the unknowns' precision
+            np.testing.assert_allclose(xb, xa, rtol=0, atol=(1e-4 if dtype == wp.float32 else 1e-11) * np.abs(xa).max())
+    assert [o[1].converged for o in res[0]] == [True, False]
+
+
 @pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
                                   (("dirichlet", "neumann"), ("neumann", "neumann"))])
 def test_mgpcg_on_a_grid_that_is_its_own_coarsest_level(ends):
