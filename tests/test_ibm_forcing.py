@@ -313,7 +313,14 @@ def test_capture_while_conditions_are_single_flags(monkeypatch):
         return real(condition, body, **kw)
 
     monkeypatch.setattr(wp, "capture_while", checking_capture_while)
-    st = _stepper([_disk()], n=32)  # MGPCG pressure, Crank-Nicolson momentum solve
+    # MGPCG pressure, Crank-Nicolson momentum solve, each launch by launch as on CUDA (a one-launch solve,
+    # the CPU's default for small grids, loops inside its kernel)
+    from dataclasses import replace
+
+    num = replace(NUM, momentum_one_launch_cells=0, pressure=replace(NUM.pressure, one_launch_cells=0))
+    st = IBMStepper(grid=GridSpec.uniform(32, 32, 4.0, 4.0), boundaries=STREAM,
+                    fluid=FluidProperties(density=1.0, viscosity=0.05), numerics=num, bodies=[_disk()],
+                    ibm=IBMSettings(), precision="float64")
     st.prepare(0.0, 0.01, 0.0)
     st.step()
     assert len(seen) >= 4, seen  # outer, inner, pressure, momentum loops at least
