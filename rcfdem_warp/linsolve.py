@@ -55,9 +55,9 @@ TAIL_CELLS_CPU = 4096
 (kernels/vcycle_tail.py), the level-by-level cycle's numbers bit for bit with ~8 launches less per level.
 CUDA: off (0) until timed on a GPU (benchmarks/profile_step.py variant ``tail``)."""
 ONE_LAUNCH_CELLS_CPU = 1 << 16
-"""Auto ``one_launch_cells`` on the CPU: a paired Jacobi-PCG solve (the momentum solve) of at most 2^16
-unknowns runs in one launch (kernels/block_cg.py), the launch-by-launch solve's numbers bit for bit.
-CUDA: off (0) until timed."""
+"""Auto ``one_launch_cells`` on the CPU: a CG solve of at most 2^16 unknowns (the paired Jacobi-PCG momentum
+solve, or an MGPCG pressure solve whose V-cycle is one launch) runs in one launch (kernels/block_cg.py), the
+launch-by-launch solve's numbers bit for bit. CUDA: off (0) until timed."""
 TAIL_DIRECT_CELLS = 256
 """The largest dense coarsest level inside a one-launch tail: one thread block forms its product (an
 inverse of 256² entries is 256 KB in float32; the CUDA auto size's 4 MB would take one block ~20 us)."""
@@ -122,14 +122,15 @@ class SolverSettings:
     FUSE_CELLS_CUDA on CUDA, 0 on the CPU."""
 
     tail_cells: int | None = None
-    """Point-smoother multigrid: the levels from the first of at most this many cells (below the finest)
+    """Point-smoother multigrid: the levels from the first of at most this many cells (the finest too)
     down to the coarsest, and back up, run in one launch of one thread block (kernels/vcycle_tail.py; the
     same numbers). 0: off. None (auto): TAIL_CELLS_CPU on the CPU, 0 on CUDA. With a tail the auto dense
     coarsest level is at most TAIL_DIRECT_CELLS."""
 
     one_launch_cells: int | None = None
-    """CG with the Jacobi preconditioner on two blocks (the u and v momentum solve): a solve of at most
-    this many unknowns runs in one launch of one thread block (kernels/block_cg.py; the same numbers).
+    """A CG solve of at most this many unknowns runs in one launch of one thread block (kernels/block_cg.py;
+    the same numbers): CG with the Jacobi preconditioner on two blocks (the u and v momentum solve), or on
+    one block with a point-smoother multigrid whose whole V-cycle is its tail (a small pressure solve).
     0: off. None (auto): ONE_LAUNCH_CELLS_CPU on the CPU, 0 on CUDA."""
 
     def __post_init__(self):
