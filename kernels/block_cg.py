@@ -16,6 +16,7 @@ from typing import Any
 import warp as wp
 
 from .linalg import (
+    block_barrier,
     Stencil1D,
     Stencil1D32,
     apply_rows,
@@ -76,12 +77,6 @@ SYSTEM_TYPES = {wp.float32: CGSystem32, wp.float64: CGSystem}
 
 
 @wp.func
-def _barrier(t: Any):
-    """A barrier across the thread block (kernels/vcycle_tail.py)."""
-    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
-
-
-@wp.func
 def _add(acc: wp.array(dtype=wp.float64), slot: int, s: wp.float64):
     """acc[slot] += the block's sum of the threads' shares s (one atomic add)."""
     wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(s)), offset=slot)
@@ -111,7 +106,7 @@ def pcg_jacobi_pair(
     n0, n = _rows(s0, s1)
     if lane == 0:
         clear_acc(acc, 0, 5)
-    _barrier(bar)
+    block_barrier(bar)
     # initial_residual_pair: r = b - A x, acc[RR] += r . r, acc[BB] += b . b
     srr = wp.float64(0.0)
     sbb = wp.float64(0.0)
@@ -124,7 +119,7 @@ def pcg_jacobi_pair(
             sbb += dot_rows(s1.b, s1.b, s1.nb, tid - n0)
     _add(acc, 2, srr)
     _add(acc, 3, sbb)
-    _barrier(bar)
+    block_barrier(bar)
     # jacobi_precondition_pair: z = r / diag, acc[RZ_NEW] += r . z
     srz = wp.float64(0.0)
     for tid in range(lane, n, nt):
@@ -133,17 +128,17 @@ def pcg_jacobi_pair(
         else:
             srz += jacobi_precondition_rows(s1.r, s1.sx, s1.sy, s1.ab, s1.nb, s1.z, tid - n0)
     _add(acc, 4, srz)
-    _barrier(bar)
+    block_barrier(bar)
     # copy2d_pair: p = z
     for tid in range(lane, n, nt):
         if tid < n0:
             copy_rows(s0.z, s0.p, s0.nb, tid)
         else:
             copy_rows(s1.z, s1.p, s1.nb, tid - n0)
-    _barrier(bar)
+    block_barrier(bar)
     if lane == 0:
         cg_begin_control(acc, ctl, tol, max_iter, count, 0)
-    _barrier(bar)
+    block_barrier(bar)
     while ctl[0] != 0:
         # apply_operator_pair: q = A p, acc[PQ] += p . q
         spq = wp.float64(0.0)
@@ -153,7 +148,7 @@ def pcg_jacobi_pair(
             else:
                 spq += apply_rows(s1.p, s1.sx, s1.sy, s1.ab, s1.nb, s1.q, tid - n0)
         _add(acc, 1, spq)
-        _barrier(bar)
+        block_barrier(bar)
         # cg_step_jacobi_pair: x += a p, r -= a q, z = r / diag; acc[RR] += r . r, acc[RZ_NEW] += r . z
         srr = wp.float64(0.0)
         srz = wp.float64(0.0)
@@ -168,17 +163,17 @@ def pcg_jacobi_pair(
             srz += c
         _add(acc, 2, srr)
         _add(acc, 4, srz)
-        _barrier(bar)
+        block_barrier(bar)
         # cg_direction_pair: p = z + beta p
         for tid in range(lane, n, nt):
             if tid < n0:
                 cg_direction_rows(s0.p, s0.z, acc, s0.nb, tid)
             else:
                 cg_direction_rows(s1.p, s1.z, acc, s1.nb, tid - n0)
-        _barrier(bar)
+        block_barrier(bar)
         if lane == 0:
             cg_end_control(acc, ctl, tol, max_iter, count, 0)
-        _barrier(bar)
+        block_barrier(bar)
     if lane == 0:
         cg_finish_control(acc, ctl)
 
@@ -189,15 +184,15 @@ def _remove_mean(a: wp.array2d(dtype=Any), nb: int, acc: wp.array(dtype=wp.float
     """IterativeSolver._subtract_mean: a -= mean(a), with acc[SUM] (5) for the sum."""
     if lane == 0:
         acc[5] = wp.float64(0.0)
-    _barrier(bar)
+    block_barrier(bar)
     s = wp.float64(0.0)
     for tid in range(lane, a.shape[0] * nb, nt):
         s += total_rows(a, nb, tid)
     _add(acc, 5, s)
-    _barrier(bar)
+    block_barrier(bar)
     for tid in range(lane, a.shape[0] * nb, nt):
         subtract_mean_rows(a, acc, 5, count, nb, tid)
-    _barrier(bar)
+    block_barrier(bar)
 
 
 @wp.kernel(launch_bounds=SOLVE_BLOCK)
@@ -227,7 +222,7 @@ def mgpcg(
         _remove_mean(s0.b, s0.nb, acc, count, lane, nt, bar)
     if lane == 0:
         clear_acc(acc, 0, 5)
-    _barrier(bar)
+    block_barrier(bar)
     # initial_residual: r = b - A x, acc[RR] += r . r, acc[BB] += b . b
     srr = wp.float64(0.0)
     sbb = wp.float64(0.0)
@@ -236,7 +231,7 @@ def mgpcg(
         sbb += dot_rows(s0.b, s0.b, s0.nb, tid)
     _add(acc, 2, srr)
     _add(acc, 3, sbb)
-    _barrier(bar)
+    block_barrier(bar)
     # z = M^-1 r with acc[RZ_NEW] += r . z (mean-free: and the sums), then the first direction
     vcycle_levels(levels, smoothing, zero_coarse, inverse, direct, coarse_sweeps, acc, 1, null_space, lane, nt, bar)
     for tid in range(lane, n, nt):
@@ -244,21 +239,21 @@ def mgpcg(
             cg_first_direction_mean_free_rows(s0.p, s0.z, acc, count, s0.nb, tid)
         else:
             copy_rows(s0.z, s0.p, s0.nb, tid)
-    _barrier(bar)
+    block_barrier(bar)
     if lane == 0:
         cg_begin_control(acc, ctl, tol, max_iter, count, null_space)
-    _barrier(bar)
+    block_barrier(bar)
     while ctl[0] != 0:
         spq = wp.float64(0.0)
         for tid in range(lane, n, nt):
             spq += apply_rows(s0.p, s0.sx, s0.sy, s0.ab, s0.nb, s0.q, tid)
         _add(acc, 1, spq)
-        _barrier(bar)
+        block_barrier(bar)
         srr = wp.float64(0.0)
         for tid in range(lane, n, nt):
             srr += cg_step_rows(s0.x, s0.r, s0.p, s0.q, acc, s0.nb, tid)
         _add(acc, 2, srr)
-        _barrier(bar)
+        block_barrier(bar)
         vcycle_levels(levels, smoothing, zero_coarse, inverse, direct, coarse_sweeps, acc, 1, null_space, lane, nt,
                       bar)
         for tid in range(lane, n, nt):
@@ -266,13 +261,13 @@ def mgpcg(
                 cg_direction_mean_free_rows(s0.p, s0.z, acc, count, s0.nb, tid)
             else:
                 cg_direction_rows(s0.p, s0.z, acc, s0.nb, tid)
-        _barrier(bar)
+        block_barrier(bar)
         if lane == 0:
             cg_end_control(acc, ctl, tol, max_iter, count, null_space)
-        _barrier(bar)
+        block_barrier(bar)
     if lane == 0:
         cg_finish_control(acc, ctl)
-    _barrier(bar)
+    block_barrier(bar)
     if null_space != 0:
         _remove_mean(s0.x, s0.nb, acc, count, lane, nt, bar)
 

@@ -67,6 +67,13 @@ STENCIL_TYPES = {wp.float32: Stencil1D32, wp.float64: Stencil1D}
 
 
 @wp.func
+def block_barrier(t: Any):
+    """A barrier across the thread block: a masked scatter into the shared tile ``t`` that writes nothing;
+    on CUDA a __syncthreads, which also orders the block's global memory accesses."""
+    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
+
+
+@wp.func
 def row_range(tid: int, nb: int, nj: int):
     """Row i of thread tid and its columns range(j0, nj, step): the nb threads of a row interleave (thread
     jb takes columns jb, jb + nb, ...), so that neighbouring threads read neighbouring addresses however

@@ -19,7 +19,7 @@ from typing import Any
 
 import warp as wp
 
-from .linalg import Stencil1D, neighbours_y
+from .linalg import Stencil1D, block_barrier, neighbours_y
 
 
 # The Thomas kernels below repeat the row coefficients of _line_row_x / _line_row_y with the line's
@@ -340,12 +340,6 @@ def pcr_finish(
 LINE_BLOCK = wp.constant(1024)  # rows per thread block: the longest line this kernel solves
 
 
-@wp.func
-def _block_barrier(t: Any):
-    """A barrier across the thread block (a masked scatter that writes nothing)."""
-    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
-
-
 @wp.kernel(launch_bounds=LINE_BLOCK)  # caps the registers so that a block of LINE_BLOCK threads can launch
 def pcr_block_lines(
     x: wp.array2d(dtype=Any),
@@ -397,7 +391,7 @@ def pcr_block_lines(
             cp = tc[lane + stride]
             dp = td[lane + stride]
         na, nb, nc, nd = _reduce_row(lo, dg, up, rhs, am, bm, cm, dm, ap, bp, cp, dp)
-        _block_barrier(ta)  # every row has read its neighbours before any is overwritten
+        block_barrier(ta)  # every row has read its neighbours before any is overwritten
         lo = na
         dg = nb
         up = nc

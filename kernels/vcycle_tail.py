@@ -17,6 +17,7 @@ from typing import Any
 import warp as wp
 
 from .linalg import (
+    block_barrier,
     Stencil1D,
     Stencil1D32,
     add_dot_and_sums,
@@ -87,17 +88,10 @@ TAIL_TYPES = {wp.float32: TailLevel32, wp.float64: TailLevel}
 
 
 @wp.func
-def _barrier(t: Any):
-    """A barrier across the thread block (a masked scatter that writes nothing); on CUDA a __syncthreads,
-    which also orders the block's global memory accesses."""
-    wp.tile_scatter_masked(t, 0, wp.float64(0.0), False)
-
-
-@wp.func
 def _sweep(lv: Any, color: int, lane: int, nt: int, bar: Any):
     for tid in range(lane, lv.x.shape[0] * lv.nb, nt):
         rbgs_sweep_rows(lv.x, lv.b, lv.sx, lv.sy, lv.ab, color, lv.nb, tid)
-    _barrier(bar)
+    block_barrier(bar)
 
 
 @wp.func
@@ -107,11 +101,11 @@ def _down(fine: Any, coarse: Any, smoothing: int, zero_coarse: int, lane: int, n
     if fine.fused != 0:
         for tid in range(lane, n, nt):
             rbgs_first_two_sweeps_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.nb, tid)
-        _barrier(bar)
+        block_barrier(bar)
     else:
         for tid in range(lane, n, nt):
             rbgs_first_sweep_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.nb, tid)
-        _barrier(bar)
+        block_barrier(bar)
         _sweep(fine, 1, lane, nt, bar)
     for _s in range(smoothing - 1):
         _sweep(fine, 0, lane, nt, bar)
@@ -124,11 +118,11 @@ def _down(fine: Any, coarse: Any, smoothing: int, zero_coarse: int, lane: int, n
     else:
         for tid in range(lane, n, nt):
             residual_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, fine.nb, fine.r, tid)
-        _barrier(bar)
+        block_barrier(bar)
         for tid in range(lane, nc, nt):
             restrict_residual_rows(fine.r, fine.kx, fine.wx, fine.ky, fine.wy, coarse.nb, coarse.b, coarse.x,
                                    zero_coarse, tid)
-    _barrier(bar)
+    block_barrier(bar)
 
 
 @wp.func
@@ -172,11 +166,11 @@ def _correct(fine: Any, coarse: Any, lane: int, nt: int, bar: Any):
         for tid in range(lane, n, nt):
             prolong_sweep_rows(fine.x, fine.b, fine.sx, fine.sy, fine.ab, 1, coarse.x, fine.pxa, fine.pxb, fine.pxw,
                                fine.pya, fine.pyb, fine.pyw, fine.nb, tid)
-        _barrier(bar)
+        block_barrier(bar)
     else:
         for tid in range(lane, n, nt):
             prolong_add_rows(coarse.x, fine.pxa, fine.pxb, fine.pxw, fine.pya, fine.pyb, fine.pyw, fine.nb, fine.x, tid)
-        _barrier(bar)
+        block_barrier(bar)
         _sweep(fine, 1, lane, nt, bar)
 
 
@@ -196,7 +190,7 @@ def _coarsest(lv: Any, inverse: wp.array2d(dtype=Any), direct: int, sweeps: int,
             lv.x[ki, k - ki * nj] = lv.x.dtype(s)
     elif lane == 0:
         coarse_solve_cells(lv.x, lv.b, lv.sx, lv.sy, lv.ab, sweeps)
-    _barrier(bar)
+    block_barrier(bar)
 
 
 @wp.func
@@ -226,7 +220,7 @@ def vcycle_levels(
             _up_finest(levels[0], levels[1], smoothing, acc, sums, lane, nt, bar)
         else:
             _up(levels[k], levels[k + 1], smoothing, lane, nt, bar)
-    _barrier(bar)
+    block_barrier(bar)
 
 
 @wp.kernel(launch_bounds=TAIL_BLOCK)  # caps the registers so that a block of TAIL_BLOCK threads can launch
