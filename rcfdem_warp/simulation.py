@@ -316,6 +316,11 @@ class Simulation:
         self.health_interval = hi or (10 if self.device.is_cpu else 20)
         self._last_flush = time.perf_counter()
 
+    @property
+    def resume_time(self) -> float | None:
+        """The time of the checkpoint this run resumes from (None: a run from the start)."""
+        return None if self._resume_info is None else float(self._resume_info["time"])
+
     # -- callbacks --------------------------------------------------------------------------------
     def add_callback(self, name: str, fn: Callable[["Simulation"], None], schedule: Schedule) -> None:
         """Call ``fn(simulation)`` whenever ``schedule`` fires (after the step)."""

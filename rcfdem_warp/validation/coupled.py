@@ -26,6 +26,7 @@ import json
 import math
 import os
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -46,6 +47,11 @@ BLACKBURN_CENTRE = 0.62  # D, Blackburn & Karniadakis 1993 (the seed: 0.632)
 SEED_KISS, SEED_TOGETHER_UNTIL = 1.2, 2.4  # s
 
 
+CHECKPOINT_WALL = 300.0
+"""A validation run with an output folder writes a checkpoint every this many seconds of wall time: a run
+that is killed loses at most that much (one cut by a signal checkpoints where it stops)."""
+
+
 def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progress: str | None = None,
                 divergence_every: int | None = None) -> dict:
     """Run a coupled scene, resolved or unresolved (no field output); return its per-step records and
@@ -56,15 +62,32 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     max |div u| after the projection, read every that many steps (``max_divergence``; a host read).
     A signal that ends the run early still saves the records so far (run.json: ``interrupted``), then
     raises :class:`~rcfdem_warp.errors.Interrupted`: a GPU job cut by its time limit keeps its data.
-    ``clock``: (t, wall seconds) every 100 steps and at the end, for the wall time to any t."""
-    sim = Simulation(scene, device=device, write_outputs=False, progress=progress)
-    div = []
+    ``clock``: (t, wall seconds) every 100 steps and at the end, for the wall time to any t.
+
+    Resuming: with ``output_dir`` the run also writes its time series and checkpoints there (no VTK;
+    every CHECKPOINT_WALL seconds and where a signal stops it). Run again with the same folder, a run that
+    did not finish (cut by a signal, or killed) continues from its last checkpoint, bit for bit the run
+    in one go; its wall time and clock add up across the parts (``resumed``: the times it resumed at)."""
+    before = _unfinished(output_dir) if output_dir is not None else None
+    if output_dir is not None:
+        scene = scene.without_vtk()
+        scene = scene.with_changes(outputs=replace(scene.outputs, checkpoint=Schedule.every_wall(CHECKPOINT_WALL)))
+    sim = Simulation(scene, device=device, out_dir=output_dir, write_outputs=output_dir is not None, overwrite=True,
+                     progress=progress, resume=output_dir if before is not None else None)
+    before = before or {"wall": 0.0, "clock": [], "resumed": []}
+    div = [before["max_divergence"]] if before.get("max_divergence") is not None else []
     if divergence_every:
         sim.add_callback("divergence", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
                          Schedule.every_iterations(int(divergence_every)))
-    clock = []  # (simulated time, wall time): the time to reach any t of the run (a host-side note, no read)
-    t0 = time.perf_counter()
+    # (simulated time, wall time): the time to reach any t of the run (a host-side note, no read)
+    clock = [tuple(c) for c in before["clock"]]
+    t0 = time.perf_counter() - before["wall"]
     sim.add_callback("clock", lambda s: clock.append((s.t, time.perf_counter() - t0)), Schedule.every_iterations(100))
+    if output_dir is not None:  # what a killed run's next part needs beside the checkpoint (written just before it)
+        sim.add_callback("progress", lambda s: _write_progress(output_dir, s.t, time.perf_counter() - t0, clock, div,
+                                                               before["resumed"]),
+                         Schedule.every_wall(CHECKPOINT_WALL))
+    resumed = list(before["resumed"]) + ([sim.resume_time] if sim.resume_time is not None else [])
     summary = sim.run()
     wall = time.perf_counter() - t0
     st = sim.stepper
@@ -74,7 +97,7 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
            "grid": f"{st.grid.nx} x {st.grid.ny}", "wall_gap": getattr(st, "wall_gap", 0.0),
            "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
            "nonconverged": int(np.sum(rec["coupling_converged"] == 0)),
-           "clock": clock + [(summary.time, wall)]}
+           "clock": clock + [(summary.time, wall)], "resumed": resumed}
     if divergence_every:
         out["max_divergence"] = float(max(div)) if div else math.nan
     if hasattr(st, "model"):  # the immersed boundary (the unresolved mode has none)
@@ -89,6 +112,47 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     if summary.status == "interrupted":
         raise Interrupted(f"{scene.name}: {out['interrupted']}", sim.interrupted or "SIGINT")
     return out
+
+
+def _write_progress(directory: str, t: float, wall: float, clock: list, div: list, resumed: list) -> None:
+    """progress.json: the wall time, clock and largest divergence up to the checkpoint written next."""
+    path = os.path.join(directory, "progress.json")
+    with open(path + ".tmp", "w") as f:
+        json.dump({"time": t, "wall": wall, "clock": clock, "resumed": resumed,
+                   "max_divergence": max(div) if div else None}, f)
+    os.replace(path + ".tmp", path)
+
+
+def _unfinished(directory: str) -> dict | None:
+    """The earlier part of a run that ``directory`` holds unfinished (a checkpoint, and run.json missing or
+    marked interrupted): its wall time, clock, divergence and resumes up to the checkpoint; None to start
+    afresh (no checkpoint, or a finished run)."""
+    from ..io import checkpoint as ckpt
+
+    path = os.path.join(directory, "checkpoint.h5")
+    if not os.path.isfile(path):
+        return None
+    run = os.path.join(directory, "run.json")
+    if os.path.isfile(run):
+        with open(run) as f:
+            done = json.load(f)
+        if "interrupted" not in done:
+            return None
+        return {"wall": done["wall"], "clock": done["clock"], "resumed": done.get("resumed", []),
+                "max_divergence": done.get("max_divergence")}
+    t = ckpt.read_info(path)["time"]
+    progress = os.path.join(directory, "progress.json")
+    if not os.path.isfile(progress):  # killed before its first scheduled checkpoint
+        return {"wall": 0.0, "clock": [], "resumed": [], "max_divergence": None}
+    with open(progress) as f:
+        p = json.load(f)
+    if p["time"] <= t * (1 + 1e-12):  # written with the checkpoint (they share their schedule)
+        return {"wall": p["wall"], "clock": p["clock"], "resumed": p["resumed"], "max_divergence": p["max_divergence"]}
+    # killed between the two writes: the checkpoint is the one before, and the clock is kept up to it (the
+    # divergence maximum stays: the steps after the checkpoint run again and give the same values)
+    clock = [c for c in p["clock"] if c[0] <= t * (1 + 1e-12)]
+    return {"wall": clock[-1][1] if clock else 0.0, "clock": clock, "resumed": p["resumed"],
+            "max_divergence": p["max_divergence"]}
 
 
 def save_run(out: dict, directory: str) -> None:

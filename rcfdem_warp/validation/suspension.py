@@ -107,7 +107,11 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
             rep.notes.append(f"seed {seed}: wall time to the seed's t = {SEED_64['end_time']:g} s: "
                              f"{np.interp(SEED_64['end_time'], clock[:, 0], clock[:, 1]):.0f} s on {run['device']}")
         if run.get("interrupted"):
-            rep.notes.append(f"seed {seed}: the run was cut ({run['interrupted']}); its checks are of that state")
+            rep.notes.append(f"seed {seed}: the run was cut ({run['interrupted']}); its checks are of that state "
+                             "(the same command with -p output_dir=DIR resumes it from its checkpoint)")
+        if run.get("resumed"):
+            rep.notes.append(f"seed {seed}: run in {len(run['resumed']) + 1} parts, resumed from checkpoints at t = "
+                             + ", ".join(f"{t:.4g}" for t in run["resumed"]) + " s (wall times summed)")
         it = rec["coupling_iterations"]
         rows.append([seed, round(mt["reaction"], 1), round(mt["weight"], 1),
                      f"{100 * (mt['reaction'] / mt['weight'] - 1):+.2f} %", f"{mt['ke_end'] / mt['ke_max']:.2e}",
