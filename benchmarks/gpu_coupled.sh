@@ -191,7 +191,9 @@ PY
 done
 rm -f /tmp/rec_*.tgz; k=0
 for d in $(find . -name records.npz -printf '%h\n' | sort); do
-  tar -czf "/tmp/rec_$k.tgz" "$d" && echo "rec_$k.tgz $d $(du -k "/tmp/rec_$k.tgz" | cut -f1) KiB" >> manifest.txt
+  # the records and the cost only: a run folder also holds its time series and checkpoint (tens of MB at 480²)
+  tar -czf "/tmp/rec_$k.tgz" $(ls -d "$d"/records.npz "$d"/run.json "$d"/thinned.txt 2>/dev/null) \
+      && echo "rec_$k.tgz $d $(du -k "/tmp/rec_$k.tgz" | cut -f1) KiB" >> manifest.txt
   k=$((k + 1))
 done
 tar -czf /tmp/reports.tgz $(find . -name "*.md" -o -name "*.json" -o -name "*.txt") && rm -rf "$OUT"/*
