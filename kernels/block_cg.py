@@ -16,10 +16,10 @@ from typing import Any
 import warp as wp
 
 from .linalg import (
-    block_barrier,
     Stencil1D,
     Stencil1D32,
     apply_rows,
+    block_barrier,
     cg_begin_control,
     cg_direction_mean_free_rows,
     cg_direction_rows,

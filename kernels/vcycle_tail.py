@@ -17,10 +17,10 @@ from typing import Any
 import warp as wp
 
 from .linalg import (
-    block_barrier,
     Stencil1D,
     Stencil1D32,
     add_dot_and_sums,
+    block_barrier,
     coarse_solve_cells,
     prolong_add_rows,
     prolong_sweep_rows,
