@@ -2,7 +2,7 @@
 
 Why: below a few thousand cells a level's sweeps, residual and transfers are each a launch whose
 arithmetic costs less than the launch (~3-5 us of a CUDA graph). One thread block runs every level
-from ``l0`` down to the coarsest solve and back up, with a block barrier between the phases, the
+from the first of its levels down to the coarsest solve and back up, with a block barrier between the phases, the
 same row functions in the same order as the level-by-level cycle (kernels/linalg.py): on the CPU,
 where the block is one thread, the result is the level-by-level cycle's bit for bit.
 
