@@ -189,6 +189,10 @@ def _cost_table(rep: Report, results: dict, label: str = "grid") -> None:
               [[k, r["cells"], r["steps"], round(r["wall"], 1), round(1e3 * r["wall"] / max(r["steps"], 1), 2),
                 f"{r['mean_iterations']:.2f}, {r['max_iterations']}", r["nonconverged"], round(r["mean_inner"], 1),
                 round(r["mean_outer"], 2)] for k, r in results.items()])
+    for k, r in results.items():
+        if r.get("resumed"):
+            rep.notes.append(f"{label} {k}: run in {len(r['resumed']) + 1} parts, resumed from checkpoints at t = "
+                             + ", ".join(f"{t:.4g}" for t in r["resumed"]) + " (wall times summed)")
 
 
 def _check_converged(rep: Report, results: dict, key, quick: bool = False) -> None:
