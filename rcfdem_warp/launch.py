@@ -49,6 +49,12 @@ def _itemsize(args) -> int:
     return 4
 
 
+def block_threads_per_row(ni: int, nj: int, threads: int) -> int:
+    """The row layout inside one block of ``threads`` threads on CUDA: the threads spread over the ni rows,
+    at most one per column."""
+    return max(1, min(nj, math.ceil(threads / ni)))
+
+
 class Launcher:
     """Launches row-layout kernels on one device.
 
@@ -87,10 +93,8 @@ class Launcher:
 
     def block_rows(self, ni: int, nj: int, threads: int) -> int:
         """Threads per row (nb) of the row layout inside one block of ``threads`` threads for an ni x nj
-        array: the block's threads spread over the rows (one thread, so nb = 1, on the CPU)."""
-        if self.is_cpu:
-            return 1
-        return max(1, min(nj, math.ceil(threads / ni)))
+        array: block_threads_per_row on CUDA, 1 on the CPU (the block is one thread)."""
+        return 1 if self.is_cpu else block_threads_per_row(ni, nj, threads)
 
     def launch(self, kernel, shape: tuple[int, int], inputs: list) -> None:
         dim, nb = self.rows(shape[0], shape[1])

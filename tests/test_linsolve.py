@@ -5,7 +5,7 @@ import pytest
 import warp as wp
 
 from rcfdem_warp.grid import AxisGeometry, Grid, GridSpec, StretchedAxis, UniformAxis
-from rcfdem_warp.launch import Launcher
+from rcfdem_warp.launch import Launcher, block_threads_per_row
 from rcfdem_warp.linsolve import Multigrid, Operator2D, SolverSettings
 from rcfdem_warp.pressure import make_pressure_solver
 from rcfdem_warp.stencil import cell_axis, coarsen_axis, face_axis, prolongation_1d, restriction_1d
@@ -333,14 +333,12 @@ def test_vcycle_tail_is_the_level_by_level_cycle(monkeypatch, ends, fuse, direct
     block barriers themselves only run on a GPU). The tail takes the levels from the first of at most
     tail_cells cells and replaces their launches with one; from the finest level it also carries CG's
     r . z and sums."""
-    import math
-
     periodic = ends[0][0] == "periodic"
     x = UniformAxis(lo=0, hi=4, cells=48) if periodic else StretchedAxis(lo=0, hi=4, core_lo=1, core_hi=3, h=1 / 16,
                                                                           max_ratio=1.08)
     g = Grid(GridSpec(x=x, y=UniformAxis(lo=0, hi=1, cells=37)), periodic_x=periodic)
     if layout == "cuda":
-        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: max(1, min(nj, math.ceil(threads / ni))))
+        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: block_threads_per_row(ni, nj, threads))
     L = Launcher("cpu")
     r = wp.array(np.random.default_rng(3).standard_normal((g.nx, g.ny)), dtype=dtype)
     level = Multigrid(L, g.ax, g.ay, *ends, dtype, fuse_cells=fuse, direct_cells=direct)
@@ -427,12 +425,10 @@ def test_one_launch_cg_is_the_launch_by_launch_one(monkeypatch, dtype, layout):
     solve's, bit for bit, for a converged solve, one stopped at max_iter and the solve after it (the sticky
     failure count); with CUDA's threads per row in the block (layout "cuda") the reductions add other
     partial sums, so to rounding."""
-    import math
-
     from rcfdem_warp.linsolve import CGSolver
 
     if layout == "cuda":
-        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: max(1, min(nj, math.ceil(threads / ni))))
+        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: block_threads_per_row(ni, nj, threads))
     ax = AxisGeometry(np.cumsum(np.r_[0.0, 0.05 * 1.06 ** np.arange(30)]))
     ay = AxisGeometry(np.linspace(0, 1, 24))
     L = Launcher("cpu")
@@ -486,10 +482,8 @@ def test_one_launch_mgpcg_is_the_launch_by_launch_one(monkeypatch, ends, dtype, 
     on the CPU (solution, iterations, accumulators), for the all-Neumann problem (b projected, mean-free
     directions, mean of x removed) and a Dirichlet one, converged and stopped at max_iter; with CUDA's
     threads per row in the block to rounding."""
-    import math
-
     if layout == "cuda":
-        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: max(1, min(nj, math.ceil(threads / ni))))
+        monkeypatch.setattr(Launcher, "block_rows", lambda self, ni, nj, threads: block_threads_per_row(ni, nj, threads))
     g = Grid(GridSpec(x=StretchedAxis(lo=0, hi=4, core_lo=1, core_hi=3, h=1 / 16, max_ratio=1.08),
                       y=UniformAxis(lo=0, hi=1, cells=37)))
     rhs = np.random.default_rng(3).standard_normal((g.nx, g.ny)) * np.outer(g.ax.widths, g.ay.widths)
