@@ -296,6 +296,10 @@ class CGSolver(IterativeSolver):
                 raise ValueError("one multigrid preconditioner per block")
         elif not isinstance(preconditioner, str) and len(self.blocks) != 1:
             raise ValueError("a single multigrid preconditioner is for single-block systems")
+        if not isinstance(preconditioner, str):  # the V-cycle tails' level arrays: allocated here, not in a step
+            for bk, mg in zip(self.blocks, preconditioner if isinstance(preconditioner, (list, tuple))
+                              else [preconditioner]):
+                mg.bind_tail(bk.r, bk.z)
 
     # -- pieces -------------------------------------------------------------------------------
     @property
@@ -543,6 +547,8 @@ class Multigrid:
             self.coarse_inverse = wp.array(inv, dtype=dtype, device=dev)
         self.tail_from = self._tail_start(tail_cells)
         self._tail_inputs = self._tail_arguments(dtype) if self.tail_from is not None else None
+        if self.tail_from is not None and self.tail_from > 0:  # a tail below the finest level: its arrays are ours
+            self.bind_tail(None, None)
 
     def _tail_start(self, tail_cells: int) -> int | None:
         """The first level of the one-launch tail: the first with at most ``tail_cells`` cells (the finest
@@ -581,19 +587,25 @@ class Multigrid:
         inverse = self.coarse_inverse if direct else wp.zeros((1, 1), dtype=dtype, device=dev)
         return [self.smoothing, 1 if self.zero_coarse_guess else 0, inverse, int(direct), self.coarse_sweeps // 2]
 
+    def bind_tail(self, r, z) -> None:
+        """Build the tail's levels for V-cycles of r into z: a device array of TailLevel structs (the finest
+        one, if in the tail, with r and z). Solvers bind their arrays when they are built, so that no step
+        allocates; a cycle of other arrays binds them at its first call."""
+        if self.tail_from is None or self._tail_key(r, z) in self._tail_levels:
+            return
+        dtype = self._tail_dtype
+        structs = [self._tail_level(k, dtype, *((z, r) if k == 0 else (self.levels[k]["x"], self.levels[k]["b"])))
+                   for k in range(self.tail_from, len(self.levels))]
+        self._tail_levels[self._tail_key(r, z)] = wp.array(structs, dtype=KT.TAIL_TYPES[dtype],
+                                                           device=self._tail_launcher.device)
+
+    def _tail_key(self, r, z):
+        return (r.ptr, z.ptr) if self.tail_from == 0 else None
+
     def tail_levels(self, r, z) -> wp.array:
-        """The tail's levels as a device array of TailLevel structs (the finest one, if in the tail, with the
-        cycle's r and z), built at the first call per (r, z): a solve's r and z stay the same arrays."""
-        finest = self.tail_from == 0
-        key = (r.ptr, z.ptr) if finest else None
-        levels = self._tail_levels.get(key)
-        if levels is None:
-            dtype = self._tail_dtype
-            structs = [self._tail_level(k, dtype, *((z, r) if k == 0 else (self.levels[k]["x"], self.levels[k]["b"])))
-                       for k in range(self.tail_from, len(self.levels))]
-            levels = self._tail_levels[key] = wp.array(structs, dtype=KT.TAIL_TYPES[dtype],
-                                                       device=self._tail_launcher.device)
-        return levels
+        """The tail's levels for V-cycles of r into z (bind_tail)."""
+        self.bind_tail(r, z)
+        return self._tail_levels[self._tail_key(r, z)]
 
     def tail_constants(self) -> list:
         """vcycle_tail's arguments after ``levels``, up to ``acc`` (kernels/block_cg.py mgpcg takes them too)."""

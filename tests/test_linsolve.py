@@ -497,7 +497,10 @@ def test_one_launch_mgpcg_is_the_launch_by_launch_one(monkeypatch, ends, dtype, 
                                                                      one_launch_cells=cells),
                                      g.ax, g.ay, *ends, x, wp.array(rhs, dtype=dtype), dtype)
             assert s.preconditioner.tail_from == 0 and s._one_launch == (cells > 0)
+            # the tail's level array is the solver's from its construction: a solve allocates nothing
+            assert len(s.preconditioner._tail_levels) == 1
             s.solve()
+            assert len(s.preconditioner._tail_levels) == 1
             out.append((x.numpy(), s.stats(), s.acc.numpy(), s.ctl.numpy()))
         res[cells] = out
     for (xa, sa, acca, ctla), (xb, sb, accb, ctlb) in zip(res[0], res[1 << 16]):
