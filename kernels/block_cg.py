@@ -7,7 +7,7 @@ block sums of the reductions, and the one-thread control kernels as work of the 
 The loop runs on the device until the control flag drops, as the captured solve's conditional node
 does. On the CPU, where the block is one thread, the solve is the launch-by-launch one bit for bit.
 
-A system is a :class:`CGSystem` (float64) or :class:`CGSystem32` (float32): its arrays, stencils, and
+A system is a ``SYSTEM_TYPES[dtype]`` struct (one per precision of the unknowns): its arrays, stencils, and
 threads per row ``nb`` of the block's row layout.
 """
 
@@ -16,8 +16,7 @@ from typing import Any
 import warp as wp
 
 from .linalg import (
-    Stencil1D,
-    Stencil1D32,
+    STENCIL_TYPES,
     apply_rows,
     block_barrier,
     cg_begin_control,
@@ -43,37 +42,25 @@ wp.set_module_options({"enable_backward": False})
 SOLVE_BLOCK = wp.constant(1024)  # threads of the block on CUDA (the CPU runs one)
 
 
-@wp.struct
-class CGSystem:
-    x: wp.array2d(dtype=wp.float64)
-    b: wp.array2d(dtype=wp.float64)
-    r: wp.array2d(dtype=wp.float64)
-    z: wp.array2d(dtype=wp.float64)
-    p: wp.array2d(dtype=wp.float64)
-    q: wp.array2d(dtype=wp.float64)
-    sx: Stencil1D
-    sy: Stencil1D
-    ab: wp.array(dtype=wp.float64)
-    nb: int
+def _system_struct(dtype, stencil):
+    """The CGSystem struct for unknowns of ``dtype`` (the stencils in that precision: STENCIL_TYPES)."""
+
+    class CGSystem:
+        x: wp.array2d(dtype=dtype)
+        b: wp.array2d(dtype=dtype)
+        r: wp.array2d(dtype=dtype)
+        z: wp.array2d(dtype=dtype)
+        p: wp.array2d(dtype=dtype)
+        q: wp.array2d(dtype=dtype)
+        sx: stencil
+        sy: stencil
+        ab: wp.array(dtype=wp.float64)
+        nb: int
+
+    return wp.struct(CGSystem)
 
 
-@wp.struct
-class CGSystem32:
-    """CGSystem for float32 unknowns."""
-
-    x: wp.array2d(dtype=wp.float32)
-    b: wp.array2d(dtype=wp.float32)
-    r: wp.array2d(dtype=wp.float32)
-    z: wp.array2d(dtype=wp.float32)
-    p: wp.array2d(dtype=wp.float32)
-    q: wp.array2d(dtype=wp.float32)
-    sx: Stencil1D32
-    sy: Stencil1D32
-    ab: wp.array(dtype=wp.float64)
-    nb: int
-
-
-SYSTEM_TYPES = {wp.float32: CGSystem32, wp.float64: CGSystem}
+SYSTEM_TYPES = {dtype: _system_struct(dtype, stencil) for dtype, stencil in STENCIL_TYPES.items()}
 
 
 @wp.func

@@ -6,7 +6,7 @@ from the first of its levels down to the coarsest solve and back up, with a bloc
 same row functions in the same order as the level-by-level cycle (kernels/linalg.py): on the CPU,
 where the block is one thread, the result is the level-by-level cycle's bit for bit.
 
-A level is a :class:`TailLevel` (float64) or :class:`TailLevel32` (float32): its arrays, stencils,
+A level is a ``TAIL_TYPES[dtype]`` struct (one per precision of the unknowns): its arrays, stencils,
 threads per row ``nb`` of the block's row layout, whether it fuses the residual with the restriction
 (``fused``, as Multigrid._fused), and its transfers to the next coarser level; the tail takes an array
 of them, the last one the coarsest (solved by its dense inverse or by Gauss-Seidel sweeps in one thread).
@@ -17,8 +17,7 @@ from typing import Any
 import warp as wp
 
 from .linalg import (
-    Stencil1D,
-    Stencil1D32,
+    STENCIL_TYPES,
     add_dot_and_sums,
     block_barrier,
     coarse_solve_cells,
@@ -38,53 +37,33 @@ wp.set_module_options({"enable_backward": False})
 TAIL_BLOCK = wp.constant(1024)  # threads of the block on CUDA (the CPU runs one)
 
 
-@wp.struct
-class TailLevel:
-    x: wp.array2d(dtype=wp.float64)
-    b: wp.array2d(dtype=wp.float64)
-    r: wp.array2d(dtype=wp.float64)  # the residual of an unfused level
-    sx: Stencil1D
-    sy: Stencil1D
-    ab: wp.array(dtype=wp.float64)
-    nb: int
-    fused: int
-    kx: wp.array2d(dtype=wp.int32)  # restriction to the next level
-    wx: wp.array2d(dtype=wp.float64)
-    ky: wp.array2d(dtype=wp.int32)
-    wy: wp.array2d(dtype=wp.float64)
-    pxa: wp.array(dtype=wp.int32)  # prolongation from the next level
-    pxb: wp.array(dtype=wp.int32)
-    pxw: wp.array(dtype=wp.float64)
-    pya: wp.array(dtype=wp.int32)
-    pyb: wp.array(dtype=wp.int32)
-    pyw: wp.array(dtype=wp.float64)
+def _tail_level_struct(dtype, stencil):
+    """The TailLevel struct for unknowns of ``dtype`` (the stencils in that precision: STENCIL_TYPES)."""
+
+    class TailLevel:
+        x: wp.array2d(dtype=dtype)
+        b: wp.array2d(dtype=dtype)
+        r: wp.array2d(dtype=dtype)  # the residual of an unfused level
+        sx: stencil
+        sy: stencil
+        ab: wp.array(dtype=wp.float64)
+        nb: int
+        fused: int
+        kx: wp.array2d(dtype=wp.int32)  # restriction to the next level
+        wx: wp.array2d(dtype=dtype)
+        ky: wp.array2d(dtype=wp.int32)
+        wy: wp.array2d(dtype=dtype)
+        pxa: wp.array(dtype=wp.int32)  # prolongation from the next level
+        pxb: wp.array(dtype=wp.int32)
+        pxw: wp.array(dtype=dtype)
+        pya: wp.array(dtype=wp.int32)
+        pyb: wp.array(dtype=wp.int32)
+        pyw: wp.array(dtype=dtype)
+
+    return wp.struct(TailLevel)
 
 
-@wp.struct
-class TailLevel32:
-    """TailLevel for float32 unknowns."""
-
-    x: wp.array2d(dtype=wp.float32)
-    b: wp.array2d(dtype=wp.float32)
-    r: wp.array2d(dtype=wp.float32)
-    sx: Stencil1D32
-    sy: Stencil1D32
-    ab: wp.array(dtype=wp.float64)
-    nb: int
-    fused: int
-    kx: wp.array2d(dtype=wp.int32)
-    wx: wp.array2d(dtype=wp.float32)
-    ky: wp.array2d(dtype=wp.int32)
-    wy: wp.array2d(dtype=wp.float32)
-    pxa: wp.array(dtype=wp.int32)
-    pxb: wp.array(dtype=wp.int32)
-    pxw: wp.array(dtype=wp.float32)
-    pya: wp.array(dtype=wp.int32)
-    pyb: wp.array(dtype=wp.int32)
-    pyw: wp.array(dtype=wp.float32)
-
-
-TAIL_TYPES = {wp.float32: TailLevel32, wp.float64: TailLevel}
+TAIL_TYPES = {dtype: _tail_level_struct(dtype, stencil) for dtype, stencil in STENCIL_TYPES.items()}
 
 
 @wp.func
