@@ -31,6 +31,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import Interrupted
+from ..io import checkpoint as ckpt
 from ..ibm.diagnostics import periodic_state
 from ..scenes.coupled import DKT, GLOWINSKI, viv as viv_scene, sedimentation as sedimentation_scene, dkt as dkt_scene
 from ..schedule import Schedule
@@ -127,8 +128,6 @@ def _unfinished(directory: str) -> dict | None:
     """The earlier part of a run that ``directory`` holds unfinished (a checkpoint, and run.json missing or
     marked interrupted): its wall time, clock, divergence and resumes up to the checkpoint; None to start
     afresh (no checkpoint, or a finished run)."""
-    from ..io import checkpoint as ckpt
-
     path = os.path.join(directory, "checkpoint.h5")
     if not os.path.isfile(path):
         return None
