@@ -8,9 +8,9 @@
 #   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
 #   first:   issue 15: the one-launch V-cycle tail and solves against CUDA's launch-by-launch defaults
-#            (profile_step, 64² to 2048², ~150 s with the compilation), the momentum benchmark (Jacobi-PCG
-#            against the truncated, paired multigrid at 2048², 512², 4096², ~130 s), then `last` by LIMIT s
-#            (timeout_s = LIMIT + 280).
+#            (profile_step, 64² to 2048², then the D/20 cylinder's developed-wake step, ~190 s with the
+#            compilation), the momentum benchmark (Jacobi-PCG against the truncated, paired multigrid at
+#            2048², 512², 4096², ~130 s), then `last` by LIMIT s (timeout_s = LIMIT + 320).
 #   last:    bench_suspension and the CUDA check, then VIV D/40 alone, then `sweep` (LIMIT 420 by default).
 #   short:   a D/10 VIV (compilation), VIV D/40 alone, then `sweep` (LIMIT 330 by default).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
@@ -114,8 +114,8 @@ case $part in
     # the one-launch V-cycle tail against the level-by-level cycle (graph ms/step, per-kernel GPU times), each
     # pair twice (the first run after a compile was seen to be slow)
     P="cavity:128 cavity:128:tail cavity:128:tail16384 cavity:128:tail16384+onecg cavity:64 cavity:64:tail+onecg"
-    timeout -k 15 150 python3 benchmarks/profile_step.py --device cuda --steps 50 $P cavity:512 cavity:512:tail $P \
-        cavity:2048 cavity:2048:tail > "$OUT/log_tail.txt" 2>&1
+    timeout -k 15 190 python3 benchmarks/profile_step.py --device cuda --steps 50 $P cavity:512 cavity:512:tail $P \
+        cavity:2048 cavity:2048:tail cylinder:20:warm120 > "$OUT/log_tail.txt" 2>&1  # the developed D/20 wake last
     timeout -k 15 130 python3 benchmarks/bench_fluid.py --device cuda --sizes 2048 512 4096 --solvers mgpcg \
         --momentum jacobi multigrid --warmup 5 --markdown "$OUT/momentum_cuda.md" > "$OUT/log_momentum.txt" 2>&1
     ;&

@@ -13,7 +13,8 @@ aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``dee
 to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
 cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FUSE_CELLS_CUDA cells fuse
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
-CPU default), ``mgmom`` (the multigrid-preconditioned momentum solve), ``chunkN`` (N columns per thread in the row kernels; by default
+CPU default), ``mgmom`` (the multigrid-preconditioned momentum solve), ``warmN`` (N eager steps before the profile: a
+cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default
 ``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default).
 """
 
@@ -46,7 +47,7 @@ def build(case: str, device: str):
         dt = 0.3 / res
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N[:VARIANTS] or cylinder:RES[:VARIANTS]")
-    change, chunk, block = {}, None, None  # the pressure solver's settings (linsolve.SolverSettings) to change
+    change, chunk, block, warm = {}, None, None, 0  # the pressure solver's settings (linsolve.SolverSettings) to change
     num_change = {}  # and the fluid solver's (fluid.FluidSettings)
     momentum = None
     for v in variants:
@@ -68,6 +69,8 @@ def build(case: str, device: str):
             num_change["momentum_one_launch_cells"] = change["one_launch_cells"] = (1 << 16) if v == "onecg" else 0
         elif v == "mgmom":
             momentum = "multigrid"
+        elif v.startswith("warm") and v[4:].isdigit():
+            warm = int(v[4:])
         elif v.startswith("chunk"):
             chunk = int(v[5:])
         elif v.startswith("block"):
@@ -85,7 +88,7 @@ def build(case: str, device: str):
     for lau in {id(o): o for o in _launchers(st)}.values():
         lau.chunk = chunk or lau.chunk
         lau.block_dim = block or lau.block_dim
-    return st, dt
+    return st, dt, warm
 
 
 def _launchers(obj, depth=0):
@@ -141,9 +144,9 @@ def kernel_of(results, kernels: dict) -> list:
 def profile(case: str, device: str, steps: int) -> None:
     import warp as wp
 
-    st, dt = build(case, device)
+    st, dt, warm = build(case, device)
     t = 0.0
-    for k in range(3):
+    for k in range(3 + warm):
         st.prepare(t, dt, dt if k else 0.0)
         st.step()
         t += dt
