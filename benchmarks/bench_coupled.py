@@ -7,7 +7,8 @@
 Forcing ``IxO``: at most I multi-direct forcing updates per pressure solve and O pressure solves per
 correction (``ibm.inner_iterations``, ``ibm.outer_iterations``; the default is 10x2). Modes:
 ``explicit`` (one pass), ``constant`` (strong, constant factor m / (m + rho_f A)), ``aitken``
-(strong, Aitken's factor from there: the default). Each row: wall time and device, steps, coupling
+(strong, Aitken's factor from there, each step from the last step's: the default), ``aitken-restart``
+(Aitken restarted from m / (m + rho_f A) every step). Each row: wall time and device, steps, coupling
 iterations per step, unconverged steps, and the error of each target quantity (validation/coupled.py).
 """
 
@@ -19,13 +20,15 @@ import logging
 import math
 import sys
 import time
+from dataclasses import replace
 
 import warp as wp
 
 wp.config.log_level = logging.WARNING
 
 MODES = {"explicit": dict(mode="explicit"), "constant": dict(mode="strong", relaxation="constant"),
-         "aitken": dict(mode="strong", relaxation="aitken")}
+         "aitken": dict(mode="strong", relaxation="aitken"),
+         "aitken-restart": dict(mode="strong", relaxation="aitken", carry_relaxation=False)}
 
 
 def _targets(case: str, run: dict, scene) -> dict:
@@ -76,10 +79,12 @@ def main(argv=None) -> int:
                     print(f"budget of {args.budget:g} s spent: skipping the remaining runs", flush=True)
                     break
                 kw = dict(MODES[mode], inner_iterations=inner, outer_iterations=outer)
+                carry = kw.pop("carry_relaxation", True)
                 kw["resolution"] = int(res) if args.case == "viv" else res
                 if args.end_time:
                     kw["end_time"] = args.end_time
                 scene = make(**kw)
+                scene = scene.with_changes(coupling=replace(scene.coupling, carry_relaxation=carry))
                 try:
                     r = run_coupled(scene, args.device)
                 except Exception as exc:  # an unstable variant is a result too

@@ -47,7 +47,8 @@ CSTAT_MAX_ITERATIONS = wp.constant(11)  # cumulative: most iterations a step too
 CSTAT_COUNT = 12
 
 RELAX_CONSTANT = wp.constant(0)
-RELAX_AITKEN = wp.constant(1)
+RELAX_AITKEN = wp.constant(1)  # Aitken, each step's first factor w_initial
+RELAX_AITKEN_CARRY = wp.constant(2)  # Aitken, each step's first factor the last step's final one (w_initial at first)
 
 
 @wp.func
@@ -88,7 +89,9 @@ def relax_forces(
     stats: wp.array(dtype=wp.float64),
 ):
     """G^k = G^{k-1} + w (F^k - G^{k-1}) per body; the force residual into acc. Bodies that do not take
-    part get G = F (their force does not feed back: fixed, prescribed and held bodies)."""
+    part get G = F (their force does not feed back: fixed, prescribed and held bodies). ``w`` keeps each
+    body's factor of its last iteration across steps (0 before its first): RELAX_AITKEN_CARRY starts the
+    next step from it."""
     b = wp.tid()
     f = force[b]
     if not takes_part(inv_mass[b], held[b]):
@@ -99,7 +102,9 @@ def relax_forces(
     g = relaxed_force[b]
     r = wp.vec3d(f[0] - g[0], f[1] - g[1], (torque[b] - relaxed_torque[b]) / lb)
     om = w_initial[b]
-    if ctl[1] > 0 and mode == RELAX_AITKEN:
+    if mode == RELAX_AITKEN_CARRY and ctl[1] == 0 and w[b] > wp.float64(0.0):
+        om = w[b]
+    if ctl[1] > 0 and mode != RELAX_CONSTANT:
         dr = r - r_prev[b]
         den = wp.dot(dr, dr)
         om = w[b]

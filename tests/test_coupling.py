@@ -76,6 +76,29 @@ def test_strong_coupling_iterates_and_explicit_makes_one_pass():
     assert abs(ve - vt) > abs(vs - vt)
 
 
+def test_aitken_started_from_the_last_steps_factor_saves_iterations():
+    """Carrying Aitken's factor over from the last step (the default) against restarting it every step
+    from the added-mass estimate: the seed's sedimentation at D/12 to t = 0.2 s (settling at ~terminal
+    speed, where the estimate 0.56 is off the factor the fluid gives, ~0.65)."""
+    from dataclasses import replace
+
+    from rcfdem_warp.scenes.coupled import sedimentation
+
+    recs = {}
+    for carry in (True, False):
+        sc = sedimentation(resolution=12, end_time=0.2)
+        sim, recs[carry] = run(sc.with_changes(coupling=replace(sc.coupling, carry_relaxation=carry)))
+        assert np.all(recs[carry]["coupling_converged"] == 1)
+    its = {c: r["coupling_iterations"].mean() for c, r in recs.items()}
+    # measured: 1.81 against 2.13 iterations per step (to t = 0.3 s: 1.85 against 2.33); the restart
+    # needs a third iteration in most steps from t ~ 0.1 s, the carried factor a second only
+    assert its[True] < 0.9 * its[False], its
+    # the same trajectory to within the loop's velocity tolerance, 1e-3 of 0.078 m/s (measured 3.0e-5 m/s)
+    assert len(recs[True]["time"]) == len(recs[False]["time"])
+    np.testing.assert_allclose(recs[True]["body_velocity"], recs[False]["body_velocity"], rtol=0,
+                               atol=sim.stepper.tol_velocity)
+
+
 def test_held_body_is_the_fixed_body_bit_for_bit():
     """A free body held for the whole run gives the fluid of the same body fixed, bit for bit: every
     correction restarts from step n and the loop stops after one iteration where nothing moves."""
@@ -219,6 +242,8 @@ BAD = [
     ("relaxation > 1", lambda: CouplingSettings(relaxation_factor=1.5), "coupling.relaxation_factor = 1.5"),
     ("relaxation 0", lambda: CouplingSettings(relaxation_factor=0.0), "coupling.relaxation_factor = 0.0"),
     ("unknown mode", lambda: CouplingSettings(mode="weak"), "coupling.mode = 'weak' is not allowed"),
+    ("carry not a bool", lambda: CouplingSettings(carry_relaxation="yes"),
+     "coupling.carry_relaxation = 'yes' is not allowed"),
     ("negative release", lambda: Body(shape=Disk(D / 2), density=1000.0, position=(0.01, 0.015), release_time=-1),
      "release_time = -1.0 is not allowed"),
 ]

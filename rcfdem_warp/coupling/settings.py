@@ -34,7 +34,7 @@ class CouplingMode(str, Enum):
 
 class Relaxation(str, Enum):
     """Under-relaxation of the force the DEM integrates: a constant factor, or Aitken's dynamic factor
-    (started each step from the constant one)."""
+    (started each step from the last step's, ``carry_relaxation``, or from the constant one)."""
 
     CONSTANT = "constant"
     AITKEN = "aitken"
@@ -88,6 +88,12 @@ class CouplingSettings:
     counted and reported, never silent."""
     relaxation: Relaxation | str = Relaxation.AITKEN
     """aitken (dynamic factor) or constant."""
+    carry_relaxation: bool = True
+    """Aitken: start each step from the factor the last step ended with (per body), where the last
+    step's secant estimate of the fluid's response already sits, instead of from ``relaxation_factor``
+    or the added-mass estimate (those start a body's first step). Measured at the seed's set-ups: 1.82
+    instead of 2.38 iterations per step (sedimentation D/12), 2.23 instead of 2.80 (DKT D/12.8), the
+    results the same to the tolerances (docs/validation.md)."""
     relaxation_factor: float | None = None
     """The constant factor, or Aitken's first factor of each step, in (0, 1]; None: per body
     ``m / (m + added_mass * rho_f A)``, the factor that cancels the added-mass feedback of a body of
@@ -129,6 +135,8 @@ class CouplingSettings:
         k = self.max_iterations
         require(isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 1 <= k <= 1000,
                 "coupling.max_iterations", k, "an integer in [1, 1000]")
+        require(isinstance(self.carry_relaxation, (bool, np.bool_)), "coupling.carry_relaxation",
+                self.carry_relaxation, "true or false")
         w = self.relaxation_factor
         if w is not None:
             require(isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and 0 < w <= 1,

@@ -10,7 +10,8 @@ One step t^n -> t^{n+1}:
    a. the immersed-boundary correction from u*_K and p^n with the markers placed and moving as
       delta^{n+1,k-1} (multi-direct forcing and the outer pressure loop, as for fixed bodies), and
       the hydrodynamic force and torque F^k on each body (Eq. 33), plus the optional repulsion;
-   b. the relaxed force G^k = G^{k-1} + w (F^k - G^{k-1}) (constant w or Aitken's, per body);
+   b. the relaxed force G^k = G^{k-1} + w (F^k - G^{k-1}) (constant w or Aitken's, per body, started
+      from the factor the last step ended with);
    c. the DEM from delta^n with G^k, sub-stepping the contacts inside dt: delta^{n+1,k};
    d. converged when the change of position, velocity (Eq. 41) and force are each within their
       tolerance (physical units); a step that reaches the cap is counted and reported;
@@ -199,8 +200,10 @@ class CoupledStepper(IBMStepper):
         self.w_initial_np = w0
         self.w_initial = wp.array(w0, dtype=wp.float64, device=d)
         self.length = wp.array(dm.bound_np[:n], dtype=wp.float64, device=d)
-        self.relax_mode = KC.RELAX_AITKEN if (cs.relaxation is Relaxation.AITKEN
-                                              and cs.mode is CouplingMode.STRONG) else KC.RELAX_CONSTANT
+        if cs.relaxation is not Relaxation.AITKEN or cs.mode is not CouplingMode.STRONG:
+            self.relax_mode = KC.RELAX_CONSTANT
+        else:
+            self.relax_mode = KC.RELAX_AITKEN_CARRY if cs.carry_relaxation else KC.RELAX_AITKEN
         self.acc_c = wp.zeros(KC.ACC_COUNT, dtype=wp.float64, device=d)
         self.ctl_c = wp.zeros(2, dtype=wp.int32, device=d)
         self.coupling_flag = loop_flag(self.ctl_c)
