@@ -95,7 +95,8 @@ class CouplingSettings:
     instead of 2.38 iterations per step (sedimentation D/12), 2.23 instead of 2.80 (DKT D/12.8), the
     results the same to the tolerances (docs/validation.md)."""
     relaxation_factor: float | None = None
-    """The constant factor, or Aitken's first factor of each step, in (0, 1]; None: per body
+    """The constant factor, or Aitken's first factor (of every step without ``carry_relaxation``), in
+    (0, 1]; None: per body
     ``m / (m + added_mass * rho_f A)``, the factor that cancels the added-mass feedback of a body of
     mass m and area A (the fixed point's rate is ``-m_a / m``; docs/coupling.md)."""
     added_mass: float = 1.0
