@@ -13,6 +13,7 @@
 #            2048², 512², 4096², ~130 s), then `last` by LIMIT s (timeout_s = LIMIT + 320).
 #   last:    bench_suspension and the CUDA check, then VIV D/40 alone, then `sweep` (LIMIT 420 by default).
 #   short:   a D/10 VIV (compilation), VIV D/40 alone, then `sweep` (LIMIT 330 by default).
+#   brief:   `first`'s profile, then VIV D/40 alone by LIMIT s (for a small device budget).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
 #   alone:   issues 11 and 15, one run at a time: VIV D/40, `sweep`, the DKT D/25.6 and sedimentation D/48
@@ -136,6 +137,11 @@ Simulation; Simulation(make_builtin('viv', resolution=10, release=1, end_time=1.
 write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine has no pyvista
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
+  brief)  # a short budget: `first`'s profile (~190 s), then VIV D/40 alone by LIMIT s (timeout_s = LIMIT + 250)
+    P="cavity:128 cavity:128:tail cavity:128:tail16384 cavity:128:tail16384+onecg cavity:64 cavity:64:tail+onecg"
+    timeout -k 15 190 python3 benchmarks/profile_step.py --device cuda --steps 50 $P cavity:512 cavity:512:tail $P \
+        cavity:2048 cavity:2048:tail cylinder:20:warm120 > "$OUT/log_tail.txt" 2>&1
+    timeout -k 15 "${LIMIT:-300}" $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1 ;;
   disks)  # issue 12: `many` without the scale benchmark, by LIMIT s
     two_seeds disk "${LIMIT:-520}" ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, by LIMIT s
