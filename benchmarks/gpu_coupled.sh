@@ -76,6 +76,13 @@ PY
   echo "16 cases as 16 processes: $(( t3 - t2 )) s" >> "$OUT/sweep_times.txt"
   find "$OUT"/sweep* -name "*.h5" -delete
 }
+tail_profile() {  # issue 15: the one-launch V-cycle tail and solves against the launch-by-launch cycle (graph
+  # ms/step, per-kernel GPU times), each pair twice (the first run after a compile was seen to be slow), then the
+  # D/20 cylinder's developed-wake step; ~190 s with the compilation
+  P="cavity:128 cavity:128:tail cavity:128:tail16384 cavity:128:tail16384+onecg cavity:64 cavity:64:tail+onecg"
+  timeout -k 15 190 python3 benchmarks/profile_step.py --device cuda --steps 50 $P cavity:512 cavity:512:tail $P \
+      cavity:2048 cavity:2048:tail cylinder:20:warm120 > "$OUT/log_tail.txt" 2>&1
+}
 export -f sweep16; export OUT
 case $part in
   all)  # everything the coupling and unresolved issues need from CUDA, side by side, done by LIMIT
@@ -112,11 +119,7 @@ case $part in
     scale_bench 240
     two_seeds disk $(left) ;;
   first)
-    # the one-launch V-cycle tail against the level-by-level cycle (graph ms/step, per-kernel GPU times), each
-    # pair twice (the first run after a compile was seen to be slow)
-    P="cavity:128 cavity:128:tail cavity:128:tail16384 cavity:128:tail16384+onecg cavity:64 cavity:64:tail+onecg"
-    timeout -k 15 190 python3 benchmarks/profile_step.py --device cuda --steps 50 $P cavity:512 cavity:512:tail $P \
-        cavity:2048 cavity:2048:tail cylinder:20:warm120 > "$OUT/log_tail.txt" 2>&1  # the developed D/20 wake last
+    tail_profile
     timeout -k 15 130 python3 benchmarks/bench_fluid.py --device cuda --sizes 2048 512 4096 --solvers mgpcg \
         --momentum jacobi multigrid --warmup 5 --markdown "$OUT/momentum_cuda.md" > "$OUT/log_momentum.txt" 2>&1
     ;&
@@ -138,9 +141,7 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
   brief)  # a short budget: `first`'s profile (~190 s), then VIV D/40 alone by LIMIT s (timeout_s = LIMIT + 250)
-    P="cavity:128 cavity:128:tail cavity:128:tail16384 cavity:128:tail16384+onecg cavity:64 cavity:64:tail+onecg"
-    timeout -k 15 190 python3 benchmarks/profile_step.py --device cuda --steps 50 $P cavity:512 cavity:512:tail $P \
-        cavity:2048 cavity:2048:tail cylinder:20:warm120 > "$OUT/log_tail.txt" 2>&1
+    tail_profile
     timeout -k 15 "${LIMIT:-300}" $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1 ;;
   disks)  # issue 12: `many` without the scale benchmark, by LIMIT s
     two_seeds disk "${LIMIT:-520}" ;;
