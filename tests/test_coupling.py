@@ -91,7 +91,8 @@ def test_aitken_started_from_the_last_steps_factor_saves_iterations():
         assert np.all(recs[carry]["coupling_converged"] == 1)
     its = {c: r["coupling_iterations"].mean() for c, r in recs.items()}
     # measured: 1.81 against 2.13 iterations per step (to t = 0.3 s: 1.85 against 2.33); the restart
-    # needs a third iteration in most steps from t ~ 0.1 s, the carried factor a second only
+    # takes a third iteration in ~40 % of the steps from t = 0.05 to 0.2 s (~70 % later), the carried
+    # factor in none
     assert its[True] < 0.9 * its[False], its
     # the same trajectory to within the loop's velocity tolerance, 1e-3 of 0.078 m/s (measured 3.0e-5 m/s)
     assert len(recs[True]["time"]) == len(recs[False]["time"])
