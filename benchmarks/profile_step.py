@@ -13,10 +13,11 @@ aspect ratio, and the line solver is Thomas on the CPU and block on CUDA), ``dee
 to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coarsest level of <= 1024
 cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FUSE_CELLS_CUDA cells fuse
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
-CPU default), ``mgmom`` (the multigrid-preconditioned momentum solve), ``fdmmom`` or ``cgmom`` (the momentum solve by fast
+CPU default), ``mgmom`` (the multigrid-preconditioned momentum CG), ``fdmmom`` or ``cgmom`` (the momentum solve by fast
 diagonalization or CG; auto as the pressure's), ``fdmrows1`` (the fast diagonalization's products with a
 thread per entry instead of four rows per thread), ``fdm`` or ``mgpcg`` (the pressure solver; by default
-``auto``: fdm on CUDA for grids of up to linsolve.FDM_WORK_CUDA multiply-adds per solve, mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
+``auto``: fdm where linsolve.fdm_pays, on the CPU and CUDA wherever the grid has the FFT form and on CUDA
+also in the dense form up to linsolve.FDM_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
 cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default
 ``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default).
 """
@@ -70,14 +71,15 @@ def build(case: str, device: str):
             change["tail_cells"] = 0 if v == "notail" else int(v[4:] or TAIL_CELLS_CPU)
         elif v in ("onecg", "noonecg"):  # small solves in one launch, or launch by launch
             num_change["momentum_one_launch_cells"] = change["one_launch_cells"] = (1 << 16) if v == "onecg" else 0
-        elif v in ("fdm", "mgpcg"):  # the pressure solver (auto: fdm on CUDA up to FDM_WORK_CUDA, else mgpcg)
+        elif v in ("fdm", "mgpcg"):  # the pressure solver (auto: linsolve.fdm_pays, else mgpcg)
             change["kind"] = v
         elif v == "fdmrows1":  # the exact solves' products with a thread per entry instead of four rows
             rows = 1
-        elif v in ("fdmmom", "cgmom"):  # the momentum solve (auto: fdm on CUDA as the pressure's, else cg)
+        elif v in ("fdmmom", "cgmom"):  # the momentum solve (auto: fdm where linsolve.fdm_pays, else cg)
             num_change["momentum_solver"] = v[:-3]
-        elif v == "mgmom":
+        elif v == "mgmom":  # CG with the multigrid preconditioner
             momentum = "multigrid"
+            num_change["momentum_solver"] = "cg"
         elif v.startswith("warm") and v[4:].isdigit():
             warm = int(v[4:])
         elif v.startswith("chunk"):

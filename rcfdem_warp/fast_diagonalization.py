@@ -1,16 +1,22 @@
-"""The exact pressure solve by fast diagonalization (Lynch, Rice & Thomas 1964), for any tensor-product grid.
+"""The exact pressure and momentum solves by fast diagonalization (Lynch, Rice & Thomas 1964), for any
+tensor-product grid.
 
-The finite-volume Poisson operator of a tensor grid, uniform or stretched, is ``Ax (x) Wy + Wx (x) Ay`` (the
-1D operators of rcfdem_warp/stencil.py and the cell extents ``W``): the 1D generalized eigenvectors
-(``Ax s = lambda Wx s``, computed once on the host in float64) diagonalize it, and one solve is four dense
-products (kernels/fast_diagonalization.py), ``2 nx ny (nx + ny)`` multiply-adds, whatever the right-hand
-side: no iterations, no tolerance, no dependence on the cell aspect ratio that makes the multigrid need
-line smoothing on stretched grids. The work grows as n^3 against multigrid's n^2, so it suits the grids of
-a few hundred cells a side that the body scenes use (SolverSettings ``kind = "fdm"``; the memory is the two
-1D bases, ``nx^2 + ny^2`` floats twice).
+The finite-volume operator of a tensor grid, uniform or stretched, is ``beta Wx (x) Wy + alpha (Ax (x) Wy +
+Wx (x) Ay)`` (the 1D operators of rcfdem_warp/stencil.py and the cell extents ``W``): the 1D generalized
+eigenvectors of one axis (``Ax s = lambda Wx s``) turn it into one tridiagonal system per mode along the
+other axis. Two forms, chosen per system:
 
-An all-Neumann operator is treated as CGSolver treats it: b is made mean-free first, the constant mode is
-skipped, and x is made mean-free after the solve (on a uniform grid skipping the mode does both).
+* **a uniform axis** whose eigenvectors are sines or cosines (rcfdem_warp/trig_transform.py: Neumann or
+  Dirichlet ends, cell or face unknowns) is transformed by an FFT, ``O(n log n)`` per line, and the lines
+  of the other axis (any spacing, any non-periodic ends) are solved by the Thomas algorithm: a solve costs
+  a few FFT passes over the grid, like a few multigrid sweeps, whatever its size;
+* **otherwise** (both axes stretched or periodic) both axes use their dense eigenbases, computed once on the
+  host in float64: four dense products (kernels/fast_diagonalization.py), ``2 nx ny (nx + ny)``
+  multiply-adds, which suits the body scenes' grids of a few hundred cells a side.
+
+Neither iterates nor has a tolerance, nor depends on the cell aspect ratio that makes the multigrid need
+line smoothing on stretched grids. An all-Neumann operator is treated as CGSolver treats it: b made
+mean-free, the constant mode skipped, x made mean-free.
 """
 
 from __future__ import annotations
@@ -20,10 +26,12 @@ import warp as wp
 
 from rcfdem_warp.kernels import fast_diagonalization as KD
 from rcfdem_warp.kernels import linalg as K
+from rcfdem_warp.kernels import trig_transform as KT
 
 from .launch import NB, Launcher
-from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats
+from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats, fdm_forms
 from .stencil import AxisStencil
+from .trig_transform import AxisTransform, family_basis
 
 __all__ = ["FastDiagonalizationSolver", "eigenbasis"]
 
@@ -36,6 +44,34 @@ def eigenbasis(st: AxisStencil) -> tuple[np.ndarray, np.ndarray]:
     m = r[:, None] * a * r[None, :]
     lam, q = np.linalg.eigh(0.5 * (m + m.T))
     return lam, r[:, None] * q
+
+
+class _TransformLines:
+    """One system solved by an FFT along a uniform axis and tridiagonal solves along the other."""
+
+    def __init__(self, op: Operator2D, x: wp.array, b: wp.array, axis: int, fam, null_space: bool, device):
+        self.op, self.x, self.b = op, x, b
+        st = op.host_y if axis == 1 else op.host_x
+        lam, d = family_basis(st, fam)
+        self.null_mode = -1
+        if null_space:  # the constants: the transformed axis's mode 0, whose eigenvalue is 0 to round-off
+            assert abs(lam[0]) <= 1e-9 * abs(lam).max(), "an all-Neumann axis's first mode is its constant"
+            lam[0] = 0.0
+            self.null_mode = 0
+        self.lam = wp.array(lam, dtype=wp.float64, device=device)
+        self.lines_axis = 1 - axis
+        self.lines = op.sx64 if axis == 1 else op.sy64
+        self.transform = AxisTransform(fam, d, axis, op.shape[1 - axis], device)
+        self.t = wp.zeros(op.shape, dtype=wp.float64, device=device)
+        self.c = wp.zeros(op.shape, dtype=wp.float64, device=device)
+        self.cprime = wp.zeros(op.shape, dtype=wp.float64, device=device)
+        self.r = wp.zeros(op.shape, dtype=x.dtype, device=device)  # the residual, for stats() only
+
+    def solve(self, device) -> None:
+        self.transform.forward(self.b, self.t)
+        wp.launch(KT.tridiagonal_modes, dim=self.lam.shape[0], device=device,
+                  inputs=[self.t, self.lines_axis, self.lines, self.lam, self.op.ab, self.null_mode, self.cprime, self.c])
+        self.transform.back(self.c, self.x)
 
 
 class _Basis:
@@ -75,6 +111,9 @@ class FastDiagonalizationSolver(IterativeSolver):
     rows_per_thread = 4
     """Rows of each product's result per thread: 4 (kernels/fast_diagonalization.py ``*4``: each entry that
     neighbouring threads read side by side serves four rows) or 1 (a thread per entry; for comparison)."""
+    fast_transforms = True
+    """Solve each system in the form linsolve.fdm_forms picks (False: the dense form for every system; for
+    comparison)."""
 
     def __init__(self, launcher: Launcher, settings: SolverSettings,
                  blocks: list[tuple[Operator2D, wp.array, wp.array]], dtype, null_space: bool = False):
@@ -82,7 +121,10 @@ class FastDiagonalizationSolver(IterativeSolver):
         if null_space and len(blocks) != 1:
             raise ValueError("null-space handling is for single-block systems")
         self.null_space = null_space
-        self.blocks = [_Basis(op, x, b, dtype, null_space, launcher.device) for op, x, b in blocks]
+        dev = launcher.device
+        forms = fdm_forms(dev, [(op.host_x, op.host_y) for op, _, _ in blocks])
+        self.blocks = [_Basis(op, x, b, dtype, null_space, dev) if form is None or not self.fast_transforms else
+                       _TransformLines(op, x, b, *form, null_space, dev) for (op, x, b), form in zip(blocks, forms)]
 
     def solve(self) -> None:
         """Enqueue the solve (x's value on entry is not used)."""
@@ -91,6 +133,9 @@ class FastDiagonalizationSolver(IterativeSolver):
         fx, fy, bx, by = ((KD.forward_x4, KD.forward_y_scale4, KD.back_x4, KD.back_y4) if four else
                           (KD.forward_x, KD.forward_y_scale, KD.back_x, KD.back_y))
         for bk in self.blocks:
+            if isinstance(bk, _TransformLines):
+                bk.solve(dev)
+                continue
             shape = bk.op.shape
             dim = ((shape[0] + 3) // 4, shape[1]) if four else shape
             if bk.remove_means:

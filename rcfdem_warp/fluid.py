@@ -103,11 +103,12 @@ class FluidSettings:
     rotational: bool = True
     """Rotational pressure update p += phi - nu/2 div u* (Crank-Nicolson only)."""
 
-    def momentum_solver_on(self, device, shapes) -> str:
-        """momentum_solver with auto resolved for ``device`` and the u and v unknowns' ``shapes``."""
+    def momentum_solver_on(self, device, systems) -> str:
+        """momentum_solver with auto resolved for ``device`` and the u and v operators' axis stencils
+        ``[(ux, uy), (vx, vy)]``."""
         if self.momentum_solver != "auto":
             return self.momentum_solver
-        return "fdm" if fdm_pays(device, shapes) else "cg"
+        return "fdm" if fdm_pays(device, systems) else "cg"
 
     def __post_init__(self):
         try:
@@ -213,7 +214,7 @@ class FluidSolver:
             mom = SolverSettings(kind="cg", tol=settings.momentum_tol, max_iter=settings.momentum_max_iter,
                                  one_launch_cells=settings.momentum_one_launch_cells)
             blocks = [(self.op_u, self.du, self.bu), (self.op_v, self.dv, self.bv)]
-            if settings.momentum_solver_on(dev, (shape_u, shape_v)) == "fdm":
+            if settings.momentum_solver_on(dev, [(self.su_x, self.su_y), (self.sv_x, self.sv_y)]) == "fdm":
                 self.momentum_solver = FastDiagonalizationSolver(self.L, mom, blocks, dtype)
             else:
                 pre = "jacobi"

@@ -25,6 +25,7 @@ from .errors import ConfigError, require
 from .grid import AxisGeometry
 from .launch import NB, Launcher, loop_flag
 from .stencil import AxisStencil, cell_axis, coarsen_axis, prolongation_1d, restriction_1d
+from .trig_transform import TrigFamily, transformed_axis
 
 # acc slots
 RZ, PQ, RR, BB, RZ_NEW, SUM, LAST_RR, SCRATCH, FAILED_RES, BB_MAX, SUM_Z, SUM_R = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
@@ -64,12 +65,14 @@ TAIL_DIRECT_CELLS = 256
 """The largest dense coarsest level inside a one-launch tail: one thread block forms its product (an
 inverse of 256² entries is 256 KB in float32; the CUDA auto size's 4 MB would take one block ~20 us)."""
 FDM_WORK_CUDA = 10**9
-"""``kind = "auto"`` on CUDA: the exact solve by fast diagonalization where one solve is at most this many
-multiply-adds (``2 nx ny (nx + ny)``: the D/80 cylinder grid, 745 x 494, is 0.91e9; 480² is 0.44e9; 2048² is
-34e9), MGPCG above. Chosen from the operation counts, not yet timed on a GPU: at a tenth of an H100's float64
-rate one solve of the D/40 grid (0.2e9) takes ~0.1 ms, where the line-smoothed MGPCG solve of a developed D/20
-step alone makes 120 line sweeps of ~20 us each on an H100 (~2.4 ms; docs/benchmarks.md). On the CPU (one thread, ~0.65 ns per multiply-add) it is no faster than MGPCG
-at 64²-128² and slower above (the D/20 cylinder step 44 ms against 34 ms), so auto is MGPCG there."""
+"""The exact solve by fast diagonalization in its dense form (rcfdem_warp/fast_diagonalization.py) on CUDA, for
+systems whose solves together are at most this many multiply-adds (``2 nx ny (nx + ny)`` each: the D/80
+cylinder grid, 745 x 494, is 0.91e9; 480² is 0.44e9; 2048² is 34e9): its four launches per solve are the
+fewest. Chosen from the operation counts, not yet timed on a GPU: at a tenth of an H100's float64 rate one
+solve of the D/40 grid (0.2e9) takes ~0.1 ms, where the line-smoothed MGPCG solve of a developed D/20 step
+alone makes 120 line sweeps of ~20 us each on an H100 (~2.4 ms; docs/benchmarks.md). On the CPU (one
+thread, ~0.65 ns per multiply-add) the dense form is no faster than MGPCG at 64²-128² and slower above (the
+D/20 cylinder step 44 ms against 34 ms)."""
 LINE_SMOOTHER_ASPECT = 16.0
 """``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
 point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
@@ -90,15 +93,30 @@ def pure_neumann(ends_x: tuple[str, str], ends_y: tuple[str, str]) -> bool:
 
 
 def fdm_work(shape: tuple[int, int]) -> int:
-    """Multiply-adds of one solve by fast diagonalization on an nx x ny grid (four dense products)."""
+    """Multiply-adds of one solve by fast diagonalization's dense form on an nx x ny grid (four dense products)."""
     nx, ny = shape
     return 2 * nx * ny * (nx + ny)
 
 
-def fdm_pays(device, shapes) -> bool:
-    """``auto``'s choice of the exact solve (pressure kind, momentum_solver): on CUDA, for systems whose
-    solves together are at most FDM_WORK_CUDA multiply-adds."""
-    return not wp.get_device(device).is_cpu and sum(fdm_work(s) for s in shapes) <= FDM_WORK_CUDA
+def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tuple[int, TrigFamily] | None]:
+    """The form of the exact solve of each system (its axes' stencils): ``(axis, family)`` for an FFT along
+    that axis and tridiagonal lines along the other (rcfdem_warp/trig_transform.py transformed_axis), None for
+    the dense form: that form where an axis has no trig family, and on CUDA where the dense solves together
+    are at most FDM_WORK_CUDA multiply-adds (the fewest launches)."""
+    if not wp.get_device(device).is_cpu and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA:
+        return [None] * len(systems)
+    return [transformed_axis(sx, sy) for sx, sy in systems]
+
+
+def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> bool:
+    """``auto``'s choice of the exact solve (pressure kind, momentum_solver) for these systems: where each has
+    the FFT form (on the CPU: measured 1.4-1.9x faster per cavity step than MGPCG and CG at 128²-512²,
+    docs/benchmarks.md), and on CUDA also where the dense form's solves are at most FDM_WORK_CUDA
+    multiply-adds."""
+    cuda = not wp.get_device(device).is_cpu
+    if cuda and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA:
+        return True
+    return all(transformed_axis(sx, sy) is not None for sx, sy in systems)
 
 
 def max_cell_aspect(ax: AxisGeometry, ay: AxisGeometry) -> float:
@@ -185,11 +203,11 @@ class SolverSettings:
                                                   and self.one_launch_cells >= 0),
                 "solver one_launch_cells", self.one_launch_cells, "none (auto) or a non-negative integer")
 
-    def kind_on(self, device, shape: tuple[int, int]) -> PressureSolverKind:
-        """kind with auto resolved for ``device`` and a grid of ``shape`` cells."""
+    def kind_on(self, device, sx: AxisStencil, sy: AxisStencil) -> PressureSolverKind:
+        """kind with auto resolved for ``device`` and the Poisson operator of axes (sx, sy)."""
         if self.kind != PressureSolverKind.AUTO:
             return self.kind
-        return PressureSolverKind.FDM if fdm_pays(device, [shape]) else PressureSolverKind.MGPCG
+        return PressureSolverKind.FDM if fdm_pays(device, [(sx, sy)]) else PressureSolverKind.MGPCG
 
     def fuse_cells_on(self, device) -> int:
         """fuse_cells with auto resolved for ``device``."""

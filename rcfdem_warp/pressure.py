@@ -25,7 +25,7 @@ def make_pressure_solver(launcher: Launcher, settings: SolverSettings, ax: AxisG
     dev = launcher.device
     op = Operator2D(cell_axis(ax, *ends_x), cell_axis(ay, *ends_y), 1.0, 0.0, dev, dtype)
     null_space = pure_neumann(ends_x, ends_y)
-    kind = settings.kind_on(dev, op.shape)
+    kind = settings.kind_on(dev, op.host_x, op.host_y)
     if kind == PressureSolverKind.FDM:
         return FastDiagonalizationSolver(launcher, settings, [(op, x, b)], dtype, null_space=null_space)
     if kind == PressureSolverKind.JACOBI:

@@ -26,7 +26,7 @@ def _scenes():
     # the momentum V-cycle's depth follows dt (2 levels for 30 steps, then 3, 2 and 3 again as the landing on
     # the end time shortens dt; the first run stops at step 23): the resumed run must take the same cycles
     slow = make_builtin("cavity", re=5.0, n=32, end_time=0.3, steady_tolerance=None)
-    slow = slow.with_changes(numerics=replace(slow.numerics, momentum_preconditioner="multigrid"),
+    slow = slow.with_changes(numerics=replace(slow.numerics, momentum_preconditioner="multigrid", momentum_solver="cg"),
                              time=replace(slow.time, cfl=1.0, dt_initial=3e-3, max_dt_growth=1.5))
     probe = Probe(name="centre", points=((0.5, 0.5), (0.5, 0.9)), every=Schedule.every_iterations(3))
     return {

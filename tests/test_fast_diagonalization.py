@@ -27,15 +27,28 @@ def test_eigenbasis_diagonalizes_the_axis_operator():
     assert np.all(np.diff(lam) >= 0) and lam[0] > 0  # a Dirichlet end: positive definite
 
 
+def _form(solver) -> list[str]:
+    return [type(bk).__name__ for bk in solver.blocks]
+
+
+# (ends of x, ends of y, x stretched, y stretched, the form used): the FFT along y with lines along x (y
+# uniform), along x with lines along y (x uniform, y stretched), and the dense form where no axis has a
+# trig family or the other axis is periodic
+CASES = [(("neumann", "neumann"), ("neumann", "neumann"), True, False, "_TransformLines"),
+         (("neumann", "dirichlet"), ("neumann", "neumann"), True, False, "_TransformLines"),
+         (("dirichlet", "neumann"), ("dirichlet", "dirichlet"), False, True, "_TransformLines"),
+         (("neumann", "neumann"), ("neumann", "neumann"), False, False, "_TransformLines"),
+         (("neumann", "dirichlet"), ("neumann", "neumann"), True, True, "_Basis"),
+         (("periodic", "periodic"), ("dirichlet", "neumann"), False, False, "_Basis"),
+         (("periodic", "periodic"), ("periodic", "periodic"), False, False, "_Basis")]
+
+
 @pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
-@pytest.mark.parametrize("ends", [(("neumann", "neumann"), ("neumann", "neumann")),
-                                  (("neumann", "dirichlet"), ("neumann", "neumann")),
-                                  (("periodic", "periodic"), ("dirichlet", "neumann")),
-                                  (("periodic", "periodic"), ("periodic", "periodic"))])
-def test_solution_is_the_dense_operators(ends, dtype):
-    (ex, ey) = ends
-    ax = AxisGeometry(UNIFORM if ex[0] == "periodic" else STRETCHED, periodic=ex[0] == "periodic")
-    ay = AxisGeometry(UNIFORM, periodic=ey[0] == "periodic")
+@pytest.mark.parametrize("case", CASES)
+def test_solution_is_the_dense_operators(case, dtype):
+    ex, ey, sx, sy, form = case
+    ax = AxisGeometry(STRETCHED if sx else UNIFORM, periodic=ex[0] == "periodic")
+    ay = AxisGeometry(STRETCHED if sy else UNIFORM, periodic=ey[0] == "periodic")
     op = Operator2D(cell_axis(ax, *ex), cell_axis(ay, *ey), 1.0, 0.0, "cpu", dtype)
     null = pure_neumann(ex, ey)
     rng = np.random.default_rng(3)
@@ -48,26 +61,31 @@ def test_solution_is_the_dense_operators(ends, dtype):
     xw, bw = wp.zeros(op.shape, dtype=dtype), wp.array(b, dtype=dtype)
     solver = FastDiagonalizationSolver(Launcher("cpu"), SolverSettings(kind="fdm"), [(op, xw, bw)], dtype,
                                        null_space=null)
+    assert _form(solver) == [form]
     solver.solve()
     err = np.abs(xw.numpy() - x_ref).max() / np.abs(x_ref).max()
-    # float64: four products of <= 13 terms with float64 bases, ~1e-15 each, times the operator's
-    # condition (~1e3 here); float32: the rounding of b and x (6e-8) times that condition. Either way 100x
-    # below what a wrong mode, scale or null-space treatment gives (O(1))
+    # float64: products or FFTs of <= 26 terms and tridiagonal lines of <= 13 in float64, ~1e-15 each,
+    # times the operator's condition (~1e3 here); float32: the rounding of b and x (6e-8) times that
+    # condition. Either way 100x below what a wrong mode, scale or null-space treatment gives (O(1))
     assert err <= (1e-11 if dtype == wp.float64 else 1e-4), err
     st = solver.stats()
     assert st.iterations == 1 and st.converged and st.failed_solves == 0
     assert st.residual <= (1e-12 if dtype == wp.float64 else 1e-5)  # what the stats report is the true residual
 
 
-def test_helmholtz_operator_of_the_momentum_step():
+@pytest.mark.parametrize("grid, form", [((STRETCHED, UNIFORM), "_Basis"), ((UNIFORM, STRETCHED), "_TransformLines"),
+                                        ((UNIFORM, UNIFORM), "_TransformLines")])
+def test_helmholtz_operator_of_the_momentum_step(grid, form):
     """beta V - alpha Laplacian on a face axis (the normal velocity) times a cell axis with a quadratic-wall
-    closure: positive definite, no null space."""
-    ax, ay = AxisGeometry(STRETCHED), AxisGeometry(UNIFORM)
+    closure (whose extents are not uniform: no trig family): positive definite, no null space. A uniform face
+    axis is transformed by FFT with lines along the quadratic one (the cavity's u)."""
+    ax, ay = AxisGeometry(grid[0]), AxisGeometry(grid[1])
     op = Operator2D(face_axis(ax), cell_axis(ay, "dirichlet", "dirichlet", quadratic_walls=True), 0.05, 1.0, "cpu")
     b = np.random.default_rng(4).standard_normal(op.shape)
     x_ref = np.linalg.solve(op.dense(), b.ravel()).reshape(op.shape)
     xw, bw = wp.zeros(op.shape, dtype=wp.float64), wp.array(b, dtype=wp.float64)
     solver = FastDiagonalizationSolver(Launcher("cpu"), SolverSettings(kind="fdm"), [(op, xw, bw)], wp.float64)
+    assert _form(solver) == [form]
     solver.solve()
     np.testing.assert_allclose(xw.numpy(), x_ref, rtol=0, atol=1e-12 * np.abs(x_ref).max())  # round-off, as above
 
@@ -138,14 +156,25 @@ def test_step_with_exact_solves_is_the_iterative_step(name):
     assert np.abs(p0 - p1).max() <= 1e-10 * np.abs(p1 - p1.mean()).max()
 
 
-def test_auto_is_the_iterative_solvers_on_the_cpu():
+def test_auto_on_the_cpu_is_the_fft_form_where_an_axis_has_one():
+    """auto on the CPU: the exact solves where every system has the FFT form (a uniform cavity), the iterative
+    solvers on a grid stretched both ways (the cylinder's) and on a periodic one."""
+    from rcfdem_warp.fluid import FluidSettings
     from rcfdem_warp.linsolve import FDM_WORK_CUDA, PressureSolverKind, fdm_work
 
-    assert SolverSettings().kind_on("cpu", (269, 200)) == PressureSolverKind.MGPCG
-    assert fdm_work((745, 494)) <= FDM_WORK_CUDA < fdm_work((2048, 2048))  # CUDA: the D/80 grid yes, 2048² no
-    from rcfdem_warp.fluid import FluidSettings
-
-    assert FluidSettings().momentum_solver_on("cpu", [(268, 200), (269, 199)]) == "cg"
+    assert fdm_work((745, 494)) <= FDM_WORK_CUDA < fdm_work((2048, 2048))  # CUDA's dense form: D/80 yes, 2048² no
+    auto = SolverSettings()
+    box = AxisGeometry(np.linspace(0.0, 1.0, 33))
+    wall, stretched = ("neumann", "neumann"), AxisGeometry(STRETCHED)
+    assert auto.kind_on("cpu", cell_axis(box, *wall), cell_axis(box, *wall)) == PressureSolverKind.FDM
+    assert auto.kind_on("cpu", cell_axis(stretched, *wall), cell_axis(stretched, *wall)) == PressureSolverKind.MGPCG
+    ring = AxisGeometry(np.linspace(0.0, 1.0, 33), periodic=True)
+    assert auto.kind_on("cpu", cell_axis(ring, "periodic", "periodic"), cell_axis(box, *wall)) == PressureSolverKind.MGPCG
+    quad = cell_axis(box, "dirichlet", "dirichlet", quadratic_walls=True)
+    momentum = [(face_axis(box), quad), (quad, face_axis(box))]  # the cavity's u and v
+    assert FluidSettings().momentum_solver_on("cpu", momentum) == "fdm"
+    qs = cell_axis(stretched, "dirichlet", "dirichlet", quadratic_walls=True)
+    assert FluidSettings().momentum_solver_on("cpu", [(face_axis(stretched), qs), (qs, face_axis(stretched))]) == "cg"
 
 
 @pytest.mark.parametrize("shape", [(13, 9), (16, 7)])  # rows not a multiple of 4, and a multiple
@@ -158,6 +187,7 @@ def test_four_rows_per_thread_are_the_one_row_products(monkeypatch, shape):
                     wp.float32)
     b = wp.array(np.random.default_rng(5).standard_normal(op.shape).astype(np.float32))
     out = []
+    monkeypatch.setattr(FastDiagonalizationSolver, "fast_transforms", False)  # y is uniform: the dense form forced
     for rows in (1, 4):
         monkeypatch.setattr(FastDiagonalizationSolver, "rows_per_thread", rows)
         x = wp.zeros(op.shape, dtype=wp.float32)
@@ -166,12 +196,16 @@ def test_four_rows_per_thread_are_the_one_row_products(monkeypatch, shape):
     assert np.array_equal(out[0], out[1]) and np.abs(out[1]).max() > 0
 
 
-@pytest.mark.parametrize("stretched", [False, True])
-def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(stretched):
+@pytest.mark.parametrize("grid, form", [((UNIFORM, UNIFORM), "_TransformLines"), ((STRETCHED, UNIFORM), "_TransformLines"),
+                                        ((UNIFORM, UNIFORM), "_Basis"), ((STRETCHED, UNIFORM), "_Basis")])
+def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(monkeypatch, grid, form):
     """The cavity's operator, with a right-hand side that has a mean: the solution is CG's (b made
-    mean-free, x mean-free), with the mean launches on a stretched grid and without them on a uniform one."""
-    ax = AxisGeometry(STRETCHED if stretched else UNIFORM)
-    ay = AxisGeometry(UNIFORM)
+    mean-free, x mean-free). The FFT form does it in its constant mode's line; the dense form with the mean
+    launches on a stretched axis and without them where both are uniform."""
+    monkeypatch.setattr(FastDiagonalizationSolver, "fast_transforms", form == "_TransformLines")
+    ax = AxisGeometry(grid[0])
+    ay = AxisGeometry(grid[1])
+    stretched = grid[0] is STRETCHED
     op = Operator2D(cell_axis(ax, "neumann", "neumann"), cell_axis(ay, "neumann", "neumann"), 1.0, 0.0, "cpu")
     b = np.random.default_rng(6).standard_normal(op.shape) + 3.0  # far from consistent
     x_ref = (dense_inverse(op.dense(), True) @ (b - b.mean()).ravel()).reshape(op.shape)
@@ -179,8 +213,38 @@ def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(stretched):
     xw, bw = wp.zeros(op.shape, dtype=wp.float64), wp.array(b, dtype=wp.float64)
     solver = FastDiagonalizationSolver(Launcher("cpu"), SolverSettings(kind="fdm"), [(op, xw, bw)], wp.float64,
                                        null_space=True)
-    assert solver.blocks[0].remove_means == stretched
+    assert _form(solver) == [form]
+    if form == "_Basis":
+        assert solver.blocks[0].remove_means == stretched
     solver.solve()
     x = xw.numpy()
     assert abs(x.mean()) <= 1e-13 * np.abs(x).max()  # mean-free to round-off
     np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-11 * np.abs(x_ref).max())  # round-off, as above
+
+
+def test_captured_float32_cavity_step_is_the_eager_step():
+    """The FFT form in a captured graph (the CPU's APIC replay) in float32, with dt changing between steps: the
+    eager steps' flow bit for bit. trig_pre and trig_post each launched with float32 and float64 arrays in one
+    capture replayed wrong (Warp 1.20.1): a cavity run then took 24 steps instead of 18, u max 14 instead of 5.8."""
+    from rcfdem_warp.scenes.fluid import lid_driven_cavity
+    from rcfdem_warp.steppers import build_stepper
+
+    out = []
+    for graph in (False, True):
+        st = build_stepper(lid_driven_cavity(re=100.0, n=16, precision="float32"), "cpu")
+        assert _form(st.fluid.pressure_solver) == ["_TransformLines"]
+        st.prepare(0.0, 0.02, 0.02)
+        st.step()  # loads every module before a capture
+        captured = None
+        for k in range(1, 6):
+            st.prepare(0.02 * k, 0.02 * (1 + 0.1 * k), 0.02)
+            if not graph:
+                st.step()
+                continue
+            if captured is None:
+                with wp.ScopedCapture(device="cpu") as cap:  # recording does not execute
+                    st.step()
+                captured = cap.graph
+            wp.capture_launch(captured)
+        out.append(st.fluid.u.numpy())
+    assert np.array_equal(out[0], out[1])

@@ -14,7 +14,7 @@ from rcfdem_warp.simulation import Simulation
 
 
 def _run(scene, pre):
-    scene = scene.with_changes(numerics=replace(scene.numerics, momentum_preconditioner=pre, momentum_tol=1e-9),
+    scene = scene.with_changes(numerics=replace(scene.numerics, momentum_preconditioner=pre, momentum_solver="cg", momentum_tol=1e-9),
                                precision="float64")
     sim = Simulation(scene, write_outputs=False)
     summary = sim.run()
@@ -62,7 +62,7 @@ def test_multigrid_momentum_depth_follows_dt_and_each_depth_has_its_graph():
     # Re 5 cavity at 32^2 from a small first step that doubles every step: nu dt / (2 h^2) grows from 0.1
     # to 3.2 (the step of CFL 1), so the V-cycle goes from the fine level alone to three levels of four
     sc = make_builtin("cavity", re=5.0, n=32, end_time=0.3, steady_tolerance=None)
-    sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid"),
+    sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid", momentum_solver="cg"),
                          time=replace(sc.time, cfl=1.0, dt_initial=1e-3, max_dt_growth=2.0, dt_update_interval=1))
     runs = {}
     for capture in (False, True):
@@ -86,7 +86,7 @@ def test_depth_for_stops_at_the_first_mass_dominated_level():
     from rcfdem_warp.linsolve import MASS_DOMINATED
 
     sc = make_builtin("cavity", n=64, end_time=0.1, steady_tolerance=None)
-    sim = Simulation(sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid")),
+    sim = Simulation(sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid", momentum_solver="cg")),
                      write_outputs=False)
     mg = sim.stepper.fluid._momentum_multigrids[0]
     h = 1.0 / 64
@@ -104,7 +104,7 @@ def test_paired_u_and_v_vcycles_equal_one_after_the_other(fused):
 
     # the 3-level cycle of the Re 5 cavity at 32^2 (CFL 1), fused (CUDA's small levels) or not (the CPU's)
     sc = make_builtin("cavity", re=5.0, n=32, end_time=0.2, steady_tolerance=None)
-    sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid"),
+    sc = sc.with_changes(numerics=replace(sc.numerics, momentum_preconditioner="multigrid", momentum_solver="cg"),
                          time=replace(sc.time, cfl=1.0))
     fields, launches = {}, {}
     for paired in (False, True):

@@ -35,7 +35,7 @@ def _end(end_time) -> None:
 def lid_driven_cavity(re: float = 100.0, n: int = 64, end_time: float | None = None, lid_speed: float = 1.0,
                       precision: str = "float32", cfl: float = 0.5, pressure: str = "auto",
                       steady_tolerance: float | None = 1e-4, vtk_interval: float | None = None,
-                      diffusion: str = "crank_nicolson") -> Scene:
+                      diffusion: str = "crank_nicolson", momentum_solver: str = "auto") -> Scene:
     """Unit square, lid moving at ``lid_speed`` along +x on top; Re = U L / nu (rho = 1)."""
     _positive(re=re, lid_speed=lid_speed, cfl=cfl)
     _cells(n, MIN_CELLS["cavity"], "the primary vortex needs 8 cells per side")
@@ -49,7 +49,8 @@ def lid_driven_cavity(re: float = 100.0, n: int = 64, end_time: float | None = N
         grid=GridSpec.uniform(n, n),
         fluid=FluidProperties(density=1.0, viscosity=lid_speed * 1.0 / re),
         boundaries=Boundaries.closed_box(lid_speed=lid_speed),
-        numerics=FluidSettings(pressure=SolverSettings(kind=pressure, tol=1e-5), diffusion=diffusion),
+        numerics=FluidSettings(pressure=SolverSettings(kind=pressure, tol=1e-5), diffusion=diffusion,
+                               momentum_solver=momentum_solver),
         time=TimeSettings(end_time=end_time, cfl=cfl, steady_tolerance=steady_tolerance),
         precision=precision,
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,

@@ -95,9 +95,10 @@ def cavity_profiles(sim) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_cavity(re: float, n: int, device: str, precision: str = "float32", end_time: float | None = None,
-               pressure: str = "auto", steady_tolerance: float | None = 1e-4, diffusion: str = "crank_nicolson"):
+               pressure: str = "auto", steady_tolerance: float | None = 1e-4, diffusion: str = "crank_nicolson",
+               momentum_solver: str = "auto"):
     sc = lid_driven_cavity(re=re, n=n, precision=precision, end_time=end_time, pressure=pressure,
-                           steady_tolerance=steady_tolerance, diffusion=diffusion)
+                           steady_tolerance=steady_tolerance, diffusion=diffusion, momentum_solver=momentum_solver)
     sim = Simulation(sc, device=device, write_outputs=False)
     t0 = time.perf_counter()
     summary = sim.run(whole=True)

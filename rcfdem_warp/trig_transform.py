@@ -1,0 +1,189 @@
+"""Fast sine and cosine transforms for the uniform axes of a grid (kernels/trig_transform.py).
+
+On a uniform axis the 1D operators of rcfdem_warp/stencil.py (cell or face unknowns, Neumann or Dirichlet
+ends) have trigonometric eigenvectors ``v_k(j) = f(theta (k + a)(j + b))``, f = cos or sin,
+``theta = pi / L`` with L = n, n + 1 or n + 1/2 (the DCT and DST families). ``trig_family`` finds the family
+of an axis by checking every candidate against the operator itself (no table of boundary kinds to keep in
+step with stencil.py), and ``AxisTransform`` applies the M-orthonormal basis ``S`` (``S^T W S = I``) or its
+transpose along one axis of a 2D array with a length-``2L`` complex FFT: ``O(n log n)`` per line where the
+dense basis of rcfdem_warp/fast_diagonalization.py costs ``O(n^2)``.
+
+Axes that are periodic, stretched, or have the quadratic wall closure (whose extents are not uniform) have no
+family; the solver then uses the dense eigenbasis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from rcfdem_warp.kernels import trig_transform as KT
+
+from .stencil import AxisStencil
+
+__all__ = ["AxisTransform", "TrigFamily", "radix_plan", "transform_work", "transformed_axis", "trig_family"]
+
+RADICES = (4, 2, 3, 5, 7)
+"""The FFT's radices, the first preferred (kernels/trig_transform.py fft_stage has butterflies for 4 and 2 and
+a plain sum for 3, 5, 7); an axis whose transform length has another prime factor uses the dense basis."""
+
+
+def radix_plan(p: int) -> list[int] | None:
+    """P's factors in RADICES (4s first), or None when P has another prime factor."""
+    plan = []
+    for r in RADICES:
+        while p % r == 0 and p > 1:
+            plan.append(r)
+            p //= r
+    return plan if p == 1 else None
+
+
+@dataclass(frozen=True)
+class TrigFamily:
+    """Eigenvectors ``v_k(j) = f(pi (k + a)(j + b) / length)``, f = sin if ``sine`` else cos."""
+
+    length: float
+    a: float
+    b: float
+    sine: bool
+
+    @property
+    def fft_length(self) -> int:
+        return int(round(2 * self.length))
+
+    def vectors(self, n: int, modes=None) -> np.ndarray:
+        """v[j, k] for j < n and the modes k (all n by default)."""
+        k = np.arange(n) if modes is None else np.asarray(modes)
+        arg = np.pi * np.outer(np.arange(n) + self.b, k + self.a) / self.length
+        return np.sin(arg) if self.sine else np.cos(arg)
+
+
+def _periodic(st: AxisStencil) -> bool:
+    return st.n > 1 and (st.im[0] != 0 or st.ip[-1] != st.n - 1)
+
+
+def _is_uniform_open(st: AxisStencil) -> bool:
+    return st.n >= 2 and not _periodic(st) and bool(np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0))
+
+
+def _eigen_fit(a: np.ndarray, h: float, v: np.ndarray) -> np.ndarray | None:
+    """Rayleigh quotients of the columns of v as eigenvalues of ``A v = lam h v``, or None where a column is
+    not an eigenvector to round-off (or is zero)."""
+    nv = np.linalg.norm(v, axis=0)
+    if np.any(nv < 1e-6 * np.sqrt(v.shape[0])):
+        return None
+    av = a @ v
+    lam = np.einsum("jk,jk->k", v, av) / (h * nv**2)
+    res = np.linalg.norm(av - h * lam * v, axis=0)
+    scale = np.abs(a).sum(axis=1).max() * nv
+    return lam if np.all(res <= 1e-9 * scale) else None
+
+
+def trig_family(st: AxisStencil) -> TrigFamily | None:
+    """The family of the axis's eigenvectors, or None (not uniform, periodic, no matching family, or a
+    transform length with a prime factor outside RADICES)."""
+    if not _is_uniform_open(st):
+        return None
+    n, h = st.n, float(st.w[0])
+    a = st.matrix()
+    probe = sorted({0, 1, n // 2, n - 1})
+    for length in (n, n + 1, n + 0.5):
+        if radix_plan(int(round(2 * length))) is None:
+            continue
+        for ka in (0.0, 0.5, 1.0):
+            for jb in (0.0, 0.5, 1.0):
+                for sine in (False, True):
+                    fam = TrigFamily(float(length), ka, jb, sine)
+                    if _eigen_fit(a, h, fam.vectors(n, probe)) is None:
+                        continue
+                    lam = _eigen_fit(a, h, fam.vectors(n))
+                    # distinct eigenvalues: the n vectors are independent (and W-orthogonal, A being symmetric)
+                    if lam is not None and np.all(np.diff(np.sort(lam)) > 1e-9 * max(1.0, abs(lam).max())):
+                        return fam
+    return None
+
+
+def transformed_axis(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily] | None:
+    """(axis, family) for the operator of axes (sx, sy): the axis to transform by FFT (y preferred: the lines
+    along x then have neighbouring threads on neighbouring entries) and its trig family; None when neither axis
+    has a family or the other axis is periodic (its lines would be cyclic)."""
+    for axis, st, other in ((1, sy, sx), (0, sx, sy)):
+        fam = trig_family(st)
+        if fam is not None and not _periodic(other):
+            return axis, fam
+    return None
+
+
+def family_basis(st: AxisStencil, fam: TrigFamily) -> tuple[np.ndarray, np.ndarray]:
+    """(lam, d): the eigenvalues of ``A s = lam W s`` and the factors that make ``S[:, k] = d_k v_k``
+    W-orthonormal."""
+    h = float(st.w[0])
+    v = fam.vectors(st.n)
+    lam = _eigen_fit(st.matrix(), h, v)
+    return lam, 1.0 / np.sqrt(h * (v**2).sum(axis=0))
+
+
+def transform_work(n: int, m: int, fam: TrigFamily) -> int:
+    """Multiply-adds of one solve with this axis transformed (its forward and back transforms of m lines,
+    ~5 P log2 P each for the complex FFT of length P, and the tridiagonal lines)."""
+    p = fam.fft_length
+    return int(2 * m * 5 * p * math.log2(p) + 8 * n * m)
+
+
+def _phases(theta: float, scale: np.ndarray, offset: float, shift: float, n: int) -> np.ndarray:
+    """scale_l exp(i theta offset (l + shift)) for l < n, as n x 2 float64."""
+    ang = theta * offset * (np.arange(n) + shift)
+    return np.stack([scale * np.cos(ang), scale * np.sin(ang)], axis=1)
+
+
+class AxisTransform:
+    """``S^T`` (``forward``) or ``S`` (``back``) of a trig family along ``axis`` of n x m (axis 0) or m x n
+    (axis 1) arrays, with its FFT's twiddles and two complex work arrays."""
+
+    def __init__(self, fam: TrigFamily, d: np.ndarray, axis: int, other: int, device):
+        n = len(d)
+        self.axis, self.device, self.n = axis, device, n
+        p = fam.fft_length
+        self.stages = []
+        ns = 1
+        for r in radix_plan(p):
+            self.stages.append((r, ns))
+            ns *= r
+        theta = 2.0 * np.pi / p
+        t = theta * np.arange(p)
+        v2 = wp.vec2d
+        self.tw = wp.array(np.stack([np.cos(t), np.sin(t)], axis=1), dtype=v2, device=device)
+        ones = np.ones(n)
+        # forward: out_k = d_k sum_l f(theta (k + a)(l + b)) in_l; back: out_j = sum_k f(theta (j + b)(k + a)) d_k in_k
+        self.fwd_pre = wp.array(_phases(theta, ones, fam.a, fam.b, n), dtype=v2, device=device)
+        self.fwd_post = wp.array(_phases(theta, d, fam.b, 0.0, n), dtype=v2, device=device)
+        self.back_pre = wp.array(_phases(theta, d, fam.b, fam.a, n), dtype=v2, device=device)
+        self.back_post = wp.array(_phases(theta, ones, fam.a, 0.0, n), dtype=v2, device=device)
+        self.part = 1 if fam.sine else 0
+        shape = (p, other) if axis == 0 else (other, p)
+        self.bufs = (wp.zeros(shape, dtype=v2, device=device), wp.zeros(shape, dtype=v2, device=device))
+
+    @property
+    def launches(self) -> int:
+        return len(self.stages) + 2
+
+    def forward(self, x: wp.array, out: wp.array) -> None:
+        """out = S^T x along the axis (x in any float precision, out float64)."""
+        self._apply(KT.trig_pre, x, KT.trig_post64, out, self.fwd_pre, self.fwd_post)
+
+    def back(self, c: wp.array, out: wp.array) -> None:
+        """out = S c along the axis (c float64, out in any float precision)."""
+        self._apply(KT.trig_pre64, c, KT.trig_post, out, self.back_pre, self.back_post)
+
+    def _apply(self, first, x, last, out, pre, post) -> None:
+        dev, axis = self.device, self.axis
+        src, dst = self.bufs
+        wp.launch(first, dim=src.shape, inputs=[x, axis, pre, src], device=dev)
+        for r, ns in self.stages:
+            dim = (src.shape[0] // r, src.shape[1]) if axis == 0 else (src.shape[0], src.shape[1] // r)
+            wp.launch(KT.fft_stage, dim=dim, inputs=[src, dst, axis, r, ns, self.tw], device=dev)
+            src, dst = dst, src
+        wp.launch(last, dim=out.shape, inputs=[src, axis, post, self.part, out], device=dev)
