@@ -5,10 +5,13 @@
 # What comes back: $OUT/reports.tgz (reports, logs, manifest.txt) and rec_K.tgz per run (see the end); every
 # process gets SIGTERM at its limit (a validation saves the records it has) and SIGKILL 15 s later.
 # PART (each by LIMIT s unless it says otherwise):
-#   many:    issue 12: bench_suspension alone (the seed's 480² scene, 64/1,000/10,000 disks, 1,000 squares)
+#   many:    issue 15's `fft` (~100 s), then issue 12: bench_suspension alone (the seed's 480² scene,
+#            64/1,000/10,000 disks, 1,000 squares)
 #            with the CUDA check beside it, then validate sedimentation-64 disks, seeds 0 and 1 side by side.
 #   first:   issues 15 and 11: `fdm` (~370 s), then VIV D/40 alone with the defaults by 520 s in all
 #            (timeout_s 580; LIMIT is not used).
+#   fft:     issue 15: the exact solves in the FFT form against MGPCG and Jacobi-PCG (profile_step of the cavity
+#            steps at 2048², 4096², 512² and 128², the dense form beside it at 512² and 128²; ~100 s).
 #   tails:   issue 15: the one-launch V-cycle tail and solves against CUDA's launch-by-launch MGPCG
 #            (profile_step, 64² to 2048², then the D/20 cylinder's developed-wake step, ~190 s).
 #   fdm:     issue 15: the pressure by fast diagonalization against MGPCG, side by side: profile_step of the
@@ -108,6 +111,13 @@ PY
       cavity:128:mgpcg+cgmom cavity:128:fdm+cgmom cavity:128:fdm+fdmmom cylinder:80:fdm+cgmom+warm20 \
       cylinder:80:mgpcg+cgmom+warm20 > "$OUT/log_fdm.txt" 2>&1
 }
+fft_steps() {  # issue 15: the exact solves in the FFT form (uniform grids) against MGPCG and Jacobi-PCG: the cavity
+  # steps of 2048² (the <= 8 ms target), 4096², 512² (and the dense form there) and 128², each twice where it
+  # compiles; ~100 s
+  timeout -k 15 120 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:2048 cavity:2048 \
+      cavity:2048:mgpcg+cgmom cavity:4096 cavity:4096:mgpcg+cgmom cavity:512:fdmfft cavity:512:fdmdense \
+      cavity:512:mgpcg+cgmom cavity:128:fdmfft cavity:128:fdmdense cavity:128:mgpcg+cgmom > "$OUT/log_fft.txt" 2>&1
+}
 fdm_runs() {  # the D/40 cylinder to t = 110 with the exact pressure, the exact solves, and MGPCG with CG
   timeout -k 15 160 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm_fdm" --resolutions \
       --variants-at 40 --variants "exact pressure" "exact solves" "iterative solves" --budget 120 > "$OUT/log_ibm_fdm.txt" 2>&1
@@ -140,11 +150,12 @@ case $part in
         > "$OUT/log_e.txt" 2>&1) &
     (timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1) &
     wait ;;
-  many)  # issue 12, by LIMIT s: the scale benchmark first, alone on the GPU (its timings are the result),
+  many)  # issue 15's FFT-form steps, then issue 12, by LIMIT s: the scale benchmark, alone on the GPU (its timings are the result),
          # the CUDA check beside it (mostly compilation); then the seed's 64 disks at 480² to t = 35 s, seeds
          # 0 and 1 side by side (two_seeds)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    fft_steps
     scale_bench 240
     two_seeds disk $(left) ;;
   first)  # by 520 s in all: `fdm`, then VIV D/40 alone with the defaults (the exact solves on CUDA) in what is left
@@ -155,6 +166,7 @@ case $part in
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1 ;;
   tails) tail_profile ;;
   fdm) fdm_steps; fdm_runs ;;
+  fft) fft_steps ;;
   momentum)  # issue 15: Jacobi-PCG against the truncated, paired multigrid momentum solve at 2048², 512², 4096²
     timeout -k 15 130 python3 benchmarks/bench_fluid.py --device cuda --sizes 2048 512 4096 --solvers mgpcg \
         --momentum jacobi multigrid --warmup 5 --markdown "$OUT/momentum_cuda.md" > "$OUT/log_momentum.txt" 2>&1 ;;

@@ -15,7 +15,8 @@ cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FU
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
 CPU default), ``mgmom`` (the multigrid-preconditioned momentum CG), ``fdmmom`` or ``cgmom`` (the momentum solve by fast
 diagonalization or CG; auto as the pressure's), ``fdmrows1`` (the fast diagonalization's products with a
-thread per entry instead of four rows per thread), ``fdm`` or ``mgpcg`` (the pressure solver; by default
+thread per entry instead of four rows per thread), ``fdmdense`` or ``fdmfft`` (its form for every system: the
+dense products, or the FFT and tridiagonal lines wherever an axis allows; by default linsolve.fdm_forms), ``fdm`` or ``mgpcg`` (the pressure solver; by default
 ``auto``: fdm where linsolve.fdm_pays, on the CPU and CUDA wherever the grid has the FFT form and on CUDA
 also in the dense form up to linsolve.FDM_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
 cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default
@@ -51,7 +52,7 @@ def build(case: str, device: str):
         dt = 0.3 / res
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N[:VARIANTS] or cylinder:RES[:VARIANTS]")
-    change, chunk, block, warm, rows = {}, None, None, 0, 4  # the pressure solver's settings (linsolve.SolverSettings) to change
+    change, chunk, block, warm, rows, forms = {}, None, None, 0, 4, "auto"  # the pressure solver's settings (linsolve.SolverSettings) to change
     num_change = {}  # and the fluid solver's (fluid.FluidSettings)
     momentum = None
     for v in variants:
@@ -75,6 +76,8 @@ def build(case: str, device: str):
             change["kind"] = v
         elif v == "fdmrows1":  # the exact solves' products with a thread per entry instead of four rows
             rows = 1
+        elif v in ("fdmdense", "fdmfft"):  # the exact solves' form (by default linsolve.fdm_forms)
+            forms = v[3:]
         elif v in ("fdmmom", "cgmom"):  # the momentum solve (auto: fdm where linsolve.fdm_pays, else cg)
             num_change["momentum_solver"] = v[:-3]
         elif v == "mgmom":  # CG with the multigrid preconditioner
@@ -99,6 +102,7 @@ def build(case: str, device: str):
         from rcfdem_warp.fast_diagonalization import FastDiagonalizationSolver
 
         FastDiagonalizationSolver.rows_per_thread = rows
+        FastDiagonalizationSolver.forms = forms
     except ImportError:
         pass
     st = build_stepper(sc, device)

@@ -74,48 +74,219 @@ def _store(dst: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int, v: wp.v
         dst[o, idx] = v
 
 
+@wp.func
+def _dft4(v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d, v3: wp.vec2d):
+    """u_s = sum_r v_r exp(2 pi i r s / 4)."""
+    s02 = v0 + v2
+    d02 = v0 - v2
+    s13 = v1 + v3
+    d13 = _times_i(v1 - v3)
+    return s02 + s13, d02 + d13, s02 - s13, d02 - d13
+
+
+@wp.func
+def _dft8(v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d, v3: wp.vec2d, v4: wp.vec2d, v5: wp.vec2d, v6: wp.vec2d,
+          v7: wp.vec2d):
+    """u_s = sum_r v_r exp(2 pi i r s / 8): the even and odd halves' 4-point DFTs."""
+    e0, e1, e2, e3 = _dft4(v0, v2, v4, v6)
+    o0, o1, o2, o3 = _dft4(v1, v3, v5, v7)
+    c = wp.float64(0.70710678118654752440)
+    o1 = wp.vec2d(c * (o1[0] - o1[1]), c * (o1[0] + o1[1]))  # exp(i pi / 4) o1
+    o2 = _times_i(o2)
+    o3 = wp.vec2d(-c * (o3[0] + o3[1]), c * (o3[0] - o3[1]))  # exp(3 i pi / 4) o3
+    return e0 + o0, e1 + o1, e2 + o2, e3 + o3, e0 - o0, e1 - o1, e2 - o2, e3 - o3
+
+
+@wp.func
+def _twiddled(src: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int, tw: wp.array(dtype=wp.vec2d), t: int):
+    return _cmul(_load(src, axis, idx, o), tw[t])
+
+
 @wp.kernel
 def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int,
-              tw: wp.array(dtype=wp.vec2d)):
+              stride: int, step: int, tw: wp.array(dtype=wp.vec2d)):
     """One Stockham stage of the length-P transform along ``axis`` (``tw[t] = exp(2 pi i t / P)``): the
-    sub-transforms of length ``ns`` (the product of the earlier radices) combine ``radix`` at a time.
-    Launched on (P / radix, m) for axis 0, (m, P / radix) for axis 1."""
+    sub-transforms of length ``ns`` (the product of the earlier radices) combine ``radix`` at a time;
+    ``stride = P / radix``, ``step = P / (ns radix)`` (from the host: one integer division per thread, the
+    CPU's costliest operation here). Launched on (P / radix, m) for axis 0, (m, P / radix) for axis 1."""
     a, b = wp.tid()
     jj = a
     o = b
     if axis == 1:
         jj = b
         o = a
-    p = tw.shape[0]
-    stride = p // radix
-    k = jj % ns
-    step = stride // ns  # P / (ns radix): tw[r k step] = exp(2 pi i r k / (ns radix))
-    base = (jj // ns) * ns * radix + k
-    if radix == 4:
-        v0 = _load(src, axis, jj, o)
-        v1 = _cmul(_load(src, axis, jj + stride, o), tw[k * step])
-        v2 = _cmul(_load(src, axis, jj + 2 * stride, o), tw[2 * k * step])
-        v3 = _cmul(_load(src, axis, jj + 3 * stride, o), tw[3 * k * step])
-        s02 = v0 + v2
-        d02 = v0 - v2
-        s13 = v1 + v3
-        d13 = _times_i(v1 - v3)
-        _store(dst, axis, base, o, s02 + s13)
-        _store(dst, axis, base + ns, o, d02 + d13)
-        _store(dst, axis, base + 2 * ns, o, s02 - s13)
-        _store(dst, axis, base + 3 * ns, o, d02 - d13)
+    q = jj // ns
+    k = jj - q * ns  # tw[r k step] = exp(2 pi i r k / (ns radix))
+    base = q * ns * radix + k
+    t = k * step
+    if radix == 8:
+        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8(
+            _load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
+            _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
+            _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t), _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t),
+            _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t), _twiddled(src, axis, jj + 7 * stride, o, tw, 7 * t))
+        _store(dst, axis, base, o, u0)
+        _store(dst, axis, base + ns, o, u1)
+        _store(dst, axis, base + 2 * ns, o, u2)
+        _store(dst, axis, base + 3 * ns, o, u3)
+        _store(dst, axis, base + 4 * ns, o, u4)
+        _store(dst, axis, base + 5 * ns, o, u5)
+        _store(dst, axis, base + 6 * ns, o, u6)
+        _store(dst, axis, base + 7 * ns, o, u7)
+    elif radix == 4:
+        u0, u1, u2, u3 = _dft4(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
+                               _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t),
+                               _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t))
+        _store(dst, axis, base, o, u0)
+        _store(dst, axis, base + ns, o, u1)
+        _store(dst, axis, base + 2 * ns, o, u2)
+        _store(dst, axis, base + 3 * ns, o, u3)
     elif radix == 2:
         v0 = _load(src, axis, jj, o)
-        v1 = _cmul(_load(src, axis, jj + stride, o), tw[k * step])
+        v1 = _twiddled(src, axis, jj + stride, o, tw, t)
         _store(dst, axis, base, o, v0 + v1)
         _store(dst, axis, base + ns, o, v0 - v1)
     else:  # 3, 5, 7: the radix-point DFT as a sum (tw[(r s mod radix) stride] = exp(2 pi i r s / radix))
         for s in range(radix):
             acc = wp.vec2d()
             for r in range(radix):
-                v = _cmul(_load(src, axis, jj + r * stride, o), tw[r * k * step])
-                acc = acc + _cmul(v, tw[((r * s) % radix) * stride])
+                acc = acc + _cmul(_twiddled(src, axis, jj + r * stride, o, tw, r * t), tw[((r * s) % radix) * stride])
             _store(dst, axis, base + s * ns, o, acc)
+
+
+# The first and the last stage fused with the phases (trig_pre, trig_post: two passes over the grid fewer), for
+# the radices 8, 4 and 2 (rcfdem_warp/trig_transform.py puts those at the ends of the plan). The first stage
+# (ns = 1: no twiddles) reads the n real values, pre * x, and the zeros beyond them without loading; the last
+# (ns = P / radix: k = jj, step 1) writes only the n outputs wanted.
+
+
+@wp.func
+def _phased(x: Any, pre: wp.array(dtype=wp.vec2d), axis: int, idx: int, o: int):
+    z = wp.vec2d()
+    if idx < pre.shape[0]:
+        if axis == 0:
+            z = pre[idx] * wp.float64(x[idx, o])
+        else:
+            z = pre[idx] * wp.float64(x[o, idx])
+    return z
+
+
+@wp.func
+def _first_stage(x: Any, axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, stride: int,
+                 dst: wp.array2d(dtype=wp.vec2d), a: int, b: int):
+    jj = a
+    o = b
+    if axis == 1:
+        jj = b
+        o = a
+    base = jj * radix
+    if radix == 8:
+        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8(
+            _phased(x, pre, axis, jj, o), _phased(x, pre, axis, jj + stride, o), _phased(x, pre, axis, jj + 2 * stride, o),
+            _phased(x, pre, axis, jj + 3 * stride, o), _phased(x, pre, axis, jj + 4 * stride, o),
+            _phased(x, pre, axis, jj + 5 * stride, o), _phased(x, pre, axis, jj + 6 * stride, o),
+            _phased(x, pre, axis, jj + 7 * stride, o))
+        _store(dst, axis, base, o, u0)
+        _store(dst, axis, base + 1, o, u1)
+        _store(dst, axis, base + 2, o, u2)
+        _store(dst, axis, base + 3, o, u3)
+        _store(dst, axis, base + 4, o, u4)
+        _store(dst, axis, base + 5, o, u5)
+        _store(dst, axis, base + 6, o, u6)
+        _store(dst, axis, base + 7, o, u7)
+    elif radix == 4:
+        u0, u1, u2, u3 = _dft4(_phased(x, pre, axis, jj, o), _phased(x, pre, axis, jj + stride, o),
+                               _phased(x, pre, axis, jj + 2 * stride, o), _phased(x, pre, axis, jj + 3 * stride, o))
+        _store(dst, axis, base, o, u0)
+        _store(dst, axis, base + 1, o, u1)
+        _store(dst, axis, base + 2, o, u2)
+        _store(dst, axis, base + 3, o, u3)
+    else:
+        v0 = _phased(x, pre, axis, jj, o)
+        v1 = _phased(x, pre, axis, jj + stride, o)
+        _store(dst, axis, base, o, v0 + v1)
+        _store(dst, axis, base + 1, o, v0 - v1)
+
+
+@wp.kernel
+def fft_first(x: wp.array2d(dtype=Any), axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, stride: int,
+              dst: wp.array2d(dtype=wp.vec2d)):
+    """trig_pre and the first fft_stage (radix 8, 4 or 2) in one pass, from the unknowns' precision (the
+    forward transform). Launched as fft_stage."""
+    a, b = wp.tid()
+    _first_stage(x, axis, pre, radix, stride, dst, a, b)
+
+
+@wp.kernel
+def fft_first64(x: wp.array2d(dtype=wp.float64), axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, stride: int,
+                dst: wp.array2d(dtype=wp.vec2d)):
+    """fft_first from float64 (the back transform; a kernel of its own, as trig_pre64)."""
+    a, b = wp.tid()
+    _first_stage(x, axis, pre, radix, stride, dst, a, b)
+
+
+@wp.func
+def _put(out: Any, axis: int, post: wp.array(dtype=wp.vec2d), part: int, m: int, o: int, u: wp.vec2d):
+    if m < post.shape[0]:
+        z = _cmul(post[m], u)[part]
+        if axis == 0:
+            out[m, o] = out.dtype(z)
+        else:
+            out[o, m] = out.dtype(z)
+
+
+@wp.func
+def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
+                post: wp.array(dtype=wp.vec2d), part: int, out: Any, a: int, b: int):
+    jj = a
+    o = b
+    if axis == 1:
+        jj = b
+        o = a
+    if radix == 8:
+        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8(
+            _load(src, axis, jj, o), _twiddled(src, axis, jj + ns, o, tw, jj),
+            _twiddled(src, axis, jj + 2 * ns, o, tw, 2 * jj), _twiddled(src, axis, jj + 3 * ns, o, tw, 3 * jj),
+            _twiddled(src, axis, jj + 4 * ns, o, tw, 4 * jj), _twiddled(src, axis, jj + 5 * ns, o, tw, 5 * jj),
+            _twiddled(src, axis, jj + 6 * ns, o, tw, 6 * jj), _twiddled(src, axis, jj + 7 * ns, o, tw, 7 * jj))
+        _put(out, axis, post, part, jj, o, u0)
+        _put(out, axis, post, part, jj + ns, o, u1)
+        _put(out, axis, post, part, jj + 2 * ns, o, u2)
+        _put(out, axis, post, part, jj + 3 * ns, o, u3)
+        _put(out, axis, post, part, jj + 4 * ns, o, u4)
+        _put(out, axis, post, part, jj + 5 * ns, o, u5)
+        _put(out, axis, post, part, jj + 6 * ns, o, u6)
+        _put(out, axis, post, part, jj + 7 * ns, o, u7)
+    elif radix == 4:
+        u0, u1, u2, u3 = _dft4(_load(src, axis, jj, o), _twiddled(src, axis, jj + ns, o, tw, jj),
+                               _twiddled(src, axis, jj + 2 * ns, o, tw, 2 * jj),
+                               _twiddled(src, axis, jj + 3 * ns, o, tw, 3 * jj))
+        _put(out, axis, post, part, jj, o, u0)
+        _put(out, axis, post, part, jj + ns, o, u1)
+        _put(out, axis, post, part, jj + 2 * ns, o, u2)
+        _put(out, axis, post, part, jj + 3 * ns, o, u3)
+    else:
+        v0 = _load(src, axis, jj, o)
+        v1 = _twiddled(src, axis, jj + ns, o, tw, jj)
+        _put(out, axis, post, part, jj, o, v0 + v1)
+        _put(out, axis, post, part, jj + ns, o, v0 - v1)
+
+
+@wp.kernel
+def fft_last(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
+             post: wp.array(dtype=wp.vec2d), part: int, out: wp.array2d(dtype=Any)):
+    """The last fft_stage (radix 8, 4 or 2; ns = P / radix) and trig_post in one pass, into the unknowns'
+    precision (the back transform). Launched as fft_stage."""
+    a, b = wp.tid()
+    _last_stage(src, axis, radix, ns, tw, post, part, out, a, b)
+
+
+@wp.kernel
+def fft_last64(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
+               post: wp.array(dtype=wp.vec2d), part: int, out: wp.array2d(dtype=wp.float64)):
+    """fft_last into float64 (the forward transform; a kernel of its own, as trig_pre64)."""
+    a, b = wp.tid()
+    _last_stage(src, axis, radix, ns, tw, post, part, out, a, b)
 
 
 @wp.func

@@ -31,7 +31,7 @@ from rcfdem_warp.kernels import trig_transform as KT
 from .launch import NB, Launcher
 from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats, fdm_forms
 from .stencil import AxisStencil
-from .trig_transform import AxisTransform, family_basis
+from .trig_transform import AxisTransform, family_basis, transformed_axis
 
 __all__ = ["FastDiagonalizationSolver", "eigenbasis"]
 
@@ -111,9 +111,9 @@ class FastDiagonalizationSolver(IterativeSolver):
     rows_per_thread = 4
     """Rows of each product's result per thread: 4 (kernels/fast_diagonalization.py ``*4``: each entry that
     neighbouring threads read side by side serves four rows) or 1 (a thread per entry; for comparison)."""
-    fast_transforms = True
-    """Solve each system in the form linsolve.fdm_forms picks (False: the dense form for every system; for
-    comparison)."""
+    forms = "auto"
+    """The form of each system's solve: auto (linsolve.fdm_forms), dense (every system; for comparison) or fft
+    (the FFT form wherever a system has it, CUDA's small grids included; for comparison)."""
 
     def __init__(self, launcher: Launcher, settings: SolverSettings,
                  blocks: list[tuple[Operator2D, wp.array, wp.array]], dtype, null_space: bool = False):
@@ -122,8 +122,10 @@ class FastDiagonalizationSolver(IterativeSolver):
             raise ValueError("null-space handling is for single-block systems")
         self.null_space = null_space
         dev = launcher.device
-        forms = fdm_forms(dev, [(op.host_x, op.host_y) for op, _, _ in blocks])
-        self.blocks = [_Basis(op, x, b, dtype, null_space, dev) if form is None or not self.fast_transforms else
+        systems = [(op.host_x, op.host_y) for op, _, _ in blocks]
+        forms = {"auto": lambda: fdm_forms(dev, systems), "dense": lambda: [None] * len(systems),
+                 "fft": lambda: [transformed_axis(sx, sy) for sx, sy in systems]}[self.forms]()
+        self.blocks = [_Basis(op, x, b, dtype, null_space, dev) if form is None else
                        _TransformLines(op, x, b, *form, null_space, dev) for (op, x, b), form in zip(blocks, forms)]
 
     def solve(self) -> None:

@@ -26,19 +26,29 @@ from .stencil import AxisStencil
 
 __all__ = ["AxisTransform", "TrigFamily", "radix_plan", "transform_work", "transformed_axis", "trig_family"]
 
-RADICES = (4, 2, 3, 5, 7)
-"""The FFT's radices, the first preferred (kernels/trig_transform.py fft_stage has butterflies for 4 and 2 and
-a plain sum for 3, 5, 7); an axis whose transform length has another prime factor uses the dense basis."""
+RADICES = (8, 4, 2, 3, 5, 7)
+"""The FFT's radices (kernels/trig_transform.py fft_stage: butterflies for 8, 4 and 2, a plain sum for 3, 5
+and 7); an axis whose transform length has another prime factor uses the dense basis."""
+POW2_RADICES = (8, 4, 2)
 
 
 def radix_plan(p: int) -> list[int] | None:
-    """P's factors in RADICES (4s first), or None when P has another prime factor."""
-    plan = []
-    for r in RADICES:
-        while p % r == 0 and p > 1:
-            plan.append(r)
+    """P's factors in RADICES, as few as possible, with powers of two at both ends where P has two (the fused
+    first and last stages, kernels/trig_transform.py fft_first and fft_last), or None when P has another
+    prime factor."""
+    e = 0
+    while p % 2 == 0 and p > 1:
+        p //= 2
+        e += 1
+    odd = []
+    for r in (3, 5, 7):
+        while p % r == 0:
+            odd.append(r)
             p //= r
-    return plan if p == 1 else None
+    if p != 1:
+        return None
+    pow2 = [8] * (e // 3) + {0: [], 1: [2], 2: [4]}[e % 3]
+    return [pow2[0], *odd, *pow2[1:]] if len(pow2) >= 2 else pow2 + odd
 
 
 @dataclass(frozen=True)
@@ -168,22 +178,49 @@ class AxisTransform:
 
     @property
     def launches(self) -> int:
-        return len(self.stages) + 2
+        return len(self.stages) + 2 - self._fused_first - self._fused_last
+
+    @property
+    def _fused_first(self) -> bool:
+        return len(self.stages) >= 2 and self.stages[0][0] in POW2_RADICES
+
+    @property
+    def _fused_last(self) -> bool:
+        return len(self.stages) >= 2 and self.stages[-1][0] in POW2_RADICES
 
     def forward(self, x: wp.array, out: wp.array) -> None:
         """out = S^T x along the axis (x in any float precision, out float64)."""
-        self._apply(KT.trig_pre, x, KT.trig_post64, out, self.fwd_pre, self.fwd_post)
+        self._apply((KT.fft_first, KT.trig_pre), x, (KT.fft_last64, KT.trig_post64), out, self.fwd_pre, self.fwd_post)
 
     def back(self, c: wp.array, out: wp.array) -> None:
         """out = S c along the axis (c float64, out in any float precision)."""
-        self._apply(KT.trig_pre64, c, KT.trig_post, out, self.back_pre, self.back_post)
+        self._apply((KT.fft_first64, KT.trig_pre64), c, (KT.fft_last, KT.trig_post), out, self.back_pre, self.back_post)
 
     def _apply(self, first, x, last, out, pre, post) -> None:
+        """The stages, the first fused with ``pre`` and the last with ``post`` where their radices allow (the
+        kernels ``first[0]`` and ``last[0]``), else separate passes (``first[1]``, ``last[1]``). Forward and back
+        use different kernels for their real ends: a CPU graph (Warp 1.20.1) replayed a generic kernel wrong
+        when two of its overloads were launched in one capture."""
         dev, axis = self.device, self.axis
-        src, dst = self.bufs
-        wp.launch(first, dim=src.shape, inputs=[x, axis, pre, src], device=dev)
-        for r, ns in self.stages:
-            dim = (src.shape[0] // r, src.shape[1]) if axis == 0 else (src.shape[0], src.shape[1] // r)
-            wp.launch(KT.fft_stage, dim=dim, inputs=[src, dst, axis, r, ns, self.tw], device=dev)
-            src, dst = dst, src
-        wp.launch(last, dim=out.shape, inputs=[src, axis, post, self.part, out], device=dev)
+        cur, other = self.bufs  # cur holds the latest values
+        p = self.tw.shape[0]
+
+        def dim(r):
+            return (p // r, cur.shape[1]) if axis == 0 else (cur.shape[0], p // r)
+
+        stages = list(self.stages)
+        if self._fused_first:
+            r, _ = stages.pop(0)
+            wp.launch(first[0], dim=dim(r), inputs=[x, axis, pre, r, p // r, cur], device=dev)
+        else:
+            wp.launch(first[1], dim=cur.shape, inputs=[x, axis, pre, cur], device=dev)
+        last_stage = stages.pop() if self._fused_last else None
+        for r, ns in stages:
+            wp.launch(KT.fft_stage, dim=dim(r), inputs=[cur, other, axis, r, ns, p // r, p // (r * ns), self.tw],
+                      device=dev)
+            cur, other = other, cur
+        if last_stage is not None:
+            r, ns = last_stage
+            wp.launch(last[0], dim=dim(r), inputs=[cur, axis, r, ns, self.tw, post, self.part, out], device=dev)
+        else:
+            wp.launch(last[1], dim=out.shape, inputs=[cur, axis, post, self.part, out], device=dev)

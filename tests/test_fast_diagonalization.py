@@ -187,7 +187,7 @@ def test_four_rows_per_thread_are_the_one_row_products(monkeypatch, shape):
                     wp.float32)
     b = wp.array(np.random.default_rng(5).standard_normal(op.shape).astype(np.float32))
     out = []
-    monkeypatch.setattr(FastDiagonalizationSolver, "fast_transforms", False)  # y is uniform: the dense form forced
+    monkeypatch.setattr(FastDiagonalizationSolver, "forms", "dense")  # y is uniform: the dense form forced
     for rows in (1, 4):
         monkeypatch.setattr(FastDiagonalizationSolver, "rows_per_thread", rows)
         x = wp.zeros(op.shape, dtype=wp.float32)
@@ -202,7 +202,7 @@ def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(monkeypatch
     """The cavity's operator, with a right-hand side that has a mean: the solution is CG's (b made
     mean-free, x mean-free). The FFT form does it in its constant mode's line; the dense form with the mean
     launches on a stretched axis and without them where both are uniform."""
-    monkeypatch.setattr(FastDiagonalizationSolver, "fast_transforms", form == "_TransformLines")
+    monkeypatch.setattr(FastDiagonalizationSolver, "forms", "fft" if form == "_TransformLines" else "dense")
     ax = AxisGeometry(grid[0])
     ay = AxisGeometry(grid[1])
     stretched = grid[0] is STRETCHED

@@ -20,15 +20,16 @@ def _axes(n: int):
 
 
 def test_radix_plan():
-    assert radix_plan(256) == [4, 4, 4, 4]
-    assert radix_plan(960) == [4, 4, 4, 3, 5]  # the 480² box: 2 x 480
+    assert radix_plan(256) == [8, 8, 4]
+    assert radix_plan(960) == [8, 3, 5, 8]  # the 480² box: 2 x 480; powers of two at the ends
     assert radix_plan(14) == [2, 7]
     assert radix_plan(22) is None  # a factor 11: the dense basis
 
 
-# cell counts whose transform lengths use every radix: 8 (P 16: 4 4), 6 (12: 4 3), 15 (30: 2 3 5), 7 (14: 2 7),
-# 10 (20: 4 5) and a face axis of 7 cells (6 unknowns, P 14)
-@pytest.mark.parametrize("n", [8, 6, 15, 7, 10])
+# cell counts whose transform lengths use every radix: 8 (P 16: 8 2), 6 (12: 4 3), 15 (30: 2 3 5), 7 (14: 2 7),
+# 10 (20: 4 5), 24 (48: 8 3 2, an odd radix between the fused ends), 256 (512: 8 8 8) and a face axis of 7
+# cells (6 unknowns, P 14)
+@pytest.mark.parametrize("n", [8, 6, 15, 7, 10, 24, 256])
 @pytest.mark.parametrize("kind", ["cell neumann-neumann", "cell dirichlet-dirichlet", "cell neumann-dirichlet",
                                   "cell dirichlet-neumann", "face"])
 def test_transform_is_the_dense_basis(n, kind):
