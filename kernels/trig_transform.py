@@ -5,10 +5,12 @@ A transform computes, along axis ``axis`` of a real n x m (or m x n) array,
 ``out_k = Re or Im of post_k * sum_l pre_l in_l exp(2 pi i k l / P)`` for k < n: the sums
 ``sum_l f(theta (k + a)(l + b)) in_l`` (f = cos or sin, theta = 2 pi / P) that apply the sine and cosine
 eigenvectors of a uniform axis, with the phases and the normalisation in the complex factors ``pre`` and
-``post``. The sum is a length-P complex FFT of the zero-padded input: ``trig_pre``, one Stockham
-``fft_stage`` per radix (P's factors: 4, 2, 3, 5, 7), ``trig_post``. Complex values are vec2d and every sum
-is float64 whatever the precision of the unknowns. Neighbouring threads differ in the array's last index, so
-the accesses of an axis-0 transform are coalesced on a GPU.
+``post``. The sum is a length-P complex FFT of the zero-padded input, one Stockham stage per radix of P
+(8, 4, 2, 3, 5, 7): ``fft_first`` (the phases ``pre`` and the first stage), ``fft_stage``, ``fft_last`` (the
+last stage and ``post``), or ``trig_pre`` and ``trig_post`` as passes of their own where an end's radix is
+odd. Complex values are vec2d and every sum is float64 whatever the precision of the unknowns.
+Neighbouring threads differ in the array's last index, so the accesses of an axis-0 transform are
+coalesced on a GPU.
 """
 
 from typing import Any

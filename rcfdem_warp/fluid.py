@@ -98,8 +98,8 @@ class FluidSettings:
     iterations at any size, each dearer)."""
     momentum_solver: str = "auto"
     """The Crank-Nicolson momentum solve: cg (CG with momentum_preconditioner, to momentum_tol), fdm (the
-    exact solve by fast diagonalization, as linsolve.SolverSettings kind fdm) or auto (fdm on CUDA where
-    the u and v solves together are at most linsolve.FDM_WORK_CUDA multiply-adds, cg otherwise)."""
+    exact solve by fast diagonalization, as linsolve.SolverSettings kind fdm) or auto (fdm where
+    linsolve.fdm_pays for the u and v systems, cg otherwise)."""
     rotational: bool = True
     """Rotational pressure update p += phi - nu/2 div u* (Crank-Nicolson only)."""
 

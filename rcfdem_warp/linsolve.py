@@ -131,9 +131,9 @@ class SolverSettings:
 
     kind: PressureSolverKind | str = PressureSolverKind.AUTO
     """jacobi (weighted Jacobi), cg (Jacobi-preconditioned CG), mgpcg (multigrid-preconditioned CG), fdm
-    (the exact solve by fast diagonalization, rcfdem_warp/fast_diagonalization.py: no iterations; its work
-    grows as nx ny (nx + ny), for grids of up to a few hundred cells a side) or auto (fdm on CUDA up to
-    FDM_WORK_CUDA multiply-adds per solve, mgpcg otherwise)."""
+    (the exact solve by fast diagonalization, rcfdem_warp/fast_diagonalization.py: no iterations; by FFT
+    and tridiagonal lines where an axis is uniform, else dense products whose work grows as nx ny (nx + ny))
+    or auto (fdm where fdm_pays, mgpcg otherwise)."""
     tol: float = 1e-6
     """Relative residual tolerance ||b - Ax|| / ||b||."""
     max_iter: int = 500

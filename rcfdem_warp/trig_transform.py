@@ -4,17 +4,16 @@ On a uniform axis the 1D operators of rcfdem_warp/stencil.py (cell or face unkno
 ends) have trigonometric eigenvectors ``v_k(j) = f(theta (k + a)(j + b))``, f = cos or sin,
 ``theta = pi / L`` with L = n, n + 1 or n + 1/2 (the DCT and DST families). ``trig_family`` finds the family
 of an axis by checking every candidate against the operator itself (no table of boundary kinds to keep in
-step with stencil.py), and ``AxisTransform`` applies the M-orthonormal basis ``S`` (``S^T W S = I``) or its
+step with stencil.py), and ``AxisTransform`` applies the W-orthonormal basis ``S`` (``S^T W S = I``) or its
 transpose along one axis of a 2D array with a length-``2L`` complex FFT: ``O(n log n)`` per line where the
 dense basis of rcfdem_warp/fast_diagonalization.py costs ``O(n^2)``.
 
 Axes that are periodic, stretched, or have the quadratic wall closure (whose extents are not uniform) have no
-family; the solver then uses the dense eigenbasis.
+family: the solver then transforms the other axis, or uses the dense form.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,24 +23,24 @@ from rcfdem_warp.kernels import trig_transform as KT
 
 from .stencil import AxisStencil
 
-__all__ = ["AxisTransform", "TrigFamily", "radix_plan", "transform_work", "transformed_axis", "trig_family"]
+__all__ = ["AxisTransform", "TrigFamily", "family_basis", "radix_plan", "transformed_axis", "trig_family"]
 
-RADICES = (8, 4, 2, 3, 5, 7)
-"""The FFT's radices (kernels/trig_transform.py fft_stage: butterflies for 8, 4 and 2, a plain sum for 3, 5
-and 7); an axis whose transform length has another prime factor uses the dense basis."""
 POW2_RADICES = (8, 4, 2)
+ODD_RADICES = (3, 5, 7)
+"""The FFT's radices (kernels/trig_transform.py fft_stage: butterflies for 8, 4 and 2, a plain sum for 3, 5
+and 7); an axis whose transform length has another prime factor has no fast form."""
 
 
 def radix_plan(p: int) -> list[int] | None:
-    """P's factors in RADICES, as few as possible, with powers of two at both ends where P has two (the fused
-    first and last stages, kernels/trig_transform.py fft_first and fft_last), or None when P has another
-    prime factor."""
+    """P's factors in POW2_RADICES and ODD_RADICES, as few as possible, with powers of two at both ends
+    where P has two (the fused first and last stages, kernels/trig_transform.py fft_first and fft_last),
+    or None when P has another prime factor."""
     e = 0
     while p % 2 == 0 and p > 1:
         p //= 2
         e += 1
     odd = []
-    for r in (3, 5, 7):
+    for r in ODD_RADICES:
         while p % r == 0:
             odd.append(r)
             p //= r
@@ -94,7 +93,7 @@ def _eigen_fit(a: np.ndarray, h: float, v: np.ndarray) -> np.ndarray | None:
 
 def trig_family(st: AxisStencil) -> TrigFamily | None:
     """The family of the axis's eigenvectors, or None (not uniform, periodic, no matching family, or a
-    transform length with a prime factor outside RADICES)."""
+    transform length with a prime factor above 7)."""
     if not _is_uniform_open(st):
         return None
     n, h = st.n, float(st.w[0])
@@ -136,13 +135,6 @@ def family_basis(st: AxisStencil, fam: TrigFamily) -> tuple[np.ndarray, np.ndarr
     return lam, 1.0 / np.sqrt(h * (v**2).sum(axis=0))
 
 
-def transform_work(n: int, m: int, fam: TrigFamily) -> int:
-    """Multiply-adds of one solve with this axis transformed (its forward and back transforms of m lines,
-    ~5 P log2 P each for the complex FFT of length P, and the tridiagonal lines)."""
-    p = fam.fft_length
-    return int(2 * m * 5 * p * math.log2(p) + 8 * n * m)
-
-
 def _phases(theta: float, scale: np.ndarray, offset: float, shift: float, n: int) -> np.ndarray:
     """scale_l exp(i theta offset (l + shift)) for l < n, as n x 2 float64."""
     ang = theta * offset * (np.arange(n) + shift)
@@ -175,10 +167,6 @@ class AxisTransform:
         self.part = 1 if fam.sine else 0
         shape = (p, other) if axis == 0 else (other, p)
         self.bufs = (wp.zeros(shape, dtype=v2, device=device), wp.zeros(shape, dtype=v2, device=device))
-
-    @property
-    def launches(self) -> int:
-        return len(self.stages) + 2 - self._fused_first - self._fused_last
 
     @property
     def _fused_first(self) -> bool:
