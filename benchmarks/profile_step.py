@@ -76,7 +76,7 @@ def build(case: str, device: str):
             change["kind"] = v
         elif v == "fdmrows1":  # the exact solves' products with a thread per entry instead of four rows
             rows = 1
-        elif v in ("fdmdense", "fdmfft"):  # the exact solves' form (by default linsolve.fdm_forms)
+        elif v in ("fdmdense", "fdmfft", "fdmlines"):  # the exact solves' form (by default linsolve.fdm_forms)
             forms = v[3:]
         elif v in ("fdmmom", "cgmom"):  # the momentum solve (auto: fdm where linsolve.fdm_pays, else cg)
             num_change["momentum_solver"] = v[:-3]

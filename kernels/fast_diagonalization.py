@@ -85,7 +85,7 @@ def back_y(t: wp.array2d(dtype=wp.float64), syt: wp.array2d(dtype=wp.float64), x
 
 
 @wp.func
-def _rows4(left: wp.array2d(dtype=wp.float64), right: wp.array2d(dtype=Any), a0: int, k: int):
+def _rows4(left: Any, right: Any, a0: int, k: int):
     m = left.shape[0] - 1
     a1 = wp.min(a0 + 1, m)
     a2 = wp.min(a0 + 2, m)
@@ -93,7 +93,8 @@ def _rows4(left: wp.array2d(dtype=wp.float64), right: wp.array2d(dtype=Any), a0:
     s = wp.vec4d()
     for l in range(right.shape[0]):
         r = wp.float64(right[l, k])
-        s = s + wp.vec4d(left[a0, l] * r, left[a1, l] * r, left[a2, l] * r, left[a3, l] * r)
+        s = s + wp.vec4d(wp.float64(left[a0, l]) * r, wp.float64(left[a1, l]) * r, wp.float64(left[a2, l]) * r,
+                         wp.float64(left[a3, l]) * r)
     return s
 
 
@@ -137,6 +138,14 @@ def back_x4(c: wp.array2d(dtype=wp.float64), sx: wp.array2d(dtype=wp.float64), t
     """back_x, four rows i per thread."""
     ib, q = wp.tid()
     _store4(t, 4 * ib, q, _rows4(sx, c, 4 * ib, q))
+
+
+@wp.kernel
+def forward_y4(b: wp.array2d(dtype=Any), sy: wp.array2d(dtype=wp.float64), t: wp.array2d(dtype=wp.float64)):
+    """t = b Sy, four rows per thread: the dense transform of y alone (the dense basis with tridiagonal lines
+    along x, rcfdem_warp/fast_diagonalization.py)."""
+    ib, q = wp.tid()
+    _store4(t, 4 * ib, q, _rows4(b, sy, 4 * ib, q))
 
 
 @wp.kernel

@@ -4,15 +4,17 @@ tensor-product grid.
 The finite-volume operator of a tensor grid, uniform or stretched, is ``beta Wx (x) Wy + alpha (Ax (x) Wy +
 Wx (x) Ay)`` (the 1D operators of rcfdem_warp/stencil.py and the cell extents ``W``): the 1D generalized
 eigenvectors of one axis (``Ax s = lambda Wx s``) turn it into one tridiagonal system per mode along the
-other axis. Two forms, chosen per system:
+other axis. Three forms, chosen per system (linsolve.fdm_forms):
 
 * **a uniform axis** whose eigenvectors are sines or cosines (rcfdem_warp/trig_transform.py: Neumann or
   Dirichlet ends, cell or face unknowns) is transformed by an FFT, ``O(n log n)`` per line, and the lines
   of the other axis (any spacing, any non-periodic ends) are solved by the Thomas algorithm: a solve costs
   a few FFT passes over the grid, like a few multigrid sweeps, whatever its size;
-* **otherwise** (both axes stretched or periodic) both axes use their dense eigenbases, computed once on the
-  host in float64: four dense products (kernels/fast_diagonalization.py), ``2 nx ny (nx + ny)``
-  multiply-adds, which suits the body scenes' grids of a few hundred cells a side.
+* **y's dense basis** (no trig family: both axes stretched, or y periodic) with the same lines along x: two
+  dense products along y (kernels/fast_diagonalization.py forward_y4, back_y4), ``2 nx ny^2`` multiply-adds;
+* **dense**: both axes in their dense eigenbases, computed once on the host in float64, four products,
+  ``2 nx ny (nx + ny)`` multiply-adds in four wide launches (CUDA's form for the body scenes' grids of a few
+  hundred cells a side, and the form of a periodic x).
 
 Neither iterates nor has a tolerance, nor depends on the cell aspect ratio that makes the multigrid need
 line smoothing on stretched grids. An all-Neumann operator is treated as CGSolver treats it: b made
@@ -29,7 +31,7 @@ from rcfdem_warp.kernels import linalg as K
 from rcfdem_warp.kernels import trig_transform as KT
 
 from .launch import NB, Launcher
-from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats, fdm_forms
+from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats, fdm_forms, lines_form
 from .stencil import AxisStencil
 from .trig_transform import AxisTransform, family_basis, transformed_axis
 
@@ -46,32 +48,62 @@ def eigenbasis(st: AxisStencil) -> tuple[np.ndarray, np.ndarray]:
     return lam, r[:, None] * q
 
 
+class _DenseY:
+    """``S^T`` and ``S`` along y from the axis's dense eigenbasis (kernels/fast_diagonalization.py forward_y4,
+    back_y4; the axis without a trig family of a system solved by lines along x)."""
+
+    def __init__(self, s: np.ndarray, shape, device):
+        self.s = wp.array(s, dtype=wp.float64, device=device)
+        self.st = wp.array(np.ascontiguousarray(s.T), dtype=wp.float64, device=device)
+        self.dim, self.device = ((shape[0] + 3) // 4, shape[1]), device
+
+    def forward(self, b: wp.array, t: wp.array) -> None:
+        wp.launch(KD.forward_y4, dim=self.dim, inputs=[b, self.s, t], device=self.device)
+
+    def back(self, c: wp.array, x: wp.array) -> None:
+        wp.launch(KD.back_y4, dim=self.dim, inputs=[c, self.st, x], device=self.device)
+
+
 class _TransformLines:
-    """One system solved by an FFT along a uniform axis and tridiagonal solves along the other."""
+    """One system solved by a transform along one axis, into its 1D eigenbasis, and tridiagonal solves along the
+    other: the FFT of a trig family (``fam``), or the dense basis of y (``fam`` None; lines along x)."""
 
     def __init__(self, op: Operator2D, x: wp.array, b: wp.array, axis: int, fam, null_space: bool, device):
         self.op, self.x, self.b = op, x, b
         st = op.host_y if axis == 1 else op.host_x
-        lam, d = family_basis(st, fam)
+        if fam is None:
+            assert axis == 1, "the dense transform is along y"
+            lam, s = eigenbasis(st)
+            self.transform = _DenseY(s, op.shape, device)
+        else:
+            lam, d = family_basis(st, fam)
+            self.transform = AxisTransform(fam, d, axis, op.shape[1 - axis], device)
         self.null_mode = -1
         if null_space:  # the constants: the transformed axis's mode 0, whose eigenvalue is 0 to round-off
             assert abs(lam[0]) <= 1e-9 * abs(lam).max(), "an all-Neumann axis's first mode is its constant"
             lam[0] = 0.0
             self.null_mode = 0
+        # The null line's kernel makes its right-hand side and solution mean-free; that is b's and x's mean
+        # where the transformed axis is uniform (its other modes sum to 0). A stretched one needs the launches.
+        self.remove_means = null_space and not np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0)
         self.lam = wp.array(lam, dtype=wp.float64, device=device)
         self.lines_axis = 1 - axis
         self.lines = op.sx64 if axis == 1 else op.sy64
-        self.transform = AxisTransform(fam, d, axis, op.shape[1 - axis], device)
         self.t = wp.zeros(op.shape, dtype=wp.float64, device=device)
         self.c = wp.zeros(op.shape, dtype=wp.float64, device=device)
         self.cprime = wp.zeros(op.shape, dtype=wp.float64, device=device)
         self.r = wp.zeros(op.shape, dtype=x.dtype, device=device)  # the residual, for stats() only
 
-    def solve(self, device) -> None:
+    def solve(self, solver: IterativeSolver) -> None:
+        shape = self.op.shape
+        if self.remove_means:
+            solver._subtract_mean(self.b, shape)
         self.transform.forward(self.b, self.t)
-        wp.launch(KT.tridiagonal_modes, dim=self.lam.shape[0], device=device,
+        wp.launch(KT.tridiagonal_modes, dim=self.lam.shape[0], device=solver.L.device,
                   inputs=[self.t, self.lines_axis, self.lines, self.lam, self.op.ab, self.null_mode, self.cprime, self.c])
         self.transform.back(self.c, self.x)
+        if self.remove_means:
+            solver._subtract_mean(self.x, shape)
 
 
 class _Basis:
@@ -112,8 +144,9 @@ class FastDiagonalizationSolver(IterativeSolver):
     """Rows of each product's result per thread: 4 (kernels/fast_diagonalization.py ``*4``: each entry that
     neighbouring threads read side by side serves four rows) or 1 (a thread per entry; for comparison)."""
     forms = "auto"
-    """The form of each system's solve: auto (linsolve.fdm_forms), dense (every system; for comparison) or fft
-    (the FFT form wherever a system has it, CUDA's small grids included; for comparison)."""
+    """The form of each system's solve: auto (linsolve.fdm_forms); for comparison, dense (four products, every
+    system), fft (the FFT form wherever a system has it, CUDA's small grids included) or lines (the FFT form,
+    else y's dense basis with lines along x, wherever x is not periodic)."""
 
     def __init__(self, launcher: Launcher, settings: SolverSettings,
                  blocks: list[tuple[Operator2D, wp.array, wp.array]], dtype, null_space: bool = False):
@@ -124,7 +157,8 @@ class FastDiagonalizationSolver(IterativeSolver):
         dev = launcher.device
         systems = [(op.host_x, op.host_y) for op, _, _ in blocks]
         forms = {"auto": lambda: fdm_forms(dev, systems), "dense": lambda: [None] * len(systems),
-                 "fft": lambda: [transformed_axis(sx, sy) for sx, sy in systems]}[self.forms]()
+                 "fft": lambda: [transformed_axis(sx, sy) for sx, sy in systems],
+                 "lines": lambda: [lines_form(sx, sy) for sx, sy in systems]}[self.forms]()
         self.blocks = [_Basis(op, x, b, dtype, null_space, dev) if form is None else
                        _TransformLines(op, x, b, *form, null_space, dev) for (op, x, b), form in zip(blocks, forms)]
 
@@ -136,7 +170,7 @@ class FastDiagonalizationSolver(IterativeSolver):
                           (KD.forward_x, KD.forward_y_scale, KD.back_x, KD.back_y))
         for bk in self.blocks:
             if isinstance(bk, _TransformLines):
-                bk.solve(dev)
+                bk.solve(self)
                 continue
             shape = bk.op.shape
             dim = ((shape[0] + 3) // 4, shape[1]) if four else shape

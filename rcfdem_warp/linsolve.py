@@ -73,6 +73,13 @@ solve of the D/40 grid (0.2e9) takes ~0.1 ms, where the line-smoothed MGPCG solv
 alone makes 120 line sweeps of ~20 us each on an H100 (~2.4 ms; docs/benchmarks.md). On the CPU (one
 thread, ~0.65 ns per multiply-add) the dense form is no faster than MGPCG at 64²-128² and slower above (the
 D/20 cylinder step 44 ms against 34 ms)."""
+FDM_LINES_WORK_CPU = 10**8
+"""``kind = "auto"`` on the CPU: the exact pressure solve in the form of y's dense basis with tridiagonal lines
+along x (grids stretched both ways: the cylinders) up to this many multiply-adds per solve (lines_work: the
+D/20 cylinder grid, 269 x 200, is 0.02e9, D/40's 0.08e9, D/80's 0.36e9). Measured on the CPU against
+line-smoothed MGPCG (`profile_step.py`, 2026-12-22): the developed D/20 step 26.2 against 38.4 ms, the D/40
+step from the impulsive start 141 against 309 ms, D/80's 561 against 709 ms (its solve, ~0.24 s, is
+where the n^3 work catches up)."""
 LINE_SMOOTHER_ASPECT = 16.0
 """``smoother = "auto"`` picks line relaxation above this cell aspect ratio. Measured, MGPCG with the
 point smoother: 10-17 iterations (to 1e-10) on the stretched Poisson grids of docs/validation.md
@@ -98,25 +105,48 @@ def fdm_work(shape: tuple[int, int]) -> int:
     return 2 * nx * ny * (nx + ny)
 
 
-def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tuple[int, TrigFamily] | None]:
-    """The form of the exact solve of each system (its axes' stencils): ``(axis, family)`` for an FFT along
-    that axis and tridiagonal lines along the other (rcfdem_warp/trig_transform.py transformed_axis), None for
-    the dense form: that form where an axis has no trig family, and on CUDA where the dense solves together
-    are at most FDM_WORK_CUDA multiply-adds (the fewest launches)."""
+def lines_work(shape: tuple[int, int]) -> int:
+    """Multiply-adds of one solve in the form of y's dense basis with tridiagonal lines along x (two products
+    along y, and the lines)."""
+    nx, ny = shape
+    return 2 * nx * ny * ny + 8 * nx * ny
+
+
+def lines_form(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily | None] | None:
+    """The FFT form where the system has one, else y's dense basis with lines along x ``(1, None)`` where x is
+    not periodic (its lines would be cyclic), else None."""
+    form = transformed_axis(sx, sy)
+    if form is None and not (sx.n > 1 and (sx.im[0] != 0 or sx.ip[-1] != sx.n - 1)):
+        form = (1, None)
+    return form
+
+
+def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tuple[int, TrigFamily | None] | None]:
+    """The form of the exact solve of each system (its axes' stencils), rcfdem_warp/fast_diagonalization.py:
+    ``(axis, family)`` for an FFT along that axis with tridiagonal lines along the other (transformed_axis),
+    ``(1, None)`` for y's dense basis with lines along x, None for the dense form (four products). On CUDA the
+    dense form where the dense solves together are at most FDM_WORK_CUDA multiply-adds (four wide launches
+    per solve), else lines_form; on the CPU lines_form (two products along y where the dense form makes
+    four)."""
     if not wp.get_device(device).is_cpu and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA:
         return [None] * len(systems)
-    return [transformed_axis(sx, sy) for sx, sy in systems]
+    return [lines_form(sx, sy) for sx, sy in systems]
 
 
-def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> bool:
-    """``auto``'s choice of the exact solve (pressure kind, momentum_solver) for these systems: where each has
-    the FFT form (on the CPU: measured 1.4-1.9x faster per cavity step than MGPCG and CG at 128²-512²,
-    docs/benchmarks.md), and on CUDA also where the dense form's solves are at most FDM_WORK_CUDA
-    multiply-adds."""
+def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]], lines_work_cpu: int = 0) -> bool:
+    """``auto``'s choice of the exact solve for these systems (their axes' stencils): where each has the FFT
+    form (on the CPU: measured 2.1-3.0x faster per cavity step than MGPCG and CG at 32²-512²,
+    docs/benchmarks.md); on CUDA also where the dense form's solves are at most FDM_WORK_CUDA multiply-adds;
+    on the CPU also where y's dense basis with lines along x costs at most ``lines_work_cpu`` multiply-adds
+    (the pressure passes FDM_LINES_WORK_CPU; the momentum 0, as its CG needs ~2 cheap iterations)."""
     cuda = not wp.get_device(device).is_cpu
     if cuda and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA:
         return True
-    return all(transformed_axis(sx, sy) is not None for sx, sy in systems)
+    forms = [lines_form(sx, sy) for sx, sy in systems]
+    if all(f is not None and f[1] is not None for f in forms):
+        return True
+    dense_y = sum(lines_work((sx.n, sy.n)) for (sx, sy), f in zip(systems, forms) if f is not None and f[1] is None)
+    return not cuda and all(f is not None for f in forms) and dense_y <= lines_work_cpu
 
 
 def max_cell_aspect(ax: AxisGeometry, ay: AxisGeometry) -> float:
@@ -207,7 +237,7 @@ class SolverSettings:
         """kind with auto resolved for ``device`` and the Poisson operator of axes (sx, sy)."""
         if self.kind != PressureSolverKind.AUTO:
             return self.kind
-        return PressureSolverKind.FDM if fdm_pays(device, [(sx, sy)]) else PressureSolverKind.MGPCG
+        return PressureSolverKind.FDM if fdm_pays(device, [(sx, sy)], FDM_LINES_WORK_CPU) else PressureSolverKind.MGPCG
 
     def fuse_cells_on(self, device) -> int:
         """fuse_cells with auto resolved for ``device``."""

@@ -28,19 +28,24 @@ def test_eigenbasis_diagonalizes_the_axis_operator():
 
 
 def _form(solver) -> list[str]:
-    return [type(bk).__name__ for bk in solver.blocks]
+    """Each block's form: fft (an FFT and lines), lines (y's dense basis and lines along x) or dense."""
+    names = {"AxisTransform": "fft", "_DenseY": "lines"}
+    return [names[type(bk.transform).__name__] if hasattr(bk, "transform") else "dense" for bk in solver.blocks]
 
 
-# (ends of x, ends of y, x stretched, y stretched, the form used): the FFT along y with lines along x (y
-# uniform), along x with lines along y (x uniform, y stretched), and the dense form where no axis has a
-# trig family or the other axis is periodic
-CASES = [(("neumann", "neumann"), ("neumann", "neumann"), True, False, "_TransformLines"),
-         (("neumann", "dirichlet"), ("neumann", "neumann"), True, False, "_TransformLines"),
-         (("dirichlet", "neumann"), ("dirichlet", "dirichlet"), False, True, "_TransformLines"),
-         (("neumann", "neumann"), ("neumann", "neumann"), False, False, "_TransformLines"),
-         (("neumann", "dirichlet"), ("neumann", "neumann"), True, True, "_Basis"),
-         (("periodic", "periodic"), ("dirichlet", "neumann"), False, False, "_Basis"),
-         (("periodic", "periodic"), ("periodic", "periodic"), False, False, "_Basis")]
+# (ends of x, ends of y, x stretched, y stretched, the form the CPU's auto uses): the FFT along y with lines
+# along x (y uniform), along x with lines along y (x uniform, y stretched), y's dense basis with lines along x
+# (no trig family: both stretched, or y periodic), and the dense form where x is periodic
+CASES = [(("neumann", "neumann"), ("neumann", "neumann"), True, False, "fft"),
+         (("neumann", "dirichlet"), ("neumann", "neumann"), True, False, "fft"),
+         (("dirichlet", "neumann"), ("dirichlet", "dirichlet"), False, True, "fft"),
+         (("neumann", "neumann"), ("neumann", "neumann"), False, False, "fft"),
+         (("neumann", "dirichlet"), ("neumann", "neumann"), True, True, "lines"),
+         (("neumann", "neumann"), ("neumann", "neumann"), True, True, "lines"),
+         (("dirichlet", "neumann"), ("periodic", "periodic"), True, False, "lines"),
+         (("neumann", "neumann"), ("periodic", "periodic"), True, False, "lines"),
+         (("periodic", "periodic"), ("dirichlet", "neumann"), False, False, "dense"),
+         (("periodic", "periodic"), ("periodic", "periodic"), False, False, "dense")]
 
 
 @pytest.mark.parametrize("dtype", [wp.float64, wp.float32])
@@ -73,8 +78,8 @@ def test_solution_is_the_dense_operators(case, dtype):
     assert st.residual <= (1e-12 if dtype == wp.float64 else 1e-5)  # what the stats report is the true residual
 
 
-@pytest.mark.parametrize("grid, form", [((STRETCHED, UNIFORM), "_Basis"), ((UNIFORM, STRETCHED), "_TransformLines"),
-                                        ((UNIFORM, UNIFORM), "_TransformLines")])
+@pytest.mark.parametrize("grid, form", [((STRETCHED, UNIFORM), "lines"), ((UNIFORM, STRETCHED), "fft"),
+                                        ((UNIFORM, UNIFORM), "fft")])
 def test_helmholtz_operator_of_the_momentum_step(grid, form):
     """beta V - alpha Laplacian on a face axis (the normal velocity) times a cell axis with a quadratic-wall
     closure (whose extents are not uniform: no trig family): positive definite, no null space. A uniform face
@@ -157,8 +162,9 @@ def test_step_with_exact_solves_is_the_iterative_step(name):
 
 
 def test_auto_on_the_cpu_is_the_fft_form_where_an_axis_has_one():
-    """auto on the CPU: the exact solves where every system has the FFT form (a uniform cavity), the iterative
-    solvers on a grid stretched both ways (the cylinder's) and on a periodic one."""
+    """auto on the CPU: the exact solves where every system has the FFT form (a uniform cavity); the pressure
+    also in the lines form on a grid stretched both ways up to FDM_LINES_WORK_CPU (the cylinders to D/40),
+    MGPCG above and on a periodic x; the momentum's CG wherever there is no FFT form."""
     from rcfdem_warp.fluid import FluidSettings
     from rcfdem_warp.linsolve import FDM_WORK_CUDA, PressureSolverKind, fdm_work
 
@@ -167,7 +173,9 @@ def test_auto_on_the_cpu_is_the_fft_form_where_an_axis_has_one():
     box = AxisGeometry(np.linspace(0.0, 1.0, 33))
     wall, stretched = ("neumann", "neumann"), AxisGeometry(STRETCHED)
     assert auto.kind_on("cpu", cell_axis(box, *wall), cell_axis(box, *wall)) == PressureSolverKind.FDM
-    assert auto.kind_on("cpu", cell_axis(stretched, *wall), cell_axis(stretched, *wall)) == PressureSolverKind.MGPCG
+    assert auto.kind_on("cpu", cell_axis(stretched, *wall), cell_axis(stretched, *wall)) == PressureSolverKind.FDM
+    wide = AxisGeometry(np.cumsum(np.r_[0.0, 0.01 * 1.004 ** np.arange(600)]))  # 2 x 600^3 > FDM_LINES_WORK_CPU
+    assert auto.kind_on("cpu", cell_axis(wide, *wall), cell_axis(wide, *wall)) == PressureSolverKind.MGPCG
     ring = AxisGeometry(np.linspace(0.0, 1.0, 33), periodic=True)
     assert auto.kind_on("cpu", cell_axis(ring, "periodic", "periodic"), cell_axis(box, *wall)) == PressureSolverKind.MGPCG
     quad = cell_axis(box, "dirichlet", "dirichlet", quadratic_walls=True)
@@ -196,16 +204,22 @@ def test_four_rows_per_thread_are_the_one_row_products(monkeypatch, shape):
     assert np.array_equal(out[0], out[1]) and np.abs(out[1]).max() > 0
 
 
-@pytest.mark.parametrize("grid, form", [((UNIFORM, UNIFORM), "_TransformLines"), ((STRETCHED, UNIFORM), "_TransformLines"),
-                                        ((UNIFORM, UNIFORM), "_Basis"), ((STRETCHED, UNIFORM), "_Basis")])
-def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(monkeypatch, grid, form):
+# (grid, the forms asked for, the form used, whether it needs the mean launches)
+NEUMANN_CASES = [((UNIFORM, UNIFORM), "fft", "fft", False), ((STRETCHED, UNIFORM), "fft", "fft", False),
+                 ((UNIFORM, STRETCHED), "fft", "fft", False),  # the FFT along x, lines along the stretched y
+                 ((STRETCHED, STRETCHED), "lines", "lines", True),
+                 ((UNIFORM, UNIFORM), "dense", "dense", False), ((STRETCHED, UNIFORM), "dense", "dense", True)]
+
+
+@pytest.mark.parametrize("grid, forms, form, means", NEUMANN_CASES)
+def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(monkeypatch, grid, forms, form, means):
     """The cavity's operator, with a right-hand side that has a mean: the solution is CG's (b made
-    mean-free, x mean-free). The FFT form does it in its constant mode's line; the dense form with the mean
-    launches on a stretched axis and without them where both are uniform."""
-    monkeypatch.setattr(FastDiagonalizationSolver, "forms", "fft" if form == "_TransformLines" else "dense")
+    mean-free, x mean-free). The lines do it in their constant mode's line where the transformed axis is
+    uniform, with the mean launches where it is stretched; the dense form with them where an axis is
+    stretched."""
+    monkeypatch.setattr(FastDiagonalizationSolver, "forms", forms)
     ax = AxisGeometry(grid[0])
     ay = AxisGeometry(grid[1])
-    stretched = grid[0] is STRETCHED
     op = Operator2D(cell_axis(ax, "neumann", "neumann"), cell_axis(ay, "neumann", "neumann"), 1.0, 0.0, "cpu")
     b = np.random.default_rng(6).standard_normal(op.shape) + 3.0  # far from consistent
     x_ref = (dense_inverse(op.dense(), True) @ (b - b.mean()).ravel()).reshape(op.shape)
@@ -214,8 +228,7 @@ def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(monkeypatch
     solver = FastDiagonalizationSolver(Launcher("cpu"), SolverSettings(kind="fdm"), [(op, xw, bw)], wp.float64,
                                        null_space=True)
     assert _form(solver) == [form]
-    if form == "_Basis":
-        assert solver.blocks[0].remove_means == stretched
+    assert solver.blocks[0].remove_means == means
     solver.solve()
     x = xw.numpy()
     assert abs(x.mean()) <= 1e-13 * np.abs(x).max()  # mean-free to round-off
@@ -232,7 +245,7 @@ def test_captured_float32_cavity_step_is_the_eager_step():
     out = []
     for graph in (False, True):
         st = build_stepper(lid_driven_cavity(re=100.0, n=16, precision="float32"), "cpu")
-        assert _form(st.fluid.pressure_solver) == ["_TransformLines"]
+        assert _form(st.fluid.pressure_solver) == ["fft"]
         st.prepare(0.0, 0.02, 0.02)
         st.step()  # loads every module before a capture
         captured = None
