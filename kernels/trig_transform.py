@@ -384,12 +384,12 @@ def tridiagonal_modes(
             out[n - 1, p] = wp.float64(0.0)
         else:
             out[p, n - 1] = wp.float64(0.0)
-        shift_mean = total / wp.float64(n)
+        x_mean = total / wp.float64(n)
         for j in range(n):
             if axis == 0:
-                out[j, p] = out[j, p] - shift_mean
+                out[j, p] = out[j, p] - x_mean
             else:
-                out[p, j] = out[p, j] - shift_mean
+                out[p, j] = out[p, j] - x_mean
 
 
 register_float_overloads(globals())
