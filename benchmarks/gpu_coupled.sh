@@ -94,7 +94,8 @@ tail_profile() {  # issue 15: the one-launch V-cycle tail and solves against the
 }
 fdm_steps() {  # issue 15: the exact solves by fast diagonalization against MGPCG and Jacobi-PCG: the manufactured
   # Poisson problems, then the steps of the cylinder and the cavity, each variant in one process (graph ms/step,
-  # launches, per-kernel GPU times), the D/20 ones twice (the first run after a compile was seen to be slow)
+  # launches, per-kernel GPU times), the D/20 ones twice (the first run after a compile was seen to be slow),
+  # last the 2048² cavity in the FFT form (auto there) against MGPCG (`fft` has the rest of that form)
   timeout -k 15 60 python3 - > "$OUT/log_fdm_check.txt" 2>&1 <<'PY'
 from rcfdem_warp.validation.poisson import COMBINATIONS, solve_mms
 import warp as wp
@@ -106,10 +107,10 @@ for name, ex, ey, stretch in COMBINATIONS:  # the manufactured Poisson problems:
               f"({st_m.iterations} its)")
 PY
   P="cylinder:20:mgpcg+cgmom+warm120 cylinder:20:fdm+cgmom+warm120 cylinder:20:fdm+fdmmom+warm120"
-  timeout -k 15 150 python3 benchmarks/profile_step.py --device cuda --steps 50 $P $P cylinder:40:mgpcg+cgmom+warm60 \
+  timeout -k 15 180 python3 benchmarks/profile_step.py --device cuda --steps 50 $P $P cylinder:40:mgpcg+cgmom+warm60 \
       cylinder:40:fdm+cgmom+warm60 cylinder:40:fdm+fdmmom+warm60 cylinder:40:fdm+cgmom+fdmrows1+warm60 \
       cavity:128:mgpcg+cgmom cavity:128:fdm+cgmom cavity:128:fdm+fdmmom cylinder:80:fdm+cgmom+warm20 \
-      cylinder:80:mgpcg+cgmom+warm20 > "$OUT/log_fdm.txt" 2>&1
+      cylinder:80:mgpcg+cgmom+warm20 cavity:2048 cavity:2048:mgpcg+cgmom > "$OUT/log_fdm.txt" 2>&1
 }
 fft_steps() {  # issue 15: the exact solves in the FFT form (uniform grids) against MGPCG and Jacobi-PCG: the cavity
   # steps of 2048² (the <= 8 ms target), 4096², 512² (and the dense form there) and 128², each twice where it
