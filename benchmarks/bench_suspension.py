@@ -38,7 +38,9 @@ def scene_for(n: int, shape: str, fraction: float, resolution: int, steps: int):
     area = n * (size * size if shape == "square" else math.pi * size * size / 4) / fraction
     side = math.sqrt(area) * 1.05  # room for the wall gaps
     h = size / resolution
-    side = math.ceil(side / h) * h
+    from rcfdem_warp.trig_transform import fft_cells
+
+    side = fft_cells(math.ceil(side / h)) * h  # both axes with the exact FFT solves (docs/fluid.md)
     sc = settling_box(n_bodies=n, shape=shape, size=size, width=side, height=side, fill_from=0.0,
                       resolution=resolution, vtk_interval=None, end_time=1.0)
     # fixed step count: a time step from the CFL at the bodies' gravitational speed

@@ -23,7 +23,7 @@ from rcfdem_warp.kernels import trig_transform as KT
 
 from .stencil import AxisStencil
 
-__all__ = ["AxisTransform", "TrigFamily", "family_basis", "radix_plan", "transformed_axis", "trig_family"]
+__all__ = ["AxisTransform", "TrigFamily", "family_basis", "fft_cells", "radix_plan", "transformed_axis", "trig_family"]
 
 POW2_RADICES = (8, 4, 2)
 ODD_RADICES = (3, 5, 7)
@@ -48,6 +48,15 @@ def radix_plan(p: int) -> list[int] | None:
         return None
     pow2 = [8] * (e // 3) + {0: [], 1: [2], 2: [4]}[e % 3]
     return [pow2[0], *odd, *pow2[1:]] if len(pow2) >= 2 else pow2 + odd
+
+
+def fft_cells(n: int) -> int:
+    """The smallest cell count >= n with no prime factor above 7: an axis of that many cells then has the FFT
+    form for its cell and its face unknowns (transforms of length 2n in the radices)."""
+    m = max(int(n), 1)
+    while radix_plan(2 * m) is None:
+        m += 1
+    return m
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import warp as wp
 
 from rcfdem_warp.grid import AxisGeometry
 from rcfdem_warp.stencil import cell_axis, face_axis
-from rcfdem_warp.trig_transform import AxisTransform, family_basis, radix_plan, trig_family
+from rcfdem_warp.trig_transform import AxisTransform, family_basis, fft_cells, radix_plan, trig_family
 
 
 def _axes(n: int):
@@ -66,3 +66,12 @@ def test_axes_without_a_family():
     eleven = AxisGeometry(np.linspace(0.0, 1.0, 12))  # 11 cells: P = 22 has the factor 11
     assert trig_family(cell_axis(eleven, "neumann", "neumann")) is None
     assert trig_family(face_axis(AxisGeometry(np.linspace(0.0, 1.0, 12)))) is None  # 10 faces, L = 11
+
+
+def test_fft_cells_rounds_up_to_the_radices():
+    assert [fft_cells(n) for n in (480, 481, 2719, 127)] == [480, 486, 2744, 128]  # 486 = 2 3^5, 2744 = 2^3 7^3
+    for n in (481, 2719, 1001):
+        m = fft_cells(n)
+        assert m >= n and radix_plan(2 * m) is not None and all(radix_plan(2 * k) is None for k in range(n, m))
+    ax = AxisGeometry(np.linspace(0.0, 1.0, fft_cells(1001) + 1))  # a box's cell and face axes: both have a family
+    assert trig_family(cell_axis(ax, "neumann", "neumann")) is not None and trig_family(face_axis(ax)) is not None

@@ -110,13 +110,14 @@ TYPICAL_COST: dict[str, str] = {
     "taylor-green": "~2 s on a CPU core",
     "poiseuille": "~2 s on a CPU core",
     "couette": "~2 s on a CPU core",
-    "cylinder": "~56 min on a CPU core (D/40, t = 120), -p resolution=20: ~5.6 min; ~60 s on an H100 (D/40, t = 110)",
+    "cylinder": "~56 min on a CPU core (D/40, t = 120, before the exact pressure), -p resolution=20: ~3.7 min; "
+                "~60 s on an H100 (D/40, t = 110)",
     "cylinder-towed": "~2.7 min on a CPU core (D/20, t = 20)",
     "cylinder-oscillating": "~40 s on a CPU core (D/20, 4 periods)",
     "dry-pour": "~26 s on a CPU core (300 bodies, t = 1.5)",
-    "sedimentation": "~5 min on a CPU core (D/24, t = 1); -p resolution=12: ~35 s; -p coupling=unresolved: ~2 s",
+    "sedimentation": "~2.5 min on a CPU core (D/24, t = 1); -p resolution=12: ~22 s; -p coupling=unresolved: ~2 s",
     "dkt": "~27 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~3.5 min; -p coupling=unresolved: ~12 s",
-    "viv": "~2.5 h on a CPU core (D/40, t = 160, estimated from D/20: 19 min)",
+    "viv": "~1 h on a CPU core (D/40, t = 160, estimated from D/20: 7 min)",
     "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job; "
                         "-p coupling=unresolved (144 x 144): ~75 s",
     "unresolved-particle": "~3 s on a CPU core",

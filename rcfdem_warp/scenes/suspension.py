@@ -35,6 +35,7 @@ from ..packing import random_bodies
 from ..scene import OutputSettings, Scene, TimeSettings
 from ..schedule import Schedule
 from ..shapes import Disk, square
+from ..trig_transform import fft_cells
 from . import register
 from .coupled import COUPLED_FORCING, GRAVITY, RETRACTION, _coupling, unresolved_mode
 
@@ -146,7 +147,7 @@ def settling_box(n_bodies: int | None = None, solid_fraction: float | None = Non
     classes = np.linspace(1 - size_spread, 1 + size_spread, 5 if size_spread > 0 else 1) * size
     sizes = [[float(s), 1.0] for s in classes]
     h = float(classes.min()) / resolution
-    cells_x = int(round(width / h))
+    cells_x = fft_cells(int(round(width / h)))  # the pressure's exact FFT solve (docs/fluid.md); h <= size / resolution
     h = width / cells_x
     height = round(height / h) * h
     margin = 3 * h  # the markers' support and the DEM walls stand inside the fluid domain
