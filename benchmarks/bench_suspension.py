@@ -7,7 +7,10 @@ closed box sized to hold them, settling from rest.
     python benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square
     python benchmarks/bench_suspension.py --device cuda --bodies --seed64   # the seed's 64 disks at 480 x 480
 
-Each row: bodies, cells, device, ms per coupled step (after ``--warmup`` steps, which include the
+``--solvers auto iterative`` runs each case with the default solves (in these boxes the exact FFT ones,
+docs/fluid.md) and with MGPCG and CG.
+
+Each row: bodies, shape, solves, cells, device, ms per coupled step (after ``--warmup`` steps, which include the
 kernel compilation and the graph capture), coupling iterations per step, body-steps per second, and
 the split of one more (eager) step's kernel time (``profile_step.run_traced``) between the fluid, the
 IBM, the DEM and the coupling (by the kernels' modules: ``kernels/fluid``, ``line_smooth``, ``linalg``, ``boundary`` are the fluid;
@@ -93,13 +96,16 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--seed64", action="store_true",
                    help="also the seed's sedimentation-64 scene (480 x 480, --shape), early in its settling")
+    p.add_argument("--solvers", nargs="+", default=["auto"], choices=["auto", "iterative"],
+                   help="the default solves (auto: the exact FFT ones in these boxes) and/or MGPCG with CG, case by case")
     p.add_argument("--markdown")
     args = p.parse_args(argv)
     if args.fraction is None:
         args.fraction = 0.25 if args.shape == "square" else 0.3
     rows = []
-    cases = [("box", n) for n in args.bodies] + [("seed64", None)] * args.seed64
-    for kind, n in cases:
+    cases = [("box", n, sv) for n in args.bodies for sv in args.solvers]
+    cases += [("seed64", None, sv) for sv in args.solvers] * args.seed64
+    for kind, n, solvers in cases:
         if kind == "seed64":
             from rcfdem_warp.scenes import make_builtin
 
@@ -107,6 +113,11 @@ def main(argv=None) -> int:
             n = len(sc.bodies)
         else:
             sc = scene_for(n, args.shape, args.fraction, args.resolution, args.warmup + args.steps)
+        if solvers == "iterative":
+            from dataclasses import replace
+
+            num = sc.numerics
+            sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, kind="mgpcg"), momentum_solver="cg"))
         sim = Simulation(sc, device=args.device, write_outputs=False)
         t0 = None
         for k in range(args.warmup + args.steps):
@@ -122,12 +133,12 @@ def main(argv=None) -> int:
         parts = split(sim)
         total = max(sum(parts.values()), 1e-30)
         label = n if kind == "box" else f"{n} (seed 3.5)"
-        rows.append([label, args.shape, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
+        rows.append([label, args.shape, solvers, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
                      f"{n * args.steps / wall:.3g}"]
                     + [f"{parts[k]:.2f} ({100 * parts[k] / total:.0f} %)" for k in PARTS])
         print(rows[-1], flush=True)
-    head = ("| bodies | shape | cells | device | ms/step | coupling its/step | body-steps/s | "
-            + " | ".join(f"{k} ms (share)" for k in PARTS) + " |\n" + "|---" * (7 + len(PARTS)) + "|\n")
+    head = ("| bodies | shape | solves | cells | device | ms/step | coupling its/step | body-steps/s | "
+            + " | ".join(f"{k} ms (share)" for k in PARTS) + " |\n" + "|---" * (8 + len(PARTS)) + "|\n")
     table = head + "".join("| " + " | ".join(str(x) for x in r) + " |\n" for r in rows)
     print(table)
     if args.markdown:

@@ -87,16 +87,21 @@ def _is_uniform_open(st: AxisStencil) -> bool:
     return st.n >= 2 and not _periodic(st) and bool(np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0))
 
 
-def _eigen_fit(a: np.ndarray, h: float, v: np.ndarray) -> np.ndarray | None:
+def _apply(st: AxisStencil, v: np.ndarray) -> np.ndarray:
+    """A v for the columns of v (the tridiagonal stencil: O(n) per column, where st.matrix() @ v is O(n^2))."""
+    return st.dg[:, None] * v - st.cm[:, None] * v[st.im] - st.cp[:, None] * v[st.ip]
+
+
+def _eigen_fit(st: AxisStencil, h: float, v: np.ndarray) -> np.ndarray | None:
     """Rayleigh quotients of the columns of v as eigenvalues of ``A v = lam h v``, or None where a column is
     not an eigenvector to round-off (or is zero)."""
     nv = np.linalg.norm(v, axis=0)
     if np.any(nv < 1e-6 * np.sqrt(v.shape[0])):
         return None
-    av = a @ v
+    av = _apply(st, v)
     lam = np.einsum("jk,jk->k", v, av) / (h * nv**2)
     res = np.linalg.norm(av - h * lam * v, axis=0)
-    scale = np.abs(a).sum(axis=1).max() * nv
+    scale = (np.abs(st.dg) + np.abs(st.cm) + np.abs(st.cp)).max() * nv  # >= the max row sum of |A|
     return lam if np.all(res <= 1e-9 * scale) else None
 
 
@@ -106,7 +111,6 @@ def trig_family(st: AxisStencil) -> TrigFamily | None:
     if not _is_uniform_open(st):
         return None
     n, h = st.n, float(st.w[0])
-    a = st.matrix()
     probe = sorted({0, 1, n // 2, n - 1})
     for length in (n, n + 1, n + 0.5):
         if radix_plan(int(round(2 * length))) is None:
@@ -115,9 +119,9 @@ def trig_family(st: AxisStencil) -> TrigFamily | None:
             for jb in (0.0, 0.5, 1.0):
                 for sine in (False, True):
                     fam = TrigFamily(float(length), ka, jb, sine)
-                    if _eigen_fit(a, h, fam.vectors(n, probe)) is None:
+                    if _eigen_fit(st, h, fam.vectors(n, probe)) is None:
                         continue
-                    lam = _eigen_fit(a, h, fam.vectors(n))
+                    lam = _eigen_fit(st, h, fam.vectors(n))
                     # distinct eigenvalues: the n vectors are independent (and W-orthogonal, A being symmetric)
                     if lam is not None and np.all(np.diff(np.sort(lam)) > 1e-9 * max(1.0, abs(lam).max())):
                         return fam
@@ -140,7 +144,7 @@ def family_basis(st: AxisStencil, fam: TrigFamily) -> tuple[np.ndarray, np.ndarr
     W-orthonormal."""
     h = float(st.w[0])
     v = fam.vectors(st.n)
-    lam = _eigen_fit(st.matrix(), h, v)
+    lam = _eigen_fit(st, h, v)
     return lam, 1.0 / np.sqrt(h * (v**2).sum(axis=0))
 
 
