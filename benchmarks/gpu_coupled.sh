@@ -191,7 +191,7 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
   brief)  # a short budget: `fdm`'s check and step profile (~210 s), then its D/40 cylinder runs by LIMIT s
-          # (timeout_s = LIMIT + 250)
+          # (timeout_s = LIMIT + 280)
     fdm_steps
     timeout -k 15 "${LIMIT:-160}" python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm_fdm" --resolutions \
         --variants-at 40 --variants "exact pressure" "iterative solves" "exact solves" \
