@@ -110,8 +110,8 @@ TYPICAL_COST: dict[str, str] = {
     "taylor-green": "~2 s on a CPU core",
     "poiseuille": "~2 s on a CPU core",
     "couette": "~2 s on a CPU core",
-    "cylinder": "~56 min on a CPU core (D/40, t = 120, before the exact pressure), -p resolution=20: ~3.7 min; "
-                "~60 s on an H100 (D/40, t = 110)",
+    "cylinder": "~26 min on a CPU core (D/40, t = 120), -p resolution=20: ~3.7 min; ~60 s on an H100 (D/40, t = 110, "
+                "before the exact pressure)",
     "cylinder-towed": "~2.7 min on a CPU core (D/20, t = 20)",
     "cylinder-oscillating": "~40 s on a CPU core (D/20, 4 periods)",
     "dry-pour": "~26 s on a CPU core (300 bodies, t = 1.5)",
