@@ -6,11 +6,11 @@ A transform computes, along axis ``axis`` of a real n x m (or m x n) array,
 ``sum_l f(theta (k + a)(l + b)) in_l`` (f = cos or sin, theta = 2 pi / P) that apply the sine and cosine
 eigenvectors of a uniform axis, with the phases and the normalisation in the complex factors ``pre`` and
 ``post``. The sum is a length-P complex FFT of the zero-padded input, one Stockham stage per radix of P
-(8, 4, 2, 3, 5, 7): ``fft_first`` (the phases ``pre`` and the first stage), ``fft_stage``, ``fft_last`` (the
-last stage and ``post``), or ``trig_pre`` and ``trig_post`` as passes of their own where an end's radix is
-odd. Complex values are vec2d and every sum is float64 whatever the precision of the unknowns.
-Neighbouring threads differ in the array's last index, so the accesses of an axis-0 transform are
-coalesced on a GPU.
+(8, 4, 2, 3, 5, 7; butterflies for 8, 4, 3 and 2, a sum for 5 and 7): ``fft_first`` (the phases ``pre``
+and the first stage), ``fft_stage``, ``fft_last`` (the last stage and ``post``), or ``trig_pre`` and
+``trig_post`` as passes of their own where an end's radix is odd. Complex values are vec2d and every sum
+is float64 whatever the precision of the unknowns. Neighbouring threads differ in the array's last index,
+so the accesses of an axis-0 transform are coalesced on a GPU.
 """
 
 from typing import Any
@@ -148,7 +148,16 @@ def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), 
         v1 = _twiddled(src, axis, jj + stride, o, tw, t)
         _store(dst, axis, base, o, v0 + v1)
         _store(dst, axis, base + ns, o, v0 - v1)
-    else:  # 3, 5, 7: the radix-point DFT as a sum (tw[(r s mod radix) stride] = exp(2 pi i r s / radix))
+    elif radix == 3:  # u_s = sum_r v_r w^(r s), w = exp(2 pi i / 3) = -1/2 + i sqrt(3)/2
+        v0 = _load(src, axis, jj, o)
+        v1 = _twiddled(src, axis, jj + stride, o, tw, t)
+        v2 = _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t)
+        m = v0 - wp.float64(0.5) * (v1 + v2)
+        d = wp.float64(0.86602540378443864676) * _times_i(v1 - v2)
+        _store(dst, axis, base, o, v0 + v1 + v2)
+        _store(dst, axis, base + ns, o, m + d)
+        _store(dst, axis, base + 2 * ns, o, m - d)
+    else:  # 5, 7: the radix-point DFT as a sum (tw[(r s mod radix) stride] = exp(2 pi i r s / radix))
         for s in range(radix):
             acc = wp.vec2d()
             for r in range(radix):
