@@ -104,6 +104,24 @@ def _twiddled(src: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int, tw: 
     return _cmul(_load(src, axis, idx, o), tw[t])
 
 
+@wp.func
+def _dft8_at(src: wp.array2d(dtype=wp.vec2d), axis: int, jj: int, o: int, stride: int, tw: wp.array(dtype=wp.vec2d),
+             t: int):
+    """The 8-point DFT of src[jj + r stride] tw[r t], r < 8 (a stage's gather: twiddle t = k step)."""
+    return _dft8(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
+                 _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
+                 _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t), _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t),
+                 _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t), _twiddled(src, axis, jj + 7 * stride, o, tw, 7 * t))
+
+
+@wp.func
+def _dft4_at(src: wp.array2d(dtype=wp.vec2d), axis: int, jj: int, o: int, stride: int, tw: wp.array(dtype=wp.vec2d),
+             t: int):
+    """The 4-point DFT of src[jj + r stride] tw[r t], r < 4."""
+    return _dft4(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
+                 _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t))
+
+
 @wp.kernel
 def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int,
               stride: int, step: int, tw: wp.array(dtype=wp.vec2d)):
@@ -122,11 +140,7 @@ def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), 
     base = q * ns * radix + k
     t = k * step
     if radix == 8:
-        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8(
-            _load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
-            _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
-            _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t), _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t),
-            _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t), _twiddled(src, axis, jj + 7 * stride, o, tw, 7 * t))
+        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8_at(src, axis, jj, o, stride, tw, t)
         _store(dst, axis, base, o, u0)
         _store(dst, axis, base + ns, o, u1)
         _store(dst, axis, base + 2 * ns, o, u2)
@@ -136,9 +150,7 @@ def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), 
         _store(dst, axis, base + 6 * ns, o, u6)
         _store(dst, axis, base + 7 * ns, o, u7)
     elif radix == 4:
-        u0, u1, u2, u3 = _dft4(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
-                               _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t),
-                               _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t))
+        u0, u1, u2, u3 = _dft4_at(src, axis, jj, o, stride, tw, t)
         _store(dst, axis, base, o, u0)
         _store(dst, axis, base + ns, o, u1)
         _store(dst, axis, base + 2 * ns, o, u2)
@@ -254,12 +266,8 @@ def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int,
     if axis == 1:
         jj = b
         o = a
-    if radix == 8:
-        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8(
-            _load(src, axis, jj, o), _twiddled(src, axis, jj + ns, o, tw, jj),
-            _twiddled(src, axis, jj + 2 * ns, o, tw, 2 * jj), _twiddled(src, axis, jj + 3 * ns, o, tw, 3 * jj),
-            _twiddled(src, axis, jj + 4 * ns, o, tw, 4 * jj), _twiddled(src, axis, jj + 5 * ns, o, tw, 5 * jj),
-            _twiddled(src, axis, jj + 6 * ns, o, tw, 6 * jj), _twiddled(src, axis, jj + 7 * ns, o, tw, 7 * jj))
+    if radix == 8:  # the last stage: stride = ns, k = jj, step 1
+        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8_at(src, axis, jj, o, ns, tw, jj)
         _put(out, axis, post, part, jj, o, u0)
         _put(out, axis, post, part, jj + ns, o, u1)
         _put(out, axis, post, part, jj + 2 * ns, o, u2)
@@ -269,9 +277,7 @@ def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int,
         _put(out, axis, post, part, jj + 6 * ns, o, u6)
         _put(out, axis, post, part, jj + 7 * ns, o, u7)
     elif radix == 4:
-        u0, u1, u2, u3 = _dft4(_load(src, axis, jj, o), _twiddled(src, axis, jj + ns, o, tw, jj),
-                               _twiddled(src, axis, jj + 2 * ns, o, tw, 2 * jj),
-                               _twiddled(src, axis, jj + 3 * ns, o, tw, 3 * jj))
+        u0, u1, u2, u3 = _dft4_at(src, axis, jj, o, ns, tw, jj)
         _put(out, axis, post, part, jj, o, u0)
         _put(out, axis, post, part, jj + ns, o, u1)
         _put(out, axis, post, part, jj + 2 * ns, o, u2)
