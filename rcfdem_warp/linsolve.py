@@ -116,7 +116,7 @@ def lines_form(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily | None
     """The FFT form where the system has one, else y's dense basis with lines along x ``(1, None)`` where x is
     not periodic (its lines would be cyclic), else None."""
     form = transformed_axis(sx, sy)
-    if form is None and not (sx.n > 1 and (sx.im[0] != 0 or sx.ip[-1] != sx.n - 1)):
+    if form is None and not sx.periodic:
         form = (1, None)
     return form
 

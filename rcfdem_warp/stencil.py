@@ -42,6 +42,11 @@ class AxisStencil:
     def n(self) -> int:
         return len(self.w)
 
+    @property
+    def periodic(self) -> bool:
+        """The ends wrap around (cell_axis or face_axis of a periodic axis)."""
+        return self.n > 1 and (self.im[0] != 0 or self.ip[-1] != self.n - 1)
+
     def to_device(self, device, dtype=wp.float64):
         """The device stencil struct in ``dtype`` (kernels/linalg.py STENCIL_TYPES)."""
         s = K.STENCIL_TYPES[dtype]()

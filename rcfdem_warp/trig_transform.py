@@ -79,12 +79,8 @@ class TrigFamily:
         return np.sin(arg) if self.sine else np.cos(arg)
 
 
-def _periodic(st: AxisStencil) -> bool:
-    return st.n > 1 and (st.im[0] != 0 or st.ip[-1] != st.n - 1)
-
-
 def _is_uniform_open(st: AxisStencil) -> bool:
-    return st.n >= 2 and not _periodic(st) and bool(np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0))
+    return st.n >= 2 and not st.periodic and bool(np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0))
 
 
 def _apply(st: AxisStencil, v: np.ndarray) -> np.ndarray:
@@ -134,7 +130,7 @@ def transformed_axis(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily]
     has a family or the other axis is periodic (its lines would be cyclic)."""
     for axis, st, other in ((1, sy, sx), (0, sx, sy)):
         fam = trig_family(st)
-        if fam is not None and not _periodic(other):
+        if fam is not None and not other.periodic:
             return axis, fam
     return None
 
