@@ -15,8 +15,9 @@ cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FU
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
 CPU default), ``mgmom`` (the multigrid-preconditioned momentum CG), ``fdmmom`` or ``cgmom`` (the momentum solve by fast
 diagonalization or CG; auto as the pressure's), ``fdmrows1`` (the fast diagonalization's products with a
-thread per entry instead of four rows per thread), ``fdmdense`` or ``fdmfft`` (its form for every system: the
-dense products, or the FFT and tridiagonal lines wherever an axis allows; by default linsolve.fdm_forms), ``fdm`` or ``mgpcg`` (the pressure solver; by default
+thread per entry instead of four rows per thread), ``fdmdense``, ``fdmfft`` or ``fdmlines`` (its form for every system:
+the dense products; the FFT and tridiagonal lines wherever an axis allows; those, else y's dense basis with
+lines along x; by default linsolve.fdm_forms), ``fdm`` or ``mgpcg`` (the pressure solver; by default
 ``auto``: fdm where linsolve.fdm_pays, on the CPU and CUDA wherever the grid has the FFT form and on CUDA
 also in the dense form up to linsolve.FDM_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
 cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default

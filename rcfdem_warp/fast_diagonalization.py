@@ -141,8 +141,9 @@ class FastDiagonalizationSolver(IterativeSolver):
     all-Neumann Poisson block (see the module docstring)."""
 
     rows_per_thread = 4
-    """Rows of each product's result per thread: 4 (kernels/fast_diagonalization.py ``*4``: each entry that
-    neighbouring threads read side by side serves four rows) or 1 (a thread per entry; for comparison)."""
+    """Rows of each dense-form product's result per thread: 4 (kernels/fast_diagonalization.py ``*4``: each entry
+    that neighbouring threads read side by side serves four rows) or 1 (a thread per entry; for comparison).
+    The lines form's products along y always take four."""
     forms = "auto"
     """The form of each system's solve: auto (linsolve.fdm_forms); for comparison, dense (four products, every
     system), fft (the FFT form wherever a system has it, CUDA's small grids included) or lines (the FFT form,
