@@ -346,7 +346,8 @@ def tridiagonal_modes(
     ``((beta + alpha lam_p) w_j + alpha dg_j) x_j - alpha (cm_j x_{j-1} + cp_j x_{j+1}) = rhs_j`` (the
     operator in the transformed axis's eigenbasis; (alpha, beta) = ab), by the Thomas algorithm. The line of
     ``null_mode`` (an all-Neumann Poisson operator's constant mode; -1: none) is singular: its right-hand side
-    is made mean-free, its last value pinned to 0 and its solution made mean-free, as CG's projections do."""
+    is made mean-free, its last value pinned to 0 and its solution made mean-free, as CG's projections do.
+    ``out`` may be ``rhs`` (each row is read before it is written)."""
     p = wp.tid()
     n = st.w.shape[0]
     alpha = ab[0]

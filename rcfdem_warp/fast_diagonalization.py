@@ -85,12 +85,11 @@ class _TransformLines:
             self.null_mode = 0
         # The null line's kernel makes its right-hand side and solution mean-free; that is b's and x's mean
         # where the transformed axis is uniform (its other modes sum to 0). A stretched one needs the launches.
-        self.remove_means = null_space and not np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0)
+        self.remove_means = null_space and not st.uniform
         self.lam = wp.array(lam, dtype=wp.float64, device=device)
         self.lines_axis = 1 - axis
         self.lines = op.sx64 if axis == 1 else op.sy64
-        self.t = wp.zeros(op.shape, dtype=wp.float64, device=device)
-        self.c = wp.zeros(op.shape, dtype=wp.float64, device=device)
+        self.t = wp.zeros(op.shape, dtype=wp.float64, device=device)  # the modes' right-hand sides, then solutions
         self.cprime = wp.zeros(op.shape, dtype=wp.float64, device=device)
         self.r = wp.zeros(op.shape, dtype=x.dtype, device=device)  # the residual, for stats() only
 
@@ -100,8 +99,8 @@ class _TransformLines:
             solver._subtract_mean(self.b, shape)
         self.transform.forward(self.b, self.t)
         wp.launch(KT.tridiagonal_modes, dim=self.lam.shape[0], device=solver.L.device,
-                  inputs=[self.t, self.lines_axis, self.lines, self.lam, self.op.ab, self.null_mode, self.cprime, self.c])
-        self.transform.back(self.c, self.x)
+                  inputs=[self.t, self.lines_axis, self.lines, self.lam, self.op.ab, self.null_mode, self.cprime, self.t])
+        self.transform.back(self.t, self.x)
         if self.remove_means:
             solver._subtract_mean(self.x, shape)
 
@@ -120,8 +119,7 @@ class _Basis:
         # With uniform extents the skipped constant mode is orthogonal to the others in the plain inner
         # product too: skipping it removes the mean of b and leaves x mean-free, as CG's projections do, so
         # the two mean launches of each are needed only on stretched axes
-        uniform = all(np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0) for st in (op.host_x, op.host_y))
-        self.remove_means = null_space and not uniform
+        self.remove_means = null_space and not (op.host_x.uniform and op.host_y.uniform)
         f64 = wp.float64
         self.lam_x, self.lam_y = wp.array(lam_x, dtype=f64, device=device), wp.array(lam_y, dtype=f64, device=device)
         self.sx = wp.array(sx, dtype=f64, device=device)
@@ -131,6 +129,22 @@ class _Basis:
         self.t = wp.zeros(op.shape, dtype=f64, device=device)
         self.c = wp.zeros(op.shape, dtype=f64, device=device)
         self.r = wp.zeros(op.shape, dtype=dtype, device=device)  # the residual, for stats() only
+
+    def solve(self, solver: "FastDiagonalizationSolver") -> None:
+        dev, shape = solver.L.device, self.op.shape
+        four = solver.rows_per_thread == 4
+        fx, fy, bx, by = ((KD.forward_x4, KD.forward_y_scale4, KD.back_x4, KD.back_y4) if four else
+                          (KD.forward_x, KD.forward_y_scale, KD.back_x, KD.back_y))
+        dim = ((shape[0] + 3) // 4, shape[1]) if four else shape
+        if self.remove_means:
+            solver._subtract_mean(self.b, shape)
+        wp.launch(fx, dim=dim, inputs=[self.b, self.sxt, self.t], device=dev)
+        wp.launch(fy, dim=dim, inputs=[self.t, self.sy, self.lam_x, self.lam_y, self.op.ab, *self.null_mode, self.c],
+                  device=dev)
+        wp.launch(bx, dim=dim, inputs=[self.c, self.sx, self.t], device=dev)
+        wp.launch(by, dim=dim, inputs=[self.t, self.syt, self.x], device=dev)
+        if self.remove_means:
+            solver._subtract_mean(self.x, shape)
 
 
 class FastDiagonalizationSolver(IterativeSolver):
@@ -165,24 +179,8 @@ class FastDiagonalizationSolver(IterativeSolver):
 
     def solve(self) -> None:
         """Enqueue the solve (x's value on entry is not used)."""
-        dev = self.L.device
-        four = self.rows_per_thread == 4
-        fx, fy, bx, by = ((KD.forward_x4, KD.forward_y_scale4, KD.back_x4, KD.back_y4) if four else
-                          (KD.forward_x, KD.forward_y_scale, KD.back_x, KD.back_y))
         for bk in self.blocks:
-            if isinstance(bk, _TransformLines):
-                bk.solve(self)
-                continue
-            shape = bk.op.shape
-            dim = ((shape[0] + 3) // 4, shape[1]) if four else shape
-            if bk.remove_means:
-                self._subtract_mean(bk.b, shape)
-            wp.launch(fx, dim=dim, inputs=[bk.b, bk.sxt, bk.t], device=dev)
-            wp.launch(fy, dim=dim, inputs=[bk.t, bk.sy, bk.lam_x, bk.lam_y, bk.op.ab, *bk.null_mode, bk.c], device=dev)
-            wp.launch(bx, dim=dim, inputs=[bk.c, bk.sx, bk.t], device=dev)
-            wp.launch(by, dim=dim, inputs=[bk.t, bk.syt, bk.x], device=dev)
-            if bk.remove_means:
-                self._subtract_mean(bk.x, shape)
+            bk.solve(self)
 
     def stats(self) -> SolveStats:
         """One iteration; the relative residual ||b - A x|| / ||b|| of the last solve (a host read)."""

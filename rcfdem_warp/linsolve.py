@@ -121,6 +121,11 @@ def lines_form(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily | None
     return form
 
 
+def _dense_fits_cuda(device, systems) -> bool:
+    """On CUDA, the dense form's solves of these systems together are at most FDM_WORK_CUDA multiply-adds."""
+    return not wp.get_device(device).is_cpu and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA
+
+
 def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tuple[int, TrigFamily | None] | None]:
     """The form of the exact solve of each system (its axes' stencils), rcfdem_warp/fast_diagonalization.py:
     ``(axis, family)`` for an FFT along that axis with tridiagonal lines along the other (transformed_axis),
@@ -128,7 +133,7 @@ def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tu
     dense form where the dense solves together are at most FDM_WORK_CUDA multiply-adds (four wide launches
     per solve), else lines_form; on the CPU lines_form (two products along y where the dense form makes
     four)."""
-    if not wp.get_device(device).is_cpu and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA:
+    if _dense_fits_cuda(device, systems):
         return [None] * len(systems)
     return [lines_form(sx, sy) for sx, sy in systems]
 
@@ -139,14 +144,13 @@ def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]], lines_work_
     docs/benchmarks.md); on CUDA also where the dense form's solves are at most FDM_WORK_CUDA multiply-adds;
     on the CPU also where y's dense basis with lines along x costs at most ``lines_work_cpu`` multiply-adds
     (the pressure passes FDM_LINES_WORK_CPU; the momentum 0, as its CG needs ~2 cheap iterations)."""
-    cuda = not wp.get_device(device).is_cpu
-    if cuda and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA:
+    if _dense_fits_cuda(device, systems):
         return True
     forms = [lines_form(sx, sy) for sx, sy in systems]
     if all(f is not None and f[1] is not None for f in forms):
         return True
     dense_y = sum(lines_work((sx.n, sy.n)) for (sx, sy), f in zip(systems, forms) if f is not None and f[1] is None)
-    return not cuda and all(f is not None for f in forms) and dense_y <= lines_work_cpu
+    return wp.get_device(device).is_cpu and all(f is not None for f in forms) and dense_y <= lines_work_cpu
 
 
 def max_cell_aspect(ax: AxisGeometry, ay: AxisGeometry) -> float:

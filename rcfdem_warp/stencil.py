@@ -43,6 +43,11 @@ class AxisStencil:
         return len(self.w)
 
     @property
+    def uniform(self) -> bool:
+        """All extents equal (to round-off): the axis's modes are orthogonal in the plain inner product too."""
+        return bool(np.allclose(self.w, self.w[0], rtol=1e-12, atol=0.0))
+
+    @property
     def periodic(self) -> bool:
         """The ends wrap around (cell_axis or face_axis of a periodic axis)."""
         return self.n > 1 and (self.im[0] != 0 or self.ip[-1] != self.n - 1)

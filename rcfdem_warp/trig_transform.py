@@ -80,7 +80,7 @@ class TrigFamily:
 
 
 def _is_uniform_open(st: AxisStencil) -> bool:
-    return st.n >= 2 and not st.periodic and bool(np.allclose(st.w, st.w[0], rtol=1e-12, atol=0.0))
+    return st.n >= 2 and not st.periodic and st.uniform
 
 
 def _apply(st: AxisStencil, v: np.ndarray) -> np.ndarray:
