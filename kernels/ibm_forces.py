@@ -9,10 +9,13 @@ marker volumes, f_b the body force per unit mass that the fluid feels, g the sce
 
 The last term is the buoyancy: Eq. 33's ``-int f_b`` when the fluid feels gravity (f_b = g), or the
 hydrostatic pressure the fluid does not carry when it does not (f_b = 0); either way ``-rho A_b g``.
-The momentum inside the body is either the rigid-body value (``A_b v_b``, ``J_b omega_b``) or the
-integral of the grid velocity weighted by the volume fraction ``alpha`` of each face's control
-volume, ``alpha = clamp(1/2 - d/h, 0, 1)`` from the signed distance d to the outline (exact for an
-outline along a grid line; O(h^2) errors in the integrals otherwise).
+The momentum inside the body is either the rigid-body value (``A_b v_b``, ``J_b omega_b``) or taken from
+the grid velocity weighted by the volume fraction ``alpha`` of each face's control volume,
+``alpha = clamp(1/2 - d/h, 0, 1)`` from the signed distance d to the outline: the rigid motion whose
+alpha-weighted integrals on the pose's faces equal the grid's (``fitted_momentum``), times the exact A_b
+and J_b. The raw integrals have O(h^2) area and centroid errors (exact only for an outline along a grid
+line) that change with the body's sub-cell position, so their difference over a step swung by ~0.5 %
+of the momentum from step to step; the fit cancels them for the rigid part of the inner flow.
 """
 
 from typing import Any
@@ -27,6 +30,16 @@ SHAPE_POLYGON = wp.constant(1)
 INTERNAL_RIGID = wp.constant(0)
 INTERNAL_VOLUME_FRACTION = wp.constant(1)
 INTERNAL_NONE = wp.constant(2)
+
+# body_momentum's quadrature moments per body: sum alpha h^2, sum alpha r_y h^2, sum alpha r_y^2 h^2 on
+# the u faces, and alpha, r_x, r_x^2 on the v faces
+MOMENT_AREA_U = wp.constant(0)
+MOMENT_AREA_V = wp.constant(1)
+MOMENT_FIRST_U = wp.constant(2)
+MOMENT_FIRST_V = wp.constant(3)
+MOMENT_SECOND_U = wp.constant(4)
+MOMENT_SECOND_V = wp.constant(5)
+MOMENT_COUNT = 6
 
 
 @wp.struct
@@ -96,9 +109,11 @@ def body_momentum(
     # Data out (accumulated; clear first):
     mom: wp.array(dtype=wp.vec2d),
     ang: wp.array(dtype=wp.float64),
+    moments: wp.array2d(dtype=wp.float64),
 ):
     """mom[b] += sum alpha u h^2, ang[b] += sum alpha (r x u) h^2 over an nbox x nbox box of faces
-    around body b (one thread per box row and body)."""
+    around body b (one thread per box row and body), and the pose's quadrature moments into
+    moments[b, :] (MOMENT_* slots: the areas, first and second moments of alpha on the u and v faces)."""
     tid = wp.tid()
     b = tid // nbox
     row = tid - b * nbox
@@ -110,6 +125,12 @@ def body_momentum(
     px = wp.float64(0.0)
     py = wp.float64(0.0)
     lz = wp.float64(0.0)
+    au = wp.float64(0.0)
+    av = wp.float64(0.0)
+    suy = wp.float64(0.0)
+    svx = wp.float64(0.0)
+    quy = wp.float64(0.0)
+    qvx = wp.float64(0.0)
     # u-faces: row = i offset
     ic = int(wp.floor((xb[0] - lat_u.ox) * lat_u.inv_h))
     jc = int(wp.floor((xb[1] - lat_u.oy) * lat_u.inv_h))
@@ -121,9 +142,13 @@ def body_momentum(
                 p = wp.vec2d(lat_u.ox + wp.float64(i) * h, lat_u.oy + wp.float64(j) * h)
                 a = volume_fraction(shapes, b, xb, th, p, h)
                 if a > wp.float64(0.0):
+                    ry = p[1] - xb[1]
                     val = a * wp.float64(u[i, j]) * h2
                     px += val
-                    lz -= (p[1] - xb[1]) * val
+                    lz -= ry * val
+                    au += a * h2
+                    suy += a * ry * h2
+                    quy += a * ry * ry * h2
     ic = int(wp.floor((xb[0] - lat_v.ox) * lat_v.inv_h))
     jc = int(wp.floor((xb[1] - lat_v.oy) * lat_v.inv_h))
     i = ic - half + row
@@ -134,11 +159,40 @@ def body_momentum(
                 p = wp.vec2d(lat_v.ox + wp.float64(i) * h, lat_v.oy + wp.float64(j) * h)
                 a = volume_fraction(shapes, b, xb, th, p, h)
                 if a > wp.float64(0.0):
+                    rx = p[0] - xb[0]
                     val = a * wp.float64(v[i, j]) * h2
                     py += val
-                    lz += (p[0] - xb[0]) * val
+                    lz += rx * val
+                    av += a * h2
+                    svx += a * rx * h2
+                    qvx += a * rx * rx * h2
     wp.atomic_add(mom, b, wp.vec2d(px, py))
     wp.atomic_add(ang, b, lz)
+    wp.atomic_add(moments, b, MOMENT_AREA_U, au)
+    wp.atomic_add(moments, b, MOMENT_AREA_V, av)
+    wp.atomic_add(moments, b, MOMENT_FIRST_U, suy)
+    wp.atomic_add(moments, b, MOMENT_FIRST_V, svx)
+    wp.atomic_add(moments, b, MOMENT_SECOND_U, quy)
+    wp.atomic_add(moments, b, MOMENT_SECOND_V, qvx)
+
+
+@wp.func
+def fitted_momentum(mom: wp.vec2d, ang: wp.float64, moments: wp.array2d(dtype=wp.float64), b: int,
+                    area: wp.float64, polar: wp.float64) -> wp.vec3d:
+    """(A V_x, A V_y, J omega) of the rigid motion V + omega x r that has the volume-fraction integrals
+    ``mom``, ``ang`` on the pose's quadrature (``moments``): the raw integrals carry the quadrature's
+    area and centroid errors, which change with the body's sub-cell position from step to step."""
+    au = moments[b, MOMENT_AREA_U]
+    av = moments[b, MOMENT_AREA_V]
+    cy = moments[b, MOMENT_FIRST_U] / au  # the u faces' centroid offset (y), the v faces' (x)
+    cx = moments[b, MOMENT_FIRST_V] / av
+    # rigid u = V_x - omega r_y on the u faces, v = V_y + omega r_x on the v faces: about the quadrature's
+    # centroids the angular integral is omega J_q alone
+    jq = moments[b, MOMENT_SECOND_U] - au * cy * cy + moments[b, MOMENT_SECOND_V] - av * cx * cx
+    omega = (ang + cy * mom[0] - cx * mom[1]) / jq
+    vx = mom[0] / au + omega * cy
+    vy = mom[1] / av - omega * cx
+    return wp.vec3d(area * vx, area * vy, polar * omega)
 
 
 @wp.kernel
@@ -183,6 +237,8 @@ def body_forces(
     ang_new: wp.array(dtype=wp.float64),
     mom_old: wp.array(dtype=wp.vec2d),
     ang_old: wp.array(dtype=wp.float64),
+    moments_new: wp.array2d(dtype=wp.float64),
+    moments_old: wp.array2d(dtype=wp.float64),
     # Data out:
     force: wp.array(dtype=wp.vec2d),
     torque: wp.array(dtype=wp.float64),
@@ -198,8 +254,10 @@ def body_forces(
         dp = area[b] * (v[b] - v_prev[b]) * inv_dt
         dl = polar[b] * (omega[b] - omega_prev[b]) * inv_dt
     elif mode == INTERNAL_VOLUME_FRACTION:
-        dp = (mom_new[b] - mom_old[b]) * inv_dt
-        dl = (ang_new[b] - ang_old[b]) * inv_dt
+        m1 = fitted_momentum(mom_new[b], ang_new[b], moments_new, b, area[b], polar[b])
+        m0 = fitted_momentum(mom_old[b], ang_old[b], moments_old, b, area[b], polar[b])
+        dp = wp.vec2d(m1[0] - m0[0], m1[1] - m0[1]) * inv_dt
+        dl = (m1[2] - m0[2]) * inv_dt
     ff = -rho * sum_f[b]
     fi = rho * dp
     force_forcing[b] = ff

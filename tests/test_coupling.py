@@ -76,27 +76,25 @@ def test_strong_coupling_iterates_and_explicit_makes_one_pass():
     assert abs(ve - vt) > abs(vs - vt)
 
 
-def test_aitken_started_from_the_last_steps_factor_saves_iterations():
+def test_aitken_factor_carried_from_the_last_step_follows_the_same_path():
     """Carrying Aitken's factor over from the last step (the default) against restarting it every step
     from the added-mass estimate: the seed's sedimentation at D/12 to t = 0.2 s (settling at ~terminal
-    speed, where the estimate 0.56 is off the factor the fluid gives, ~0.65), with the volume fractions'
-    internal momentum (the near-neutral bodies' form, whose step-to-step swing the secant follows; with
-    the rigid form, auto at this density ratio, both take 1.29 iterations per step)."""
+    speed, where the estimate 0.56 is off the factor the fluid gives, ~0.65). Both follow one trajectory,
+    and the carried factor costs no more iterations (with the fitted inner momentum both take ~1.15 per
+    step; the carry saved 15-25 % while the raw volume-fraction integrals swung from step to step)."""
     from dataclasses import replace
 
     from rcfdem_warp.scenes.coupled import sedimentation
 
     recs = {}
     for carry in (True, False):
-        sc = sedimentation(resolution=12, end_time=0.2, internal_momentum="volume_fraction")
+        sc = sedimentation(resolution=12, end_time=0.2)
         sim, recs[carry] = run(sc.with_changes(coupling=replace(sc.coupling, carry_relaxation=carry)))
         assert np.all(recs[carry]["coupling_converged"] == 1)
     its = {c: r["coupling_iterations"].mean() for c, r in recs.items()}
-    # measured: 1.81 against 2.13 iterations per step (to t = 0.3 s: 1.85 against 2.33); the restart
-    # takes a third iteration in ~40 % of the steps from t = 0.05 to 0.2 s (~70 % later), the carried
-    # factor in none
-    assert its[True] < 0.9 * its[False], its
-    # the same trajectory to within the loop's velocity tolerance, 1e-3 of 0.078 m/s (measured 3.0e-5 m/s)
+    # measured: 1.154 carried against 1.173 restarted; 2 % leaves room for one step's extra iteration
+    assert its[True] <= 1.02 * its[False], its
+    # the same trajectory to within the loop's velocity tolerance, 1e-3 of 0.078 m/s
     assert len(recs[True]["time"]) == len(recs[False]["time"])
     np.testing.assert_allclose(recs[True]["body_velocity"], recs[False]["body_velocity"], rtol=0,
                                atol=sim.stepper.tol_velocity)
@@ -105,36 +103,22 @@ def test_aitken_started_from_the_last_steps_factor_saves_iterations():
 @pytest.mark.parametrize("density, internal", [(1250.0, "rigid"), (1100.0, "volume_fraction")])
 def test_held_body_is_the_fixed_body_bit_for_bit(density, internal):
     """A free body held for the whole run gives the fluid of the same body fixed, bit for bit: every
-    correction restarts from step n and the loop stops after one iteration where nothing moves. Both
-    internal-momentum forms that "auto" picks for a free body (by its density) are covered."""
+    correction restarts from step n and the loop stops after one iteration where nothing moves. With
+    either internal-momentum form (volume fractions: auto in coupled scenes)."""
     held = box_scene(end_time=0.01, bodies=(Body(shape=Disk(D / 2), density=density, position=(4 * D, 6 * D),
-                                                 release_time=1.0),))
+                                                 release_time=1.0),), ibm=IBMSettings(internal_momentum=internal))
     fixed = held.with_changes(bodies=(Body(shape=Disk(D / 2), density=density, position=(4 * D, 6 * D),
                                            motion="fixed"),), ibm=IBMSettings(internal_momentum=internal))
     a, rec = run(held)
     b, _ = run(fixed)
     assert isinstance(a.stepper, CoupledStepper) and isinstance(b.stepper, IBMStepper)
     assert not isinstance(b.stepper, CoupledStepper)
-    assert a.stepper.internal_momentum.value == internal
+    assert a.stepper.internal_momentum.value == b.stepper.internal_momentum.value == internal
     assert np.all(rec["coupling_iterations"] == 1)
     for name in ("u", "v", "p"):
         np.testing.assert_array_equal(a.stepper.fluid.interior(name), b.stepper.fluid.interior(name))
     np.testing.assert_array_equal(a.stepper.hydro_force.numpy(), b.stepper.state.fluid_force.numpy())
     np.testing.assert_array_equal(rec["body_position"][-1, 0], [4 * D, 6 * D])
-
-
-def test_auto_internal_momentum_is_rigid_only_for_bodies_at_least_1_2_times_the_fluid_density():
-    """The rigid estimate is stable and cheaper above rho_s/rho_f ~ 1.2; the volume fractions keep
-    lighter, neutrally buoyant and near-neutral bodies stable. A scene with one body below the
-    threshold takes the volume fractions for all; fixed bodies do not count."""
-    def auto(*densities, fixed=()):
-        bodies = tuple(Body(shape=Disk(D / 2), density=rho, position=(2 * D + 2 * k * D, 6 * D))
-                       for k, rho in enumerate(densities))
-        bodies += tuple(Body(shape=Disk(D / 2), density=rho, position=(3 * D + 2 * k * D, 3 * D), motion="fixed")
-                        for k, rho in enumerate(fixed))
-        return CoupledStepper(box_scene(bodies=bodies)).internal_momentum.value
-    assert auto(1250.0) == auto(1200.0) == auto(2600.0, 1300.0) == auto(1250.0, fixed=(300.0,)) == "rigid"
-    assert auto(1190.0) == auto(1010.0) == auto(1000.0) == auto(300.0) == auto(2600.0, 1010.0) == "volume_fraction"
 
 
 def test_release_time_holds_then_releases():
@@ -302,7 +286,7 @@ def test_bad_scenes_are_refused_before_any_output(what, make, message, tmp_path)
 def test_a_stream_presses_a_free_disk_against_a_fixed_one(internal, end_time):
     """A hard case: the stream pushes a free disk onto a fixed one; it must come to rest there, the
     contact force balancing the hydrodynamic force, without jitter or overlap growth. With either
-    internal-momentum form (rigid: auto at this density ratio, 2)."""
+    internal-momentum form (volume fractions: auto in coupled scenes)."""
     L, U, res = 1.0, 1.0, 8
     grid = GridSpec(x=UniformAxis(lo=0.0, hi=10 * L, cells=10 * res), y=UniformAxis(lo=0.0, hi=5 * L, cells=5 * res))
     bodies = (Body(shape=Disk(0.5 * L), density=2.0, position=(3.15 * L, 2.5 * L), name="free"),
@@ -321,7 +305,7 @@ def test_a_stream_presses_a_free_disk_against_a_fixed_one(internal, end_time):
     f, c = rec["body_force"][:, 0, 0], rec["body_contact_force"][:, 0, 0]
     assert np.all(rec["coupling_converged"] == 1)
     assert np.all(np.abs(rec["body_velocity"][late, 0, 0]) < 1e-3 * U)  # at rest against the post
-    # the fluid squeezed out of the gap slows the approach: contact near t = 2.9 (volume fractions) or
+    # the fluid squeezed out of the gap slows the approach: contact near t = 2.8 (volume fractions) or
     # 4.0 (rigid: the impulsive start's inner fluid, at U, kicks the disk twice as hard, 0.53 against
     # 0.28 U, and the under-resolved gap of ~0.2 cells then lets it through at half the speed; measured).
     # Then the contact force balances the drag (growing with the wake, 0.33 -> 0.5), and the overlap is the

@@ -226,13 +226,53 @@ def test_volume_fraction_integrates_the_area(shape):
     st.fluid.u.fill_(1.0)
     st.fluid.v.fill_(1.0)
     st.state.theta.assign(np.array([0.4]))
-    st._body_momentum(st.mom_new, st.ang_new)
+    st._body_momentum(st.mom_new, st.ang_new, st.moments_new)
     mom = st.mom_new.numpy()[0]
     h = st.model.h
     # alpha = clamp(1/2 - d/h) is exact for grid-aligned edges; for curved/tilted outlines the error per
     # cut cell is O(h^2) of its area (perimeter/h cells): |error| <~ 0.1 perimeter h
     tol = 0.1 * shape.perimeter * h
     assert abs(mom[0] - shape.area) < tol and abs(mom[1] - shape.area) < tol, (mom, shape.area, tol)
+
+
+def _rigid_field(st, velocity, omega):
+    """u, v of the rigid motion velocity + omega x (p - x_b) about body 0's position, on every face."""
+    xb = st.state.x.numpy()[0]
+    for arr, lat, comp in ((st.fluid.u, st.model.lat_u, 0), (st.fluid.v, st.model.lat_v, 1)):
+        h = 1.0 / lat.inv_h
+        i, j = np.meshgrid(np.arange(arr.shape[0]), np.arange(arr.shape[1]), indexing="ij")
+        rx, ry = lat.ox + i * h - xb[0], lat.oy + j * h - xb[1]
+        arr.assign(velocity[0] - omega * ry if comp == 0 else velocity[1] + omega * rx)
+
+
+@pytest.mark.parametrize("shape", [Disk(0.45), rectangle(0.9, 0.5)])
+def test_volume_fraction_momentum_of_a_rigid_motion_is_exact_at_every_sub_cell_position(shape):
+    """The inner momentum is the rigid motion fitted to the volume-fraction integrals on the pose's own
+    quadrature: for a fluid in rigid motion it is A V and J omega exactly, at every sub-cell position
+    (the raw integrals carry the quadrature's area error, which changes with the position and made the
+    momentum of a moving body swing from step to step)."""
+    V, omega, dt = (0.3, -0.7), 1.3, 0.01
+    raw_errors = []
+    for offset in (0.0, 0.125, 0.25, 0.5):
+        body = Body(shape=shape, density=1.0, position=(2.0 + offset / 20, 1.97 + offset / 20), angle=0.4,
+                    motion="fixed")
+        st = _stepper([body], n=80, ibm=IBMSettings(internal_momentum="volume_fraction"))
+        st.state.theta.assign(np.array([0.4]))
+        st.fluid.clock.assign(np.array([0.0, dt]))
+        st._body_momentum(st.mom_old, st.ang_old, st.moments_old)  # fluid at rest: no momentum
+        _rigid_field(st, V, omega)
+        st._body_momentum(st.mom_new, st.ang_new, st.moments_new)
+        st.sum_f.zero_()
+        st.sum_t.zero_()
+        force, torque = wp.zeros_like(st.sum_f), wp.zeros_like(st.sum_t)
+        st._body_forces(st.state.v, st.state.omega, force, torque)
+        area, polar = st.model.area_np[0], st.model.polar_np[0]
+        # float64 sums of ~2,000 faces: round-off ~1e-13 of A V / dt
+        np.testing.assert_allclose(st.force_internal.numpy()[0] * dt, area * np.array(V), rtol=1e-11)
+        assert torque.numpy()[0] * dt == pytest.approx(polar * omega, rel=1e-11)
+        raw_errors.append(st.mom_new.numpy()[0, 0] / (area * V[0]) - 1.0)
+    # the raw integral alone is off by a different amount at each offset (disk, D/h = 18: 0.07-0.47 % of A V)
+    assert np.ptp(raw_errors) > 1e-4, raw_errors
 
 
 def test_rotating_body_feels_a_resisting_torque():

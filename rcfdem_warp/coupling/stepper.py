@@ -54,24 +54,11 @@ COUPLED_MOTIONS = (Motion.FREE, Motion.MOUNTED, Motion.FIXED, Motion.PRESCRIBED)
 MOVED_BY_FLUID = (Motion.FREE, Motion.MOUNTED)
 SOLID_SIDES = (BoundaryKind.WALL, BoundaryKind.MOVING_WALL, BoundaryKind.SLIP)
 AITKEN_MIN = 0.01  # smallest dynamic factor (a negative or tiny Aitken estimate would stall the loop)
-# Lightest density ratio rho_s/rho_f of the fluid-moved bodies for which ibm.internal_momentum = "auto" takes
-# the rigid estimate (Uhlmann 2005's limit for it). Above it the rigid form is stable and takes fewer coupling
-# iterations (sedimentation D/12: 1.26 against 1.82 per step; the volume fractions' integral of a body moving
-# ~h/2 per step alternates between two cut-cell patterns, docs/coupling.md); below it the volume fractions
-# keep light, neutrally buoyant and near-neutral bodies (the DKT's 1.01) stable.
-RIGID_DENSITY_RATIO = 1.2
 
 
 def needs_coupling(bodies) -> bool:
     """Whether a scene's bodies include one that the fluid moves."""
     return any(isinstance(b, Body) and b.motion in MOVED_BY_FLUID for b in bodies)
-
-
-def auto_internal_momentum(moved, rho_f: float) -> InternalMomentum:
-    """What ``ibm.internal_momentum = "auto"`` means in a coupled scene: rigid when every body the fluid
-    moves is at least RIGID_DENSITY_RATIO times as dense as the fluid, else the volume fractions."""
-    lightest = min(b.density for b in moved) / rho_f
-    return InternalMomentum.RIGID if lightest >= RIGID_DENSITY_RATIO else InternalMomentum.VOLUME_FRACTION
 
 
 def gravitational_velocity(body: Body, rho_f: float, gravity) -> float:
@@ -171,7 +158,7 @@ class CoupledStepper(IBMStepper):
                          ibm=ibm, gravity=scene.gravity, fluid_gravity=scene.fluid_gravity,
                          body_force=scene.body_force, precision=scene.precision, device=device, t0=0.0,
                          end_time=ts.end_time, history=history, state=self.dem.state, motions=COUPLED_MOTIONS,
-                         reference_velocity=u_ref, auto_internal_momentum=auto_internal_momentum(moved, rho_f))
+                         reference_velocity=u_ref, auto_internal_momentum=InternalMomentum.VOLUME_FRACTION)
         self.scene = scene
         if self.internal_momentum == InternalMomentum.RIGID:
             light = [k for k, b in enumerate(bodies) if b.motion in MOVED_BY_FLUID and b.density < rho_f]

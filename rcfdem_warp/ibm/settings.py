@@ -82,10 +82,10 @@ class IBMSettings:
     """Relaxation factor of each forcing update, in (0, 2)."""
     internal_momentum: InternalMomentum | str = InternalMomentum.AUTO
     """Rate of change of the momentum inside a body in Eq. 33: rigid (A dv/dt, J domega/dt),
-    volume_fraction (grid integral weighted by the volume fraction), none, or auto: rigid when every
-    body is fixed or prescribed (exact there) or when every body the fluid moves is at least 1.2 times
-    as dense as the fluid (fewer coupling iterations), else volume_fraction (it keeps the coupled step
-    stable for light, neutrally buoyant and near-neutral bodies; docs/coupling.md)."""
+    volume_fraction (the rigid motion fitted to the grid velocity inside the body, weighted by the
+    volume fraction), none, or auto: rigid when every body is fixed or prescribed (exact there),
+    volume_fraction when the fluid moves a body (it keeps the coupled step stable for light and
+    neutrally buoyant bodies and takes fewer coupling iterations; docs/coupling.md)."""
     reference_velocity: float | None = None
     """Velocity scale of the tolerances [m/s]; None takes the largest inlet, wall or body speed."""
 

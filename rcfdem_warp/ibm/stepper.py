@@ -167,6 +167,8 @@ class IBMStepper:
         self.ang_old = wp.zeros(nb, dtype=wp.float64, device=d)
         self.mom_new = wp.zeros(nb, dtype=wp.vec2d, device=d)
         self.ang_new = wp.zeros(nb, dtype=wp.float64, device=d)
+        self.moments_old = wp.zeros((nb, KFo.MOMENT_COUNT), dtype=wp.float64, device=d)
+        self.moments_new = wp.zeros((nb, KFo.MOMENT_COUNT), dtype=wp.float64, device=d)
         self.force_forcing = wp.zeros(nb, dtype=wp.vec2d, device=d)
         self.force_internal = wp.zeros(nb, dtype=wp.vec2d, device=d)
         buoy = np.array([-self.rho * m.area_np[k] * np.asarray(self.gravity) for k in range(nb)])
@@ -245,13 +247,14 @@ class IBMStepper:
                   inputs=[F64(m.marker_count), F64(1.0 / self.u_ref), F64(s.outer_tol), s.effective_outer_iterations,
                           self.acc, self.ctl_outer, self.stats], device=d)
 
-    def _body_momentum(self, mom, ang) -> None:
+    def _body_momentum(self, mom, ang, moments) -> None:
         m, fl = self.model, self.fluid
         mom.zero_()
         ang.zero_()
+        moments.zero_()
         wp.launch(KFo.body_momentum, dim=m.count * m.nbox,
-                  inputs=[m.shapes, m.nbox, m.lat_u, m.lat_v, self.state.x, self.state.theta, fl.u, fl.v, mom, ang],
-                  device=self.device)
+                  inputs=[m.shapes, m.nbox, m.lat_u, m.lat_v, self.state.x, self.state.theta, fl.u, fl.v, mom, ang,
+                          moments], device=self.device)
 
     # the parts of a step: begin_step once, correct once per body estimate (the coupled stepper repeats
     # it), end_step once
@@ -261,7 +264,7 @@ class IBMStepper:
         internal momentum, the fluid momentum inside the bodies at their pose of t^n."""
         fl = self.fluid
         if self.internal_momentum == InternalMomentum.VOLUME_FRACTION:
-            self._body_momentum(self.mom_old, self.ang_old)
+            self._body_momentum(self.mom_old, self.ang_old, self.moments_old)
         fl.predict()
         fl.advance_momentum()
         wp.copy(self.uK, fl.u)
@@ -293,12 +296,18 @@ class IBMStepper:
         wp.launch(KFo.marker_force_sums, dim=m.marker_count,
                   inputs=[m.m_body, m.m_weight, self.m_pos, self.m_force, st.x, self.sum_f, self.sum_t], device=d)
         if self.internal_momentum == InternalMomentum.VOLUME_FRACTION:
-            self._body_momentum(self.mom_new, self.ang_new)
+            self._body_momentum(self.mom_new, self.ang_new, self.moments_new)
+        self._body_forces(v_prev, omega_prev, force_out, torque_out)
+
+    def _body_forces(self, v_prev, omega_prev, force_out, torque_out) -> None:
+        """Eq. 33 from the marker force sums and the inner momentum of the step's start and end."""
+        m, st = self.model, self.state
         wp.launch(KFo.body_forces, dim=m.count,
-                  inputs=[F64(self.rho), self.internal, m.area, m.polar, self.buoyancy, fl.clock, self.sum_f, self.sum_t,
-                          st.v, st.omega, v_prev, omega_prev, self.mom_new, self.ang_new, self.mom_old,
-                          self.ang_old, force_out, torque_out, self.force_forcing, self.force_internal],
-                  device=d)
+                  inputs=[F64(self.rho), self.internal, m.area, m.polar, self.buoyancy, self.fluid.clock, self.sum_f,
+                          self.sum_t, st.v, st.omega, v_prev, omega_prev, self.mom_new, self.ang_new, self.mom_old,
+                          self.ang_old, self.moments_new, self.moments_old, force_out, torque_out,
+                          self.force_forcing, self.force_internal],
+                  device=self.device)
 
     def end_step(self, force, torque) -> None:
         """Once per step: the step's statistics and its row of the force history (``force``, ``torque``)."""

@@ -280,12 +280,12 @@ def sedimentation(device: str = "cpu", quick: bool = False, resolutions=None, en
     key = list(metrics)[-1]
     m = metrics[key]
     if quick:
-        # D/8 (markers retracted 0.3 h): measured Re max 14.03, arrival 0.765 s (rigid inner momentum; 14.06,
-        # 0.764 s with the volume fractions); the quick check bounds what the coarse grid gives (+-0.5 in Re,
+        # D/8 (markers retracted 0.3 h): measured Re max 14.04, arrival 0.764 s (14.06 and 0.764 s with the raw
+        # volume-fraction integrals); the quick check bounds what the coarse grid gives (+-0.5 in Re,
         # +-0.03 s: several times the changes seen between code versions)
-        rep.check(f"Re max ({key})", m["re_max"], 14.05, tolerance=0.5, note="quick: D/8 (measured 14.03)")
+        rep.check(f"Re max ({key})", m["re_max"], 14.05, tolerance=0.5, note="quick: D/8 (measured 14.04)")
         rep.check(f"arrival at the floor ({key})", m["arrival"], 0.765, tolerance=0.03, unit="s",
-                  note="quick: D/8 (measured 0.765 s)")
+                  note="quick: D/8 (measured 0.764 s)")
     else:
         rep.check(f"Re max ({key})", m["re_max"], GLOWINSKI_RE_REFERENCE, tolerance=0.02 * GLOWINSKI_RE_REFERENCE,
                   note="within 2 % of 17.3 (published 17.15-17.45)")
