@@ -2,15 +2,18 @@
 side: rcfdem_warp/trig_transform.py, rcfdem_warp/fast_diagonalization.py).
 
 A transform computes, along axis ``axis`` of a real n x m (or m x n) array,
-``out_k = Re or Im of post_k * sum_l pre_l in_l exp(2 pi i k l / P)`` for k < n: the sums
+``out_k = Re or Im of post_k * F(k)``, ``F(k) = sum_l pre_l in_l exp(2 pi i k l / P)`` for k < n: the sums
 ``sum_l f(theta (k + a)(l + b)) in_l`` (f = cos or sin, theta = 2 pi / P) that apply the sine and cosine
 eigenvectors of a uniform axis, with the phases and the normalisation in the complex factors ``pre`` and
-``post``. The sum is a length-P complex FFT of the zero-padded input, one Stockham stage per radix of P
-(8, 4, 2, 3, 5, 7; butterflies for 8, 4, 3 and 2, a sum for 5 and 7): ``fft_first`` (the phases ``pre``
-and the first stage), ``fft_stage``, ``fft_last`` (the last stage and ``post``), or ``trig_pre`` and
-``trig_post`` as passes of their own where an end's radix is odd. Complex values are vec2d and every sum
-is float64 whatever the precision of the unknowns. Neighbouring threads differ in the array's last index,
-so the accesses of an axis-0 transform are coalesced on a GPU.
+``post``. Two real lines go through one complex FFT (``Z = F_a + i F_b``): with pre_l = s_l exp(i theta alpha
+(l + beta)), s real, a real line's F has the symmetry ``F(k) = exp(2 i theta alpha beta) conj(F(-k - 2 alpha
+mod P))``, from which ``trig_post`` separates the two. The FFT is of the zero-padded input, length P, one
+Stockham stage per radix of P (8, 4, 2, 3, 5, 7; butterflies for 8, 4, 3 and 2, a sum for 5 and 7):
+``fft_first`` (the phases ``pre`` and the first stage), ``fft_stage``, ``fft_last`` (the last stage, the
+separation and ``post``), or ``trig_pre`` and ``trig_post`` as passes of their own where an end's radix is
+odd. Complex values are vec2d and every sum is float64 whatever
+the precision of the unknowns. Neighbouring threads differ in the array's last index, so the accesses of an
+axis-0 transform are coalesced on a GPU.
 """
 
 from typing import Any
@@ -34,20 +37,37 @@ def _times_i(a: wp.vec2d):
 
 
 @wp.func
-def _pre(x: Any, pre: wp.array(dtype=wp.vec2d), buf: wp.array2d(dtype=wp.vec2d), axis: int, a: int, b: int):
-    m = a
-    if axis == 1:
-        m = b
+def _phased(x: Any, pre: wp.array(dtype=wp.vec2d), axis: int, idx: int, o: int):
+    """pre[idx] (x_{2o} + i x_{2o+1}) at entry idx of the lines 2o and 2o + 1 (zero beyond x's n entries and
+    beyond its last line): two real lines make one complex one."""
     z = wp.vec2d()
-    if m < pre.shape[0]:
-        z = pre[m] * wp.float64(x[a, b])
-    buf[a, b] = z
+    if idx < pre.shape[0]:
+        xa = wp.float64(0.0)
+        xb = wp.float64(0.0)
+        if axis == 0:
+            xa = wp.float64(x[idx, 2 * o])
+            if 2 * o + 1 < x.shape[1]:
+                xb = wp.float64(x[idx, 2 * o + 1])
+        else:
+            xa = wp.float64(x[2 * o, idx])
+            if 2 * o + 1 < x.shape[0]:
+                xb = wp.float64(x[2 * o + 1, idx])
+        z = _cmul(pre[idx], wp.vec2d(xa, xb))
+    return z
+
+
+@wp.func
+def _pre(x: Any, pre: wp.array(dtype=wp.vec2d), buf: wp.array2d(dtype=wp.vec2d), axis: int, a: int, b: int):
+    if axis == 0:
+        buf[a, b] = _phased(x, pre, axis, a, b)
+    else:
+        buf[a, b] = _phased(x, pre, axis, b, a)
 
 
 @wp.kernel
 def trig_pre(x: wp.array2d(dtype=Any), axis: int, pre: wp.array(dtype=wp.vec2d), buf: wp.array2d(dtype=wp.vec2d)):
-    """buf = pre * x along ``axis``, zero beyond x's n entries (launched on buf's shape; P >= n): the forward
-    transform's first pass, from the unknowns' precision."""
+    """buf = pre * (the line pairs of x) along ``axis``, zero beyond x's n entries (launched on buf's shape;
+    P >= n): the forward transform's first pass, from the unknowns' precision."""
     a, b = wp.tid()
     _pre(x, pre, buf, axis, a, b)
 
@@ -184,17 +204,6 @@ def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), 
 
 
 @wp.func
-def _phased(x: Any, pre: wp.array(dtype=wp.vec2d), axis: int, idx: int, o: int):
-    z = wp.vec2d()
-    if idx < pre.shape[0]:
-        if axis == 0:
-            z = pre[idx] * wp.float64(x[idx, o])
-        else:
-            z = pre[idx] * wp.float64(x[o, idx])
-    return z
-
-
-@wp.func
 def _first_stage(x: Any, axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, stride: int,
                  dst: wp.array2d(dtype=wp.vec2d), a: int, b: int):
     jj = a
@@ -249,86 +258,136 @@ def fft_first64(x: wp.array2d(dtype=wp.float64), axis: int, pre: wp.array(dtype=
 
 
 @wp.func
-def _put(out: Any, axis: int, post: wp.array(dtype=wp.vec2d), part: int, m: int, o: int, u: wp.vec2d):
-    if m < post.shape[0]:
-        z = _cmul(post[m], u)[part]
+def _put_pair(out: Any, axis: int, pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int, k: int,
+              o: int, z: wp.vec2d, zm: wp.vec2d):
+    """Entry k (< n) of the real lines 2o and 2o + 1 from Z(k) = z and Z(k') = zm of their complex line:
+    post_k F_a = pa_k z + pb_k conj(zm), post_k F_b = -i (pa_k z - pb_k conj(zm)) (the module docstring)."""
+    if k < pa.shape[0]:
+        p = _cmul(pa[k], z)
+        q = _cmul(pb[k], wp.vec2d(zm[0], -zm[1]))
+        fa = p + q
+        d = p - q
+        fb = wp.vec2d(d[1], -d[0])
         if axis == 0:
-            out[m, o] = out.dtype(z)
+            out[k, 2 * o] = out.dtype(fa[part])
+            if 2 * o + 1 < out.shape[1]:
+                out[k, 2 * o + 1] = out.dtype(fb[part])
         else:
-            out[o, m] = out.dtype(z)
+            out[2 * o, k] = out.dtype(fa[part])
+            if 2 * o + 1 < out.shape[0]:
+                out[2 * o + 1, k] = out.dtype(fb[part])
 
 
 @wp.func
-def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
-                post: wp.array(dtype=wp.vec2d), part: int, out: Any, a: int, b: int):
+def _pick(s: int, u0: wp.vec2d, u1: wp.vec2d, u2: wp.vec2d, u3: wp.vec2d, u4: wp.vec2d, u5: wp.vec2d, u6: wp.vec2d,
+          u7: wp.vec2d):
+    if s < 4:
+        if s == 0:
+            return u0
+        if s == 1:
+            return u1
+        if s == 2:
+            return u2
+        return u3
+    if s == 4:
+        return u4
+    if s == 5:
+        return u5
+    if s == 6:
+        return u6
+    return u7
+
+
+@wp.func
+def _last_butterfly(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
+                    jj: int, o: int):
+    """The last stage's outputs jj + s ns, s < radix (stride ns, twiddle step 1), padded with zeros to 8."""
+    z = wp.vec2d()
+    if radix == 8:
+        return _dft8_at(src, axis, jj, o, ns, tw, jj)
+    if radix == 4:
+        u0, u1, u2, u3 = _dft4_at(src, axis, jj, o, ns, tw, jj)
+        return u0, u1, u2, u3, z, z, z, z
+    v0 = _load(src, axis, jj, o)
+    v1 = _twiddled(src, axis, jj + ns, o, tw, jj)
+    return v0 + v1, v0 - v1, z, z, z, z, z, z
+
+
+@wp.func
+def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, two_alpha: int,
+                tw: wp.array(dtype=wp.vec2d), pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
+                out: Any, a: int, b: int):
     jj = a
     o = b
     if axis == 1:
         jj = b
         o = a
-    if radix == 8:  # the last stage: stride = ns, k = jj, step 1
-        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8_at(src, axis, jj, o, ns, tw, jj)
-        _put(out, axis, post, part, jj, o, u0)
-        _put(out, axis, post, part, jj + ns, o, u1)
-        _put(out, axis, post, part, jj + 2 * ns, o, u2)
-        _put(out, axis, post, part, jj + 3 * ns, o, u3)
-        _put(out, axis, post, part, jj + 4 * ns, o, u4)
-        _put(out, axis, post, part, jj + 5 * ns, o, u5)
-        _put(out, axis, post, part, jj + 6 * ns, o, u6)
-        _put(out, axis, post, part, jj + 7 * ns, o, u7)
-    elif radix == 4:
-        u0, u1, u2, u3 = _dft4_at(src, axis, jj, o, ns, tw, jj)
-        _put(out, axis, post, part, jj, o, u0)
-        _put(out, axis, post, part, jj + ns, o, u1)
-        _put(out, axis, post, part, jj + 2 * ns, o, u2)
-        _put(out, axis, post, part, jj + 3 * ns, o, u3)
-    else:
-        v0 = _load(src, axis, jj, o)
-        v1 = _twiddled(src, axis, jj + ns, o, tw, jj)
-        _put(out, axis, post, part, jj, o, v0 + v1)
-        _put(out, axis, post, part, jj + ns, o, v0 - v1)
+    # The mirrors k' = -k - 2 alpha (mod P) of this thread's outputs k = jj + s ns are the outputs of the
+    # thread jp = -jj - 2 alpha (mod ns), at s' = -c - s (mod radix) with -jj - 2 alpha = jp - c ns: the
+    # thread of the pair with the smaller index computes both butterflies and writes both sets of outputs
+    jp = (ns - (jj + two_alpha) % ns) % ns
+    if jp >= jj:
+        c = (jp + jj + two_alpha) // ns
+        u0, u1, u2, u3, u4, u5, u6, u7 = _last_butterfly(src, axis, radix, ns, tw, jj, o)
+        v0, v1, v2, v3, v4, v5, v6, v7 = u0, u1, u2, u3, u4, u5, u6, u7
+        if jp != jj:
+            v0, v1, v2, v3, v4, v5, v6, v7 = _last_butterfly(src, axis, radix, ns, tw, jp, o)
+        for s in range(radix):
+            sp = (radix - (c + s) % radix) % radix
+            _put_pair(out, axis, pa, pb, part, jj + s * ns, o, _pick(s, u0, u1, u2, u3, u4, u5, u6, u7),
+                      _pick(sp, v0, v1, v2, v3, v4, v5, v6, v7))
+            if jp != jj:
+                _put_pair(out, axis, pa, pb, part, jp + s * ns, o, _pick(s, v0, v1, v2, v3, v4, v5, v6, v7),
+                          _pick(sp, u0, u1, u2, u3, u4, u5, u6, u7))
 
 
 @wp.kernel
-def fft_last(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
-             post: wp.array(dtype=wp.vec2d), part: int, out: wp.array2d(dtype=Any)):
+def fft_last(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, two_alpha: int,
+             tw: wp.array(dtype=wp.vec2d), pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
+             out: wp.array2d(dtype=Any)):
     """The last fft_stage (radix 8, 4 or 2; ns = P / radix) and trig_post in one pass, into the unknowns'
-    precision (the back transform). Launched as fft_stage."""
+    precision (the back transform). Launched as fft_stage; two_alpha = 2 alpha of the mirror."""
     a, b = wp.tid()
-    _last_stage(src, axis, radix, ns, tw, post, part, out, a, b)
+    _last_stage(src, axis, radix, ns, two_alpha, tw, pa, pb, part, out, a, b)
 
 
 @wp.kernel
-def fft_last64(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
-               post: wp.array(dtype=wp.vec2d), part: int, out: wp.array2d(dtype=wp.float64)):
+def fft_last64(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, two_alpha: int,
+               tw: wp.array(dtype=wp.vec2d), pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
+               out: wp.array2d(dtype=wp.float64)):
     """fft_last into float64 (the forward transform; a kernel of its own, as trig_pre64)."""
     a, b = wp.tid()
-    _last_stage(src, axis, radix, ns, tw, post, part, out, a, b)
+    _last_stage(src, axis, radix, ns, two_alpha, tw, pa, pb, part, out, a, b)
 
 
 @wp.func
-def _post(buf: wp.array2d(dtype=wp.vec2d), axis: int, post: wp.array(dtype=wp.vec2d), part: int, a: int, b: int):
-    m = a
+def _post(buf: wp.array2d(dtype=wp.vec2d), axis: int, mirror: wp.array(dtype=wp.int32), pa: wp.array(dtype=wp.vec2d),
+          pb: wp.array(dtype=wp.vec2d), part: int, out: Any, a: int, b: int):
+    k = a
+    o = b
     if axis == 1:
-        m = b
-    return _cmul(post[m], buf[a, b])[part]
+        k = b
+        o = a
+    _put_pair(out, axis, pa, pb, part, k, o, _load(buf, axis, k, o), _load(buf, axis, mirror[k], o))
 
 
 @wp.kernel
-def trig_post(buf: wp.array2d(dtype=wp.vec2d), axis: int, post: wp.array(dtype=wp.vec2d), part: int,
-              out: wp.array2d(dtype=Any)):
-    """out = part (0: real, 1: imaginary) of post * buf along ``axis`` (launched on out's shape): the back
-    transform's last pass, into the unknowns' precision."""
+def trig_post(buf: wp.array2d(dtype=wp.vec2d), axis: int, mirror: wp.array(dtype=wp.int32),
+              pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int, out: wp.array2d(dtype=Any)):
+    """The two real lines of each complex one, part (0: real, 1: imaginary) of post * F along ``axis``
+    (launched on (n, m2) for axis 0, (m2, n) for axis 1; m2 the complex lines): the back transform's last
+    pass, into the unknowns' precision."""
     a, b = wp.tid()
-    out[a, b] = out.dtype(_post(buf, axis, post, part, a, b))
+    _post(buf, axis, mirror, pa, pb, part, out, a, b)
 
 
 @wp.kernel
-def trig_post64(buf: wp.array2d(dtype=wp.vec2d), axis: int, post: wp.array(dtype=wp.vec2d), part: int,
+def trig_post64(buf: wp.array2d(dtype=wp.vec2d), axis: int, mirror: wp.array(dtype=wp.int32),
+                pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
                 out: wp.array2d(dtype=wp.float64)):
     """trig_post into float64 (the forward transform's last pass; a kernel of its own, as trig_pre64)."""
     a, b = wp.tid()
-    out[a, b] = _post(buf, axis, post, part, a, b)
+    _post(buf, axis, mirror, pa, pb, part, out, a, b)
 
 
 @wp.kernel

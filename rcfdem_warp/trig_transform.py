@@ -152,7 +152,8 @@ def _phases(theta: float, scale: np.ndarray, offset: float, shift: float, n: int
 
 class AxisTransform:
     """``S^T`` (``forward``) or ``S`` (``back``) of a trig family along ``axis`` of n x m (axis 0) or m x n
-    (axis 1) arrays, with its FFT's twiddles and two complex work arrays."""
+    (axis 1) arrays, with its FFT's twiddles and two complex work arrays of ceil(m / 2) lines (two real lines
+    per complex FFT, kernels/trig_transform.py)."""
 
     def __init__(self, fam: TrigFamily, d: np.ndarray, axis: int, other: int, device):
         n = len(d)
@@ -168,18 +169,34 @@ class AxisTransform:
         v2 = wp.vec2d
         self.tw = wp.array(np.stack([np.cos(t), np.sin(t)], axis=1), dtype=v2, device=device)
         ones = np.ones(n)
-        # forward: out_k = d_k sum_l f(theta (k + a)(l + b)) in_l; back: out_j = sum_k f(theta (j + b)(k + a)) d_k in_k
+        # forward: out_k = d_k sum_l f(theta (k + a)(l + b)) in_l; back: out_j = sum_k f(theta (j + b)(k + a)) d_k in_k.
+        # pre_l = s_l exp(i theta alpha (l + beta)) (alpha, beta = a, b forward; b, a back), post as below
         self.fwd_pre = wp.array(_phases(theta, ones, fam.a, fam.b, n), dtype=v2, device=device)
-        self.fwd_post = wp.array(_phases(theta, d, fam.b, 0.0, n), dtype=v2, device=device)
+        self.fwd_post = self._pair_post(theta, _phases(theta, d, fam.b, 0.0, n), fam.a, fam.a * fam.b, p, device)
+        self.fwd_two_alpha = int(round(2 * fam.a))
         self.back_pre = wp.array(_phases(theta, d, fam.b, fam.a, n), dtype=v2, device=device)
-        self.back_post = wp.array(_phases(theta, ones, fam.a, 0.0, n), dtype=v2, device=device)
+        self.back_post = self._pair_post(theta, _phases(theta, ones, fam.a, 0.0, n), fam.b, fam.a * fam.b, p, device)
+        self.back_two_alpha = int(round(2 * fam.b))
         self.part = 1 if fam.sine else 0
-        shape = (p, other) if axis == 0 else (other, p)
+        lines = (other + 1) // 2
+        shape = (p, lines) if axis == 0 else (lines, p)
         self.bufs = (wp.zeros(shape, dtype=v2, device=device), wp.zeros(shape, dtype=v2, device=device))
+        self.out_dim = (n, lines) if axis == 0 else (lines, n)
+
+    @staticmethod
+    def _pair_post(theta, post: np.ndarray, alpha: float, alpha_beta: float, p: int, device):
+        """(mirror, pa, pb) of kernels/trig_transform.py trig_post: k' = -k - 2 alpha mod P, pa = post / 2,
+        pb = post exp(2 i theta alpha beta) / 2."""
+        n = len(post)
+        mirror = (-np.arange(n) - int(round(2 * alpha))) % p
+        z = (post[:, 0] + 1j * post[:, 1]) / 2
+        zb = z * np.exp(2j * theta * alpha_beta)
+        as2 = lambda c: wp.array(np.stack([c.real, c.imag], axis=1), dtype=wp.vec2d, device=device)  # noqa: E731
+        return wp.array(mirror.astype(np.int32), dtype=wp.int32, device=device), as2(z), as2(zb)
 
     @property
     def _fused_first(self) -> bool:
-        return len(self.stages) >= 2 and self.stages[0][0] in POW2_RADICES
+        return self.stages[0][0] in POW2_RADICES
 
     @property
     def _fused_last(self) -> bool:
@@ -187,13 +204,15 @@ class AxisTransform:
 
     def forward(self, x: wp.array, out: wp.array) -> None:
         """out = S^T x along the axis (x in any float precision, out float64)."""
-        self._apply((KT.fft_first, KT.trig_pre), x, (KT.fft_last64, KT.trig_post64), out, self.fwd_pre, self.fwd_post)
+        self._apply((KT.fft_first, KT.trig_pre), x, (KT.fft_last64, KT.trig_post64), out, self.fwd_pre,
+                    self.fwd_post, self.fwd_two_alpha)
 
     def back(self, c: wp.array, out: wp.array) -> None:
         """out = S c along the axis (c float64, out in any float precision)."""
-        self._apply((KT.fft_first64, KT.trig_pre64), c, (KT.fft_last, KT.trig_post), out, self.back_pre, self.back_post)
+        self._apply((KT.fft_first64, KT.trig_pre64), c, (KT.fft_last, KT.trig_post), out, self.back_pre,
+                    self.back_post, self.back_two_alpha)
 
-    def _apply(self, first, x, last, out, pre, post) -> None:
+    def _apply(self, first, x, last, out, pre, post, two_alpha) -> None:
         """The stages, the first fused with ``pre`` and the last with ``post`` where their radices allow (the
         kernels ``first[0]`` and ``last[0]``), else separate passes (``first[1]``, ``last[1]``). Forward and back
         use different kernels for their real ends: a CPU graph (Warp 1.20.1) replayed a generic kernel wrong
@@ -216,8 +235,10 @@ class AxisTransform:
             wp.launch(KT.fft_stage, dim=dim(r), inputs=[cur, other, axis, r, ns, p // r, p // (r * ns), self.tw],
                       device=dev)
             cur, other = other, cur
+        mirror, pa, pb = post
         if last_stage is not None:
             r, ns = last_stage
-            wp.launch(last[0], dim=dim(r), inputs=[cur, axis, r, ns, self.tw, post, self.part, out], device=dev)
+            wp.launch(last[0], dim=dim(r), inputs=[cur, axis, r, ns, two_alpha, self.tw, pa, pb, self.part, out],
+                      device=dev)
         else:
-            wp.launch(last[1], dim=out.shape, inputs=[cur, axis, post, self.part, out], device=dev)
+            wp.launch(last[1], dim=self.out_dim, inputs=[cur, axis, mirror, pa, pb, self.part, out], device=dev)

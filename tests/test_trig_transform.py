@@ -26,13 +26,15 @@ def test_radix_plan():
     assert radix_plan(22) is None  # a factor 11: the dense basis
 
 
-# cell counts whose transform lengths use every radix: 8 (P 16: 8 2), 6 (12: 4 3), 15 (30: 2 3 5), 7 (14: 2 7),
-# 10 (20: 4 5), 24 (48: 8 3 2, an odd radix between the fused ends), 256 (512: 8 8 8) and a face axis of 7
-# cells (6 unknowns, P 14)
-@pytest.mark.parametrize("n", [8, 6, 15, 7, 10, 24, 256])
+# cell counts whose transform lengths use every radix at each end: 8 (P 16: 8 2), 16 (32: 8 4), 6 (12: 4 3),
+# 15 (30: 2 3 5), 7 (14: 2 7), 10 (20: 4 5), 24 (48: 8 3 2, an odd radix between the fused ends), 256 (512:
+# 8 8 8) and a face axis of 7 cells (6 unknowns, P 14); 5 and 4 lines across (two real lines per complex FFT:
+# an odd count leaves one alone)
+@pytest.mark.parametrize("m", [5, 4])
+@pytest.mark.parametrize("n", [8, 16, 6, 15, 7, 10, 24, 256])
 @pytest.mark.parametrize("kind", ["cell neumann-neumann", "cell dirichlet-dirichlet", "cell neumann-dirichlet",
                                   "cell dirichlet-neumann", "face"])
-def test_transform_is_the_dense_basis(n, kind):
+def test_transform_is_the_dense_basis(n, kind, m):
     st = _axes(n)[kind]
     fam = trig_family(st)
     assert fam is not None
@@ -44,7 +46,6 @@ def test_transform_is_the_dense_basis(n, kind):
     np.testing.assert_allclose(s.T @ w @ s, np.eye(st.n), atol=1e-13)
     np.testing.assert_allclose(a @ s, w @ s @ np.diag(lam), atol=1e-12 * scale)
     rng = np.random.default_rng(n)
-    m = 5
     for axis in (0, 1):
         tr = AxisTransform(fam, d, axis, m, "cpu")
         x = rng.standard_normal((st.n, m) if axis == 0 else (m, st.n))
