@@ -106,7 +106,7 @@ def check_params(name: str, fn, params: dict) -> dict:
 
 
 TYPICAL_COST: dict[str, str] = {
-    "cavity": "~8 s on a CPU core (64 x 64 to t = 15)",
+    "cavity": "~5 s on a CPU core (64 x 64 to t = 15)",
     "taylor-green": "~2 s on a CPU core",
     "poiseuille": "~2 s on a CPU core",
     "couette": "~2 s on a CPU core",
@@ -115,8 +115,8 @@ TYPICAL_COST: dict[str, str] = {
     "cylinder-towed": "~2.7 min on a CPU core (D/20, t = 20)",
     "cylinder-oscillating": "~40 s on a CPU core (D/20, 4 periods)",
     "dry-pour": "~26 s on a CPU core (300 bodies, t = 1.5)",
-    "sedimentation": "~65 s on a CPU core (D/24, t = 1); -p resolution=12: ~10 s; -p coupling=unresolved: ~2 s",
-    "dkt": "~5 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~50 s; -p coupling=unresolved: ~12 s",
+    "sedimentation": "~45 s on a CPU core (D/24, t = 1); -p resolution=12: ~8 s; -p coupling=unresolved: ~2 s",
+    "dkt": "~4 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~40 s; -p coupling=unresolved: ~12 s",
     "viv": "~1 h on a CPU core (D/40, t = 160, estimated from D/20: 7 min)",
     "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job; "
                         "-p coupling=unresolved (144 x 144): ~75 s",
