@@ -11,9 +11,8 @@ mod P))``, from which ``trig_post`` separates the two. The FFT is of the zero-pa
 Stockham stage per radix of P (8, 4, 2, 3, 5, 7; butterflies for 8, 4, 3 and 2, a sum for 5 and 7):
 ``fft_first`` (the phases ``pre`` and the first stage), ``fft_stage``, ``fft_last`` (the last stage, the
 separation and ``post``), or ``trig_pre`` and ``trig_post`` as passes of their own where an end's radix is
-odd. Complex values are vec2d and every sum is float64 whatever
-the precision of the unknowns. Neighbouring threads differ in the array's last index, so the accesses of an
-axis-0 transform are coalesced on a GPU.
+odd. Complex values are vec2d and every sum is float64 whatever the precision of the unknowns. Neighbouring
+threads differ in the array's last index, so the accesses of an axis-0 transform are coalesced on a GPU.
 """
 
 from typing import Any
