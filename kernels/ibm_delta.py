@@ -98,6 +98,15 @@ def stencil_inside(lat: Lattice, i0: int, j0: int, n: int) -> bool:
 
 
 @wp.func
+def delta_weights(kind: int, s: wp.float64, i0: int) -> wp.vec4d:
+    """phi(s - (i0 + a)) for the support's nodes a < delta_points(kind) (at most 4), once per marker and axis."""
+    w = wp.vec4d()
+    for a in range(delta_points(kind)):
+        w[a] = delta_phi(kind, s - wp.float64(i0 + a))
+    return w
+
+
+@wp.func
 def interp_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)) -> wp.float64:
     """sum over the support of field * phi_x * phi_y at marker X (0 and a flag if the support leaves the lattice)."""
     sx = (X[0] - lat.ox) * lat.inv_h
@@ -109,12 +118,33 @@ def interp_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d
     if not stencil_inside(lat, i0, j0, n):
         wp.atomic_add(flags, 0, 1)
         return acc
+    wx = delta_weights(kind, sx, i0)
+    wy = delta_weights(kind, sy, j0)
     for a in range(n):
-        px = delta_phi(kind, sx - wp.float64(i0 + a))
         for b in range(n):
-            py = delta_phi(kind, sy - wp.float64(j0 + b))
-            acc += px * py * wp.float64(field[i0 + a, j0 + b])
+            acc += wx[a] * wy[b] * wp.float64(field[i0 + a, j0 + b])
     return acc
+
+
+@wp.func
+def spread_pair(field: wp.array2d(dtype=Any), amount: wp.float64, other: wp.array2d(dtype=Any), other_amount: wp.float64,
+                lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)):
+    """field += amount * phi_x * phi_y and other += other_amount * phi_x * phi_y over the support of marker X
+    (atomic; the weights computed once for both arrays of the same lattice)."""
+    sx = (X[0] - lat.ox) * lat.inv_h
+    sy = (X[1] - lat.oy) * lat.inv_h
+    n = delta_points(kind)
+    i0 = first_node(sx, kind)
+    j0 = first_node(sy, kind)
+    if not stencil_inside(lat, i0, j0, n):
+        wp.atomic_add(flags, 0, 1)
+        return
+    wx = delta_weights(kind, sx, i0)
+    wy = delta_weights(kind, sy, j0)
+    for a in range(n):
+        for b in range(n):
+            wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
+            wp.atomic_add(other, i0 + a, j0 + b, other.dtype(other_amount * wx[a] * wy[b]))
 
 
 @wp.func
@@ -129,11 +159,11 @@ def spread_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d
     if not stencil_inside(lat, i0, j0, n):
         wp.atomic_add(flags, 0, 1)
         return
+    wx = delta_weights(kind, sx, i0)
+    wy = delta_weights(kind, sy, j0)
     for a in range(n):
-        px = delta_phi(kind, sx - wp.float64(i0 + a))
         for b in range(n):
-            py = delta_phi(kind, sy - wp.float64(j0 + b))
-            wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * px * py))
+            wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
 
 
 # ---------------------------------------------------------------------------------------------

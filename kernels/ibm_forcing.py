@@ -21,7 +21,7 @@ from typing import Any
 import warp as wp
 
 from .dem_integrate import MOTION_PRESCRIBED, Prescribed, harmonic
-from .ibm_delta import Lattice, interp_at, spread_at
+from .ibm_delta import Lattice, interp_at, spread_pair
 from .linalg import row_range
 
 # stats slots (per step unless noted)
@@ -212,10 +212,8 @@ def forcing_update(
     m_force[k] = m_force[k] + dF
     s = m_weight[k] * inv_h2
     dt = clock[1]
-    spread_at(fu, lat_u, kind, X, dF[0] * s, flags)
-    spread_at(fv, lat_v, kind, X, dF[1] * s, flags)
-    spread_at(u, lat_u, kind, X, dt * dF[0] * s, flags)
-    spread_at(v, lat_v, kind, X, dt * dF[1] * s, flags)
+    spread_pair(fu, dF[0] * s, u, dt * dF[0] * s, lat_u, kind, X, flags)
+    spread_pair(fv, dF[1] * s, v, dt * dF[1] * s, lat_v, kind, X, flags)
 
 
 @wp.kernel
