@@ -8,7 +8,7 @@ eigenvectors of a uniform axis, with the phases and the normalisation in the com
 ``post``. Two real lines go through one complex FFT (``Z = F_a + i F_b``): with pre_l = s_l exp(i theta alpha
 (l + beta)), s real, a real line's F has the symmetry ``F(k) = exp(2 i theta alpha beta) conj(F(-k - 2 alpha
 mod P))``, from which ``trig_post`` separates the two. The FFT is of the zero-padded input, length P, one
-Stockham stage per radix of P (8, 4, 2, 3, 5, 7; butterflies for 8, 4, 3 and 2, a sum for 5 and 7):
+Stockham stage per radix of P (8, 4, 2, 3, 5, 7, each a butterfly):
 ``fft_first`` (the phases ``pre`` and the first stage), ``fft_stage``, ``fft_last`` (the last stage, the
 separation and ``post``), or ``trig_pre`` and ``trig_post`` as passes of their own where an end's radix is
 odd. Complex values are vec2d and every sum is float64 whatever the precision of the unknowns. Neighbouring
@@ -119,6 +119,50 @@ def _dft8(v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d, v3: wp.vec2d, v4: wp.vec2d, 
 
 
 @wp.func
+def _dft5(v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d, v3: wp.vec2d, v4: wp.vec2d):
+    """u_s = sum_r v_r exp(2 pi i r s / 5) from the pairs a_r = v_r + v_(5-r), b_r = v_r - v_(5-r):
+    u_s, u_(5-s) = v0 + sum_r a_r cos(2 pi r s / 5) +- i sum_r b_r sin(2 pi r s / 5)."""
+    c1 = wp.float64(0.30901699437494745)
+    c2 = wp.float64(-0.8090169943749473)
+    s1 = wp.float64(0.9510565162951535)
+    s2 = wp.float64(0.5877852522924732)
+    a1 = v1 + v4
+    b1 = v1 - v4
+    a2 = v2 + v3
+    b2 = v2 - v3
+    m1 = v0 + c1 * a1 + c2 * a2
+    d1 = _times_i(s1 * b1 + s2 * b2)
+    m2 = v0 + c2 * a1 + c1 * a2
+    d2 = _times_i(s2 * b1 - s1 * b2)
+    return v0 + a1 + a2, m1 + d1, m2 + d2, m2 - d2, m1 - d1
+
+
+@wp.func
+def _dft7(v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d, v3: wp.vec2d, v4: wp.vec2d, v5: wp.vec2d, v6: wp.vec2d):
+    """u_s = sum_r v_r exp(2 pi i r s / 7), as _dft5 with three pairs (cos and sin of 2 pi k / 7 for k = r s
+    mod 7 folded onto k = 1, 2, 3)."""
+    c1 = wp.float64(0.6234898018587336)
+    c2 = wp.float64(-0.22252093395631434)
+    c3 = wp.float64(-0.900968867902419)
+    s1 = wp.float64(0.7818314824680298)
+    s2 = wp.float64(0.9749279121818236)
+    s3 = wp.float64(0.43388373911755823)
+    a1 = v1 + v6
+    b1 = v1 - v6
+    a2 = v2 + v5
+    b2 = v2 - v5
+    a3 = v3 + v4
+    b3 = v3 - v4
+    m1 = v0 + c1 * a1 + c2 * a2 + c3 * a3
+    d1 = _times_i(s1 * b1 + s2 * b2 + s3 * b3)
+    m2 = v0 + c2 * a1 + c3 * a2 + c1 * a3
+    d2 = _times_i(s2 * b1 - s3 * b2 - s1 * b3)
+    m3 = v0 + c3 * a1 + c1 * a2 + c2 * a3
+    d3 = _times_i(s3 * b1 - s1 * b2 + s2 * b3)
+    return v0 + a1 + a2 + a3, m1 + d1, m2 + d2, m3 + d3, m3 - d3, m2 - d2, m1 - d1
+
+
+@wp.func
 def _twiddled(src: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int, tw: wp.array(dtype=wp.vec2d), t: int):
     return _cmul(_load(src, axis, idx, o), tw[t])
 
@@ -188,12 +232,29 @@ def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), 
         _store(dst, axis, base, o, v0 + v1 + v2)
         _store(dst, axis, base + ns, o, m + d)
         _store(dst, axis, base + 2 * ns, o, m - d)
-    else:  # 5, 7: the radix-point DFT as a sum (tw[(r s mod radix) stride] = exp(2 pi i r s / radix))
-        for s in range(radix):
-            acc = wp.vec2d()
-            for r in range(radix):
-                acc = acc + _cmul(_twiddled(src, axis, jj + r * stride, o, tw, r * t), tw[((r * s) % radix) * stride])
-            _store(dst, axis, base + s * ns, o, acc)
+    elif radix == 5:
+        u0, u1, u2, u3, u4 = _dft5(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
+                                   _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t),
+                                   _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
+                                   _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t))
+        _store(dst, axis, base, o, u0)
+        _store(dst, axis, base + ns, o, u1)
+        _store(dst, axis, base + 2 * ns, o, u2)
+        _store(dst, axis, base + 3 * ns, o, u3)
+        _store(dst, axis, base + 4 * ns, o, u4)
+    else:  # 7
+        u0, u1, u2, u3, u4, u5, u6 = _dft7(
+            _load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
+            _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
+            _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t), _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t),
+            _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t))
+        _store(dst, axis, base, o, u0)
+        _store(dst, axis, base + ns, o, u1)
+        _store(dst, axis, base + 2 * ns, o, u2)
+        _store(dst, axis, base + 3 * ns, o, u3)
+        _store(dst, axis, base + 4 * ns, o, u4)
+        _store(dst, axis, base + 5 * ns, o, u5)
+        _store(dst, axis, base + 6 * ns, o, u6)
 
 
 # The first and the last stage fused with the phases (trig_pre, trig_post: two passes over the grid fewer), for

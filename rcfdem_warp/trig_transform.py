@@ -27,8 +27,8 @@ __all__ = ["AxisTransform", "TrigFamily", "family_basis", "fft_cells", "radix_pl
 
 POW2_RADICES = (8, 4, 2)
 ODD_RADICES = (3, 5, 7)
-"""The FFT's radices (kernels/trig_transform.py fft_stage: butterflies for 8, 4, 3 and 2, a plain sum for 5
-and 7); an axis whose transform length has another prime factor has no fast form."""
+"""The FFT's radices (kernels/trig_transform.py fft_stage: a butterfly each); an axis whose transform length has
+another prime factor has no fast form."""
 
 
 def radix_plan(p: int) -> list[int] | None:
