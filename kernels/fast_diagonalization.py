@@ -141,18 +141,54 @@ def back_x4(c: wp.array2d(dtype=wp.float64), sx: wp.array2d(dtype=wp.float64), t
 
 
 @wp.kernel
-def forward_y4(b: wp.array2d(dtype=Any), sy: wp.array2d(dtype=wp.float64), t: wp.array2d(dtype=wp.float64)):
-    """t = b Sy, four rows per thread: the dense transform of y alone (the dense basis with tridiagonal lines
-    along x, rcfdem_warp/fast_diagonalization.py)."""
-    ib, q = wp.tid()
-    _store4(t, 4 * ib, q, _rows4(b, sy, 4 * ib, q))
-
-
-@wp.kernel
 def back_y4(t: wp.array2d(dtype=wp.float64), syt: wp.array2d(dtype=wp.float64), x: wp.array2d(dtype=Any)):
     """back_y, four rows i per thread."""
     ib, j = wp.tid()
     _store4(x, 4 * ib, j, _rows4(t, syt, 4 * ib, j))
+
+
+@wp.func
+def _block44(left: Any, right: Any, a0: int, k0: int):
+    """(left right)[a0 + r, k0 + c] for r, c < 4 (indices clamped to the last row and column): eight loads
+    per sixteen multiply-adds where _rows4 makes five per four."""
+    m = left.shape[0] - 1
+    n = right.shape[1] - 1
+    a1 = wp.min(a0 + 1, m)
+    a2 = wp.min(a0 + 2, m)
+    a3 = wp.min(a0 + 3, m)
+    k1 = wp.min(k0 + 1, n)
+    k2 = wp.min(k0 + 2, n)
+    k3 = wp.min(k0 + 3, n)
+    s = wp.mat44d()
+    for l in range(right.shape[0]):
+        lv = wp.vec4d(wp.float64(left[a0, l]), wp.float64(left[a1, l]), wp.float64(left[a2, l]), wp.float64(left[a3, l]))
+        rv = wp.vec4d(wp.float64(right[l, k0]), wp.float64(right[l, k1]), wp.float64(right[l, k2]),
+                      wp.float64(right[l, k3]))
+        s = s + wp.outer(lv, rv)
+    return s
+
+
+@wp.func
+def _store44(out: wp.array2d(dtype=Any), a0: int, k0: int, s: wp.mat44d):
+    for r in range(4):
+        for c in range(4):
+            if a0 + r < out.shape[0] and k0 + c < out.shape[1]:
+                out[a0 + r, k0 + c] = out.dtype(s[r, c])
+
+
+@wp.kernel
+def forward_y44(b: wp.array2d(dtype=Any), sy: wp.array2d(dtype=wp.float64), t: wp.array2d(dtype=wp.float64)):
+    """t = b Sy in blocks of four rows by four columns per thread: the dense transform of y alone (the dense
+    basis with tridiagonal lines along x, rcfdem_warp/fast_diagonalization.py)."""
+    ib, qb = wp.tid()
+    _store44(t, 4 * ib, 4 * qb, _block44(b, sy, 4 * ib, 4 * qb))
+
+
+@wp.kernel
+def back_y44(t: wp.array2d(dtype=wp.float64), syt: wp.array2d(dtype=wp.float64), x: wp.array2d(dtype=Any)):
+    """x = t Sy^T (back_y) in blocks of four rows by four columns per thread: the lines form's back transform."""
+    ib, jb = wp.tid()
+    _store44(x, 4 * ib, 4 * jb, _block44(t, syt, 4 * ib, 4 * jb))
 
 
 register_float_overloads(globals())
