@@ -184,12 +184,16 @@ def fitted_momentum(mom: wp.vec2d, ang: wp.float64, moments: wp.array2d(dtype=wp
     area and centroid errors, which change with the body's sub-cell position from step to step."""
     au = moments[b, MOMENT_AREA_U]
     av = moments[b, MOMENT_AREA_V]
+    if au <= wp.float64(0.0) or av <= wp.float64(0.0):  # no face inside the body (none in the lattice): the raw sums
+        return wp.vec3d(mom[0], mom[1], ang)
     cy = moments[b, MOMENT_FIRST_U] / au  # the u faces' centroid offset (y), the v faces' (x)
     cx = moments[b, MOMENT_FIRST_V] / av
     # rigid u = V_x - omega r_y on the u faces, v = V_y + omega r_x on the v faces: about the quadrature's
     # centroids the angular integral is omega J_q alone
     jq = moments[b, MOMENT_SECOND_U] - au * cy * cy + moments[b, MOMENT_SECOND_V] - av * cx * cx
-    omega = (ang + cy * mom[0] - cx * mom[1]) / jq
+    omega = wp.float64(0.0)
+    if jq > wp.float64(0.0):
+        omega = (ang + cy * mom[0] - cx * mom[1]) / jq
     vx = mom[0] / au + omega * cy
     vy = mom[1] / av - omega * cx
     return wp.vec3d(area * vx, area * vy, polar * omega)
