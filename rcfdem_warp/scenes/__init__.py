@@ -117,7 +117,7 @@ TYPICAL_COST: dict[str, str] = {
     "dry-pour": "~26 s on a CPU core (300 bodies, t = 1.5)",
     "sedimentation": "~45 s on a CPU core (D/24, t = 1); -p resolution=12: ~8 s; -p coupling=unresolved: ~2 s",
     "dkt": "~4 min on a CPU core (D/25.6, t = 4); -p resolution=12.8: ~40 s; -p coupling=unresolved: ~12 s",
-    "viv": "~1 h on a CPU core (D/40, t = 160, estimated from D/20: 7 min)",
+    "viv": "~42 min on a CPU core (D/40, t = 160; to t = 150: 39.5 min); -p resolution=20: ~7 min",
     "sedimentation-64": "-p cells=120: ~4 min on a CPU core (t = 15); the default 480 x 480 is a GPU job; "
                         "-p coupling=unresolved (144 x 144): ~75 s",
     "unresolved-particle": "~3 s on a CPU core",
