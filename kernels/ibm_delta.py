@@ -107,19 +107,31 @@ def delta_weights(kind: int, s: wp.float64, i0: int) -> wp.vec4d:
 
 
 @wp.func
-def interp_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)) -> wp.float64:
-    """sum over the support of field * phi_x * phi_y at marker X (0 and a flag if the support leaves the lattice)."""
+def delta_support(lat: Lattice, kind: int, X: wp.vec2d):
+    """(i0, j0, wx, wy, inside) of marker X: the support's first node on each axis, the kernel weights of its
+    nodes along x and y (computed once, only when the support lies inside the lattice), and whether it does."""
     sx = (X[0] - lat.ox) * lat.inv_h
     sy = (X[1] - lat.oy) * lat.inv_h
-    n = delta_points(kind)
     i0 = first_node(sx, kind)
     j0 = first_node(sy, kind)
+    inside = stencil_inside(lat, i0, j0, delta_points(kind))
+    wx = wp.vec4d()
+    wy = wp.vec4d()
+    if inside:
+        wx = delta_weights(kind, sx, i0)
+        wy = delta_weights(kind, sy, j0)
+    return i0, j0, wx, wy, inside
+
+
+@wp.func
+def interp_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)) -> wp.float64:
+    """sum over the support of field * phi_x * phi_y at marker X (0 and a flag if the support leaves the lattice)."""
+    i0, j0, wx, wy, inside = delta_support(lat, kind, X)
     acc = wp.float64(0.0)
-    if not stencil_inside(lat, i0, j0, n):
+    if not inside:
         wp.atomic_add(flags, 0, 1)
         return acc
-    wx = delta_weights(kind, sx, i0)
-    wy = delta_weights(kind, sy, j0)
+    n = delta_points(kind)
     for a in range(n):
         for b in range(n):
             acc += wx[a] * wy[b] * wp.float64(field[i0 + a, j0 + b])
@@ -131,16 +143,11 @@ def spread_pair(field: wp.array2d(dtype=Any), amount: wp.float64, other: wp.arra
                 lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)):
     """field += amount * phi_x * phi_y and other += other_amount * phi_x * phi_y over the support of marker X
     (atomic; the weights computed once for both arrays of the same lattice)."""
-    sx = (X[0] - lat.ox) * lat.inv_h
-    sy = (X[1] - lat.oy) * lat.inv_h
-    n = delta_points(kind)
-    i0 = first_node(sx, kind)
-    j0 = first_node(sy, kind)
-    if not stencil_inside(lat, i0, j0, n):
+    i0, j0, wx, wy, inside = delta_support(lat, kind, X)
+    if not inside:
         wp.atomic_add(flags, 0, 1)
         return
-    wx = delta_weights(kind, sx, i0)
-    wy = delta_weights(kind, sy, j0)
+    n = delta_points(kind)
     for a in range(n):
         for b in range(n):
             wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
@@ -151,16 +158,11 @@ def spread_pair(field: wp.array2d(dtype=Any), amount: wp.float64, other: wp.arra
 def spread_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d, amount: wp.float64,
               flags: wp.array(dtype=wp.int32)):
     """field += amount * phi_x * phi_y over the support of marker X (atomic)."""
-    sx = (X[0] - lat.ox) * lat.inv_h
-    sy = (X[1] - lat.oy) * lat.inv_h
-    n = delta_points(kind)
-    i0 = first_node(sx, kind)
-    j0 = first_node(sy, kind)
-    if not stencil_inside(lat, i0, j0, n):
+    i0, j0, wx, wy, inside = delta_support(lat, kind, X)
+    if not inside:
         wp.atomic_add(flags, 0, 1)
         return
-    wx = delta_weights(kind, sx, i0)
-    wy = delta_weights(kind, sy, j0)
+    n = delta_points(kind)
     for a in range(n):
         for b in range(n):
             wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
