@@ -107,9 +107,10 @@ def delta_weights(kind: int, s: wp.float64, i0: int) -> wp.vec4d:
 
 
 @wp.func
-def delta_support(lat: Lattice, kind: int, X: wp.vec2d):
+def delta_support(lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)):
     """(i0, j0, wx, wy, inside) of marker X: the support's first node on each axis, the kernel weights of its
-    nodes along x and y (computed once, only when the support lies inside the lattice), and whether it does."""
+    nodes along x and y (computed once, only when the support lies inside the lattice), and whether it does
+    (if not, flags[0] counts it)."""
     sx = (X[0] - lat.ox) * lat.inv_h
     sy = (X[1] - lat.oy) * lat.inv_h
     i0 = first_node(sx, kind)
@@ -120,52 +121,49 @@ def delta_support(lat: Lattice, kind: int, X: wp.vec2d):
     if inside:
         wx = delta_weights(kind, sx, i0)
         wy = delta_weights(kind, sy, j0)
+    else:
+        wp.atomic_add(flags, 0, 1)
     return i0, j0, wx, wy, inside
 
 
 @wp.func
 def interp_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)) -> wp.float64:
     """sum over the support of field * phi_x * phi_y at marker X (0 and a flag if the support leaves the lattice)."""
-    i0, j0, wx, wy, inside = delta_support(lat, kind, X)
+    i0, j0, wx, wy, inside = delta_support(lat, kind, X, flags)
     acc = wp.float64(0.0)
-    if not inside:
-        wp.atomic_add(flags, 0, 1)
-        return acc
-    n = delta_points(kind)
-    for a in range(n):
-        for b in range(n):
-            acc += wx[a] * wy[b] * wp.float64(field[i0 + a, j0 + b])
+    if inside:
+        n = delta_points(kind)
+        for a in range(n):
+            for b in range(n):
+                acc += wx[a] * wy[b] * wp.float64(field[i0 + a, j0 + b])
     return acc
-
-
-@wp.func
-def spread_pair(field: wp.array2d(dtype=Any), amount: wp.float64, other: wp.array2d(dtype=Any), other_amount: wp.float64,
-                lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)):
-    """field += amount * phi_x * phi_y and other += other_amount * phi_x * phi_y over the support of marker X
-    (atomic; the weights computed once for both arrays of the same lattice)."""
-    i0, j0, wx, wy, inside = delta_support(lat, kind, X)
-    if not inside:
-        wp.atomic_add(flags, 0, 1)
-        return
-    n = delta_points(kind)
-    for a in range(n):
-        for b in range(n):
-            wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
-            wp.atomic_add(other, i0 + a, j0 + b, other.dtype(other_amount * wx[a] * wy[b]))
 
 
 @wp.func
 def spread_at(field: wp.array2d(dtype=Any), lat: Lattice, kind: int, X: wp.vec2d, amount: wp.float64,
               flags: wp.array(dtype=wp.int32)):
     """field += amount * phi_x * phi_y over the support of marker X (atomic)."""
-    i0, j0, wx, wy, inside = delta_support(lat, kind, X)
-    if not inside:
-        wp.atomic_add(flags, 0, 1)
-        return
-    n = delta_points(kind)
-    for a in range(n):
-        for b in range(n):
-            wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
+    i0, j0, wx, wy, inside = delta_support(lat, kind, X, flags)
+    if inside:
+        n = delta_points(kind)
+        for a in range(n):
+            for b in range(n):
+                wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
+
+
+@wp.func
+def spread_pair(field: wp.array2d(dtype=Any), amount: wp.float64, other: wp.array2d(dtype=Any), other_amount: wp.float64,
+                lat: Lattice, kind: int, X: wp.vec2d, flags: wp.array(dtype=wp.int32)):
+    """spread_at of ``amount`` into field and of ``other_amount`` into other, two arrays of the same lattice,
+    with the weights computed once and both arrays added in one pass over the support (two passes were
+    ~30 % slower on the CPU)."""
+    i0, j0, wx, wy, inside = delta_support(lat, kind, X, flags)
+    if inside:
+        n = delta_points(kind)
+        for a in range(n):
+            for b in range(n):
+                wp.atomic_add(field, i0 + a, j0 + b, field.dtype(amount * wx[a] * wy[b]))
+                wp.atomic_add(other, i0 + a, j0 + b, other.dtype(other_amount * wx[a] * wy[b]))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -7,11 +7,10 @@ A transform computes, along axis ``axis`` of a real n x m (or m x n) array,
 eigenvectors of a uniform axis, with the phases and the normalisation in the complex factors ``pre`` and
 ``post``. Two real lines go through one complex FFT (``Z = F_a + i F_b``): with pre_l = s_l exp(i theta alpha
 (l + beta)), s real, a real line's F has the symmetry ``F(k) = exp(2 i theta alpha beta) conj(F(-k - 2 alpha
-mod P))``, from which ``trig_post`` separates the two. The FFT is of the zero-padded input, length P, one
-Stockham stage per radix of P (8, 4, 2, 3, 5, 7, each a butterfly):
-``fft_first`` (the phases ``pre`` and the first stage), ``fft_stage``, ``fft_last`` (the last stage, the
-separation and ``post``), or ``trig_pre`` and ``trig_post`` as passes of their own where an end's radix is
-odd. Complex values are vec2d and every sum is float64 whatever the precision of the unknowns. Neighbouring
+mod P))``, from which the last stage separates the two. The FFT is of the zero-padded input, length P, one
+Stockham stage per radix of P (8, 4, 2, 3, 5, 7, each a butterfly): ``fft_first`` (the phases ``pre`` and the
+first stage), ``fft_stage``, ``fft_last`` (the last stage, the separation and ``post``); a one-stage
+transform ends with ``trig_post`` instead (the same separation as a pass of its own). Complex values are vec2d and every sum is float64 whatever the precision of the unknowns. Neighbouring
 threads differ in the array's last index, so the accesses of an axis-0 transform are coalesced on a GPU.
 """
 
@@ -53,31 +52,6 @@ def _phased(x: Any, pre: wp.array(dtype=wp.vec2d), axis: int, idx: int, o: int):
                 xb = wp.float64(x[2 * o + 1, idx])
         z = _cmul(pre[idx], wp.vec2d(xa, xb))
     return z
-
-
-@wp.func
-def _pre(x: Any, pre: wp.array(dtype=wp.vec2d), buf: wp.array2d(dtype=wp.vec2d), axis: int, a: int, b: int):
-    if axis == 0:
-        buf[a, b] = _phased(x, pre, axis, a, b)
-    else:
-        buf[a, b] = _phased(x, pre, axis, b, a)
-
-
-@wp.kernel
-def trig_pre(x: wp.array2d(dtype=Any), axis: int, pre: wp.array(dtype=wp.vec2d), buf: wp.array2d(dtype=wp.vec2d)):
-    """buf = pre * (the line pairs of x) along ``axis``, zero beyond x's n entries (launched on buf's shape;
-    P >= n): the forward transform's first pass, from the unknowns' precision."""
-    a, b = wp.tid()
-    _pre(x, pre, buf, axis, a, b)
-
-
-@wp.kernel
-def trig_pre64(x: wp.array2d(dtype=wp.float64), axis: int, pre: wp.array(dtype=wp.vec2d),
-               buf: wp.array2d(dtype=wp.vec2d)):
-    """trig_pre from float64 (the back transform's first pass). A kernel of its own: a CPU graph (Warp 1.20.1)
-    replayed trig_pre's float32 overload wrong when its float64 one was launched in the same capture."""
-    a, b = wp.tid()
-    _pre(x, pre, buf, axis, a, b)
 
 
 @wp.func
@@ -168,21 +142,75 @@ def _twiddled(src: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int, tw: 
 
 
 @wp.func
-def _dft8_at(src: wp.array2d(dtype=wp.vec2d), axis: int, jj: int, o: int, stride: int, tw: wp.array(dtype=wp.vec2d),
-             t: int):
-    """The 8-point DFT of src[jj + r stride] tw[r t], r < 8 (a stage's gather: twiddle t = k step)."""
-    return _dft8(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
-                 _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
-                 _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t), _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t),
-                 _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t), _twiddled(src, axis, jj + 7 * stride, o, tw, 7 * t))
+def _dft3(v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d):
+    """u_s = sum_r v_r w^(r s), w = exp(2 pi i / 3) = -1/2 + i sqrt(3)/2."""
+    m = v0 - wp.float64(0.5) * (v1 + v2)
+    d = wp.float64(0.86602540378443864676) * _times_i(v1 - v2)
+    return v0 + v1 + v2, m + d, m - d
 
 
 @wp.func
-def _dft4_at(src: wp.array2d(dtype=wp.vec2d), axis: int, jj: int, o: int, stride: int, tw: wp.array(dtype=wp.vec2d),
-             t: int):
-    """The 4-point DFT of src[jj + r stride] tw[r t], r < 4."""
-    return _dft4(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
-                 _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t))
+def _dft(radix: int, v0: wp.vec2d, v1: wp.vec2d, v2: wp.vec2d, v3: wp.vec2d, v4: wp.vec2d, v5: wp.vec2d,
+         v6: wp.vec2d, v7: wp.vec2d):
+    """The radix-point DFT of v0 .. v(radix - 1), padded with zeros to eight values."""
+    z = wp.vec2d()
+    if radix == 8:
+        return _dft8(v0, v1, v2, v3, v4, v5, v6, v7)
+    if radix == 4:
+        u0, u1, u2, u3 = _dft4(v0, v1, v2, v3)
+        return u0, u1, u2, u3, z, z, z, z
+    if radix == 2:
+        return v0 + v1, v0 - v1, z, z, z, z, z, z
+    if radix == 3:
+        u0, u1, u2 = _dft3(v0, v1, v2)
+        return u0, u1, u2, z, z, z, z, z
+    if radix == 5:
+        u0, u1, u2, u3, u4 = _dft5(v0, v1, v2, v3, v4)
+        return u0, u1, u2, u3, u4, z, z, z
+    u0, u1, u2, u3, u4, u5, u6 = _dft7(v0, v1, v2, v3, v4, v5, v6)
+    return u0, u1, u2, u3, u4, u5, u6, z
+
+
+@wp.func
+def _butterfly(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, jj: int, o: int, stride: int,
+               tw: wp.array(dtype=wp.vec2d), t: int):
+    """The radix-point DFT of src[jj + r stride] tw[r t], r < radix (a stage's gather: twiddle t = k step),
+    padded with zeros to eight values."""
+    z = wp.vec2d()
+    v1, v2, v3, v4, v5, v6, v7 = z, z, z, z, z, z, z
+    v0 = _load(src, axis, jj, o)
+    v1 = _twiddled(src, axis, jj + stride, o, tw, t)
+    if radix > 2:
+        v2 = _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t)
+    if radix > 3:
+        v3 = _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t)
+    if radix > 4:
+        v4 = _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t)
+    if radix > 5:
+        v5 = _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t)
+        v6 = _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t)
+    if radix > 7:
+        v7 = _twiddled(src, axis, jj + 7 * stride, o, tw, 7 * t)
+    return _dft(radix, v0, v1, v2, v3, v4, v5, v6, v7)
+
+
+@wp.func
+def _store_run(dst: wp.array2d(dtype=wp.vec2d), axis: int, base: int, ns: int, o: int, radix: int, u0: wp.vec2d,
+               u1: wp.vec2d, u2: wp.vec2d, u3: wp.vec2d, u4: wp.vec2d, u5: wp.vec2d, u6: wp.vec2d, u7: wp.vec2d):
+    """dst[base + s ns] = u_s along ``axis`` for s < radix."""
+    _store(dst, axis, base, o, u0)
+    _store(dst, axis, base + ns, o, u1)
+    if radix > 2:
+        _store(dst, axis, base + 2 * ns, o, u2)
+    if radix > 3:
+        _store(dst, axis, base + 3 * ns, o, u3)
+    if radix > 4:
+        _store(dst, axis, base + 4 * ns, o, u4)
+    if radix > 5:
+        _store(dst, axis, base + 5 * ns, o, u5)
+        _store(dst, axis, base + 6 * ns, o, u6)
+    if radix > 7:
+        _store(dst, axis, base + 7 * ns, o, u7)
 
 
 @wp.kernel
@@ -200,67 +228,13 @@ def fft_stage(src: wp.array2d(dtype=wp.vec2d), dst: wp.array2d(dtype=wp.vec2d), 
         o = a
     q = jj // ns
     k = jj - q * ns  # tw[r k step] = exp(2 pi i r k / (ns radix))
-    base = q * ns * radix + k
-    t = k * step
-    if radix == 8:
-        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8_at(src, axis, jj, o, stride, tw, t)
-        _store(dst, axis, base, o, u0)
-        _store(dst, axis, base + ns, o, u1)
-        _store(dst, axis, base + 2 * ns, o, u2)
-        _store(dst, axis, base + 3 * ns, o, u3)
-        _store(dst, axis, base + 4 * ns, o, u4)
-        _store(dst, axis, base + 5 * ns, o, u5)
-        _store(dst, axis, base + 6 * ns, o, u6)
-        _store(dst, axis, base + 7 * ns, o, u7)
-    elif radix == 4:
-        u0, u1, u2, u3 = _dft4_at(src, axis, jj, o, stride, tw, t)
-        _store(dst, axis, base, o, u0)
-        _store(dst, axis, base + ns, o, u1)
-        _store(dst, axis, base + 2 * ns, o, u2)
-        _store(dst, axis, base + 3 * ns, o, u3)
-    elif radix == 2:
-        v0 = _load(src, axis, jj, o)
-        v1 = _twiddled(src, axis, jj + stride, o, tw, t)
-        _store(dst, axis, base, o, v0 + v1)
-        _store(dst, axis, base + ns, o, v0 - v1)
-    elif radix == 3:  # u_s = sum_r v_r w^(r s), w = exp(2 pi i / 3) = -1/2 + i sqrt(3)/2
-        v0 = _load(src, axis, jj, o)
-        v1 = _twiddled(src, axis, jj + stride, o, tw, t)
-        v2 = _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t)
-        m = v0 - wp.float64(0.5) * (v1 + v2)
-        d = wp.float64(0.86602540378443864676) * _times_i(v1 - v2)
-        _store(dst, axis, base, o, v0 + v1 + v2)
-        _store(dst, axis, base + ns, o, m + d)
-        _store(dst, axis, base + 2 * ns, o, m - d)
-    elif radix == 5:
-        u0, u1, u2, u3, u4 = _dft5(_load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
-                                   _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t),
-                                   _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
-                                   _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t))
-        _store(dst, axis, base, o, u0)
-        _store(dst, axis, base + ns, o, u1)
-        _store(dst, axis, base + 2 * ns, o, u2)
-        _store(dst, axis, base + 3 * ns, o, u3)
-        _store(dst, axis, base + 4 * ns, o, u4)
-    else:  # 7
-        u0, u1, u2, u3, u4, u5, u6 = _dft7(
-            _load(src, axis, jj, o), _twiddled(src, axis, jj + stride, o, tw, t),
-            _twiddled(src, axis, jj + 2 * stride, o, tw, 2 * t), _twiddled(src, axis, jj + 3 * stride, o, tw, 3 * t),
-            _twiddled(src, axis, jj + 4 * stride, o, tw, 4 * t), _twiddled(src, axis, jj + 5 * stride, o, tw, 5 * t),
-            _twiddled(src, axis, jj + 6 * stride, o, tw, 6 * t))
-        _store(dst, axis, base, o, u0)
-        _store(dst, axis, base + ns, o, u1)
-        _store(dst, axis, base + 2 * ns, o, u2)
-        _store(dst, axis, base + 3 * ns, o, u3)
-        _store(dst, axis, base + 4 * ns, o, u4)
-        _store(dst, axis, base + 5 * ns, o, u5)
-        _store(dst, axis, base + 6 * ns, o, u6)
+    u0, u1, u2, u3, u4, u5, u6, u7 = _butterfly(src, axis, radix, jj, o, stride, tw, k * step)
+    _store_run(dst, axis, q * ns * radix + k, ns, o, radix, u0, u1, u2, u3, u4, u5, u6, u7)
 
 
-# The first and the last stage fused with the phases (trig_pre, trig_post: two passes over the grid fewer), for
-# the radices 8, 4 and 2 (rcfdem_warp/trig_transform.py puts those at the ends of the plan). The first stage
-# (ns = 1: no twiddles) reads the n real values, pre * x, and the zeros beyond them without loading; the last
-# (ns = P / radix: k = jj, step 1) writes only the n outputs wanted.
+# The first and the last stage fused with the phases (two passes over the grid fewer). The first stage (ns = 1:
+# no twiddles) reads the n real values of two lines, pre * (x_a + i x_b), and the zeros beyond them without
+# loading; the last (ns = P / radix: k = jj, step 1) writes only the n outputs wanted.
 
 
 @wp.func
@@ -271,39 +245,29 @@ def _first_stage(x: Any, axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, s
     if axis == 1:
         jj = b
         o = a
-    base = jj * radix
-    if radix == 8:
-        u0, u1, u2, u3, u4, u5, u6, u7 = _dft8(
-            _phased(x, pre, axis, jj, o), _phased(x, pre, axis, jj + stride, o), _phased(x, pre, axis, jj + 2 * stride, o),
-            _phased(x, pre, axis, jj + 3 * stride, o), _phased(x, pre, axis, jj + 4 * stride, o),
-            _phased(x, pre, axis, jj + 5 * stride, o), _phased(x, pre, axis, jj + 6 * stride, o),
-            _phased(x, pre, axis, jj + 7 * stride, o))
-        _store(dst, axis, base, o, u0)
-        _store(dst, axis, base + 1, o, u1)
-        _store(dst, axis, base + 2, o, u2)
-        _store(dst, axis, base + 3, o, u3)
-        _store(dst, axis, base + 4, o, u4)
-        _store(dst, axis, base + 5, o, u5)
-        _store(dst, axis, base + 6, o, u6)
-        _store(dst, axis, base + 7, o, u7)
-    elif radix == 4:
-        u0, u1, u2, u3 = _dft4(_phased(x, pre, axis, jj, o), _phased(x, pre, axis, jj + stride, o),
-                               _phased(x, pre, axis, jj + 2 * stride, o), _phased(x, pre, axis, jj + 3 * stride, o))
-        _store(dst, axis, base, o, u0)
-        _store(dst, axis, base + 1, o, u1)
-        _store(dst, axis, base + 2, o, u2)
-        _store(dst, axis, base + 3, o, u3)
-    else:
-        v0 = _phased(x, pre, axis, jj, o)
-        v1 = _phased(x, pre, axis, jj + stride, o)
-        _store(dst, axis, base, o, v0 + v1)
-        _store(dst, axis, base + 1, o, v0 - v1)
+    z = wp.vec2d()
+    v2, v3, v4, v5, v6, v7 = z, z, z, z, z, z
+    v0 = _phased(x, pre, axis, jj, o)
+    v1 = _phased(x, pre, axis, jj + stride, o)
+    if radix > 2:
+        v2 = _phased(x, pre, axis, jj + 2 * stride, o)
+    if radix > 3:
+        v3 = _phased(x, pre, axis, jj + 3 * stride, o)
+    if radix > 4:
+        v4 = _phased(x, pre, axis, jj + 4 * stride, o)
+    if radix > 5:
+        v5 = _phased(x, pre, axis, jj + 5 * stride, o)
+        v6 = _phased(x, pre, axis, jj + 6 * stride, o)
+    if radix > 7:
+        v7 = _phased(x, pre, axis, jj + 7 * stride, o)
+    u0, u1, u2, u3, u4, u5, u6, u7 = _dft(radix, v0, v1, v2, v3, v4, v5, v6, v7)
+    _store_run(dst, axis, jj * radix, 1, o, radix, u0, u1, u2, u3, u4, u5, u6, u7)
 
 
 @wp.kernel
 def fft_first(x: wp.array2d(dtype=Any), axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, stride: int,
               dst: wp.array2d(dtype=wp.vec2d)):
-    """trig_pre and the first fft_stage (radix 8, 4 or 2) in one pass, from the unknowns' precision (the
+    """The phases ``pre`` and the first fft_stage (any radix) in one pass, from the unknowns' precision (the
     forward transform). Launched as fft_stage."""
     a, b = wp.tid()
     _first_stage(x, axis, pre, radix, stride, dst, a, b)
@@ -312,7 +276,8 @@ def fft_first(x: wp.array2d(dtype=Any), axis: int, pre: wp.array(dtype=wp.vec2d)
 @wp.kernel
 def fft_first64(x: wp.array2d(dtype=wp.float64), axis: int, pre: wp.array(dtype=wp.vec2d), radix: int, stride: int,
                 dst: wp.array2d(dtype=wp.vec2d)):
-    """fft_first from float64 (the back transform; a kernel of its own, as trig_pre64)."""
+    """fft_first from float64 (the back transform). A kernel of its own: a CPU graph (Warp 1.20.1) replayed a
+    generic kernel's float32 overload wrong when its float64 one was launched in the same capture."""
     a, b = wp.tid()
     _first_stage(x, axis, pre, radix, stride, dst, a, b)
 
@@ -359,21 +324,6 @@ def _pick(s: int, u0: wp.vec2d, u1: wp.vec2d, u2: wp.vec2d, u3: wp.vec2d, u4: wp
 
 
 @wp.func
-def _last_butterfly(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw: wp.array(dtype=wp.vec2d),
-                    jj: int, o: int):
-    """The last stage's outputs jj + s ns, s < radix (stride ns, twiddle step 1), padded with zeros to 8."""
-    z = wp.vec2d()
-    if radix == 8:
-        return _dft8_at(src, axis, jj, o, ns, tw, jj)
-    if radix == 4:
-        u0, u1, u2, u3 = _dft4_at(src, axis, jj, o, ns, tw, jj)
-        return u0, u1, u2, u3, z, z, z, z
-    v0 = _load(src, axis, jj, o)
-    v1 = _twiddled(src, axis, jj + ns, o, tw, jj)
-    return v0 + v1, v0 - v1, z, z, z, z, z, z
-
-
-@wp.func
 def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, two_alpha: int,
                 tw: wp.array(dtype=wp.vec2d), pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
                 out: Any, a: int, b: int):
@@ -388,10 +338,10 @@ def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int,
     jp = (ns - (jj + two_alpha) % ns) % ns
     if jp >= jj:
         c = (jp + jj + two_alpha) // ns
-        u0, u1, u2, u3, u4, u5, u6, u7 = _last_butterfly(src, axis, radix, ns, tw, jj, o)
+        u0, u1, u2, u3, u4, u5, u6, u7 = _butterfly(src, axis, radix, jj, o, ns, tw, jj)
         v0, v1, v2, v3, v4, v5, v6, v7 = u0, u1, u2, u3, u4, u5, u6, u7
         if jp != jj:
-            v0, v1, v2, v3, v4, v5, v6, v7 = _last_butterfly(src, axis, radix, ns, tw, jp, o)
+            v0, v1, v2, v3, v4, v5, v6, v7 = _butterfly(src, axis, radix, jp, o, ns, tw, jp)
         for s in range(radix):
             sp = (radix - (c + s) % radix) % radix
             _put_pair(out, axis, pa, pb, part, jj + s * ns, o, _pick(s, u0, u1, u2, u3, u4, u5, u6, u7),
@@ -405,7 +355,7 @@ def _last_stage(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int,
 def fft_last(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, two_alpha: int,
              tw: wp.array(dtype=wp.vec2d), pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
              out: wp.array2d(dtype=Any)):
-    """The last fft_stage (radix 8, 4 or 2; ns = P / radix) and trig_post in one pass, into the unknowns'
+    """The last fft_stage (any radix; ns = P / radix) and trig_post in one pass, into the unknowns'
     precision (the back transform). Launched as fft_stage; two_alpha = 2 alpha of the mirror."""
     a, b = wp.tid()
     _last_stage(src, axis, radix, ns, two_alpha, tw, pa, pb, part, out, a, b)
@@ -415,7 +365,7 @@ def fft_last(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, tw
 def fft_last64(src: wp.array2d(dtype=wp.vec2d), axis: int, radix: int, ns: int, two_alpha: int,
                tw: wp.array(dtype=wp.vec2d), pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
                out: wp.array2d(dtype=wp.float64)):
-    """fft_last into float64 (the forward transform; a kernel of its own, as trig_pre64)."""
+    """fft_last into float64 (the forward transform; a kernel of its own, as fft_first64)."""
     a, b = wp.tid()
     _last_stage(src, axis, radix, ns, two_alpha, tw, pa, pb, part, out, a, b)
 
@@ -445,7 +395,7 @@ def trig_post(buf: wp.array2d(dtype=wp.vec2d), axis: int, mirror: wp.array(dtype
 def trig_post64(buf: wp.array2d(dtype=wp.vec2d), axis: int, mirror: wp.array(dtype=wp.int32),
                 pa: wp.array(dtype=wp.vec2d), pb: wp.array(dtype=wp.vec2d), part: int,
                 out: wp.array2d(dtype=wp.float64)):
-    """trig_post into float64 (the forward transform's last pass; a kernel of its own, as trig_pre64)."""
+    """trig_post into float64 (the forward transform's last pass; a kernel of its own, as fft_first64)."""
     a, b = wp.tid()
     _post(buf, axis, mirror, pa, pb, part, out, a, b)
 

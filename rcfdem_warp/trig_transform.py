@@ -32,9 +32,9 @@ another prime factor has no fast form."""
 
 
 def radix_plan(p: int) -> list[int] | None:
-    """P's factors in POW2_RADICES and ODD_RADICES, as few as possible, with powers of two at both ends
-    where P has two (the fused first and last stages, kernels/trig_transform.py fft_first and fft_last),
-    or None when P has another prime factor."""
+    """P's factors in POW2_RADICES and ODD_RADICES, as few as possible, or None when P has another prime
+    factor. Every stage fuses where it stands (kernels/trig_transform.py), so the order only sets the round-off;
+    it stays the one the validations ran with: powers of two at both ends where P has two."""
     e = 0
     while p % 2 == 0 and p > 1:
         p //= 2
@@ -195,28 +195,24 @@ class AxisTransform:
         return wp.array(mirror.astype(np.int32), dtype=wp.int32, device=device), as2(z), as2(zb)
 
     @property
-    def _fused_first(self) -> bool:
-        return self.stages[0][0] in POW2_RADICES
-
-    @property
     def _fused_last(self) -> bool:
-        return len(self.stages) >= 2 and self.stages[-1][0] in POW2_RADICES
+        return len(self.stages) >= 2  # one stage is the first: trig_post then separates its output
 
     def forward(self, x: wp.array, out: wp.array) -> None:
         """out = S^T x along the axis (x in any float precision, out float64)."""
-        self._apply((KT.fft_first, KT.trig_pre), x, (KT.fft_last64, KT.trig_post64), out, self.fwd_pre,
+        self._apply(KT.fft_first, x, (KT.fft_last64, KT.trig_post64), out, self.fwd_pre,
                     self.fwd_post, self.fwd_two_alpha)
 
     def back(self, c: wp.array, out: wp.array) -> None:
         """out = S c along the axis (c float64, out in any float precision)."""
-        self._apply((KT.fft_first64, KT.trig_pre64), c, (KT.fft_last, KT.trig_post), out, self.back_pre,
+        self._apply(KT.fft_first64, c, (KT.fft_last, KT.trig_post), out, self.back_pre,
                     self.back_post, self.back_two_alpha)
 
     def _apply(self, first, x, last, out, pre, post, two_alpha) -> None:
-        """The stages, the first fused with ``pre`` and the last with ``post`` where their radices allow (the
-        kernels ``first[0]`` and ``last[0]``), else separate passes (``first[1]``, ``last[1]``). Forward and back
-        use different kernels for their real ends: a CPU graph (Warp 1.20.1) replayed a generic kernel wrong
-        when two of its overloads were launched in one capture."""
+        """The stages, the first fused with ``pre`` (kernel ``first``) and the last with ``post`` (``last[0]``;
+        ``last[1]``, a pass of its own, after a one-stage transform). Forward and back use different kernels
+        for their real ends: a CPU graph (Warp 1.20.1) replayed a generic kernel wrong when two of its overloads
+        were launched in one capture."""
         dev, axis = self.device, self.axis
         cur, other = self.bufs  # cur holds the latest values
         p = self.tw.shape[0]
@@ -225,11 +221,8 @@ class AxisTransform:
             return (p // r, cur.shape[1]) if axis == 0 else (cur.shape[0], p // r)
 
         stages = list(self.stages)
-        if self._fused_first:
-            r, _ = stages.pop(0)
-            wp.launch(first[0], dim=dim(r), inputs=[x, axis, pre, r, p // r, cur], device=dev)
-        else:
-            wp.launch(first[1], dim=cur.shape, inputs=[x, axis, pre, cur], device=dev)
+        r, _ = stages.pop(0)
+        wp.launch(first, dim=dim(r), inputs=[x, axis, pre, r, p // r, cur], device=dev)
         last_stage = stages.pop() if self._fused_last else None
         for r, ns in stages:
             wp.launch(KT.fft_stage, dim=dim(r), inputs=[cur, other, axis, r, ns, p // r, p // (r * ns), self.tw],

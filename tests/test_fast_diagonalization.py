@@ -237,8 +237,9 @@ def test_all_neumann_solution_is_mean_free_and_ignores_the_mean_of_b(monkeypatch
 
 def test_captured_float32_cavity_step_is_the_eager_step():
     """The FFT form in a captured graph (the CPU's APIC replay) in float32, with dt changing between steps: the
-    eager steps' flow bit for bit. trig_pre and trig_post each launched with float32 and float64 arrays in one
-    capture replayed wrong (Warp 1.20.1): a cavity run then took 24 steps instead of 18, u max 14 instead of 5.8."""
+    eager steps' flow bit for bit. A generic kernel of a transform's real end launched with float32 and float64
+    arrays in one capture replayed wrong (Warp 1.20.1): a cavity run then took 24 steps instead of 18, u max 14
+    instead of 5.8; the ends are kernels of their own for float64 since."""
     from rcfdem_warp.scenes.fluid import lid_driven_cavity
     from rcfdem_warp.steppers import build_stepper
 

@@ -27,11 +27,11 @@ def test_radix_plan():
 
 
 # cell counts whose transform lengths use every radix at each end: 8 (P 16: 8 2), 16 (32: 8 4), 6 (12: 4 3),
-# 15 (30: 2 3 5), 7 (14: 2 7), 10 (20: 4 5), 24 (48: 8 3 2, an odd radix between the fused ends), 256 (512:
-# 8 8 8) and a face axis of 7 cells (6 unknowns, P 14); 5 and 4 lines across (two real lines per complex FFT:
-# an odd count leaves one alone)
+# 15 (30: 2 3 5), 7 (14: 2 7), 10 (20: 4 5), 24 (48: 8 3 2, an odd radix between the ends), 256 (512: 8 8 8),
+# 4 (8: one stage, separated by trig_post) and a face axis of 7 cells (6 unknowns, P 14); 5 and 4 lines across
+# (two real lines per complex FFT: an odd count leaves one alone)
 @pytest.mark.parametrize("m", [5, 4])
-@pytest.mark.parametrize("n", [8, 16, 6, 15, 7, 10, 24, 256])
+@pytest.mark.parametrize("n", [8, 16, 6, 15, 7, 10, 24, 256, 4])
 @pytest.mark.parametrize("kind", ["cell neumann-neumann", "cell dirichlet-dirichlet", "cell neumann-dirichlet",
                                   "cell dirichlet-neumann", "face"])
 def test_transform_is_the_dense_basis(n, kind, m):
