@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import sys
 import time
 
@@ -65,6 +66,7 @@ def _part(module: str) -> str:
 
 def split(sim) -> dict:
     """Kernel time (ms) of one eager coupled step by part (see the module docstring)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # (the GPU machine runs with PYTHONSAFEPATH)
     from profile_step import kernel_of, run_traced
 
     st, dev = sim.stepper, sim.device

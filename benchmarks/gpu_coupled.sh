@@ -24,6 +24,10 @@
 #   brief:   `fdm`'s check and step profile, then its D/40 cylinder runs by LIMIT s (a small device budget).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
+#   forms:   issue 15: the exact solves' forms on CUDA (profile_step: the cavity 128²-4096² by FFT and 128² dense,
+#            the D/20, D/40, D/80 cylinder steps with CG or exact momentum, lines or dense pressure; ~150 s).
+#   coupled: issues 11 and 15 with today's CUDA auto: the cylinder D/20, D/40 to t = 110 (bench_ibm), then
+#            sedimentation D/48, DKT D/25.6 and VIV D/40, each alone, by LIMIT s (default 470).
 #   alone:   issues 11 and 15, one run at a time: VIV D/40, `sweep`, the DKT D/25.6 and sedimentation D/48
 #            speed-against-error rows (forcing 10x2 and 5x1).
 #   sweep:   issue 15: one D/20 cylinder to t = 30 against 16 of them as one `rcfdem sweep`, in one process
@@ -40,7 +44,7 @@ V="python3 benchmarks/gpu_validate.py --device cuda --full --out $OUT"
 scale_bench() {  # issue 12's scale rows (10,000, 1,000, 64 disks, the seed's 480² scene; 1,000 squares), alone on
   # the GPU but for the CUDA check beside them (mostly compilation); $1: the disks' time limit (s)
   (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
-  timeout -k 15 "$1" python3 benchmarks/bench_suspension.py --device cuda --seed64 --bodies 10000 1000 64 \
+  timeout -k 15 "$1" python3 benchmarks/bench_suspension.py --device cuda --seed64 --bodies 64 1000 10000 \
       --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
   timeout -k 15 60 python3 benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square \
       --markdown "$OUT/bench_squares.md" > "$OUT/log_d.txt" 2>&1
@@ -167,6 +171,19 @@ case $part in
     fdm_steps
     fdm_runs
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1 ;;
+  forms)
+    timeout -k 10 150 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:2048 cavity:2048 cavity:128 \
+      cavity:128 cavity:128:fdmdense cavity:512 cavity:4096 cylinder:40:warm60 cylinder:40:warm60 \
+      cylinder:40:fdm+fdmmom+warm60 cylinder:40:fdm+cgmom+fdmdense+warm60 cylinder:20:warm120 \
+      cylinder:20:fdm+fdmmom+warm120 cylinder:80:warm20 cylinder:80:fdm+fdmmom+warm20 > "$OUT/log_forms.txt" 2>&1 ;;
+  coupled)
+    LONG=${LIMIT:-470}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    timeout -k 10 120 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm" --resolutions 20 40 \
+      --variants-at 0 --budget 100 > "$OUT/log_ibm.txt" 2>&1  # D/20 first: the compilation
+    timeout -k 10 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_sed.txt" 2>&1
+    timeout -k 10 $(left) $V "dkt:resolutions=25.6" > "$OUT/log_dkt.txt" 2>&1
+    timeout -k 10 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_viv.txt" 2>&1 ;;
   tails) tail_profile ;;
   fdm) fdm_steps; fdm_runs ;;
   fft) fft_steps ;;

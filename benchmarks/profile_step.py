@@ -21,7 +21,8 @@ lines along x; by default linsolve.fdm_forms), ``fdm`` or ``mgpcg`` (the pressur
 ``auto``: fdm where linsolve.fdm_pays, on the CPU and CUDA wherever the grid has the FFT form and on CUDA
 also in the dense form up to linsolve.FDM_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
 cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default
-``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default).
+``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default), ``linesblockN`` (N threads per block
+in the exact solves' tridiagonal lines; FastDiagonalizationSolver.lines_block by default).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ def build(case: str, device: str):
         dt = 0.3 / res
     else:
         raise SystemExit(f"unknown case {case!r}: cavity:N[:VARIANTS] or cylinder:RES[:VARIANTS]")
-    change, chunk, block, warm, rows, forms = {}, None, None, 0, 4, "auto"  # the pressure solver's settings (linsolve.SolverSettings) to change
+    change, chunk, block, warm, rows, forms, lines_block = {}, None, None, 0, 4, "auto", None  # the pressure solver's settings (linsolve.SolverSettings) to change
     num_change = {}  # and the fluid solver's (fluid.FluidSettings)
     momentum = None
     for v in variants:
@@ -88,6 +89,8 @@ def build(case: str, device: str):
             warm = int(v[4:])
         elif v.startswith("chunk"):
             chunk = int(v[5:])
+        elif v.startswith("linesblock"):
+            lines_block = int(v[10:])
         elif v.startswith("block"):
             block = int(v[5:])
         else:
@@ -104,6 +107,8 @@ def build(case: str, device: str):
 
         FastDiagonalizationSolver.rows_per_thread = rows
         FastDiagonalizationSolver.forms = forms
+        if lines_block is not None:
+            FastDiagonalizationSolver.lines_block = lines_block
     except ImportError:
         pass
     st = build_stepper(sc, device)
@@ -157,10 +162,12 @@ def run_traced(step, device, on_launch, on_copy=None) -> list:
 
 
 def kernel_of(results, kernels: dict) -> list:
-    """For each CUDA timing result, the launched kernel whose key starts its CUDA name (the longest such
-    key; None if none): ``kernels`` maps key -> kernel."""
-    keys = sorted(kernels, key=len, reverse=True)
-    return [next((kernels[k] for k in keys if r.name.startswith(k)), None) for r in results]
+    """For each CUDA timing result (named like ``forward kernel KEY_HASH``), the launched kernel of that key
+    (None if none): ``kernels`` maps key -> kernel."""
+    import re
+
+    return [kernels.get(re.sub(r"_[0-9a-f]{8}$", "", r.name.rsplit(" ", 1)[-1].split("_cuda_kernel")[0]))
+            for r in results]
 
 
 def profile(case: str, device: str, steps: int) -> None:

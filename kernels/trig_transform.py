@@ -400,6 +400,49 @@ def trig_post64(buf: wp.array2d(dtype=wp.vec2d), axis: int, mirror: wp.array(dty
     _post(buf, axis, mirror, pa, pb, part, out, a, b)
 
 
+LINE_ROWS = wp.constant(8)
+"""Rows of a mode's line that tridiagonal_modes loads at once, a block ahead of the rows the recurrence works
+on: on CUDA only ~n threads run, too few to hide the memory's latency, and the recurrence alone waited for it
+at every row."""
+rows_vec = wp.types.vector(length=LINE_ROWS, dtype=wp.float64)
+
+
+@wp.func
+def _line_get(a: wp.array2d(dtype=wp.float64), axis: int, j: int, p: int):
+    if axis == 0:
+        return a[j, p]
+    return a[p, j]
+
+
+@wp.func
+def _line_set(a: wp.array2d(dtype=wp.float64), axis: int, j: int, p: int, value: wp.float64):
+    if axis == 0:
+        a[j, p] = value
+    else:
+        a[p, j] = value
+
+
+@wp.func
+def _line_rows(a: wp.array2d(dtype=wp.float64), axis: int, j0: int, step: int, end: int, p: int):
+    """Entries j0, j0 + step, ... (LINE_ROWS of them) of line p, 0 where the row is not before ``end`` (step 1)
+    or not above ``end`` (step -1)."""
+    v = rows_vec()
+    for i in range(LINE_ROWS):
+        j = j0 + step * i
+        if (step > 0 and j < end) or (step < 0 and j > end):
+            v[i] = _line_get(a, axis, j, p)
+    return v
+
+
+@wp.func
+def _stencil_rows(c: wp.array(dtype=wp.float64), j0: int, end: int):
+    v = rows_vec()
+    for i in range(LINE_ROWS):
+        if j0 + i < end:
+            v[i] = c[j0 + i]
+    return v
+
+
 @wp.kernel
 def tridiagonal_modes(
     rhs: wp.array2d(dtype=wp.float64),
@@ -413,10 +456,11 @@ def tridiagonal_modes(
 ):
     """For each mode p of the transformed axis (a thread each), the line along ``axis``:
     ``((beta + alpha lam_p) w_j + alpha dg_j) x_j - alpha (cm_j x_{j-1} + cp_j x_{j+1}) = rhs_j`` (the
-    operator in the transformed axis's eigenbasis; (alpha, beta) = ab), by the Thomas algorithm. The line of
-    ``null_mode`` (an all-Neumann Poisson operator's constant mode; -1: none) is singular: its right-hand side
-    is made mean-free, its last value pinned to 0 and its solution made mean-free, as CG's projections do.
-    ``out`` may be ``rhs`` (each row is read before it is written)."""
+    operator in the transformed axis's eigenbasis; (alpha, beta) = ab), by the Thomas algorithm, LINE_ROWS
+    rows loaded at a time, a block ahead. The line of ``null_mode`` (an all-Neumann Poisson operator's constant mode; -1:
+    none) is singular: its right-hand side is made mean-free, its last value pinned to 0 and its solution made
+    mean-free, as CG's projections do. ``out`` may be ``rhs`` (each block of rows is read before it is
+    written)."""
     p = wp.tid()
     n = st.w.shape[0]
     alpha = ab[0]
@@ -424,57 +468,60 @@ def tridiagonal_modes(
     null = p == null_mode
     mean = wp.float64(0.0)
     if null:
-        for j in range(n):
-            if axis == 0:
-                mean += rhs[j, p]
-            else:
-                mean += rhs[p, j]
+        for j0 in range(0, n, LINE_ROWS):
+            r = _line_rows(rhs, axis, j0, 1, n, p)
+            for i in range(LINE_ROWS):
+                if j0 + i < n:
+                    mean += r[i]
         mean = mean / wp.float64(n)
     prev_c = wp.float64(0.0)
     prev_d = wp.float64(0.0)
-    last = n - 1
+    rows = n
     if null:
-        last = n - 2  # the pinned value
-    for j in range(last + 1):
-        r = wp.float64(0.0)
-        if axis == 0:
-            r = rhs[j, p] - mean
-        else:
-            r = rhs[p, j] - mean
-        lo = -alpha * st.cm[j]
-        piv = shift * st.w[j] + alpha * st.dg[j] - lo * prev_c
-        prev_c = -alpha * st.cp[j] / piv
-        prev_d = (r - lo * prev_d) / piv
-        if axis == 0:
-            cprime[j, p] = prev_c
-            out[j, p] = prev_d
-        else:
-            cprime[p, j] = prev_c
-            out[p, j] = prev_d
+        rows = n - 1  # the last value is pinned
+    r_next = _line_rows(rhs, axis, 0, 1, rows, p)
+    for j0 in range(0, rows, LINE_ROWS):
+        r = r_next
+        r_next = _line_rows(rhs, axis, j0 + LINE_ROWS, 1, rows, p)  # in flight while this block's rows run
+        cm = _stencil_rows(st.cm, j0, rows)
+        w = _stencil_rows(st.w, j0, rows)
+        dg = _stencil_rows(st.dg, j0, rows)
+        cp = _stencil_rows(st.cp, j0, rows)
+        for i in range(LINE_ROWS):
+            j = j0 + i
+            if j < rows:
+                lo = -alpha * cm[i]
+                piv = shift * w[i] + alpha * dg[i] - lo * prev_c
+                prev_c = -alpha * cp[i] / piv
+                prev_d = ((r[i] - mean) - lo * prev_d) / piv
+                _line_set(cprime, axis, j, p, prev_c)
+                _line_set(out, axis, j, p, prev_d)
     x = wp.float64(0.0)  # the pinned value of the null line
     if not null:
         x = prev_d
     total = x
-    for jb in range(n - 1):  # rows n-2 .. 0, from x_{n-1}
-        j = n - 2 - jb
-        if axis == 0:
-            x = out[j, p] - cprime[j, p] * x
-            out[j, p] = x
-        else:
-            x = out[p, j] - cprime[p, j] * x
-            out[p, j] = x
-        total += x
+    d_next = _line_rows(out, axis, n - 2, -1, -1, p)
+    c_next = _line_rows(cprime, axis, n - 2, -1, -1, p)
+    for jb in range(0, n - 1, LINE_ROWS):  # rows n-2 .. 0, from x_{n-1}
+        j0 = n - 2 - jb
+        d = d_next
+        c = c_next
+        d_next = _line_rows(out, axis, j0 - LINE_ROWS, -1, -1, p)  # rows not written yet
+        c_next = _line_rows(cprime, axis, j0 - LINE_ROWS, -1, -1, p)
+        for i in range(LINE_ROWS):
+            j = j0 - i
+            if j >= 0:
+                x = d[i] - c[i] * x
+                _line_set(out, axis, j, p, x)
+                total += x
     if null:
-        if axis == 0:
-            out[n - 1, p] = wp.float64(0.0)
-        else:
-            out[p, n - 1] = wp.float64(0.0)
+        _line_set(out, axis, n - 1, p, wp.float64(0.0))
         x_mean = total / wp.float64(n)
-        for j in range(n):
-            if axis == 0:
-                out[j, p] = out[j, p] - x_mean
-            else:
-                out[p, j] = out[p, j] - x_mean
+        for j0 in range(0, n, LINE_ROWS):
+            v = _line_rows(out, axis, j0, 1, n, p)
+            for i in range(LINE_ROWS):
+                if j0 + i < n:
+                    _line_set(out, axis, j0 + i, p, v[i] - x_mean)
 
 
 register_float_overloads(globals())

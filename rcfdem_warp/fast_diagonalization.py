@@ -99,7 +99,7 @@ class _TransformLines:
         if self.remove_means:
             solver._subtract_mean(self.b, shape)
         self.transform.forward(self.b, self.t)
-        wp.launch(KT.tridiagonal_modes, dim=self.lam.shape[0], device=solver.L.device,
+        wp.launch(KT.tridiagonal_modes, dim=self.lam.shape[0], device=solver.L.device, block_dim=solver.lines_block,
                   inputs=[self.t, self.lines_axis, self.lines, self.lam, self.op.ab, self.null_mode, self.cprime, self.t])
         self.transform.back(self.t, self.x)
         if self.remove_means:
@@ -159,6 +159,9 @@ class FastDiagonalizationSolver(IterativeSolver):
     """Rows of each dense-form product's result per thread: 4 (kernels/fast_diagonalization.py ``*4``: each entry
     that neighbouring threads read side by side serves four rows) or 1 (a thread per entry; for comparison).
     The lines form's products along y always take four."""
+    lines_block = 32
+    """Threads per block of the tridiagonal lines (kernels/trig_transform.py tridiagonal_modes) on CUDA: a
+    thread per line gives only ~n threads, which small blocks spread over more of the device's SMs."""
     forms = "auto"
     """The form of each system's solve: auto (linsolve.fdm_forms); for comparison, dense (four products, every
     system), fft (the FFT form wherever a system has it, CUDA's small grids included) or lines (the FFT form,

@@ -66,13 +66,16 @@ TAIL_DIRECT_CELLS = 256
 inverse of 256² entries is 256 KB in float32; the CUDA auto size's 4 MB would take one block ~20 us)."""
 FDM_WORK_CUDA = 10**9
 """The exact solve by fast diagonalization in its dense form (rcfdem_warp/fast_diagonalization.py) on CUDA, for
-systems whose solves together are at most this many multiply-adds (``2 nx ny (nx + ny)`` each: the D/80
-cylinder grid, 745 x 494, is 0.91e9; 480² is 0.44e9; 2048² is 34e9): its four launches per solve are the
-fewest. Chosen from the operation counts, not yet timed on a GPU: at a tenth of an H100's float64 rate one
-solve of the D/40 grid (0.2e9) takes ~0.1 ms, where the line-smoothed MGPCG solve of a developed D/20 step
-alone makes 120 line sweeps of ~20 us each on an H100 (~2.4 ms; docs/benchmarks.md). On the CPU (one
-thread, ~0.65 ns per multiply-add) the dense form is no faster than MGPCG at 64²-128² and slower above (the
-D/20 cylinder step 44 ms against 34 ms)."""
+systems with no other form (a periodic x) whose solves together are at most this many multiply-adds
+(``2 nx ny (nx + ny)`` each: 480² is 0.44e9). Chosen from the operation counts: at a tenth of an H100's
+float64 rate one solve of 0.2e9 takes ~0.1 ms. Where the lines form exists it is as fast or faster on an
+H100 (the developed D/40 cylinder step 1.540 ms dense, 1.545 ms in lines; the 128² cavity 0.426 ms dense,
+0.349 ms by FFT; docs/benchmarks.md)."""
+FDM_LINES_WORK_CUDA = 10**9
+"""``kind = "auto"`` on CUDA: the exact pressure solve in the form of y's dense basis with tridiagonal lines
+along x up to this many multiply-adds per solve (lines_work: the D/80 cylinder grid's 0.36e9 is in). On an
+H100 the cylinder at Re 100 to t = 110 so takes 15.4 s at D/40; the developed D/80 step takes 2.80 ms
+(docs/benchmarks.md)."""
 FDM_LINES_WORK_CPU = 10**8
 """``kind = "auto"`` on the CPU: the exact pressure solve in the form of y's dense basis with tridiagonal lines
 along x (grids stretched both ways: the cylinders) up to this many multiply-adds per solve (lines_work: the
@@ -121,36 +124,33 @@ def lines_form(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily | None
     return form
 
 
-def _dense_fits_cuda(device, systems) -> bool:
-    """On CUDA, the dense form's solves of these systems together are at most FDM_WORK_CUDA multiply-adds."""
-    return not wp.get_device(device).is_cpu and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA
-
-
 def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tuple[int, TrigFamily | None] | None]:
     """The form of the exact solve of each system (its axes' stencils), rcfdem_warp/fast_diagonalization.py:
     ``(axis, family)`` for an FFT along that axis with tridiagonal lines along the other (transformed_axis),
-    ``(1, None)`` for y's dense basis with lines along x, None for the dense form (four products). On CUDA the
-    dense form where the dense solves together are at most FDM_WORK_CUDA multiply-adds (four wide launches
-    per solve), else lines_form; on the CPU lines_form (two products along y where the dense form makes
-    four)."""
-    if _dense_fits_cuda(device, systems):
-        return [None] * len(systems)
+    ``(1, None)`` for y's dense basis with lines along x, None for the dense form (four products):
+    lines_form wherever it exists, on the CPU and CUDA, else the dense form (a periodic x). On an H100 the
+    FFT form beats the dense one at 128² and 512² and y's dense basis with lines beats it on the D/40
+    cylinder grid (docs/benchmarks.md)."""
     return [lines_form(sx, sy) for sx, sy in systems]
 
 
-def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]], lines_work_cpu: int = 0) -> bool:
+def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]], lines_work_cpu: int = 0,
+             lines_work_cuda: int = 0) -> bool:
     """``auto``'s choice of the exact solve for these systems (their axes' stencils): where each has the FFT
-    form (on the CPU: measured 2.1-3.0x faster per cavity step than MGPCG and CG at 32²-512²,
-    docs/benchmarks.md); on CUDA also where the dense form's solves are at most FDM_WORK_CUDA multiply-adds;
-    on the CPU also where y's dense basis with lines along x costs at most ``lines_work_cpu`` multiply-adds
-    (the pressure passes FDM_LINES_WORK_CPU; the momentum 0, as its CG needs ~2 cheap iterations)."""
-    if _dense_fits_cuda(device, systems):
-        return True
+    form (on the CPU: measured 2.1-3.0x faster per cavity step than MGPCG and CG at 32²-512², docs/benchmarks.md);
+    also where y's dense basis with lines along x costs at most ``lines_work_cpu`` (on the CPU) or
+    ``lines_work_cuda`` (on CUDA) multiply-adds: the pressure passes FDM_LINES_WORK_CPU / FDM_LINES_WORK_CUDA,
+    the momentum 0, as its CG needs ~2 cheap iterations (on an H100 the D/40 cylinder step 1.55 ms with CG,
+    2.38 ms with the exact momentum solves); on CUDA, where a system has neither form (a periodic x), where
+    the dense form's solves are at most FDM_WORK_CUDA multiply-adds."""
     forms = [lines_form(sx, sy) for sx, sy in systems]
     if all(f is not None and f[1] is not None for f in forms):
         return True
-    dense_y = sum(lines_work((sx.n, sy.n)) for (sx, sy), f in zip(systems, forms) if f is not None and f[1] is None)
-    return wp.get_device(device).is_cpu and all(f is not None for f in forms) and dense_y <= lines_work_cpu
+    cpu = wp.get_device(device).is_cpu
+    if any(f is None for f in forms):
+        return not cpu and sum(fdm_work((sx.n, sy.n)) for sx, sy in systems) <= FDM_WORK_CUDA
+    dense_y = sum(lines_work((sx.n, sy.n)) for (sx, sy), f in zip(systems, forms) if f[1] is None)
+    return dense_y <= (lines_work_cpu if cpu else lines_work_cuda)
 
 
 def max_cell_aspect(ax: AxisGeometry, ay: AxisGeometry) -> float:
@@ -241,7 +241,7 @@ class SolverSettings:
         """kind with auto resolved for ``device`` and the Poisson operator of axes (sx, sy)."""
         if self.kind != PressureSolverKind.AUTO:
             return self.kind
-        return PressureSolverKind.FDM if fdm_pays(device, [(sx, sy)], FDM_LINES_WORK_CPU) else PressureSolverKind.MGPCG
+        return PressureSolverKind.FDM if fdm_pays(device, [(sx, sy)], FDM_LINES_WORK_CPU, FDM_LINES_WORK_CUDA) else PressureSolverKind.MGPCG
 
     def fuse_cells_on(self, device) -> int:
         """fuse_cells with auto resolved for ``device``."""

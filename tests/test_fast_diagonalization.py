@@ -166,9 +166,8 @@ def test_auto_on_the_cpu_is_the_fft_form_where_an_axis_has_one():
     also in the lines form on a grid stretched both ways up to FDM_LINES_WORK_CPU (the cylinders to D/40),
     MGPCG above and on a periodic x; the momentum's CG wherever there is no FFT form."""
     from rcfdem_warp.fluid import FluidSettings
-    from rcfdem_warp.linsolve import FDM_WORK_CUDA, PressureSolverKind, fdm_work
+    from rcfdem_warp.linsolve import PressureSolverKind
 
-    assert fdm_work((745, 494)) <= FDM_WORK_CUDA < fdm_work((2048, 2048))  # CUDA's dense form: D/80 yes, 2048² no
     auto = SolverSettings()
     box = AxisGeometry(np.linspace(0.0, 1.0, 33))
     wall, stretched = ("neumann", "neumann"), AxisGeometry(STRETCHED)
@@ -183,6 +182,39 @@ def test_auto_on_the_cpu_is_the_fft_form_where_an_axis_has_one():
     assert FluidSettings().momentum_solver_on("cpu", momentum) == "fdm"
     qs = cell_axis(stretched, "dirichlet", "dirichlet", quadratic_walls=True)
     assert FluidSettings().momentum_solver_on("cpu", [(face_axis(stretched), qs), (qs, face_axis(stretched))]) == "cg"
+
+
+def test_auto_on_cuda_takes_the_lines_form_for_the_pressure_and_cg_for_a_stretched_momentum(monkeypatch):
+    """auto on CUDA (the device faked: the choice reads only is_cpu): the exact solves where every system has
+    the FFT form; the pressure also in y's dense basis with lines up to FDM_LINES_WORK_CUDA (the cylinders to
+    D/80), MGPCG above; the momentum's CG wherever there is no FFT form (an H100's D/40 step: 1.55 ms with
+    CG, 2.38 ms exact); a periodic x by the dense form up to FDM_WORK_CUDA. Every form is lines_form's."""
+    from types import SimpleNamespace
+
+    from rcfdem_warp import linsolve
+    from rcfdem_warp.fluid import FluidSettings
+    from rcfdem_warp.linsolve import FDM_LINES_WORK_CUDA, PressureSolverKind, fdm_forms, lines_form, lines_work
+
+    real = linsolve.wp.get_device
+    monkeypatch.setattr(linsolve.wp, "get_device", lambda d=None: SimpleNamespace(is_cpu=False) if d == "cuda" else real(d))
+    assert lines_work((745, 494)) <= FDM_LINES_WORK_CUDA < lines_work((1200, 1200))  # D/80 in, 1200² stretched out
+    auto = SolverSettings()
+    box = AxisGeometry(np.linspace(0.0, 1.0, 33))
+    wall, stretched = ("neumann", "neumann"), AxisGeometry(STRETCHED)
+    assert auto.kind_on("cuda", cell_axis(box, *wall), cell_axis(box, *wall)) == PressureSolverKind.FDM
+    assert auto.kind_on("cuda", cell_axis(stretched, *wall), cell_axis(stretched, *wall)) == PressureSolverKind.FDM
+    wide = AxisGeometry(np.cumsum(np.r_[0.0, 0.01 * 1.002 ** np.arange(1200)]))  # 2 x 1200^3 > FDM_LINES_WORK_CUDA
+    assert auto.kind_on("cuda", cell_axis(wide, *wall), cell_axis(wide, *wall)) == PressureSolverKind.MGPCG
+    ring = AxisGeometry(np.linspace(0.0, 1.0, 33), periodic=True)
+    assert auto.kind_on("cuda", cell_axis(ring, "periodic", "periodic"), cell_axis(box, *wall)) == PressureSolverKind.FDM
+    quad = cell_axis(box, "dirichlet", "dirichlet", quadratic_walls=True)
+    assert FluidSettings().momentum_solver_on("cuda", [(face_axis(box), quad), (quad, face_axis(box))]) == "fdm"
+    qs = cell_axis(stretched, "dirichlet", "dirichlet", quadratic_walls=True)
+    momentum = [(face_axis(stretched), qs), (qs, face_axis(stretched))]
+    assert FluidSettings().momentum_solver_on("cuda", momentum) == "cg"
+    systems = momentum + [(cell_axis(ring, "periodic", "periodic"), cell_axis(box, *wall))]
+    assert fdm_forms("cuda", systems) == [lines_form(sx, sy) for sx, sy in systems] == fdm_forms("cpu", systems)
+    assert fdm_forms("cuda", systems)[2] is None  # the periodic x: the dense form
 
 
 @pytest.mark.parametrize("shape", [(13, 9), (16, 7)])  # rows not a multiple of 4, and a multiple

@@ -198,3 +198,21 @@ motion = "fixed"
     path.write_text(path.read_text().replace('delta = "peskin4"', 'delta = "gauss"'))
     with pytest.raises(ConfigError, match="ibm.delta"):
         load_scene_file(str(path))
+
+
+def test_touching_pairs_are_every_pair_whose_bounding_circles_overlap():
+    """The sweep that keeps the overlap check O(n log n) finds exactly the pairs a loop over every pair finds
+    (random disks of three sizes and squares, many touching), so no overlapping pair goes unchecked."""
+    from rcfdem_warp.ibm.bodies import _touching_pairs
+
+    rng = np.random.default_rng(7)
+    bodies = []
+    for k in range(300):
+        shape = square(0.06) if k % 4 == 0 else Disk(float(rng.choice([0.01, 0.03, 0.05])))
+        bodies.append(Body(shape=shape, density=1.0, position=tuple(rng.uniform(0, 1, 2)), motion="free"))
+    c = np.array([b.position for b in bodies])
+    r = np.array([b.shape.bounding_radius for b in bodies])
+    every = {(a, b) for a in range(len(bodies)) for b in range(a + 1, len(bodies))
+             if np.hypot(*(c[a] - c[b])) < r[a] + r[b]}
+    assert len(every) > 50  # enough touching pairs for the comparison to mean something
+    assert _touching_pairs(bodies) == every

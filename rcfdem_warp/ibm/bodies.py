@@ -78,6 +78,26 @@ def _overlap(a: Body, pa, tha, b: Body, pb, thb) -> bool:
     return False
 
 
+def _touching_pairs(bodies: list[Body]) -> set[tuple[int, int]]:
+    """Pairs (a < b) whose bounding circles overlap at their initial poses, by sweeping the circles sorted by
+    their lowest x: O(n log n + pairs), where every pair would take minutes at 10,000 bodies."""
+    if len(bodies) < 2:
+        return set()
+    c = np.array([_pose_at(b, 0.0)[0] for b in bodies], dtype=np.float64)
+    r = np.array([b.shape.bounding_radius for b in bodies], dtype=np.float64)
+    order = np.argsort(c[:, 0] - r, kind="stable")
+    lo = (c[:, 0] - r)[order]
+    pairs = set()
+    for i, a in enumerate(order):
+        end = int(np.searchsorted(lo, c[a, 0] + r[a], side="left"))
+        if end <= i + 1:
+            continue
+        cand = order[i + 1:end]
+        near = np.hypot(c[cand, 0] - c[a, 0], c[cand, 1] - c[a, 1]) < r[cand] + r[a]
+        pairs.update((min(int(a), int(b)), max(int(a), int(b))) for b in cand[near])
+    return pairs
+
+
 def _trajectory_times(body: Body, t0: float, end_time: float | None, h: float) -> np.ndarray:
     if body.motion is not Motion.PRESCRIBED or end_time is None or end_time <= t0:
         return np.zeros(1)
@@ -135,20 +155,22 @@ def check_bodies(bodies: list[Body], grid: Grid, region: UniformRegion, settings
                     f"(h = {h:.6g} m) or within one cell of a domain side: enlarge the uniform core "
                     "(StretchedAxis core_lo/core_hi) or move the body")
     # overlaps (initial poses; prescribed bodies against fixed ones along their trajectories)
-    for a in range(len(bodies)):
-        for b in range(a + 1, len(bodies)):
-            A, B = bodies[a], bodies[b]
+    fixed = [k for k, b in enumerate(bodies) if b.motion is Motion.FIXED]
+    prescribed = [k for k, b in enumerate(bodies) if b.motion is Motion.PRESCRIBED]
+    swept = {(min(a, b), max(a, b)) for a in fixed for b in prescribed}
+    for a, b in sorted(swept | _touching_pairs(bodies)):
+        A, B = bodies[a], bodies[b]
+        times = np.zeros(1)
+        if (a, b) in swept:
             times = np.union1d(_trajectory_times(A, t0, end_time, h), _trajectory_times(B, t0, end_time, h))
-            if not (A.motion is Motion.FIXED or B.motion is Motion.FIXED):
-                times = np.zeros(1)
-            for tau in times:
-                pa, ta = _pose_at(A, float(tau))
-                pb, tb = _pose_at(B, float(tau))
-                if _overlap(A, pa, ta, B, pb, tb):
-                    when = "" if tau == 0 else f" at t = {t0 + tau:.6g} s"
-                    raise ConfigError(
-                        f"{_label(a, A)} at {tuple(np.round(pa, 12))} and {_label(b, B)} at "
-                        f"{tuple(np.round(pb, 12))} overlap{when}: bodies must not overlap (move one of them)")
+        for tau in times:
+            pa, ta = _pose_at(A, float(tau))
+            pb, tb = _pose_at(B, float(tau))
+            if _overlap(A, pa, ta, B, pb, tb):
+                when = "" if tau == 0 else f" at t = {t0 + tau:.6g} s"
+                raise ConfigError(
+                    f"{_label(a, A)} at {tuple(np.round(pa, 12))} and {_label(b, B)} at "
+                    f"{tuple(np.round(pb, 12))} overlap{when}: bodies must not overlap (move one of them)")
 
 
 class IBMBodies:
