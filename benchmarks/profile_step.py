@@ -14,12 +14,12 @@ to a few cells, no dense coarsest solve; the CPU default), ``direct`` (dense coa
 cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FUSE_CELLS_CUDA cells fuse
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
 CPU default), ``mgmom`` (the multigrid-preconditioned momentum CG), ``fdmmom`` or ``cgmom`` (the momentum solve by fast
-diagonalization or CG; auto as the pressure's), ``fdmrows1`` (the fast diagonalization's products with a
+diagonalization or CG; auto: fdm where it has the FFT form), ``fdmrows1`` (the fast diagonalization's products with a
 thread per entry instead of four rows per thread), ``fdmdense``, ``fdmfft`` or ``fdmlines`` (its form for every system:
 the dense products; the FFT and tridiagonal lines wherever an axis allows; those, else y's dense basis with
 lines along x; by default linsolve.fdm_forms), ``fdm`` or ``mgpcg`` (the pressure solver; by default
-``auto``: fdm where linsolve.fdm_pays, on the CPU and CUDA wherever the grid has the FFT form and on CUDA
-also in the dense form up to linsolve.FDM_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
+``auto``: fdm where linsolve.fdm_pays: wherever the grid has the FFT form, and in y's dense basis with
+lines up to linsolve.FDM_LINES_WORK_CPU / FDM_LINES_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
 cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default
 ``Launcher.auto_chunk``), ``blockN`` (N threads per block in the row kernels; 256 by default), ``linesblockN`` (N threads per block
 in the exact solves' tridiagonal lines; FastDiagonalizationSolver.lines_block by default).

@@ -55,14 +55,15 @@ def _phased(x: Any, pre: wp.array(dtype=wp.vec2d), axis: int, idx: int, o: int):
 
 
 @wp.func
-def _load(src: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int):
+def _load(src: wp.array2d(dtype=Any), axis: int, idx: int, o: int):
+    """Entry idx of line o along ``axis`` (the FFT's complex lines, tridiagonal_modes' real ones)."""
     if axis == 0:
         return src[idx, o]
     return src[o, idx]
 
 
 @wp.func
-def _store(dst: wp.array2d(dtype=wp.vec2d), axis: int, idx: int, o: int, v: wp.vec2d):
+def _store(dst: wp.array2d(dtype=Any), axis: int, idx: int, o: int, v: Any):
     if axis == 0:
         dst[idx, o] = v
     else:
@@ -408,21 +409,6 @@ rows_vec = wp.types.vector(length=LINE_ROWS, dtype=wp.float64)
 
 
 @wp.func
-def _line_get(a: wp.array2d(dtype=wp.float64), axis: int, j: int, p: int):
-    if axis == 0:
-        return a[j, p]
-    return a[p, j]
-
-
-@wp.func
-def _line_set(a: wp.array2d(dtype=wp.float64), axis: int, j: int, p: int, value: wp.float64):
-    if axis == 0:
-        a[j, p] = value
-    else:
-        a[p, j] = value
-
-
-@wp.func
 def _line_rows(a: wp.array2d(dtype=wp.float64), axis: int, j0: int, step: int, end: int, p: int):
     """Entries j0, j0 + step, ... (LINE_ROWS of them) of line p, 0 where the row is not before ``end`` (step 1)
     or not above ``end`` (step -1)."""
@@ -430,7 +416,7 @@ def _line_rows(a: wp.array2d(dtype=wp.float64), axis: int, j0: int, step: int, e
     for i in range(LINE_ROWS):
         j = j0 + step * i
         if (step > 0 and j < end) or (step < 0 and j > end):
-            v[i] = _line_get(a, axis, j, p)
+            v[i] = _load(a, axis, j, p)
     return v
 
 
@@ -494,8 +480,8 @@ def tridiagonal_modes(
                 piv = shift * w[i] + alpha * dg[i] - lo * prev_c
                 prev_c = -alpha * cp[i] / piv
                 prev_d = ((r[i] - mean) - lo * prev_d) / piv
-                _line_set(cprime, axis, j, p, prev_c)
-                _line_set(out, axis, j, p, prev_d)
+                _store(cprime, axis, j, p, prev_c)
+                _store(out, axis, j, p, prev_d)
     x = wp.float64(0.0)  # the pinned value of the null line
     if not null:
         x = prev_d
@@ -512,16 +498,16 @@ def tridiagonal_modes(
             j = j0 - i
             if j >= 0:
                 x = d[i] - c[i] * x
-                _line_set(out, axis, j, p, x)
+                _store(out, axis, j, p, x)
                 total += x
     if null:
-        _line_set(out, axis, n - 1, p, wp.float64(0.0))
+        _store(out, axis, n - 1, p, wp.float64(0.0))
         x_mean = total / wp.float64(n)
         for j0 in range(0, n, LINE_ROWS):
             v = _line_rows(out, axis, j0, 1, n, p)
             for i in range(LINE_ROWS):
                 if j0 + i < n:
-                    _line_set(out, axis, j0 + i, p, v[i] - x_mean)
+                    _store(out, axis, j0 + i, p, v[i] - x_mean)
 
 
 register_float_overloads(globals())
