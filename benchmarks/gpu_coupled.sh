@@ -123,7 +123,7 @@ fft_steps() {  # issue 15: the exact solves in the FFT form (uniform grids) agai
   timeout -k 15 120 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:2048 cavity:2048 \
       cavity:2048:mgpcg+cgmom cavity:4096 cavity:4096:mgpcg+cgmom cavity:512:fdmfft cavity:512:fdmdense \
       cavity:512:mgpcg+cgmom cavity:128:fdmfft cavity:128:fdmdense cavity:128:mgpcg+cgmom \
-      cylinder:40:fdm+cgmom+fdmlines+warm60 > "$OUT/log_fft.txt" 2>&1
+      cylinder:40:fdm+cgmom+warm60 > "$OUT/log_fft.txt" 2>&1
 }
 fdm_runs() {  # the D/40 cylinder to t = 110 with the exact pressure, the exact solves, and MGPCG with CG
   timeout -k 15 160 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm_fdm" --resolutions \

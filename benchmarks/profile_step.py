@@ -15,9 +15,9 @@ cells; the CUDA default), ``fused`` or ``unfused`` (multigrid levels of up to FU
 the residual with the restriction and the prolongation with the next sweep: the CUDA default; unfused: the
 CPU default), ``mgmom`` (the multigrid-preconditioned momentum CG), ``fdmmom`` or ``cgmom`` (the momentum solve by fast
 diagonalization or CG; auto: fdm where it has the FFT form), ``fdmrows1`` (the fast diagonalization's products with a
-thread per entry instead of four rows per thread), ``fdmdense``, ``fdmfft`` or ``fdmlines`` (its form for every system:
-the dense products; the FFT and tridiagonal lines wherever an axis allows; those, else y's dense basis with
-lines along x; by default linsolve.fdm_forms), ``fdm`` or ``mgpcg`` (the pressure solver; by default
+thread per entry instead of four rows per thread), ``fdmdense`` or ``fdmfft`` (its form for every system:
+the dense products; the FFT and tridiagonal lines wherever an axis allows, else the dense products; by
+default linsolve.lines_form: the FFT form, else y's dense basis with lines along x), ``fdm`` or ``mgpcg`` (the pressure solver; by default
 ``auto``: fdm where linsolve.fdm_pays: wherever the grid has the FFT form, and in y's dense basis with
 lines up to linsolve.FDM_LINES_WORK_CPU / FDM_LINES_WORK_CUDA multiply-adds per solve; mgpcg otherwise), ``warmN`` (N eager steps before the profile: a
 cylinder's first ~100 steps from the impulsive start take two outer forcing passes, its developed wake one), ``chunkN`` (N columns per thread in the row kernels; by default
@@ -78,7 +78,7 @@ def build(case: str, device: str):
             change["kind"] = v
         elif v == "fdmrows1":  # the exact solves' products with a thread per entry instead of four rows
             rows = 1
-        elif v in ("fdmdense", "fdmfft", "fdmlines"):  # the exact solves' form (by default linsolve.fdm_forms)
+        elif v in ("fdmdense", "fdmfft"):  # the exact solves' form (by default linsolve.lines_form)
             forms = v[3:]
         elif v in ("fdmmom", "cgmom"):  # the momentum solve (auto: fdm where linsolve.fdm_pays, else cg)
             num_change["momentum_solver"] = v[:-3]

@@ -4,7 +4,7 @@ tensor-product grid.
 The finite-volume operator of a tensor grid, uniform or stretched, is ``beta Wx (x) Wy + alpha (Ax (x) Wy +
 Wx (x) Ay)`` (the 1D operators of rcfdem_warp/stencil.py and the cell extents ``W``): the 1D generalized
 eigenvectors of one axis (``Ax s = lambda Wx s``) turn it into one tridiagonal system per mode along the
-other axis. Three forms, chosen per system (linsolve.fdm_forms):
+other axis. Three forms, chosen per system (linsolve.lines_form; FastDiagonalizationSolver.forms):
 
 * **a uniform axis** whose eigenvectors are sines or cosines (rcfdem_warp/trig_transform.py: Neumann or
   Dirichlet ends, cell or face unknowns) is transformed by an FFT, ``O(n log n)`` per line, and the lines
@@ -13,8 +13,7 @@ other axis. Three forms, chosen per system (linsolve.fdm_forms):
 * **y's dense basis** (no trig family: both axes stretched, or y periodic) with the same lines along x: two
   dense products along y (kernels/fast_diagonalization.py forward_y44, back_y44), ``2 nx ny^2`` multiply-adds;
 * **dense**: both axes in their dense eigenbases, computed once on the host in float64, four products,
-  ``2 nx ny (nx + ny)`` multiply-adds in four wide launches (CUDA's form for the body scenes' grids of a few
-  hundred cells a side, and the form of a periodic x).
+  ``2 nx ny (nx + ny)`` multiply-adds in four wide launches (the form of a periodic x).
 
 Neither iterates nor has a tolerance, nor depends on the cell aspect ratio that makes the multigrid need
 line smoothing on stretched grids. An all-Neumann operator is treated as CGSolver treats it: b made
@@ -31,7 +30,7 @@ from rcfdem_warp.kernels import linalg as K
 from rcfdem_warp.kernels import trig_transform as KT
 
 from .launch import NB, Launcher
-from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats, fdm_forms, lines_form
+from .linsolve import BB, RR, IterativeSolver, Operator2D, SolverSettings, SolveStats, lines_form
 from .stencil import AxisStencil
 from .trig_transform import AxisTransform, family_basis, transformed_axis
 
@@ -163,9 +162,10 @@ class FastDiagonalizationSolver(IterativeSolver):
     """Threads per block of the tridiagonal lines (kernels/trig_transform.py tridiagonal_modes) on CUDA: a
     thread per line gives only ~n threads, which small blocks spread over more of the device's SMs."""
     forms = "auto"
-    """The form of each system's solve: auto (linsolve.fdm_forms); for comparison, dense (four products, every
-    system), fft (the FFT form wherever a system has it, CUDA's small grids included) or lines (the FFT form,
-    else y's dense basis with lines along x, wherever x is not periodic)."""
+    """The form of each system's solve: auto (linsolve.lines_form: the FFT form, else y's dense basis with lines
+    along x, else, on a periodic x, the dense form; on an H100 as fast as the dense form or faster,
+    docs/benchmarks.md); for comparison, dense (four products, every system) or fft (the FFT form where a
+    system has it, else the dense form)."""
 
     def __init__(self, launcher: Launcher, settings: SolverSettings,
                  blocks: list[tuple[Operator2D, wp.array, wp.array]], dtype, null_space: bool = False):
@@ -175,9 +175,8 @@ class FastDiagonalizationSolver(IterativeSolver):
         self.null_space = null_space
         dev = launcher.device
         systems = [(op.host_x, op.host_y) for op, _, _ in blocks]
-        forms = {"auto": lambda: fdm_forms(dev, systems), "dense": lambda: [None] * len(systems),
-                 "fft": lambda: [transformed_axis(sx, sy) for sx, sy in systems],
-                 "lines": lambda: [lines_form(sx, sy) for sx, sy in systems]}[self.forms]()
+        forms = {"auto": lambda: [lines_form(sx, sy) for sx, sy in systems], "dense": lambda: [None] * len(systems),
+                 "fft": lambda: [transformed_axis(sx, sy) for sx, sy in systems]}[self.forms]()
         self.blocks = [_Basis(op, x, b, dtype, null_space, dev) if form is None else
                        _TransformLines(op, x, b, *form, null_space, dev) for (op, x, b), form in zip(blocks, forms)]
 

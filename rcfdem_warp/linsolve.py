@@ -124,16 +124,6 @@ def lines_form(sx: AxisStencil, sy: AxisStencil) -> tuple[int, TrigFamily | None
     return form
 
 
-def fdm_forms(device, systems: list[tuple[AxisStencil, AxisStencil]]) -> list[tuple[int, TrigFamily | None] | None]:
-    """The form of the exact solve of each system (its axes' stencils), rcfdem_warp/fast_diagonalization.py:
-    ``(axis, family)`` for an FFT along that axis with tridiagonal lines along the other (transformed_axis),
-    ``(1, None)`` for y's dense basis with lines along x, None for the dense form (four products):
-    lines_form wherever it exists, on the CPU and CUDA, else the dense form (a periodic x). On an H100 the
-    FFT form beats the dense one at 128² and 512² and y's dense basis with lines beats it on the D/40
-    cylinder grid (docs/benchmarks.md)."""
-    return [lines_form(sx, sy) for sx, sy in systems]
-
-
 def fdm_pays(device, systems: list[tuple[AxisStencil, AxisStencil]], lines_work_cpu: int = 0,
              lines_work_cuda: int = 0) -> bool:
     """``auto``'s choice of the exact solve for these systems (their axes' stencils): where each has the FFT

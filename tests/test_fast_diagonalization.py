@@ -188,12 +188,12 @@ def test_auto_on_cuda_takes_the_lines_form_for_the_pressure_and_cg_for_a_stretch
     """auto on CUDA (the device faked: the choice reads only is_cpu): the exact solves where every system has
     the FFT form; the pressure also in y's dense basis with lines up to FDM_LINES_WORK_CUDA (the cylinders to
     D/80), MGPCG above; the momentum's CG wherever there is no FFT form (an H100's D/40 step: 1.55 ms with
-    CG, 2.38 ms exact); a periodic x by the dense form up to FDM_WORK_CUDA. Every form is lines_form's."""
+    CG, 2.38 ms exact); a periodic x by the dense form, its only one, up to FDM_WORK_CUDA."""
     from types import SimpleNamespace
 
     from rcfdem_warp import linsolve
     from rcfdem_warp.fluid import FluidSettings
-    from rcfdem_warp.linsolve import FDM_LINES_WORK_CUDA, PressureSolverKind, fdm_forms, lines_form, lines_work
+    from rcfdem_warp.linsolve import FDM_LINES_WORK_CUDA, PressureSolverKind, lines_form, lines_work
 
     real = linsolve.wp.get_device
     monkeypatch.setattr(linsolve.wp, "get_device", lambda d=None: SimpleNamespace(is_cpu=False) if d == "cuda" else real(d))
@@ -212,9 +212,7 @@ def test_auto_on_cuda_takes_the_lines_form_for_the_pressure_and_cg_for_a_stretch
     qs = cell_axis(stretched, "dirichlet", "dirichlet", quadratic_walls=True)
     momentum = [(face_axis(stretched), qs), (qs, face_axis(stretched))]
     assert FluidSettings().momentum_solver_on("cuda", momentum) == "cg"
-    systems = momentum + [(cell_axis(ring, "periodic", "periodic"), cell_axis(box, *wall))]
-    assert fdm_forms("cuda", systems) == [lines_form(sx, sy) for sx, sy in systems] == fdm_forms("cpu", systems)
-    assert fdm_forms("cuda", systems)[2] is None  # the periodic x: the dense form
+    assert lines_form(cell_axis(ring, "periodic", "periodic"), cell_axis(box, *wall)) is None  # the dense form
 
 
 @pytest.mark.parametrize("shape", [(13, 9), (16, 7)])  # rows not a multiple of 4, and a multiple
@@ -239,7 +237,7 @@ def test_four_rows_per_thread_are_the_one_row_products(monkeypatch, shape):
 # (grid, the forms asked for, the form used, whether it needs the mean launches)
 NEUMANN_CASES = [((UNIFORM, UNIFORM), "fft", "fft", False), ((STRETCHED, UNIFORM), "fft", "fft", False),
                  ((UNIFORM, STRETCHED), "fft", "fft", False),  # the FFT along x, lines along the stretched y
-                 ((STRETCHED, STRETCHED), "lines", "lines", True),
+                 ((STRETCHED, STRETCHED), "auto", "lines", True),
                  ((UNIFORM, UNIFORM), "dense", "dense", False), ((STRETCHED, UNIFORM), "dense", "dense", True)]
 
 
