@@ -80,8 +80,16 @@ def split(sim) -> dict:
 
     st.prepare(sim.t, sim.dt, sim.dt_prev)
     results = run_traced(st.step, dev, on_launch)
+    by_kernel = {}
     for r, kernel in zip(results, kernel_of(results, kernels)):
         times[_part(kernel.module.name) if kernel is not None else "fluid"] += r.elapsed
+        if dev.is_cuda:
+            name = kernel.key if kernel is not None else "(other)"
+            t, c = by_kernel.get(name, (0.0, 0))
+            by_kernel[name] = (t + r.elapsed, c + 1)
+    if by_kernel:  # the heaviest kernels of the eager step (CUDA)
+        top = sorted(by_kernel.items(), key=lambda kv: -kv[1][0])[:12]
+        print("  heaviest kernels: " + "; ".join(f"{k} {t:.2f} ms / {c}" for k, (t, c) in top), flush=True)
     return times
 
 

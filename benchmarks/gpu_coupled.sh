@@ -24,6 +24,8 @@
 #   brief:   `fdm`'s check and step profile, then its D/40 cylinder runs by LIMIT s (a small device budget).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
+#   scale:   issue 12 in a small budget: bench_suspension's 10,000 and 1,000 disks (the CUDA check beside it),
+#            then the seed's 64 disks at 480², seed 0 alone (LIMIT 330 by default).
 #   forms:   issue 15: the exact solves' forms on CUDA (profile_step: the cavity 128²-4096² by FFT and 128² dense,
 #            the D/20, D/40, D/80 cylinder steps with CG or exact momentum, lines or dense pressure; ~150 s).
 #   coupled: issues 11 and 15 with today's CUDA auto: the cylinder D/20, D/40 to t = 110 (bench_ibm), then
@@ -217,6 +219,16 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     two_seeds disk "${LIMIT:-520}" ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, by LIMIT s
     two_seeds square "${LIMIT:-520}" ;;
+  scale)  # issue 12 in a small device budget, by LIMIT s: the 10,000 and 1,000 disk steps alone (split and heaviest
+          # kernels; the CUDA check beside them), then the seed's 64 disks at 480², seed 0 alone, to t = 35 s
+    LONG=${LIMIT:-330}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
+    timeout -k 15 150 python3 benchmarks/bench_suspension.py --device cuda --bodies 10000 1000 \
+        --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
+    wait
+    timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk;progress=log" \
+        > "$OUT/log_disk0.txt" 2>&1 ;;
   alone)  # issues 11 and 15, each run alone on the GPU (their wall times are the result), by LIMIT s: VIV D/40
           # (validate, records kept), the 16-case sweep, then the speed-against-error rows of DKT D/25.6 and
           # sedimentation D/48 (forcing 10x2 and 5x1, Aitken) as time allows

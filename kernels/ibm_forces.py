@@ -279,14 +279,23 @@ def record_forces(
     counter: wp.array(dtype=wp.int32),
     hist: wp.array2d(dtype=wp.float64),
 ):
-    """Append [t + dt, (Fx, Fy, T) per body] to the ring buffer hist (row counter % capacity); counter += 1."""
+    """Write [t + dt, (Fx, Fy, T) per body] into row counter % capacity of the ring buffer hist, one thread
+    per body (at least one); ``ring_advance`` moves the counter on after it."""
+    b = wp.tid()
     row = counter[0] % hist.shape[0]
-    hist[row, 0] = clock[0] + clock[1]
-    for b in range(nbody):
+    if b == 0:
+        hist[row, 0] = clock[0] + clock[1]
+    if b < nbody:
         f = force[b]
         hist[row, 1 + 3 * b] = f[0]
         hist[row, 2 + 3 * b] = f[1]
         hist[row, 3 + 3 * b] = torque[b]
+
+
+@wp.kernel
+def ring_advance(counter: wp.array(dtype=wp.int32)):
+    """counter += 1: the row just written to a ring buffer is complete (a separate launch, after the
+    writers, which all read the row from the counter)."""
     counter[0] = counter[0] + 1
 
 

@@ -42,6 +42,17 @@ STAT_NONFINITE = wp.constant(14)  # cumulative: steps whose slip was not finite
 STAT_COUNT = 16
 
 
+@wp.func
+def block_sum_and_max(acc: wp.array(dtype=wp.float64), sum_slot: int, value: wp.float64, max_slot: int,
+                      peak: wp.float64, tid: int):
+    """acc[sum_slot] += the block's sum of value, acc[max_slot] = max(it, the block's largest peak): one
+    atomic of each per block (every thread of the block must call it)."""
+    wp.tile_atomic_add(acc, wp.tile_sum(wp.tile(value)), offset=sum_slot)
+    m = wp.tile_max(wp.tile(peak))
+    if tid % wp.block_dim() == 0:
+        wp.atomic_max(acc, max_slot, m[0])
+
+
 @wp.kernel
 def update_prescribed_bodies(
     # Model:
@@ -130,6 +141,7 @@ def forcing_residual(
     lat_v: Lattice,
     relax: wp.float64,
     clock: wp.array(dtype=wp.float64),
+    n_markers: int,
     # Data in:
     u: wp.array2d(dtype=Any),
     v: wp.array2d(dtype=Any),
@@ -140,15 +152,18 @@ def forcing_residual(
     acc: wp.array(dtype=wp.float64),
     flags: wp.array(dtype=wp.int32),
 ):
-    """Slip r = V - I w at each marker; dF = relax r / dt; acc[0] += |r|^2, acc[1] = max |r|."""
+    """Slip r = V - I w at each marker; dF = relax r / dt; acc[0] += |r|^2, acc[1] = max |r|. Launched
+    over whole blocks (threads from n_markers on add nothing): each block combines its markers first, one
+    atomic per block (one per marker to a single address serialises: 5e5 markers at 10,000 disks)."""
     k = wp.tid()
-    X = m_pos[k]
-    U = wp.vec2d(interp_at(u, lat_u, kind, X, flags), interp_at(v, lat_v, kind, X, flags))
-    r = m_vel[k] - U
-    m_dforce[k] = (relax / clock[1]) * r
-    r2 = wp.dot(r, r)
-    wp.atomic_add(acc, 0, r2)
-    wp.atomic_max(acc, 1, wp.sqrt(r2))
+    r2 = wp.float64(0.0)
+    if k < n_markers:
+        X = m_pos[k]
+        U = wp.vec2d(interp_at(u, lat_u, kind, X, flags), interp_at(v, lat_v, kind, X, flags))
+        r = m_vel[k] - U
+        m_dforce[k] = (relax / clock[1]) * r
+        r2 = wp.dot(r, r)
+    block_sum_and_max(acc, 0, r2, 1, wp.sqrt(r2), k)
 
 
 @wp.kernel
@@ -240,6 +255,7 @@ def outer_residual(
     lat_u: Lattice,
     lat_v: Lattice,
     ctl_outer: wp.array(dtype=wp.int32),
+    n_markers: int,
     # Data in:
     u: wp.array2d(dtype=Any),
     v: wp.array2d(dtype=Any),
@@ -251,20 +267,21 @@ def outer_residual(
     flags: wp.array(dtype=wp.int32),
 ):
     """After a projection: slip V - I u^{n+1} (acc[0], acc[1]) and change of I u^{n+1} since the previous
-    outer iteration (acc[2], acc[3]); m_prev = I u^{n+1}."""
+    outer iteration (acc[2], acc[3]); m_prev = I u^{n+1}. Whole blocks, as forcing_residual."""
     k = wp.tid()
-    X = m_pos[k]
-    U = wp.vec2d(interp_at(u, lat_u, kind, X, flags), interp_at(v, lat_v, kind, X, flags))
-    r = m_vel[k] - U
-    r2 = wp.dot(r, r)
-    wp.atomic_add(acc, 0, r2)
-    wp.atomic_max(acc, 1, wp.sqrt(r2))
-    if ctl_outer[1] > 0:
-        d = U - m_prev[k]
-        d2 = wp.dot(d, d)
-        wp.atomic_add(acc, 2, d2)
-        wp.atomic_max(acc, 3, wp.sqrt(d2))
-    m_prev[k] = U
+    r2 = wp.float64(0.0)
+    d2 = wp.float64(0.0)
+    if k < n_markers:
+        X = m_pos[k]
+        U = wp.vec2d(interp_at(u, lat_u, kind, X, flags), interp_at(v, lat_v, kind, X, flags))
+        r = m_vel[k] - U
+        r2 = wp.dot(r, r)
+        if ctl_outer[1] > 0:
+            d = U - m_prev[k]
+            d2 = wp.dot(d, d)
+        m_prev[k] = U
+    block_sum_and_max(acc, 0, r2, 1, wp.sqrt(r2), k)
+    block_sum_and_max(acc, 2, d2, 3, wp.sqrt(d2), k)
 
 
 @wp.kernel

@@ -373,3 +373,24 @@ def test_region_check_follows_a_polygon_outline_not_its_bounding_circle():
                                                   st.dem.state.theta, st.cflags], device="cpu")
         flags.append(int(st.cflags.numpy()[0]))
     assert flags == [0, 1]
+
+
+def test_the_step_records_hold_every_bodys_state_and_forces_one_row_per_step():
+    """The record kernels write one body per thread and the ring counters move on in a launch of their
+    own: after the run, the last row is the DEM state and the hydrodynamic forces of every body (in its
+    own columns), and there is one row per step in both rings."""
+    bodies = tuple(Body(shape=Disk(D / 2), density=1250.0 + 50.0 * k, position=((1.5 + 1.6 * k) * D, 6 * D),
+                        name=f"disk{k}") for k in range(4))
+    sim, rec = run(box_scene(width=8.0, end_time=0.03, bodies=bodies))
+    st = sim.stepper
+    n = sim.iteration
+    assert rec["time"].shape == (n,) and rec["body_position"].shape == (n, 4, 2)
+    np.testing.assert_array_equal(rec["body_position"][-1], st.dem.state.x.numpy()[:4])
+    np.testing.assert_array_equal(rec["body_angle"][-1], st.dem.state.theta.numpy()[:4])
+    np.testing.assert_array_equal(rec["body_velocity"][-1], st.dem.state.v.numpy()[:4])
+    np.testing.assert_array_equal(rec["body_force"][-1], st.hydro_force.numpy())
+    # the bodies differ (densities, places): a row written to the wrong columns would not match
+    assert len({tuple(p) for p in rec["body_position"][-1]}) == 4
+    forces = st.drain_force_history()
+    assert forces.shape[0] == n
+    np.testing.assert_array_equal(forces[-1, 1:].reshape(4, 3)[:, :2], st.hydro_force.numpy())

@@ -31,6 +31,7 @@ import numpy as np
 import warp as wp
 
 from rcfdem_warp.kernels import coupling as KC
+from rcfdem_warp.kernels.ibm_forces import ring_advance
 
 from ..bodies import Body, Motion
 from ..boundary import SIDES, BoundaryKind
@@ -291,10 +292,11 @@ class CoupledStepper(IBMStepper):
         dm = self.dem.model
         wp.launch(KC.region_check, dim=n, inputs=[dm.shapes, dm.shape_id, dm.motion, self.region_box, st.x,
                                                   st.theta, self.cflags], device=d)
-        wp.launch(KC.record_coupled_step, dim=1,
+        wp.launch(KC.record_coupled_step, dim=max(n, 1),
                   inputs=[self.fluid.clock, self.cstats, n, st.x, st.theta, st.v, st.omega, self.hydro_force,
                           self.hydro_torque, st.contact_force, st.contact_torque, self.rec_counter, self.rec],
                   device=d)
+        wp.launch(ring_advance, dim=1, inputs=[self.rec_counter], device=d)
 
     def body_speed(self) -> float:
         """Largest speed of a body's points now, |v| + |omega| R (reads the DEM state)."""

@@ -211,6 +211,11 @@ class IBMStepper:
         if self.fluid.bcs.time_dependent:
             self.fluid.update_boundary_values(t + dt)
 
+    def _launch_marker_blocks(self, kernel, inputs: list) -> None:
+        """A marker kernel that reduces per thread block: whole blocks over the markers."""
+        bd = self.fluid.L.block_dim
+        wp.launch(kernel, dim=-(-self.model.marker_count // bd) * bd, inputs=inputs, device=self.device, block_dim=bd)
+
     def _inner_iteration(self) -> None:
         fl, m = self.fluid, self.model
         d = self.device
@@ -222,9 +227,9 @@ class IBMStepper:
     def _residual_and_check(self) -> None:
         fl, m, s = self.fluid, self.model, self.settings
         d = self.device
-        wp.launch(KI.forcing_residual, dim=m.marker_count,
-                  inputs=[self.kind, m.lat_u, m.lat_v, F64(s.relaxation), fl.clock, fl.u, fl.v, self.m_pos,
-                          self.m_vel, self.m_dforce, self.acc, self.flags], device=d)
+        self._launch_marker_blocks(KI.forcing_residual,
+                                   [self.kind, m.lat_u, m.lat_v, F64(s.relaxation), fl.clock, m.marker_count, fl.u,
+                                    fl.v, self.m_pos, self.m_vel, self.m_dforce, self.acc, self.flags])
         wp.launch(KI.inner_control, dim=1,
                   inputs=[F64(m.marker_count), F64(1.0 / self.u_ref), F64(s.effective_inner_tol),
                           s.effective_inner_iterations, self.acc, self.ctl_inner, self.ctl_outer, self.stats], device=d)
@@ -240,9 +245,9 @@ class IBMStepper:
         L.launch(KI.compose_velocity, fl.v.shape, [self.vK, fl.force_v, fl.clock, NB, fl.v])
         fl.fill_velocity_ghosts()
         fl.project()
-        wp.launch(KI.outer_residual, dim=m.marker_count,
-                  inputs=[self.kind, m.lat_u, m.lat_v, self.ctl_outer, fl.u, fl.v, self.m_pos, self.m_vel, self.m_prev,
-                          self.acc, self.flags], device=d)
+        self._launch_marker_blocks(KI.outer_residual,
+                                   [self.kind, m.lat_u, m.lat_v, self.ctl_outer, m.marker_count, fl.u, fl.v, self.m_pos,
+                                    self.m_vel, self.m_prev, self.acc, self.flags])
         wp.launch(KI.outer_control, dim=1,
                   inputs=[F64(m.marker_count), F64(1.0 / self.u_ref), F64(s.outer_tol), s.effective_outer_iterations,
                           self.acc, self.ctl_outer, self.stats], device=d)
@@ -313,8 +318,9 @@ class IBMStepper:
         """Once per step: the step's statistics and its row of the force history (``force``, ``torque``)."""
         fl, m, d = self.fluid, self.model, self.device
         wp.launch(KI.end_step, dim=1, inputs=[self.stats], device=d)
-        wp.launch(KFo.record_forces, dim=1, inputs=[fl.clock, force, torque, m.count, self.hist_counter, self.hist],
-                  device=d)
+        wp.launch(KFo.record_forces, dim=max(m.count, 1),
+                  inputs=[fl.clock, force, torque, m.count, self.hist_counter, self.hist], device=d)
+        wp.launch(KFo.ring_advance, dim=1, inputs=[self.hist_counter], device=d)
         wp.launch(KFo.record_step_stats, dim=1, inputs=[fl.clock, self.stats, self.step_counter, self.step_hist],
                   device=d)
 

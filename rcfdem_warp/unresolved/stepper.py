@@ -25,6 +25,7 @@ import numpy as np
 import warp as wp
 
 from rcfdem_warp.kernels import coupling as KC
+from rcfdem_warp.kernels.ibm_forces import ring_advance
 from rcfdem_warp.kernels import unresolved as KU
 
 from ..bodies import Body, Motion
@@ -228,9 +229,10 @@ class UnresolvedStepper:
         fl.predict()
         fl.advance_momentum()
         fl.project()
-        wp.launch(KC.record_coupled_step, dim=1,
+        wp.launch(KC.record_coupled_step, dim=max(n, 1),
                   inputs=[fl.clock, self.cstats, n, st.x, st.theta, st.v, st.omega, st.fluid_force, self.zero_torque,
                           st.contact_force, st.contact_torque, self.rec_counter, self.rec], device=d)
+        wp.launch(ring_advance, dim=1, inputs=[self.rec_counter], device=d)
 
     def reference_speed(self) -> float:
         return self.u_ref
