@@ -1,6 +1,7 @@
 """CUDA checks of the coupled step (run on the GPU machine): the graph-captured step equals the eager
-one to round-off (bit for bit where no atomic sum reorders), CUDA agrees with the CPU on a short settling run (float64), and the DEM's one-thread adaptive pass
-(kernels/dem_serial.py) agrees with its launched steps on a pile of twelve bodies.
+one to round-off (bit for bit where no atomic sum reorders), CUDA agrees with the CPU on a short settling run (float64), and the DEM's one-kernel adaptive pass
+(kernels/dem_serial.py), in one thread and in a block of 32, agrees with its launched steps on a pile of
+twelve bodies.
 
 The GPU machine's Warp has no CPU compiler, so the CPU side comes from a reference file written on a
 CPU machine: ``python benchmarks/cuda_coupled_check.py --write-reference`` (benchmarks/reference/).
@@ -31,21 +32,26 @@ def _run(device: str, capture: bool):
 
 
 def _dem_serial_check() -> bool:
+    """The one-kernel adaptive pass, in one thread and in a block of 32 (each stage's rows split between
+    the threads), against the launched steps on a pile of twelve bodies."""
     from dem_helpers import adaptive_passes, granular
 
     push = np.tile([[1.0, -2.0]], (12, 1))
     runs = []
-    for below in (0, 12):
-        dem = granular(12, seed=4, serial_below=below, device="cuda")
+    for below, threads in ((0, 1), (12, 1), (12, 32)):
+        dem = granular(12, seed=4, serial_below=below, pass_threads=threads, device="cuda")
         runs.append((dem, adaptive_passes(dem, [5e-3] * 30 + [1e-4], push)))
-    (a, (ra, touching)), (b, (rb, _)) = runs
-    # the launched pair kernel sums contacts with atomics from several threads: same terms, any order
-    worst = max(float(np.abs(x["position"] - y["position"]).max()) for x, y in zip(ra, rb))
-    # (a pile amplifies round-off through its collisions: 1 um on bodies of 1 cm is agreement)
-    ok = b.serial and not a.serial and worst < 1e-6 and not b.flags.numpy().any()
-    print(f"DEM one-thread pass vs launched steps on CUDA: serial {b.serial}, contacts {touching}, "
-          f"max |dx| {worst:.3g} m: {'ok' if ok else 'FAIL'}")
-    return ok
+    (a, (ra, touching)) = runs[0]
+    ok_all = True
+    for b, (rb, _) in runs[1:]:
+        # the launched pair kernel sums contacts with atomics from several threads: same terms, any order
+        worst = max(float(np.abs(x["position"] - y["position"]).max()) for x, y in zip(ra, rb))
+        # (a pile amplifies round-off through its collisions: 1 um on bodies of 1 cm is agreement)
+        ok = b.serial and not a.serial and worst < 1e-6 and not b.flags.numpy().any()
+        ok_all = ok_all and ok
+        print(f"DEM one-kernel pass ({b.pass_threads} threads) vs launched steps on CUDA: serial {b.serial}, "
+              f"contacts {touching}, max |dx| {worst:.3g} m: {'ok' if ok else 'FAIL'}")
+    return ok_all
 
 
 def main() -> int:

@@ -24,6 +24,7 @@
 #   brief:   `fdm`'s check and step profile, then its D/40 cylinder runs by LIMIT s (a small device budget).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
+#   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check), then the 64 disks and squares at 480² with it.
 #   scale:   issue 12 in a small budget: bench_suspension's 10,000 and 1,000 disks (the CUDA check beside it),
 #            then the seed's 64 disks at 480², seed 0 alone (LIMIT 330 by default).
 #   forms:   issue 15: the exact solves' forms on CUDA (profile_step: the cavity 128²-4096² by FFT and 128² dense,
@@ -229,6 +230,22 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     wait
     timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk;progress=log" \
         > "$OUT/log_disk0.txt" 2>&1 ;;
+  dempass)  # issue 12 by LIMIT s: the CUDA check (the DEM's one-kernel pass in 1 and 32 threads against the launched
+            # steps), then, if the block passed it, the seed's 64 disks at 480², seed 0 alone, with the pass in one block
+            # of 64 threads for up to 64 bodies (against `scale`'s 161 s with the launched steps), then the squares'
+            # two seeds side by side with it
+    LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
+    if grep -q "(32 threads) vs launched.*: ok" "$OUT/log_check.txt"; then
+      timeout -k 15 $(left) $V --dem-pass 64 64 "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk-block;progress=log" \
+          > "$OUT/log_diskb.txt" 2>&1
+      for s in 0 1; do
+        (timeout -k 15 $(left) $V --dem-pass 64 64 "sedimentation-64:shape=square;seeds=$s;output_dir=$OUT/sed64-square;progress=log" \
+            > "$OUT/log_square$s.txt" 2>&1) &
+      done
+      wait
+    fi ;;
   alone)  # issues 11 and 15, each run alone on the GPU (their wall times are the result), by LIMIT s: VIV D/40
           # (validate, records kept), the 16-case sweep, then the speed-against-error rows of DKT D/25.6 and
           # sedimentation D/48 (forcing 10x2 and 5x1, Aitken) as time allows

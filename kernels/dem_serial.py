@@ -1,11 +1,15 @@
-"""Every DEM step of an adaptive pass in one thread (device code), for scenes of a few bodies.
+"""Every DEM step of an adaptive pass in one kernel of one thread block (device code), for scenes of a
+few tens of bodies.
 
 A contact of stiff springs inside a fluid step needs thousands of DEM steps (the DKT pair pressed
-together: ~1,100 per coupling pass at D/25.6). Launched stage by stage, each step is four tiny
-kernels, and on a GPU their launch cost, not their work, sets the time. With a few bodies one
-thread does all of it: ``dem_serial_steps`` runs ``loop[1]`` steps of the same stages as
-``DemSolver._launch_step`` (drift, all-pairs broad phase, pair forces, kick; the functions the
-stage kernels call), in the same order, so on the CPU the result is bit for bit the launched one.
+together: ~1,100 per coupling pass at D/25.6; a 64-disk bed at 480²: 40-190 per pass). Launched stage
+by stage, each step is four tiny kernels, and on a GPU their launch cost, not their work, sets the
+time. ``dem_serial_steps`` runs ``loop[1]`` steps of the same stages as ``DemSolver._launch_step``
+(drift, all-pairs broad phase, pair forces, kick; the functions the stage kernels call) in one block:
+thread ``lane`` of ``nt`` takes the rows lane, lane + nt, ... of each stage, with block barriers
+between the stages (a stage reads what the others' rows wrote). With one thread that is every row in
+order, so on the CPU (always one thread) the result is bit for bit the launched one; with more the
+contact sums' atomic adds come in any order, as in the launched pair kernel.
 
 Its parameters are the union of the four stages' (~62 arrays, ~3.6 KB): CUDA's classic limit for a
 kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py
@@ -18,6 +22,7 @@ from .dem_broadphase import find_pairs_rows
 from .dem_cells import CellGrid
 from .dem_contact import ContactParams, ShapeTable, pair_forces_rows
 from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
+from .linalg import block_barrier
 
 wp.set_module_options({"enable_backward": False})
 
@@ -91,28 +96,45 @@ def dem_serial_steps(
     loop: wp.array(dtype=wp.int32),
 ):
     """loop[1] DEM steps of size dt[0] (dem_choose_substeps set both); the pair list rebuilt every
-    step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread."""
+    step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread block
+    (launch_tiled, dim 1)."""
+    _blk, lane = wp.tid()
+    nt = wp.block_dim()
+    bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
     h = dt[0]
+    steps = loop[1]
     no_stale_check = wp.float64(-1.0)
     all_pairs = CellGrid()  # inactive: every pair is tested
     all_pairs.active = 0
-    for _step in range(loop[1]):
-        clear_contact_sums(0, n_bodies, contact_force, contact_torque)
-        drift_bodies(0, n_moving, moving_ids, motion, inv_mass, inv_inertia, presc_index, presc, release, h, time,
-                     no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
-                     external_torque, x_build, x, theta, v, omega, held, flags)
+    for _step in range(steps):
+        for b in range(lane, n_bodies, nt):
+            clear_contact_sums(b, b + 1, contact_force, contact_torque)
+        for k in range(lane, n_moving, nt):
+            drift_bodies(k, k + 1, moving_ids, motion, inv_mass, inv_inertia, presc_index, presc, release, h, time,
+                         no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
+                         external_torque, x_build, x, theta, v, omega, held, flags)
+        block_barrier(bar)  # every pose drifted and every contact sum cleared
         if pairs_enabled != 0:
-            find_pairs_rows(0, n_bodies, n_bodies, max_pairs, all_pairs, wp.float64(0.0), skin, bound_radius,
-                            inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
-                            period)
-            pair_forces_rows(0, n_bodies, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
-                             new_count, new_pair, new_ft, pair_count, pair_j, pair_ft, pair_energy, pair_overlap,
-                             contact_force, contact_torque, period)
-        kick_bodies(0, n_dyn, dyn_ids, wp.float64(0.5), shapes, shape_id, mass, inv_mass, inv_inertia, damping,
-                    angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls, wall_point,
-                    wall_normal, h, x, theta, fluid_force, fluid_torque, external_force, external_torque, v, omega,
-                    contact_force, contact_torque, wall_ft, wall_energy, wall_overlap, force, torque, force_int,
-                    torque_int, flags)
-        time[0] = time[0] + h
-    loop[1] = 0
-    loop[0] = 0
+            for i in range(lane, n_bodies, nt):
+                find_pairs_rows(i, i + 1, n_bodies, max_pairs, all_pairs, wp.float64(0.0), skin, bound_radius,
+                                inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
+                                period)
+            block_barrier(bar)
+            for i in range(lane, n_bodies, nt):
+                pair_forces_rows(i, i + 1, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
+                                 new_count, new_pair, new_ft, pair_count, pair_j, pair_ft, pair_energy, pair_overlap,
+                                 contact_force, contact_torque, period)
+            block_barrier(bar)  # every pair's force added to both bodies' sums
+        for k in range(lane, n_dyn, nt):
+            kick_bodies(k, k + 1, dyn_ids, wp.float64(0.5), shapes, shape_id, mass, inv_mass, inv_inertia, damping,
+                        angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls,
+                        wall_point, wall_normal, h, x, theta, fluid_force, fluid_torque, external_force,
+                        external_torque, v, omega, contact_force, contact_torque, wall_ft, wall_energy, wall_overlap,
+                        force, torque, force_int, torque_int, flags)
+        block_barrier(bar)  # every body kicked before the next step clears its sums
+        if lane == 0:
+            time[0] = time[0] + h
+        block_barrier(bar)
+    if lane == 0:
+        loop[1] = 0
+        loop[0] = 0

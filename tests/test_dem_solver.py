@@ -232,8 +232,8 @@ def test_an_adaptive_dem_step_is_four_launches_and_clears_the_contact_sums():
 
 
 def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
-    """A pass of a few bodies runs in one thread (kernels/dem_serial.py): the same stages in the same
-    order, so the trajectories, the contact sums and the pair history equal the launched steps'
+    """A pass of a few bodies runs in one kernel (kernels/dem_serial.py; one thread on the CPU): the same
+    stages in the same order, so the trajectories, the contact sums and the pair history equal the launched steps'
     exactly (disks and polygons, walls, friction, a pass in contact and one in free flight)."""
     n = 12
     launched = _granular(n, seed=4)
@@ -254,8 +254,8 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
 
 
 def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters():
-    """Serial on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), and only without
-    the hash grid; not by default on the CPU. Its parameters must fit CUDA's classic 4 KB
+    """The one-kernel pass on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), and only
+    without the hash grid; not by default on the CPU. Its parameters must fit CUDA's classic 4 KB
     kernel-parameter space: a Warp array is passed as a 56-byte struct (data, grad, shape[4],
     strides[4], ndim, flags)."""
     from rcfdem_warp.dem.solver import SERIAL_BODIES_CUDA
@@ -267,6 +267,11 @@ def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters
     assert SERIAL_BODIES_CUDA >= 2  # the DKT pair
     with pytest.raises(ConfigError, match="serial_below = -1"):
         _granular(4, serial_below=-1)
+    # the block's threads: one on the CPU whatever is asked; a count outside 1..1024 is refused
+    assert _granular(4, serial_below=4, pass_threads=64).pass_threads == 1
+    for bad in (0, 2048, 2.0, True):
+        with pytest.raises(ConfigError, match=f"pass_threads = {bad!r} is not allowed"):
+            _granular(4, pass_threads=bad)
 
     def size(t):
         if wp.types.is_array(t):

@@ -44,8 +44,11 @@ __all__ = ["BroadPhase", "DemSolver"]
 log = logging.getLogger("rcfdem_warp.dem")
 F64 = wp.float64
 SERIAL_BODIES_CUDA = 8
-"""On CUDA, up to this many bodies an adaptive pass runs all its DEM steps in one thread
+"""On CUDA, up to this many bodies an adaptive pass runs all its DEM steps in one kernel
 (``kernels/dem_serial.py``): its all-pairs work grows as n^2, a launched step costs four launches."""
+PASS_THREADS_CUDA = 1
+"""Threads of that kernel's one block on CUDA (1: the measured serial pass; more split each stage's rows
+between them, docs/dem.md)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -162,9 +165,11 @@ class DemSolver:
         widened so that each period is a whole number of cells (``_grid_dims``). Positions are not
         wrapped here: the caller keeps them in the box.
     serial_below: up to this many bodies, when every pair is tested (no spatial hash), ``run_adaptive``
-        runs all the DEM steps of a pass in one kernel on one thread instead of four launches per step
-        (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU, where
-        launches are cheap and it does not gain (docs/dem.md).
+        runs all the DEM steps of a pass in one kernel of one thread block instead of four launches per
+        step (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU,
+        where launches are cheap and it does not gain (docs/dem.md).
+    pass_threads: the threads of that block on CUDA (1 to 1024; default ``PASS_THREADS_CUDA``); the CPU
+        runs it in one thread.
     """
 
     def __init__(
@@ -184,6 +189,7 @@ class DemSolver:
         dt_unlimited: float | None = None,
         period: tuple[float, float] = (0.0, 0.0),
         serial_below: int | None = None,
+        pass_threads: int | None = None,
     ):
         bodies = list(bodies)
         for k, b in enumerate(bodies):
@@ -290,7 +296,13 @@ class DemSolver:
         if isinstance(serial_below, bool) or not isinstance(serial_below, (int, np.integer)) or serial_below < 0:
             raise ConfigError(f"serial_below = {serial_below!r} is not allowed: must be an integer >= 0 (bodies)")
         self.serial = self._all_pairs and n <= serial_below
-        """run_adaptive runs its DEM steps in one thread (``kernels/dem_serial.py``)."""
+        """run_adaptive runs its DEM steps in one kernel (``kernels/dem_serial.py``)."""
+        if pass_threads is None:
+            pass_threads = PASS_THREADS_CUDA
+        if isinstance(pass_threads, bool) or not isinstance(pass_threads, (int, np.integer)) or not 1 <= pass_threads <= 1024:
+            raise ConfigError(f"pass_threads = {pass_threads!r} is not allowed: must be an integer from 1 to 1024")
+        self.pass_threads = 1 if d.is_cpu else int(pass_threads)
+        """Threads of that kernel's block."""
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
@@ -582,11 +594,13 @@ class DemSolver:
         self._steps_since_rebuild = 1
 
     def _serial_steps(self) -> None:
-        """The steps that dem_choose_substeps set, in one thread: the stages of ``_launch_step(True)``."""
+        """The steps that dem_choose_substeps set, in one block of ``pass_threads``: the stages of
+        ``_launch_step(True)``."""
         m, s = self.model, self.state
-        wp.launch(
+        wp.launch_tiled(
             dem_serial_steps,
             dim=1,
+            block_dim=self.pass_threads,
             inputs=[
                 m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
                 self.max_pairs, self.broad_phase.skin, self._period, wp.vec2d(*self.gravity), self._dparams,
