@@ -253,6 +253,33 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
     assert launched.flags.numpy().tolist() == serial.flags.numpy().tolist() == [0, 0, 0, 0]
 
 
+def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch):
+    """The one-kernel pass in a block of several threads (Warp's cooperative CPU blocks stand in for
+    CUDA's): each stage's rows split between 5 threads (12 bodies: uneven shares), block barriers between
+    the stages. A stage that ran before another thread's rows of the stage it depends on were done would
+    read stale poses or sums; the contact sums' atomic adds come in another order than the launched
+    steps', so agreement is to round-off, amplified by the pile's collisions."""
+    n = 12
+    launched = _granular(n, seed=4)
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+    block = _granular(n, seed=4, serial_below=n, pass_threads=5)
+    assert block.serial and block.pass_threads == 5
+    push = np.tile([[1.0, -2.0]], (n, 1))
+    dts = [5e-3] * 30 + [1e-4]
+    b, _ = _adaptive_passes(block, dts, push)
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", False)
+    a, touching = _adaptive_passes(launched, dts, push)
+    assert touching > 6
+    # the reordered sums differ by 2e-18 m after 15 passes and the pile's collisions amplify that to 3e-8 m
+    # by the 31st; without the barrier after the drift the bodies end 1e-3 m apart, without the one after
+    # the pair forces 4e-2 m (measured by taking each out): 1e-6 m (as the CUDA check) tells them apart
+    worst = max(float(np.abs(ra["position"] - rb["position"]).max()) for ra, rb in zip(a, b))
+    assert worst < 1e-6, worst
+    assert np.array_equal(launched.state.pair_count.numpy(), block.state.pair_count.numpy())
+    assert np.array_equal(launched.state.time.numpy(), block.state.time.numpy())
+    assert block._loop.numpy().tolist() == [0, 0] and block.flags.numpy().tolist() == [0, 0, 0, 0]
+
+
 def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters():
     """The one-kernel pass on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), and only
     without the hash grid; not by default on the CPU. Its parameters must fit CUDA's classic 4 KB
@@ -267,7 +294,8 @@ def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters
     assert SERIAL_BODIES_CUDA >= 2  # the DKT pair
     with pytest.raises(ConfigError, match="serial_below = -1"):
         _granular(4, serial_below=-1)
-    # the block's threads: one on the CPU whatever is asked; a count outside 1..1024 is refused
+    # the block's threads: one on the CPU whatever is asked (but with Warp's CPU blocks, the test above); a
+    # count outside 1..1024 is refused
     assert _granular(4, serial_below=4, pass_threads=64).pass_threads == 1
     for bad in (0, 2048, 2.0, True):
         with pytest.raises(ConfigError, match=f"pass_threads = {bad!r} is not allowed"):

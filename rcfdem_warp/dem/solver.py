@@ -169,7 +169,7 @@ class DemSolver:
         step (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU,
         where launches are cheap and it does not gain (docs/dem.md).
     pass_threads: the threads of that block on CUDA (1 to 1024; default ``PASS_THREADS_CUDA``); the CPU
-        runs it in one thread.
+        runs it in one thread (unless ``wp.config.enable_cpu_blocks``: Warp's fibers, for the tests).
     """
 
     def __init__(
@@ -301,8 +301,8 @@ class DemSolver:
             pass_threads = PASS_THREADS_CUDA
         if isinstance(pass_threads, bool) or not isinstance(pass_threads, (int, np.integer)) or not 1 <= pass_threads <= 1024:
             raise ConfigError(f"pass_threads = {pass_threads!r} is not allowed: must be an integer from 1 to 1024")
-        self.pass_threads = 1 if d.is_cpu else int(pass_threads)
-        """Threads of that kernel's block."""
+        self.pass_threads = 1 if d.is_cpu and not wp.config.enable_cpu_blocks else int(pass_threads)
+        """Threads of that kernel's block (on the CPU only with Warp's cooperative CPU blocks, as a test)."""
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
