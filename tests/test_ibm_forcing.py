@@ -365,3 +365,51 @@ def test_capture_while_conditions_are_single_flags(monkeypatch):
     st.step()
     assert len(seen) >= 4, seen  # outer, inner, pressure, momentum loops at least
     assert all(shape == (1,) and dtype is wp.int32 for shape, dtype in seen), seen
+
+
+def test_slip_residuals_sum_per_block_whatever_the_block_and_the_marker_count(monkeypatch):
+    """The slip residuals reduce per thread block (one atomic per block): on whole blocks over the markers,
+    the threads past the last marker adding nothing. Warp's cooperative CPU blocks stand in for CUDA's:
+    blocks of 64 threads over a marker count that is not a multiple of 64 give the one-thread blocks'
+    increments exactly, their sum of squares to round-off and their maximum exactly."""
+    from rcfdem_warp.kernels import ibm_forcing as KI
+
+    st = _stepper([_disk(), _disk(x=3.2, y=1.1, r=0.3)])
+    n = st.model.marker_count
+    assert n % 64 != 0
+    st.prepare(0.0, 0.01, 0.0)
+    st.begin_step()  # a predictor with slip at the markers
+
+    def residuals(block_dim):
+        monkeypatch.setattr(st.fluid.L, "block_dim", block_dim)
+        out = {}
+        for name, kernel in (("inner", KI.forcing_residual), ("outer", KI.outer_residual)):
+            st.acc.zero_()
+            st.m_prev.fill_(wp.vec2d(0.1, -0.2))
+            fl, m = st.fluid, st.model
+            if name == "inner":
+                inputs = [st.kind, m.lat_u, m.lat_v, wp.float64(st.settings.relaxation), fl.clock, n, fl.u, fl.v,
+                          st.m_pos, st.m_vel, st.m_dforce, st.acc, st.flags]
+            else:
+                st.ctl_outer.assign(np.array([1, 1], dtype=np.int32))  # second outer pass: the change too
+                inputs = [st.kind, m.lat_u, m.lat_v, st.ctl_outer, n, fl.u, fl.v, st.m_pos, st.m_vel, st.m_prev,
+                          st.acc, st.flags]
+            st._launch_marker_blocks(kernel, inputs)
+            out[name] = (st.acc.numpy().copy(), st.m_dforce.numpy().copy(), st.m_prev.numpy().copy())
+        return out
+
+    one = residuals(1)
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+    blocks = residuals(64)
+    # every marker's slip is in the sums: r = dF dt / relax, from the increments the kernel wrote
+    acc, dforce, _ = blocks["inner"]
+    r = dforce[:n] * 0.01 / st.settings.relaxation
+    np.testing.assert_allclose(acc[0], np.sum(r * r), rtol=1e-12)
+    np.testing.assert_allclose(acc[1], np.max(np.hypot(r[:, 0], r[:, 1])), rtol=1e-12)
+    for name in ("inner", "outer"):
+        (a1, d1, p1), (a64, d64, p64) = one[name], blocks[name]
+        assert a1[0] > 0 and (name == "inner" or a1[2] > 0)
+        np.testing.assert_allclose(a64[[0, 2]], a1[[0, 2]], rtol=1e-13)  # sums: another order of additions
+        np.testing.assert_array_equal(a64[[1, 3]], a1[[1, 3]])  # maxima: exact
+        np.testing.assert_array_equal(d64, d1)
+        np.testing.assert_array_equal(p64, p1)
