@@ -6,6 +6,7 @@ closed box sized to hold them, settling from rest.
     python benchmarks/bench_suspension.py --device cuda --bodies 64 1000 10000 --shape disk --markdown out.md
     python benchmarks/bench_suspension.py --device cuda --bodies 1000 --shape square
     python benchmarks/bench_suspension.py --device cuda --bodies --seed64   # the seed's 64 disks at 480 x 480
+    python benchmarks/bench_suspension.py --device cuda --bodies --seed64 --settle 5 --dem-pass 64 64   # in contact
 
 ``--solvers auto iterative`` runs each case with the default solves (in these boxes the exact FFT ones,
 docs/fluid.md) and with MGPCG and CG.
@@ -106,12 +107,20 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--seed64", action="store_true",
                    help="also the seed's sedimentation-64 scene (480 x 480, --shape), early in its settling")
+    p.add_argument("--settle", type=float, default=0.0,
+                   help="--seed64: time it from this simulated time on (s; the bed in contact from ~3 s)")
+    p.add_argument("--dem-pass", nargs=2, type=int, metavar=("BODIES", "THREADS"),
+                   help="CUDA: the DEM's one-kernel adaptive pass up to BODIES bodies in a block of THREADS")
     p.add_argument("--solvers", nargs="+", default=["auto"], choices=["auto", "iterative"],
                    help="the default solves (auto: the exact FFT ones in these boxes) and/or MGPCG with CG, case by case")
     p.add_argument("--markdown")
     args = p.parse_args(argv)
     if args.fraction is None:
         args.fraction = 0.25 if args.shape == "square" else 0.3
+    if args.dem_pass:
+        from rcfdem_warp.dem import solver
+
+        solver.SERIAL_BODIES_CUDA, solver.PASS_THREADS_CUDA = args.dem_pass
     rows = []
     cases = [("box", n, sv) for n in args.bodies for sv in args.solvers]
     cases += [("seed64", None, sv) for sv in args.solvers] * args.seed64
@@ -129,6 +138,9 @@ def main(argv=None) -> int:
             num = sc.numerics
             sc = sc.with_changes(numerics=replace(num, pressure=replace(num.pressure, kind="mgpcg"), momentum_solver="cg"))
         sim = Simulation(sc, device=args.device, write_outputs=False)
+        while kind == "seed64" and sim.t < args.settle:
+            sim.dt = sim._choose_dt()
+            sim._advance()
         t0 = None
         for k in range(args.warmup + args.steps):
             if k == args.warmup:
@@ -142,7 +154,7 @@ def main(argv=None) -> int:
         ms = 1e3 * wall / args.steps
         parts = split(sim)
         total = max(sum(parts.values()), 1e-30)
-        label = n if kind == "box" else f"{n} (seed 3.5)"
+        label = n if kind == "box" else f"{n} (seed 3.5, t = {sim.t:.3g} s)"
         rows.append([label, args.shape, solvers, sim.stepper.grid.cells, str(sim.device), round(ms, 2), round(float(its), 2),
                      f"{n * args.steps / wall:.3g}"]
                     + [f"{parts[k]:.2f} ({100 * parts[k] / total:.0f} %)" for k in PARTS])

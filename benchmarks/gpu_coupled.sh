@@ -231,13 +231,18 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk;progress=log" \
         > "$OUT/log_disk0.txt" 2>&1 ;;
   dempass)  # issue 12 by LIMIT s: the CUDA check (the DEM's one-kernel pass in 1 and 32 threads against the launched
-            # steps), then, if the block passed it, the seed's 64 disks at 480², seed 0 alone, with the pass in one block
+            # steps), then, if the block passed it, the 480² bed's step at t = 5 s with each (bench_suspension
+            # --settle 5), the seed's 64 disks at 480², seed 0 alone, with the pass in one block
             # of 64 threads for up to 64 bodies (against `scale`'s 161 s with the launched steps), then the squares'
             # two seeds side by side with it
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
     if grep -q "(32 threads) vs launched.*: ok" "$OUT/log_check.txt"; then
+      for pass in "8 1" "64 64"; do  # the bed in contact at t = 5 s: launched DEM steps, then the 64-thread block
+        timeout -k 15 120 python3 benchmarks/bench_suspension.py --device cuda --bodies --seed64 --settle 5 \
+            --dem-pass $pass >> "$OUT/log_bench_pass.txt" 2>&1
+      done
       timeout -k 15 $(left) $V --dem-pass 64 64 "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk-block;progress=log" \
           > "$OUT/log_diskb.txt" 2>&1
       for s in 0 1; do
