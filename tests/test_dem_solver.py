@@ -236,7 +236,7 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
     stages in the same order, so the trajectories, the contact sums and the pair history equal the launched steps'
     exactly (disks and polygons, walls, friction, a pass in contact and one in free flight)."""
     n = 12
-    launched = _granular(n, seed=4)
+    launched = _granular(n, seed=4, serial_below=0)
     serial = _granular(n, seed=4, serial_below=n)
     assert serial.serial and not launched.serial
     push = np.tile([[1.0, -2.0]], (n, 1))  # N/m, with gravity: piles the mix into a corner
@@ -260,7 +260,7 @@ def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_step
     read stale poses or sums; the contact sums' atomic adds come in another order than the launched
     steps', so agreement is to round-off, amplified by the pile's collisions."""
     n = 12
-    launched = _granular(n, seed=4)
+    launched = _granular(n, seed=4, serial_below=0)
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
     block = _granular(n, seed=4, serial_below=n, pass_threads=5)
     assert block.serial and block.pass_threads == 5
@@ -281,15 +281,16 @@ def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_step
 
 
 def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters():
-    """The one-kernel pass on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), and only
-    without the hash grid; not by default on the CPU. Its parameters must fit CUDA's classic 4 KB
+    """The one-kernel pass on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), on the CPU
+    up to SERIAL_BODIES_CPU, and only without the hash grid. Its parameters must fit CUDA's classic 4 KB
     kernel-parameter space: a Warp array is passed as a 56-byte struct (data, grad, shape[4],
     strides[4], ndim, flags)."""
     from rcfdem_warp.dem.solver import SERIAL_BODIES_CUDA
     from rcfdem_warp.kernels.dem_serial import dem_serial_steps
 
-    assert _granular(8).serial is False  # the CPU's default
-    assert _granular(70, serial_below=100).serial is False  # the hash grid: launched
+    assert _granular(8).serial is True and _granular(64).serial is True  # the CPU's default: every all-pairs scene
+    assert _granular(65).serial is False  # the hash grid: launched
+    assert _granular(70, serial_below=100).serial is False
     assert _granular(70, serial_below=100, broad_phase=BroadPhase(all_pairs_below=100)).serial is True
     assert SERIAL_BODIES_CUDA >= 2  # the DKT pair
     with pytest.raises(ConfigError, match="serial_below = -1"):

@@ -46,6 +46,10 @@ F64 = wp.float64
 SERIAL_BODIES_CUDA = 8
 """On CUDA, up to this many bodies an adaptive pass runs all its DEM steps in one kernel
 (``kernels/dem_serial.py``): its all-pairs work grows as n^2, a launched step costs four launches."""
+SERIAL_BODIES_CPU = 64
+"""On the CPU, where a launch's threads run one after the other anyway, the same one-kernel pass for
+every scene without the spatial hash (``BroadPhase.all_pairs_below``): it saves the four launches of each
+DEM step (docs/dem.md)."""
 PASS_THREADS_CUDA = 1
 """Threads of that kernel's one block on CUDA (1: the measured serial pass; more split each stage's rows
 between them, docs/dem.md)."""
@@ -166,8 +170,8 @@ class DemSolver:
         wrapped here: the caller keeps them in the box.
     serial_below: up to this many bodies, when every pair is tested (no spatial hash), ``run_adaptive``
         runs all the DEM steps of a pass in one kernel of one thread block instead of four launches per
-        step (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA; 0 on the CPU,
-        where launches are cheap and it does not gain (docs/dem.md).
+        step (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA,
+        ``SERIAL_BODIES_CPU`` on the CPU (docs/dem.md).
     pass_threads: the threads of that block on CUDA (1 to 1024; default ``PASS_THREADS_CUDA``); the CPU
         runs it in one thread (unless ``wp.config.enable_cpu_blocks``: Warp's fibers, for the tests).
     """
@@ -292,7 +296,7 @@ class DemSolver:
         self.cells.count = wp.zeros(cells, dtype=wp.int32, device=d)
         self.cells.bodies = wp.zeros(cells * self.cells.cap, dtype=wp.int32, device=d)
         if serial_below is None:
-            serial_below = 0 if d.is_cpu else SERIAL_BODIES_CUDA
+            serial_below = SERIAL_BODIES_CPU if d.is_cpu else SERIAL_BODIES_CUDA
         if isinstance(serial_below, bool) or not isinstance(serial_below, (int, np.integer)) or serial_below < 0:
             raise ConfigError(f"serial_below = {serial_below!r} is not allowed: must be an integer >= 0 (bodies)")
         self.serial = self._all_pairs and n <= serial_below
