@@ -23,8 +23,12 @@
 #   short:   a D/10 VIV (compilation), VIV D/40 alone, then `sweep` (LIMIT 330 by default).
 #   brief:   `fdm`'s check and step profile, then its D/40 cylinder runs by LIMIT s (a small device budget).
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
-#   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side.
-#   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check), then the 64 disks and squares at 480² with it.
+#   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side (DEMPASS="--dem-pass 64 64"
+#            to run them with the DEM's pass in a block, as `dempass` found it).
+#   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
+#            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
+#   rows11:  issue 11, each run alone: sedimentation D/48, DKT D/25.6, VIV D/40 and D/80 (validate), then the
+#            speed-against-error rows (bench_coupled) as time allows; rows11b: the 10,000-disk step, then the rows.
 #   scale:   issue 12 in a small budget: bench_suspension's 10,000 and 1,000 disks (the CUDA check beside it),
 #            then the seed's 64 disks at 480², seed 0 alone (LIMIT 330 by default).
 #   forms:   issue 15: the exact solves' forms on CUDA (profile_step: the cavity 128²-4096² by FFT and 128² dense,
@@ -56,7 +60,7 @@ scale_bench() {  # issue 12's scale rows (10,000, 1,000, 64 disks, the seed's 48
 two_seeds() {  # issue 12: validate sedimentation-64 at 480², shape $1, layout seeds 0 and 1 side by side, each
   # by $2 s; a run the limit cuts keeps its records (rebuild the report elsewhere with -p from_dir=DIR/sed64-$1)
   for s in 0 1; do
-    (timeout -k 15 "$2" $V "sedimentation-64:shape=$1;seeds=$s;output_dir=$OUT/sed64-$1;progress=log" \
+    (timeout -k 15 "$2" $V ${DEMPASS:-} "sedimentation-64:shape=$1;seeds=$s;output_dir=$OUT/sed64-$1;progress=log" \
         > "$OUT/log_$1$s.txt" 2>&1) &
   done
   wait
@@ -131,6 +135,15 @@ fft_steps() {  # issue 15: the exact solves in the FFT form (uniform grids) agai
 fdm_runs() {  # the D/40 cylinder to t = 110 with the exact pressure, the exact solves, and MGPCG with CG
   timeout -k 15 160 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm_fdm" --resolutions \
       --variants-at 40 --variants "exact pressure" "exact solves" "iterative solves" --budget 120 > "$OUT/log_ibm_fdm.txt" 2>&1
+}
+rows11_bench() {  # issue 11's CUDA speed-against-error rows, coarsest first, each case by what is left (uses left())
+  B="python3 benchmarks/bench_coupled.py --device cuda --forcing 10x2 5x1"
+  for c in "sedimentation 12 24 48" "dkt 12.8 25.6" "viv 20 40"; do
+    set -- $c; case_=$1; shift
+    [ "$(left)" -gt 40 ] || break
+    timeout -k 15 $(left) $B --case $case_ --resolutions "$@" --modes aitken constant explicit \
+        --budget $(( $(left) - 30 )) --markdown "$OUT/bench_$case_.md" > "$OUT/log_bench_$case_.txt" 2>&1
+  done
 }
 export -f sweep16; export OUT
 case $part in
@@ -231,26 +244,39 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 $(left) $V "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk;progress=log" \
         > "$OUT/log_disk0.txt" 2>&1 ;;
   dempass)  # issue 12 by LIMIT s: the CUDA check (the DEM's one-kernel pass in 1 and 32 threads against the launched
-            # steps), then, if the block passed it, the 480² bed's step at t = 5 s with each (bench_suspension
-            # --settle 5), the seed's 64 disks at 480², seed 0 alone, with the pass in one block
-            # of 64 threads for up to 64 bodies (against `scale`'s 161 s with the launched steps), then the squares'
-            # two seeds side by side with it
+            # steps), then, if the block passed it, the 480² bed's step at t = 5 s with the launched DEM steps and with
+            # the pass in one block of 64 threads (bench_suspension --settle 5), then the seed's 64 disks at 480², seeds
+            # 0 and 1 side by side (the block pass if it passed the check; `squares` takes DEMPASS from the log)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
+    pass=""
     if grep -q "(32 threads) vs launched.*: ok" "$OUT/log_check.txt"; then
-      for pass in "8 1" "64 64"; do  # the bed in contact at t = 5 s: launched DEM steps, then the 64-thread block
+      for p in "8 1" "64 64"; do  # the bed in contact at t = 5 s: launched DEM steps, then the 64-thread block
         timeout -k 15 120 python3 benchmarks/bench_suspension.py --device cuda --bodies --seed64 --settle 5 \
-            --dem-pass $pass >> "$OUT/log_bench_pass.txt" 2>&1
+            --dem-pass $p >> "$OUT/log_bench_pass.txt" 2>&1
       done
-      timeout -k 15 $(left) $V --dem-pass 64 64 "sedimentation-64:shape=disk;seeds=0;output_dir=$OUT/sed64-disk-block;progress=log" \
-          > "$OUT/log_diskb.txt" 2>&1
-      for s in 0 1; do
-        (timeout -k 15 $(left) $V --dem-pass 64 64 "sedimentation-64:shape=square;seeds=$s;output_dir=$OUT/sed64-square;progress=log" \
-            > "$OUT/log_square$s.txt" 2>&1) &
-      done
-      wait
-    fi ;;
+      pass="--dem-pass 64 64"
+    fi
+    echo "dem pass for the beds: ${pass:-launched steps}" > "$OUT/log_dempass.txt"
+    DEMPASS="$pass" two_seeds disk $(left) ;;
+  rows11)  # issue 11 by LIMIT s, each run alone: the three cases' validations at the seed's resolutions (records kept),
+           # VIV D/80, then the speed-against-error rows (bench_coupled: forcing 10x2 and 5x1, Aitken, the constant
+           # factor and the explicit pass), coarsest first, as time allows
+    LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    timeout -k 10 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_sed.txt" 2>&1
+    timeout -k 10 $(left) $V "dkt:resolutions=25.6" > "$OUT/log_dkt.txt" 2>&1
+    timeout -k 10 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_viv.txt" 2>&1
+    timeout -k 10 $(left) $V "viv:resolutions=80;end_time=150;progress=log" > "$OUT/log_viv80.txt" 2>&1
+    rows11_bench ;;
+  rows11b)  # by LIMIT s: issue 12's 10,000-disk step again (the record kernels now one body per thread), then issue
+            # 11's speed-against-error rows (after `rows11` ran out of time)
+    LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
+    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    timeout -k 15 150 python3 benchmarks/bench_suspension.py --device cuda --bodies 10000 \
+        --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
+    rows11_bench ;;
   alone)  # issues 11 and 15, each run alone on the GPU (their wall times are the result), by LIMIT s: VIV D/40
           # (validate, records kept), the 16-case sweep, then the speed-against-error rows of DKT D/25.6 and
           # sedimentation D/48 (forcing 10x2 and 5x1, Aitken) as time allows
