@@ -265,6 +265,9 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
            # factor and the explicit pass), coarsest first, as time allows
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
+    # issue 15's 128² step with the pair launches (34 launches, 41 before; each twice: the first after a compile)
+    timeout -k 10 60 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:128 cavity:128 \
+        cylinder:20:warm120 > "$OUT/log_prof128.txt" 2>&1
     timeout -k 10 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_sed.txt" 2>&1
     timeout -k 10 $(left) $V "dkt:resolutions=25.6" > "$OUT/log_dkt.txt" 2>&1
     timeout -k 10 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_viv.txt" 2>&1

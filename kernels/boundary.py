@@ -6,8 +6,9 @@ Side order: 0 left, 1 right, 2 bottom, 3 top. Velocity codes (rcfdem_warp/bounda
 3 periodic. Pressure codes: 0 Neumann, 1 Dirichlet (p = 0 on the boundary face), 2 periodic.
 
 Tangential velocity behind a no-slip (or moving) wall: quadratic extrapolation (see ``wall_ghost``).
-Fill the y-sides first, then the x-sides over all rows (ghost rows included), so corners are
-consistent. Each kernel thread handles one row (x-sides) or one column (y-sides).
+Velocity: fill the y-sides first, then the x-sides over all rows (ghost rows included), so corners are
+consistent; each kernel thread handles one row (x-sides) or one column (y-sides). Scalars: both in one
+launch, with the same result (``fill_scalar_ghosts``).
 """
 
 from typing import Any
@@ -153,48 +154,68 @@ def fill_velocity_y_sides(
                     u[I, hi - 1 + k] = u[I, hi - k]
 
 
+@wp.func
+def scalar_y_ghost(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), ny: int, col: int, row: int):
+    """The value of ghost row ``row`` of column ``col`` behind the bottom or top side, from the column's cells."""
+    lo = G
+    hi = G + ny
+    cb = pcodes[2]
+    ct = pcodes[3]
+    if row < lo:
+        k = lo - row
+        if cb == P_PERIODIC:
+            return p[col, hi - k]
+        if cb == P_DIRICHLET:
+            return -p[col, lo + k - 1]
+        return p[col, lo + k - 1]
+    k = row - hi + 1
+    if cb == P_PERIODIC:
+        return p[col, lo + k - 1]
+    if ct == P_DIRICHLET:
+        return -p[col, hi - k]
+    return p[col, hi - k]
+
+
+@wp.func
+def scalar_cell_or_y_ghost(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), ny: int, col: int, row: int):
+    """p[col, row] once the bottom and top ghosts are filled, without reading a ghost row (another thread
+    writes it)."""
+    if row >= G and row < G + ny:
+        return p[col, row]
+    return scalar_y_ghost(p, pcodes, ny, col, row)
+
+
 @wp.kernel
-def fill_scalar_ghosts(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), nx: int, ny: int, axis: int):
-    """Cell-centred scalar ghosts; ``axis`` 1 fills the y-sides (thread = column), 0 the x-sides (thread = row)."""
+def fill_scalar_ghosts(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), nx: int, ny: int):
+    """Cell-centred scalar ghosts in one launch: thread t fills the bottom and top ghosts of cell column t
+    and the left and right ghosts of row t (ghost rows included: the corners). A corner is the left/right
+    rule applied to the bottom/top rule's value, which the row's thread computes from the cells itself, so
+    the result is that of filling the y-sides over every column and then the x-sides over every row."""
     t = wp.tid()
-    if axis == 1:
-        if t < p.shape[0]:
-            cb = pcodes[2]
-            ct = pcodes[3]
-            lo = G
-            hi = G + ny
-            for k in range(1, G + 1):
-                if cb == P_PERIODIC:
-                    p[t, lo - k] = p[t, hi - k]
-                    p[t, hi - 1 + k] = p[t, lo + k - 1]
+    if t >= G and t < G + nx:
+        lo = G
+        hi = G + ny
+        for k in range(1, G + 1):
+            p[t, lo - k] = scalar_y_ghost(p, pcodes, ny, t, lo - k)
+            p[t, hi - 1 + k] = scalar_y_ghost(p, pcodes, ny, t, hi - 1 + k)
+    if t < p.shape[1]:
+        cl = pcodes[0]
+        cr = pcodes[1]
+        lo = G
+        hi = G + nx
+        for k in range(1, G + 1):
+            if cl == P_PERIODIC:
+                p[lo - k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, t)
+                p[hi - 1 + k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, t)
+            else:
+                if cl == P_DIRICHLET:
+                    p[lo - k, t] = -scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, t)
                 else:
-                    if cb == P_DIRICHLET:
-                        p[t, lo - k] = -p[t, lo + k - 1]
-                    else:
-                        p[t, lo - k] = p[t, lo + k - 1]
-                    if ct == P_DIRICHLET:
-                        p[t, hi - 1 + k] = -p[t, hi - k]
-                    else:
-                        p[t, hi - 1 + k] = p[t, hi - k]
-    else:
-        if t < p.shape[1]:
-            cl = pcodes[0]
-            cr = pcodes[1]
-            lo = G
-            hi = G + nx
-            for k in range(1, G + 1):
-                if cl == P_PERIODIC:
-                    p[lo - k, t] = p[hi - k, t]
-                    p[hi - 1 + k, t] = p[lo + k - 1, t]
+                    p[lo - k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, t)
+                if cr == P_DIRICHLET:
+                    p[hi - 1 + k, t] = -scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, t)
                 else:
-                    if cl == P_DIRICHLET:
-                        p[lo - k, t] = -p[lo + k - 1, t]
-                    else:
-                        p[lo - k, t] = p[lo + k - 1, t]
-                    if cr == P_DIRICHLET:
-                        p[hi - 1 + k, t] = -p[hi - k, t]
-                    else:
-                        p[hi - 1 + k, t] = p[hi - k, t]
+                    p[hi - 1 + k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, t)
 
 
 from ._generic import register_float_overloads  # noqa: E402

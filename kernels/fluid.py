@@ -52,8 +52,8 @@ def ab2_weights(clock: wp.array(dtype=wp.float64)):
     return wp.float64(1.0) + wp.float64(0.5) * r, -wp.float64(0.5) * r
 
 
-@wp.kernel
-def momentum_rhs_u(
+@wp.func
+def momentum_rhs_u_rows(
     u: wp.array2d(dtype=Any),
     v: wp.array2d(dtype=Any),
     p: wp.array2d(dtype=Any),
@@ -69,9 +69,9 @@ def momentum_rhs_u(
     nb: int,
     conv: wp.array2d(dtype=Any),
     rhs: wp.array2d(dtype=Any),
+    tid: int,
 ):
     """rhs = dt * (-AB2(H) - dp/dx + f_b [+ nu L u^n with Crank-Nicolson]) on the unknown u-faces."""
-    tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
         I = a + off_x
@@ -120,8 +120,8 @@ def momentum_rhs_u(
             rhs[a, bcol] = rhs.dtype(dt * val)
 
 
-@wp.kernel
-def momentum_rhs_v(
+@wp.func
+def momentum_rhs_v_rows(
     u: wp.array2d(dtype=Any),
     v: wp.array2d(dtype=Any),
     p: wp.array2d(dtype=Any),
@@ -137,9 +137,9 @@ def momentum_rhs_v(
     nb: int,
     conv: wp.array2d(dtype=Any),
     rhs: wp.array2d(dtype=Any),
+    tid: int,
 ):
     """rhs = dt * (-AB2(H) - dp/dy + f_b [+ nu L v^n]) on the unknown v-faces."""
-    tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
         I = a + off_x
@@ -203,8 +203,8 @@ def add_to_face(field: wp.array2d(dtype=Any), i: int, j: int, val: wp.float64):
     field[i, j] = field.dtype(wp.float64(field[i, j]) + val)
 
 
-@wp.kernel
-def weight_rhs(
+@wp.func
+def weight_rhs_rows(
     rhs: wp.array2d(dtype=Any),
     force: wp.array2d(dtype=Any),
     use_force: int,
@@ -217,11 +217,11 @@ def weight_rhs(
     correction: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
     x0: wp.array2d(dtype=Any),
+    tid: int,
 ):
     """b = V (rhs + dt f): the right-hand side of the momentum solve. Its initial guess is x0 = rhs + dt f
     plus the previous step's implicit correction (the solution minus the explicit increment, stored by
     apply_implicit_increment), which changes slowly from step to step."""
-    tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, rhs.shape[1])
     if a < rhs.shape[0]:
         dt = clock[1]
@@ -231,8 +231,8 @@ def weight_rhs(
             b[a, c] = b.dtype(wx[a] * wy[c] * val)
 
 
-@wp.kernel
-def add_increment(
+@wp.func
+def add_increment_rows(
     field: wp.array2d(dtype=Any),
     inc: wp.array2d(dtype=Any),
     force: wp.array2d(dtype=Any),
@@ -241,9 +241,9 @@ def add_increment(
     off_x: int,
     off_y: int,
     nb: int,
+    tid: int,
 ):
     """field += inc (+ dt f): applies the momentum increment to the unknown faces."""
-    tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, inc.shape[1])
     if a < inc.shape[0]:
         dt = clock[1]
@@ -251,8 +251,8 @@ def add_increment(
             add_to_face(field, a + off_x, c + off_y, explicit_increment(inc, force, use_force, dt, a, c, off_x, off_y))
 
 
-@wp.kernel
-def apply_implicit_increment(
+@wp.func
+def apply_implicit_increment_rows(
     field: wp.array2d(dtype=Any),
     inc: wp.array2d(dtype=Any),
     rhs: wp.array2d(dtype=Any),
@@ -263,10 +263,10 @@ def apply_implicit_increment(
     off_y: int,
     nb: int,
     correction: wp.array2d(dtype=Any),
+    tid: int,
 ):
     """field += inc (the momentum solve's solution) and correction = inc - (rhs + dt f), the implicit
     part of the increment, kept as the next step's initial guess (weight_rhs)."""
-    tid = wp.tid()
     a, b0, b1, js = row_range(tid, nb, inc.shape[1])
     if a < inc.shape[0]:
         dt = clock[1]
@@ -301,8 +301,8 @@ def divergence_rhs(
             b[i, j] = b.dtype(-flux * inv_dt)
 
 
-@wp.kernel
-def project_u(
+@wp.func
+def project_u_rows(
     u: wp.array2d(dtype=Any),
     phi: wp.array2d(dtype=Any),
     gx: Axis,
@@ -311,9 +311,9 @@ def project_u(
     last_face: int,
     ny: int,
     nb: int,
+    tid: int,
 ):
     """u -= dt dphi/dx on faces first_face..last_face (the faces the projection corrects)."""
-    tid = wp.tid()
     a, j0, j1, js = row_range(tid, nb, ny)
     nf = last_face - first_face + 1
     if a < nf:
@@ -325,8 +325,8 @@ def project_u(
             u[I, J] = u.dtype(wp.float64(u[I, J]) - inv * (wp.float64(phi[I, J]) - wp.float64(phi[I - 1, J])))
 
 
-@wp.kernel
-def project_v(
+@wp.func
+def project_v_rows(
     v: wp.array2d(dtype=Any),
     phi: wp.array2d(dtype=Any),
     gy: Axis,
@@ -335,9 +335,9 @@ def project_v(
     last_face: int,
     nx: int,
     nb: int,
+    tid: int,
 ):
     """v -= dt dphi/dy on y-faces first_face..last_face."""
-    tid = wp.tid()
     i, b0, b1, js = row_range(tid, nb, last_face - first_face + 1)
     if i < nx:
         I = i + G
@@ -347,8 +347,8 @@ def project_v(
             v[I, J] = v.dtype(wp.float64(v[I, J]) - dt / gy.dxf[J] * (wp.float64(phi[I, J]) - wp.float64(phi[I, J - 1])))
 
 
-@wp.kernel
-def update_pressure(
+@wp.func
+def update_pressure_rows(
     p: wp.array2d(dtype=Any),
     phi: wp.array2d(dtype=Any),
     b: wp.array2d(dtype=Any),
@@ -357,9 +357,9 @@ def update_pressure(
     clock: wp.array(dtype=wp.float64),
     rotational: wp.float64,
     nb: int,
+    tid: int,
 ):
     """p += phi - rotational * div(u*)  (div u* = -b dt / V; rotational = nu/2 with Crank-Nicolson)."""
-    tid = wp.tid()
     i, j0, j1, js = row_range(tid, nb, b.shape[1])
     if i < b.shape[0]:
         I = i + G
@@ -368,6 +368,171 @@ def update_pressure(
             J = j + G
             div = -wp.float64(b[i, j]) * dt / (gx.dxc[I] * gy.dxc[J])
             p[I, J] = p.dtype(wp.float64(p[I, J]) + wp.float64(phi[I, J]) - rotational * div)
+
+
+# The step's kernels over the u and the v faces (and the cells) in one launch each: threads [0, n0) take
+# the first block, the next ones the second (and [n0, n1) / [n1, ...) with a third); rcfdem_warp/launch.py
+# Launcher.group. On a small grid a step is launch-bound, so each pair is one graph node fewer.
+
+
+@wp.kernel
+def momentum_rhs_pair(
+    body_force0: wp.float64,
+    off_x0: int,
+    off_y0: int,
+    nb0: int,
+    conv0: wp.array2d(dtype=Any),
+    rhs0: wp.array2d(dtype=Any),
+    body_force1: wp.float64,
+    off_x1: int,
+    off_y1: int,
+    nb1: int,
+    conv1: wp.array2d(dtype=Any),
+    rhs1: wp.array2d(dtype=Any),
+    n0: int,
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    nu: wp.float64,
+    scheme: int,
+    implicit_diffusion: int,
+):
+    """The explicit increments of the u faces (block 0) and the v faces (block 1)."""
+    tid = wp.tid()
+    if tid < n0:
+        momentum_rhs_u_rows(u, v, p, gx, gy, clock, nu, body_force0, scheme, implicit_diffusion, off_x0, off_y0, nb0,
+                            conv0, rhs0, tid)
+    else:
+        momentum_rhs_v_rows(u, v, p, gx, gy, clock, nu, body_force1, scheme, implicit_diffusion, off_x1, off_y1, nb1,
+                            conv1, rhs1, tid - n0)
+
+
+@wp.kernel
+def weight_rhs_pair(
+    rhs0: wp.array2d(dtype=Any),
+    force0: wp.array2d(dtype=Any),
+    wx0: wp.array(dtype=wp.float64),
+    wy0: wp.array(dtype=wp.float64),
+    off_x0: int,
+    off_y0: int,
+    nb0: int,
+    correction0: wp.array2d(dtype=Any),
+    b0: wp.array2d(dtype=Any),
+    x00: wp.array2d(dtype=Any),
+    rhs1: wp.array2d(dtype=Any),
+    force1: wp.array2d(dtype=Any),
+    wx1: wp.array(dtype=wp.float64),
+    wy1: wp.array(dtype=wp.float64),
+    off_x1: int,
+    off_y1: int,
+    nb1: int,
+    correction1: wp.array2d(dtype=Any),
+    b1: wp.array2d(dtype=Any),
+    x01: wp.array2d(dtype=Any),
+    n0: int,
+    use_force: int,
+    clock: wp.array(dtype=wp.float64),
+):
+    """weight_rhs_rows of the u (block 0) and v (block 1) momentum systems."""
+    tid = wp.tid()
+    if tid < n0:
+        weight_rhs_rows(rhs0, force0, use_force, wx0, wy0, clock, off_x0, off_y0, nb0, correction0, b0, x00, tid)
+    else:
+        weight_rhs_rows(rhs1, force1, use_force, wx1, wy1, clock, off_x1, off_y1, nb1, correction1, b1, x01, tid - n0)
+
+
+@wp.kernel
+def add_increment_pair(
+    field0: wp.array2d(dtype=Any),
+    inc0: wp.array2d(dtype=Any),
+    force0: wp.array2d(dtype=Any),
+    off_x0: int,
+    off_y0: int,
+    nb0: int,
+    field1: wp.array2d(dtype=Any),
+    inc1: wp.array2d(dtype=Any),
+    force1: wp.array2d(dtype=Any),
+    off_x1: int,
+    off_y1: int,
+    nb1: int,
+    n0: int,
+    use_force: int,
+    clock: wp.array(dtype=wp.float64),
+):
+    """add_increment_rows of u (block 0) and v (block 1)."""
+    tid = wp.tid()
+    if tid < n0:
+        add_increment_rows(field0, inc0, force0, use_force, clock, off_x0, off_y0, nb0, tid)
+    else:
+        add_increment_rows(field1, inc1, force1, use_force, clock, off_x1, off_y1, nb1, tid - n0)
+
+
+@wp.kernel
+def apply_implicit_increment_pair(
+    field0: wp.array2d(dtype=Any),
+    inc0: wp.array2d(dtype=Any),
+    rhs0: wp.array2d(dtype=Any),
+    force0: wp.array2d(dtype=Any),
+    off_x0: int,
+    off_y0: int,
+    nb0: int,
+    correction0: wp.array2d(dtype=Any),
+    field1: wp.array2d(dtype=Any),
+    inc1: wp.array2d(dtype=Any),
+    rhs1: wp.array2d(dtype=Any),
+    force1: wp.array2d(dtype=Any),
+    off_x1: int,
+    off_y1: int,
+    nb1: int,
+    correction1: wp.array2d(dtype=Any),
+    n0: int,
+    use_force: int,
+    clock: wp.array(dtype=wp.float64),
+):
+    """apply_implicit_increment_rows of u (block 0) and v (block 1)."""
+    tid = wp.tid()
+    if tid < n0:
+        apply_implicit_increment_rows(field0, inc0, rhs0, force0, use_force, clock, off_x0, off_y0, nb0, correction0, tid)
+    else:
+        apply_implicit_increment_rows(field1, inc1, rhs1, force1, use_force, clock, off_x1, off_y1, nb1, correction1,
+                                      tid - n0)
+
+
+@wp.kernel
+def project_and_update_pressure(
+    first_u: int,
+    last_u: int,
+    nb0: int,
+    first_v: int,
+    last_v: int,
+    nb1: int,
+    nb2: int,
+    n0: int,
+    n1: int,
+    u: wp.array2d(dtype=Any),
+    v: wp.array2d(dtype=Any),
+    p: wp.array2d(dtype=Any),
+    phi: wp.array2d(dtype=Any),
+    b: wp.array2d(dtype=Any),
+    gx: Axis,
+    gy: Axis,
+    clock: wp.array(dtype=wp.float64),
+    nx: int,
+    ny: int,
+    rotational: wp.float64,
+):
+    """The projection of the u faces (block 0) and the v faces (block 1), and the pressure update of the
+    cells (block 2): each reads phi and writes its own field only."""
+    tid = wp.tid()
+    if tid < n0:
+        project_u_rows(u, phi, gx, clock, first_u, last_u, ny, nb0, tid)
+    elif tid < n1:
+        project_v_rows(v, phi, gy, clock, first_v, last_v, nx, nb1, tid - n0)
+    else:
+        update_pressure_rows(p, phi, b, gx, gy, clock, rotational, nb2, tid - n1)
 
 
 @wp.kernel

@@ -315,8 +315,7 @@ class FluidSolver:
 
     def fill_scalar_ghosts(self, f: wp.array) -> None:
         g = self.grid
-        wp.launch(KB.fill_scalar_ghosts, dim=g.shape_p[0], inputs=[f, self.pcodes, g.nx, g.ny, 1], device=self.device)
-        wp.launch(KB.fill_scalar_ghosts, dim=g.shape_p[1], inputs=[f, self.pcodes, g.nx, g.ny, 0], device=self.device)
+        wp.launch(KB.fill_scalar_ghosts, dim=max(g.shape_p), inputs=[f, self.pcodes, g.nx, g.ny], device=self.device)
 
     def _outflow(self) -> None:
         g, L = self.grid, self.L
@@ -356,34 +355,30 @@ class FluidSolver:
         scheme = 1 if self.settings.convection == Convection.QUICK else 0
         imp = 1 if self.implicit else 0
         fbx, fby = self.body_force
-        L.launch(KF.momentum_rhs_u, self.rhs_u.shape,
-                 [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, fbx, scheme, imp,
-                  self.su_x.offset, self.su_y.offset, NB, self.conv_u, self.rhs_u])
-        L.launch(KF.momentum_rhs_v, self.rhs_v.shape,
-                 [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, fby, scheme, imp,
-                  self.sv_x.offset, self.sv_y.offset, NB, self.conv_v, self.rhs_v])
+        L.group(KF.momentum_rhs_pair, [self.rhs_u.shape, self.rhs_v.shape],
+                [[fbx, self.su_x.offset, self.su_y.offset, NB, self.conv_u, self.rhs_u],
+                 [fby, self.sv_x.offset, self.sv_y.offset, NB, self.conv_v, self.rhs_v]],
+                [self.u, self.v, self.p, self.gx, self.gy, self.clock, self.nu, scheme, imp])
 
     def advance_momentum(self) -> None:
         """Steps 3-4: u* = u^n + du with the forcing in force_u/force_v (when use_force is set)."""
         L = self.L
         uf = self.use_force
         if self.implicit:
-            for rhs, f, w, s_x, s_y, b, d, corr in (
-                    (self.rhs_u, self.force_u, self.wu, self.su_x, self.su_y, self.bu, self.du, self.corr_u),
-                    (self.rhs_v, self.force_v, self.wv, self.sv_x, self.sv_y, self.bv, self.dv, self.corr_v)):
-                L.launch(KF.weight_rhs, rhs.shape, [rhs, f, uf, w[0], w[1], self.clock, s_x.offset, s_y.offset, NB,
-                                                    corr, b, d])
+            L.group(KF.weight_rhs_pair, [self.rhs_u.shape, self.rhs_v.shape],
+                    [[self.rhs_u, self.force_u, *self.wu, self.su_x.offset, self.su_y.offset, NB, self.corr_u, self.bu,
+                      self.du],
+                     [self.rhs_v, self.force_v, *self.wv, self.sv_x.offset, self.sv_y.offset, NB, self.corr_v, self.bv,
+                      self.dv]], [uf, self.clock])
             self.momentum_solver.solve()
-            for field, rhs, f, s_x, s_y, d, corr in (
-                    (self.u, self.rhs_u, self.force_u, self.su_x, self.su_y, self.du, self.corr_u),
-                    (self.v, self.rhs_v, self.force_v, self.sv_x, self.sv_y, self.dv, self.corr_v)):
-                L.launch(KF.apply_implicit_increment, d.shape, [field, d, rhs, f, uf, self.clock, s_x.offset,
-                                                                s_y.offset, NB, corr])
+            L.group(KF.apply_implicit_increment_pair, [self.du.shape, self.dv.shape],
+                    [[self.u, self.du, self.rhs_u, self.force_u, self.su_x.offset, self.su_y.offset, NB, self.corr_u],
+                     [self.v, self.dv, self.rhs_v, self.force_v, self.sv_x.offset, self.sv_y.offset, NB, self.corr_v]],
+                    [uf, self.clock])
         else:
-            L.launch(KF.add_increment, self.rhs_u.shape, [self.u, self.rhs_u, self.force_u, uf, self.clock,
-                                                           self.su_x.offset, self.su_y.offset, NB])
-            L.launch(KF.add_increment, self.rhs_v.shape, [self.v, self.rhs_v, self.force_v, uf, self.clock,
-                                                           self.sv_x.offset, self.sv_y.offset, NB])
+            L.group(KF.add_increment_pair, [self.rhs_u.shape, self.rhs_v.shape],
+                    [[self.u, self.rhs_u, self.force_u, self.su_x.offset, self.su_y.offset, NB],
+                     [self.v, self.rhs_v, self.force_v, self.sv_x.offset, self.sv_y.offset, NB]], [uf, self.clock])
         self.fill_velocity_ghosts()
 
     def _make_pressure_solver(self, ends_x, ends_y):
@@ -403,12 +398,11 @@ class FluidSolver:
         self._pressure_rhs()
         self.pressure_solver.solve()
         self.fill_scalar_ghosts(self.phi)
-        f0, f1 = self.u_faces
-        L.launch(KF.project_u, (f1 - f0 + 1, g.ny), [self.u, self.phi, self.gx, self.clock, f0, f1, g.ny, NB])
-        f0, f1 = self.v_faces
-        L.launch(KF.project_v, (g.nx, f1 - f0 + 1), [self.v, self.phi, self.gy, self.clock, f0, f1, g.nx, NB])
-        L.launch(KF.update_pressure, (g.nx, g.ny), [self.p, self.phi, self.div_b, self.gx, self.gy, self.clock,
-                                                     self.rotational, NB])
+        (u0, u1), (v0, v1) = self.u_faces, self.v_faces
+        L.group(KF.project_and_update_pressure, [(u1 - u0 + 1, g.ny), (g.nx, v1 - v0 + 1), (g.nx, g.ny)],
+                [[u0, u1, NB], [v0, v1, NB], [NB]],
+                [self.u, self.v, self.p, self.phi, self.div_b, self.gx, self.gy, self.clock, g.nx, g.ny, self.rotational],
+                traffic_names=["project_u", "project_v", "update_pressure"])
         self.fill_scalar_ghosts(self.p)
         self.fill_velocity_ghosts()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import warp as wp
@@ -23,7 +24,7 @@ TRAFFIC = {
     "rbgs_first_sweep": 1.5,  # half of b read, x written
     "restrict_residual": 5,  # launched on the coarse shape: 4 fine values read, 1 written
     "prolong_add": 2.25,  # fine x read and written, a quarter-size coarse array read
-    "momentum_rhs_u": 6, "momentum_rhs_v": 6, "weight_rhs": 4, "add_increment": 3, "apply_implicit_increment": 5,
+    "momentum_rhs": 6, "weight_rhs": 4, "add_increment": 3, "apply_implicit_increment": 5,
     "divergence_rhs": 3,
     "initial_residual": 3,  # x, b read (b again from cache for |b|^2), r written
     "rbgs_first_two_sweeps": 2,  # b read, x written
@@ -108,16 +109,22 @@ class Launcher:
         """A ``*_pair`` kernel (kernels/linalg.py): one launch over two arrays of different shapes, the
         first block's threads, then the second's. Its arguments: ``inputs0`` (NB: the first block's
         threads per row), ``inputs1``, the first block's thread count, ``shared``."""
-        (ni0, nj0), (ni1, nj1) = shapes
-        _, nb0 = self.rows(ni0, nj0)
-        _, nb1 = self.rows(ni1, nj1)
-        n0, n1 = ni0 * nb0, ni1 * nb1
-        dim = n0 + n1 if self.is_cpu else math.ceil((n0 + n1) / self.block_dim) * self.block_dim
-        args = ([nb0 if a is NB else _f64(a) for a in inputs0] + [nb1 if a is NB else _f64(a) for a in inputs1]
-                + [n0] + [_f64(a) for a in shared])
+        self.group(kernel, shapes, [inputs0, inputs1], shared)
+
+    def group(self, kernel, shapes: list[tuple[int, int]], inputs: list[list], shared: list,
+              traffic_names: list[str] | None = None) -> None:
+        """One launch over k arrays of different shapes (``pair`` is k = 2): block b's threads follow block
+        b - 1's. The kernel's arguments: each block's ``inputs`` (NB: that block's threads per row), the
+        k - 1 thread counts where blocks 1..k-1 start, ``shared``. ``traffic_names``: the TRAFFIC entry of each
+        block (default: the kernel's name without ``_pair``)."""
+        nbs = [self.rows(ni, nj)[1] for ni, nj in shapes]
+        starts = list(itertools.accumulate(ni * nb for (ni, _), nb in zip(shapes, nbs)))
+        dim = starts[-1] if self.is_cpu else math.ceil(starts[-1] / self.block_dim) * self.block_dim
+        args = [nb if a is NB else _f64(a) for ins, nb in zip(inputs, nbs) for a in ins] + starts[:-1] + [
+            _f64(a) for a in shared]
         if self.traffic is not None:
-            name = kernel.key.removesuffix("_pair")
-            self.traffic += TRAFFIC.get(name, 0) * (ni0 * nj0 + ni1 * nj1) * _itemsize(args)
+            names = traffic_names or [kernel.key.removesuffix("_pair")] * len(shapes)
+            self.traffic += sum(TRAFFIC.get(n, 0) * ni * nj for n, (ni, nj) in zip(names, shapes)) * _itemsize(args)
         wp.launch(kernel, dim=dim, inputs=args, device=self.device, block_dim=self.block_dim)
 
     def blocks(self, kernel, n: int, inputs: list, traffic: float = 0.0, block_dim: int = 256) -> None:

@@ -52,6 +52,49 @@ def test_periodic_and_slip_ghosts():
     np.testing.assert_array_equal(u[:, G + ny], u[:, G + ny - 1])
 
 
+def _scalar_ghosts_two_passes(p, pcodes, nx, ny):
+    """The bottom/top ghosts over every column, then the left/right ghosts over every row (corners included)."""
+    P_NEUMANN, P_DIRICHLET, P_PERIODIC = 0, 1, 2
+    p = p.copy()
+    cl, cr, cb, ct = pcodes
+    lo, hi = G, G + ny
+    for k in range(1, G + 1):
+        if cb == P_PERIODIC:
+            p[:, lo - k], p[:, hi - 1 + k] = p[:, hi - k], p[:, lo + k - 1]
+        else:
+            p[:, lo - k] = -p[:, lo + k - 1] if cb == P_DIRICHLET else p[:, lo + k - 1]
+            p[:, hi - 1 + k] = -p[:, hi - k] if ct == P_DIRICHLET else p[:, hi - k]
+    lo, hi = G, G + nx
+    for k in range(1, G + 1):
+        if cl == P_PERIODIC:
+            p[lo - k], p[hi - 1 + k] = p[hi - k], p[lo + k - 1]
+        else:
+            p[lo - k] = -p[lo + k - 1] if cl == P_DIRICHLET else p[lo + k - 1]
+            p[hi - 1 + k] = -p[hi - k] if cr == P_DIRICHLET else p[hi - k]
+    return p
+
+
+@pytest.mark.parametrize("bcs", [
+    Boundaries(left=wall(), right=wall(), bottom=wall(), top=wall()),
+    Boundaries(left=periodic(), right=periodic(), bottom=wall(), top=outflow()),
+    Boundaries(left=inlet(1.0), right=outflow(), bottom=periodic(), top=periodic()),
+    Boundaries(left=outflow(), right=wall(), bottom=outflow(), top=slip()),
+    Boundaries(left=periodic(), right=periodic(), bottom=periodic(), top=periodic()),
+], ids=["walls", "periodic-x-outflow-top", "outflow-right-periodic-y", "outflow-left-bottom", "periodic"])
+def test_scalar_ghosts_in_one_launch_equal_the_two_passes(bcs):
+    """fill_scalar_ghosts fills the y-sides and the x-sides in one launch, each corner from the cells through
+    both rules: the same bits as a y-pass over every column followed by an x-pass over every row (garbage in
+    the ghosts beforehand must not leak into them)."""
+    nx, ny = 6, 5
+    fs = _solver(bcs, nx, ny)
+    pcodes = fs.pcodes.numpy()
+    rng = np.random.default_rng(7)
+    p0 = rng.standard_normal(fs.p.shape)
+    f = wp.array(p0, dtype=wp.float64)
+    fs.fill_scalar_ghosts(f)
+    np.testing.assert_array_equal(f.numpy(), _scalar_ghosts_two_passes(p0, pcodes, nx, ny))
+
+
 def test_inlet_profiles():
     fs = _solver(Boundaries(left=inlet(1.5, "parabolic"), right=outflow(), bottom=wall(), top=wall()))
     u = fs.u.numpy()
