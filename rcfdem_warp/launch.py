@@ -118,9 +118,9 @@ class Launcher:
         k - 1 thread counts where blocks 1..k-1 start, ``shared``. ``traffic_names``: the TRAFFIC entry of each
         block (default: the kernel's name without ``_pair``)."""
         nbs = [self.rows(ni, nj)[1] for ni, nj in shapes]
-        starts = list(itertools.accumulate(ni * nb for (ni, _), nb in zip(shapes, nbs)))
-        dim = starts[-1] if self.is_cpu else math.ceil(starts[-1] / self.block_dim) * self.block_dim
-        args = [nb if a is NB else _f64(a) for ins, nb in zip(inputs, nbs) for a in ins] + starts[:-1] + [
+        ends = list(itertools.accumulate(ni * nb for (ni, _), nb in zip(shapes, nbs)))  # block b: [ends[b-1], ends[b])
+        dim = ends[-1] if self.is_cpu else math.ceil(ends[-1] / self.block_dim) * self.block_dim
+        args = [nb if a is NB else _f64(a) for ins, nb in zip(inputs, nbs) for a in ins] + ends[:-1] + [
             _f64(a) for a in shared]
         if self.traffic is not None:
             names = traffic_names or [kernel.key.removesuffix("_pair")] * len(shapes)
