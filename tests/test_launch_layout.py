@@ -223,3 +223,34 @@ def test_launches_per_solver_iteration():
     # and the whole solve in one launch (one_launch_cells, kernels/block_cg.py)
     per, setup = _per_iteration(lambda tol: pressure(tol, tail_cells=128 * 128, direct=256, one_launch=128 * 128))
     assert per == 0 and setup == 1, (per, setup)
+
+
+def test_fluid_step_launch_budget(monkeypatch):
+    """The launches of one cavity step in the FFT form (the CPU's and CUDA's auto on a uniform grid), which a
+    small grid on a GPU pays one graph node each (docs/benchmarks.md): three exact solves of 2 transforms
+    and 1 line launch each (P = 2n = 256 is radices 8, 8, 4: 3 stages a transform) and 13 of the step's own
+    (3 velocity ghost fills of 2, 2 scalar ghost fills of 1, the paired u/v explicit increments, momentum
+    right-hand sides and increments, the divergence, the projections with the pressure update)."""
+    from rcfdem_warp.scenes.fluid import lid_driven_cavity
+    from rcfdem_warp.steppers import FluidStepper
+
+    n = 128
+    st = FluidStepper(lid_driven_cavity(re=100, n=n), "cpu")
+    dt, t = 0.5 / n, 0.0
+    for k in range(3):
+        st.prepare(t, dt, dt if k else 0.0)
+        st.step()
+        t += dt
+    names = []
+    real = wp.launch
+
+    def counting(kernel, *a, **kw):
+        names.append(kernel.key)
+        return real(kernel, *a, **kw)
+
+    monkeypatch.setattr(wp, "launch", counting)
+    st.prepare(t, dt, dt)
+    st.step()
+    transforms = sum(k.startswith("fft_") for k in names)
+    assert transforms == 3 * 2 * 3 and names.count("tridiagonal_modes") == 3, names
+    assert len(names) - transforms - 3 == 13, names
