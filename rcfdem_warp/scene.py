@@ -44,6 +44,10 @@ class TimeSettings:
     """Target CFL number of the adaptive step (0 < cfl <= 1)."""
     dt_max: float | None = None
     """Upper bound of the adaptive step [s]."""
+    viscous_number: float | None = None
+    """Upper bound of nu dt / h^2 for the adaptive step (h the smallest cell width): an immersed body's drag
+    has an error of first order in this number (Stokes flow: -2.6 % at 0.69, -0.6 % at 0.23; docs/ibm.md),
+    which the CFL step does not bound where the flow is slow. None: no bound."""
     dt_initial: float | None = None
     """First step when the fluid starts at rest [s] (default: from the boundary speeds)."""
     dt_update_interval: int = 10
@@ -62,10 +66,12 @@ class TimeSettings:
         if self.dt is not None:
             require(math.isfinite(self.dt) and self.dt > 0, "time.dt", self.dt, "a positive time step in s, or None")
         require(0 < self.cfl <= 1.0, "time.cfl", self.cfl, "a CFL number in (0, 1]")
-        for name in ("dt_max", "dt_initial", "steady_tolerance"):
+        for name in ("dt_max", "dt_initial", "steady_tolerance", "viscous_number"):
             val = getattr(self, name)
             if val is not None:
                 require(math.isfinite(val) and val > 0, f"time.{name}", val, "a positive number or None")
+        require(self.dt is None or self.viscous_number is None, "time.viscous_number", self.viscous_number,
+                "None with a fixed time.dt (it bounds the adaptive step)")
         require(isinstance(self.dt_update_interval, int) and self.dt_update_interval >= 1, "time.dt_update_interval",
                 self.dt_update_interval, "a positive integer")
         require(1.0 < self.max_dt_growth <= 2.0, "time.max_dt_growth", self.max_dt_growth, "a ratio in (1, 2]")

@@ -52,6 +52,11 @@ CASES = [
     (BOX.replace("hi = 0.02", "hi = -0.02"), "hi = -0.02 is not allowed"),
     (BOX.replace("end_time = 0.01", "end_time = 0.0"), "time.end_time = 0.0 is not allowed"),
     (BOX.replace("end_time = 0.01", "end_time = 0.01\ndt = 0.0"), "time.dt = 0.0 is not allowed"),
+    (BOX.replace("end_time = 0.01", "end_time = 0.01\nviscous_number = -1.0"), "time.viscous_number = -1.0 is not allowed"),
+    (BOX.replace("end_time = 0.01", "end_time = 0.01\ndt = 1e-3\nviscous_number = 0.25"),
+     "time.viscous_number = 0.25 is not allowed: None with a fixed time.dt"),
+    (DRY.replace("end_time = 0.01", "end_time = 0.01\nviscous_number = 0.25") + disk(x=0.5, y=0.5, r=0.1, density="1000.0"),
+     "time.viscous_number = 0.25 needs a fluid"),
     (BOX.replace('[boundaries.top]\nkind = "wall"', '[boundaries.top]\nkind = "lava"'), "kind = 'lava' is not allowed"),
     ('precision = "float16"\n' + BOX, "precision = 'float16' is not allowed"),
     (BOX + '[numerics.pressure]\nkind = "fft"\n', "pressure solver = 'fft' is not allowed: one of ['jacobi', 'cg', 'mgpcg', "
