@@ -185,6 +185,29 @@ def scalar_cell_or_y_ghost(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.i
     return scalar_y_ghost(p, pcodes, ny, col, row)
 
 
+@wp.func
+def scalar_x_ghost(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), nx: int, ny: int, col: int, row: int):
+    """The value of ghost column ``col`` of row ``row`` (ghost rows included) behind the left or right side,
+    from the row's cells once the bottom and top ghosts are filled (scalar_cell_or_y_ghost)."""
+    lo = G
+    hi = G + nx
+    cl = pcodes[0]
+    cr = pcodes[1]
+    if col < lo:
+        k = lo - col
+        if cl == P_PERIODIC:
+            return scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, row)
+        if cl == P_DIRICHLET:
+            return -scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, row)
+        return scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, row)
+    k = col - hi + 1
+    if cl == P_PERIODIC:
+        return scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, row)
+    if cr == P_DIRICHLET:
+        return -scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, row)
+    return scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, row)
+
+
 @wp.kernel
 def fill_scalar_ghosts(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32), nx: int, ny: int):
     """Cell-centred scalar ghosts in one launch: thread t fills the bottom and top ghosts of cell column t
@@ -193,29 +216,13 @@ def fill_scalar_ghosts(p: wp.array2d(dtype=Any), pcodes: wp.array(dtype=wp.int32
     the result is that of filling the y-sides over every column and then the x-sides over every row."""
     t = wp.tid()
     if t >= G and t < G + nx:
-        lo = G
-        hi = G + ny
         for k in range(1, G + 1):
-            p[t, lo - k] = scalar_y_ghost(p, pcodes, ny, t, lo - k)
-            p[t, hi - 1 + k] = scalar_y_ghost(p, pcodes, ny, t, hi - 1 + k)
+            p[t, G - k] = scalar_y_ghost(p, pcodes, ny, t, G - k)
+            p[t, G + ny - 1 + k] = scalar_y_ghost(p, pcodes, ny, t, G + ny - 1 + k)
     if t < p.shape[1]:
-        cl = pcodes[0]
-        cr = pcodes[1]
-        lo = G
-        hi = G + nx
         for k in range(1, G + 1):
-            if cl == P_PERIODIC:
-                p[lo - k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, t)
-                p[hi - 1 + k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, t)
-            else:
-                if cl == P_DIRICHLET:
-                    p[lo - k, t] = -scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, t)
-                else:
-                    p[lo - k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, lo + k - 1, t)
-                if cr == P_DIRICHLET:
-                    p[hi - 1 + k, t] = -scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, t)
-                else:
-                    p[hi - 1 + k, t] = scalar_cell_or_y_ghost(p, pcodes, ny, hi - k, t)
+            p[G - k, t] = scalar_x_ghost(p, pcodes, nx, ny, G - k, t)
+            p[G + nx - 1 + k, t] = scalar_x_ghost(p, pcodes, nx, ny, G + nx - 1 + k, t)
 
 
 from ._generic import register_float_overloads  # noqa: E402

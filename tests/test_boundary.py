@@ -54,7 +54,7 @@ def test_periodic_and_slip_ghosts():
 
 def _scalar_ghosts_two_passes(p, pcodes, nx, ny):
     """The bottom/top ghosts over every column, then the left/right ghosts over every row (corners included)."""
-    P_NEUMANN, P_DIRICHLET, P_PERIODIC = 0, 1, 2
+    P_DIRICHLET, P_PERIODIC = 1, 2  # 0: Neumann
     p = p.copy()
     cl, cr, cb, ct = pcodes
     lo, hi = G, G + ny
