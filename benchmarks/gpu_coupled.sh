@@ -137,6 +137,9 @@ fdm_runs() {  # the D/40 cylinder to t = 110 with the exact pressure, the exact 
   timeout -k 15 160 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm_fdm" --resolutions \
       --variants-at 40 --variants "exact pressure" "exact solves" "iterative solves" --budget 120 > "$OUT/log_ibm_fdm.txt" 2>&1
 }
+left() {  # seconds to the part's deadline $end (set by each part), at least 1
+  local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 ))
+}
 rows11_bench() {  # issue 11's CUDA speed-against-error rows, coarsest first, each case by what is left (uses left())
   B="python3 benchmarks/bench_coupled.py --device cuda --forcing 10x2 5x1"
   for c in "sedimentation 12 24 48" "dkt 12.8 25.6" "viv 20 40"; do
@@ -166,7 +169,6 @@ case $part in
     wait ;;
   final)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_f.txt" 2>&1) &
     timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
@@ -178,13 +180,11 @@ case $part in
          # the CUDA check beside it (mostly compilation); then the seed's 64 disks at 480² to t = 35 s, seeds
          # 0 and 1 side by side (two_seeds)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     fft_steps
     scale_bench 240
     two_seeds disk $(left) ;;
   first)  # by 520 s in all: `fdm`, then VIV D/40 alone with the defaults (the exact solves on CUDA) in what is left
     end=$(( $(date +%s) + 520 ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     fdm_steps
     fdm_runs
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1 ;;
@@ -195,7 +195,6 @@ case $part in
       cylinder:20:fdm+fdmmom+warm120 cylinder:80:warm20 cylinder:80:fdm+fdmmom+warm20 > "$OUT/log_forms.txt" 2>&1 ;;
   coupled)
     LONG=${LIMIT:-470}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 10 120 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm" --resolutions 20 40 \
       --variants-at 0 --budget 100 > "$OUT/log_ibm.txt" 2>&1  # D/20 first: the compilation
     timeout -k 10 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_sed.txt" 2>&1
@@ -210,7 +209,6 @@ case $part in
   last)  # one call for issues 11, 12 and 15 by LIMIT s: bench_suspension alone (the CUDA check beside it), then
          # VIV D/40 alone (validate, records kept), then the 16-case sweep
     LONG=${LIMIT:-420}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     scale_bench $(( LONG * 3 / 8 < 200 ? LONG * 3 / 8 : 200 ))
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150;progress=log" > "$OUT/log_v.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16 ;;
@@ -218,7 +216,6 @@ case $part in
           # records' clock then tells the compilation from the run), then VIV D/40 alone (validate, records
           # kept), then `sweep`
     LONG=${LIMIT:-330}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     [ "${WARM:-1}" = 0 ] || timeout -k 15 90 python3 -c "from rcfdem_warp.scenes import make_builtin; from rcfdem_warp.simulation import \
 Simulation; Simulation(make_builtin('viv', resolution=10, release=1, end_time=1.5), device='cuda', \
 write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine has no pyvista
@@ -237,7 +234,6 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
   scale)  # issue 12 in a small device budget, by LIMIT s: the 10,000 and 1,000 disk steps alone (split and heaviest
           # kernels; the CUDA check beside them), then the seed's 64 disks at 480², seed 0 alone, to t = 35 s
     LONG=${LIMIT:-330}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     (timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1) &
     timeout -k 15 150 python3 benchmarks/bench_suspension.py --device cuda --bodies 10000 1000 \
         --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
@@ -247,9 +243,9 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
   dempass)  # issue 12 by LIMIT s: the CUDA check (the DEM's one-kernel pass in 1 and 32 threads against the launched
             # steps), then, if the block passed it, the 480² bed's step at t = 5 s with the launched DEM steps and with
             # the pass in one block of 64 threads (bench_suspension --settle 5), then the seed's 64 disks at 480², seeds
-            # 0 and 1 side by side (the block pass if it passed the check; `squares` takes DEMPASS from the log)
+            # 0 and 1 side by side (the block pass if it passed the check; log_dempass.txt says which: pass the same
+            # DEMPASS to `squares`)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 15 150 python3 benchmarks/cuda_coupled_check.py > "$OUT/log_check.txt" 2>&1
     pass=""
     if grep -q "(32 threads) vs launched.*: ok" "$OUT/log_check.txt"; then
@@ -265,7 +261,6 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
            # VIV D/80, then the speed-against-error rows (bench_coupled: forcing 10x2 and 5x1, Aitken, the constant
            # factor and the explicit pass), coarsest first, as time allows
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     # issue 15's 128² step with the pair launches (34 launches, 41 before; each twice: the first after a compile)
     timeout -k 10 90 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:128 cavity:128 \
         cylinder:20:warm120 cylinder:80:warm200 > "$OUT/log_prof128.txt" 2>&1
@@ -280,7 +275,6 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
   rows11b)  # by LIMIT s: issue 12's 10,000-disk step again (the record kernels now one body per thread), then issue
             # 11's speed-against-error rows (after `rows11` ran out of time)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 15 150 python3 benchmarks/bench_suspension.py --device cuda --bodies 10000 \
         --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1
     rows11_bench ;;
@@ -288,7 +282,6 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
           # (validate, records kept), the 16-case sweep, then the speed-against-error rows of DKT D/25.6 and
           # sedimentation D/48 (forcing 10x2 and 5x1, Aitken) as time allows
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
     timeout -k 15 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_c.txt" 2>&1
     timeout -k 15 $(left) bash -c sweep16
     B="python3 benchmarks/bench_coupled.py --device cuda --forcing 10x2 5x1 --modes aitken"
@@ -302,7 +295,6 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     (timeout -k 15 $LONG python3 -m rcfdem_warp.cli compare sedimentation-64 --device cuda --out "$OUT/compare-64" \
         --progress log > "$OUT/log_f.txt" 2>&1) &
     (end=$(( $(date +%s) + LONG ))
-     left() { local l=$(( end - $(date +%s) )); echo $(( l > 1 ? l : 1 )); }
      timeout -k 15 $(left) python3 -m rcfdem_warp.cli compare sedimentation --device cuda --out "$OUT/compare-sedimentation" \
         --progress log > "$OUT/log_d.txt" 2>&1
      timeout -k 15 $(left) python3 -m rcfdem_warp.cli compare dkt --device cuda --out "$OUT/compare-dkt" --progress log \
