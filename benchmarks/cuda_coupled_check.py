@@ -1,7 +1,8 @@
 """CUDA checks of the coupled step (run on the GPU machine): the graph-captured step equals the eager
 one to round-off (bit for bit where no atomic sum reorders), CUDA agrees with the CPU on a short settling run (float64), and the DEM's one-kernel adaptive pass
-(kernels/dem_serial.py), in one thread and in a block of 32, agrees with its launched steps on a pile of
-twelve bodies.
+(kernels/dem_serial.py), in one thread and in blocks of 32 and 256 (the pair stage split over triangle pairs
+in the blocks: the pile's squares and triangles), agrees with its launched steps on a pile of twelve bodies.
+``--dem-only`` runs that last check alone (a DEM compile, not the coupled step's).
 
 The GPU machine's Warp has no CPU compiler, so the CPU side comes from a reference file written on a
 CPU machine: ``python benchmarks/cuda_coupled_check.py --write-reference`` (benchmarks/reference/).
@@ -32,13 +33,13 @@ def _run(device: str, capture: bool):
 
 
 def _dem_serial_check() -> bool:
-    """The one-kernel adaptive pass, in one thread and in a block of 32 (each stage's rows split between
-    the threads), against the launched steps on a pile of twelve bodies."""
+    """The one-kernel adaptive pass, in one thread and in blocks of 32 and 256 (each stage's rows split between
+    the threads; the pair stage's triangle pairs), against the launched steps on a pile of twelve bodies."""
     from dem_helpers import adaptive_passes, granular
 
     push = np.tile([[1.0, -2.0]], (12, 1))
     runs = []
-    for below, threads in ((0, 1), (12, 1), (12, 32)):
+    for below, threads in ((0, 1), (12, 1), (12, 32), (12, 256)):
         dem = granular(12, seed=4, serial_below=below, pass_threads=threads, device="cuda")
         runs.append((dem, adaptive_passes(dem, [5e-3] * 30 + [1e-4], push)))
     (a, (ra, touching)) = runs[0]
@@ -49,7 +50,8 @@ def _dem_serial_check() -> bool:
         # (a pile amplifies round-off through its collisions: 1 um on bodies of 1 cm is agreement)
         ok = b.serial and not a.serial and worst < 1e-6 and not b.flags.numpy().any()
         ok_all = ok_all and ok
-        print(f"DEM one-kernel pass ({b.pass_threads} threads) vs launched steps on CUDA: serial {b.serial}, "
+        print(f"DEM one-kernel pass ({b.pass_threads} threads, split pairs {b.split_polygon_pairs}) vs launched "
+              f"steps on CUDA: serial {b.serial}, "
               f"contacts {touching}, max |dx| {worst:.3g} m: {'ok' if ok else 'FAIL'}")
     return ok_all
 
@@ -62,6 +64,10 @@ def main() -> int:
         print(f"wrote {REFERENCE}")
         return 0
     t0 = time.perf_counter()
+    if "--dem-only" in sys.argv:
+        ok = _dem_serial_check()
+        print(f"check took {time.perf_counter() - t0:.1f} s")
+        return 0 if ok else 1
     a, ra = _run("cuda", True)
     b, rb = _run("cuda", False)
     same = all(np.array_equal(ra[k], rb[k]) for k in KEYS)

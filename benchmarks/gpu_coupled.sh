@@ -25,6 +25,9 @@
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side (DEMPASS="--dem-pass 64 64"
 #            to run them with the DEM's pass in a block, as `dempass` found it).
+#   dembed:  issue 12: the 480² beds' DEM alone, its pass's variants (bench_dem_bed.py, ~90 s), then with LIMIT
+#            set both square seeds (DEMPASS).
+#   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
 #   rows11:  issue 15's 128² step and D/80 cylinder with today's auto, then issue 11, each run alone:
@@ -231,6 +234,17 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     two_seeds disk "${LIMIT:-520}" ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, by LIMIT s
     two_seeds square "${LIMIT:-520}" ;;
+  dembed)  # issue 12, ~60-90 s (a DEM compile): the 480² beds' DEM alone (bench_dem_bed.py: the 64 squares at
+           # t = 5.5 s and disks at 5.0 s, the pass's variants, which stage costs what), then `squarepass` by LIMIT
+    timeout -k 15 240 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
+        > "$OUT/log_dembed.txt" 2>&1
+    [ -n "${LIMIT:-}" ] && DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "$LIMIT" ;;
+  squarepass)  # issue 12 by LIMIT s: the DEM pass's CUDA check alone (1, 32, 256 threads; the blocks split the pair
+               # stage over triangle pairs) beside the seed's 64 squares at 480², seeds 0 and 1 side by side, with
+               # DEMPASS (default --dem-pass 64 256)
+    (timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1) &
+    DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "${LIMIT:-520}"
+    wait ;;
   scale)  # issue 12 in a small device budget, by LIMIT s: the 10,000 and 1,000 disk steps alone (split and heaviest
           # kernels; the CUDA check beside them), then the seed's 64 disks at 480², seed 0 alone, to t = 35 s
     LONG=${LIMIT:-330}; end=$(( $(date +%s) + LONG ))

@@ -234,6 +234,63 @@ def finish_potential(
     return g
 
 
+@wp.struct
+class OverlapSums:
+    """The integrals over the overlap of two contact triangles that Munjiza's contact sums (frame
+    centred on x_i): area, first and second moments, and the potential's force, moment and energy parts."""
+
+    area: wp.float64
+    s: wp.vec2d
+    sec: wp.vec3d
+    g: wp.vec2d
+    m: wp.float64
+    e: wp.float64
+
+
+OVERLAP_SUMS = wp.constant(10)
+"""float64 words of an OverlapSums in a flat accumulator (area, s, sec, g, m, e)."""
+
+
+@wp.func
+def triangle_pair_overlap(
+    shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, tj: int, cj: wp.float64, snj: wp.float64,
+    d: wp.vec2d, rj: wp.float64
+) -> OverlapSums:
+    """Contact triangle ti of body i against tj of body j (x_j = d), culled by bounding circles; area 0
+    when they do not overlap."""
+    o = OverlapSums()
+    o.area = wp.float64(0.0)
+    ctr_i = rotate(ci, sni, shapes.tri_center[ti])
+    ri = shapes.tri_radius[ti]
+    if wp.length(ctr_i - d) <= ri + rj:
+        ctr_j = d + rotate(cj, snj, shapes.tri_center[tj])
+        if wp.length(ctr_i - ctr_j) <= ri + shapes.tri_radius[tj]:
+            a = rotate(ci, sni, shapes.tri_a[ti])
+            b = rotate(ci, sni, shapes.tri_b[ti])
+            c = rotate(ci, sni, shapes.tri_c[ti])
+            aj = d + rotate(cj, snj, shapes.tri_a[tj])
+            bj = d + rotate(cj, snj, shapes.tri_b[tj])
+            cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
+            n = int(0)
+            px = vec8d()
+            py = vec8d()
+            if not (separated(a, b, c, aj, bj, cj_) or separated(aj, bj, cj_, a, b, c)):
+                px, py, n = triangle_poly(a, b, c)
+                px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
+            if n >= 3:
+                mo = poly_moments(px, py, n)
+                if mo[0] > wp.float64(0.0):
+                    o.area = mo[0]
+                    o.s = wp.vec2d(mo[1], mo[2])
+                    o.sec = poly_second_moments(px, py, n)
+                    pi = potential_integrals(px, py, n, a, b, c)
+                    pj = potential_integrals(px, py, n, aj, bj, cj_)
+                    o.g = wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
+                    o.m = pi[2] - pj[2]
+                    o.e = pi[3] + pj[3]
+    return o
+
+
 @wp.func
 def polygon_polygon(
     shapes: ShapeTable,
@@ -259,35 +316,15 @@ def polygon_polygon(
     tj0 = shapes.tri_start[sj]
     ntj = shapes.tri_count[sj]
     for ti in range(ti0, ti0 + shapes.tri_count[si]):
-        ctr_i = rotate(ci, sni, shapes.tri_center[ti])
-        ri = shapes.tri_radius[ti]
-        if wp.length(ctr_i - d) <= ri + rj:
-            a = rotate(ci, sni, shapes.tri_a[ti])
-            b = rotate(ci, sni, shapes.tri_b[ti])
-            c = rotate(ci, sni, shapes.tri_c[ti])
-            for tj in range(tj0, tj0 + ntj):
-                ctr_j = d + rotate(cj, snj, shapes.tri_center[tj])
-                if wp.length(ctr_i - ctr_j) <= ri + shapes.tri_radius[tj]:
-                    aj = d + rotate(cj, snj, shapes.tri_a[tj])
-                    bj = d + rotate(cj, snj, shapes.tri_b[tj])
-                    cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
-                    n = int(0)
-                    px = vec8d()
-                    py = vec8d()
-                    if not (separated(a, b, c, aj, bj, cj_) or separated(aj, bj, cj_, a, b, c)):
-                        px, py, n = triangle_poly(a, b, c)
-                        px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
-                    if n >= 3:
-                        mo = poly_moments(px, py, n)
-                        if mo[0] > wp.float64(0.0):
-                            area += mo[0]
-                            s += wp.vec2d(mo[1], mo[2])
-                            sec += poly_second_moments(px, py, n)
-                            pi = potential_integrals(px, py, n, a, b, c)
-                            pj = potential_integrals(px, py, n, aj, bj, cj_)
-                            gsum += wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
-                            msum += pi[2] - pj[2]
-                            esum += pi[3] + pj[3]
+        for tj in range(tj0, tj0 + ntj):
+            o = triangle_pair_overlap(shapes, ti, ci, sni, tj, cj, snj, d, rj)
+            if o.area > wp.float64(0.0):
+                area += o.area
+                s += o.s
+                sec += o.sec
+                gsum += o.g
+                msum += o.m
+                esum += o.e
     return finish_potential(p.kp, gsum, msum, esum, area, s, sec, d, p.zeta_poly)
 
 
@@ -428,6 +465,48 @@ def contact_response(
 
 
 @wp.func
+def respond_to_pair(
+    slot: int,
+    i: int,
+    j: int,
+    d: wp.vec2d,
+    g: ContactGeom,
+    inv_mass: wp.array(dtype=wp.float64),
+    params: ContactParams,
+    h: wp.float64,
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    ft_in: wp.array(dtype=wp.float64),
+    pair_out: wp.array(dtype=wp.int32),
+    ft_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+    overlap_out: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+):
+    """Pair slot ``slot`` (bodies i and j, x_j - x_i = d) with its contact geometry g: the forces added to both
+    bodies' sums, the new history, energy and overlap written."""
+    pair_out[slot] = j
+    ft_new = wp.float64(0.0)
+    e = wp.float64(0.0)
+    ov = wp.float64(0.0)
+    if g.active != 0:
+        fj, ti, tj, fts, et = contact_response(
+            g, d, v[i], omega[i], v[j], omega[j], inv_mass[i], inv_mass[j], params, ft_in[slot], h
+        )
+        wp.atomic_add(contact_force, j, fj)
+        wp.atomic_add(contact_force, i, -fj)
+        wp.atomic_add(contact_torque, i, ti)
+        wp.atomic_add(contact_torque, j, tj)
+        ft_new = fts
+        e = g.energy + et
+        ov = g.overlap
+    ft_out[slot] = ft_new
+    energy_out[slot] = e
+    overlap_out[slot] = ov
+
+
+@wp.func
 def pair_forces_rows(
     i0: int,
     i1: int,
@@ -461,26 +540,134 @@ def pair_forces_rows(
         for k in range(cnt):
             slot = i * max_pairs + k
             j = pair_in[slot]
-            pair_out[slot] = j
             d = min_image(x[j] - xi, period)
             g = pair_geometry(shapes, shape_id[i], shape_id[j], d, theta[i], theta[j], params)
-            ft_new = wp.float64(0.0)
-            e = wp.float64(0.0)
-            ov = wp.float64(0.0)
-            if g.active != 0:
-                fj, ti, tj, fts, et = contact_response(
-                    g, d, v[i], omega[i], v[j], omega[j], inv_mass[i], inv_mass[j], params, ft_in[slot], h
-                )
-                wp.atomic_add(contact_force, j, fj)
-                wp.atomic_add(contact_force, i, -fj)
-                wp.atomic_add(contact_torque, i, ti)
-                wp.atomic_add(contact_torque, j, tj)
-                ft_new = fts
-                e = g.energy + et
-                ov = g.overlap
-            ft_out[slot] = ft_new
-            energy_out[slot] = e
-            overlap_out[slot] = ov
+            respond_to_pair(slot, i, j, d, g, inv_mass, params, h, v, omega, ft_in, pair_out, ft_out, energy_out,
+                            overlap_out, contact_force, contact_torque)
+
+
+# The pair stage split three ways, for a thread block whose threads outnumber the pairs (kernels/dem_serial.py):
+# a polygon pair's triangle pairs are its costly part (16 clippings for two squares), and one thread doing
+# them all in turn sets the stage's time. (1) each row's candidate slots go into one list (entry 0 counts
+# them; whoever resets it must do so a stage ahead), (2) each (listed pair, triangle pair) adds its overlap
+# integrals into the pair's accumulator, (3) each listed pair turns them (or its disk geometry) into forces.
+# In one thread the sums come in the order of polygon_polygon and pair_forces_rows, so the result is theirs
+# bit for bit.
+
+
+@wp.func
+def list_pair_rows(
+    i: int,
+    max_pairs: int,
+    count_in: wp.array(dtype=wp.int32),
+    count_out: wp.array(dtype=wp.int32),
+    pair_list: wp.array(dtype=wp.int32),
+    pair_sums: wp.array(dtype=wp.float64),
+):
+    """Row i's candidate slots appended to pair_list (entry 0 the count), their accumulators zeroed."""
+    cnt = count_in[i]
+    count_out[i] = cnt
+    for k in range(cnt):
+        idx = wp.atomic_add(pair_list, 0, 1)
+        pair_list[1 + idx] = i * max_pairs + k
+        for c in range(OVERLAP_SUMS):
+            pair_sums[idx * OVERLAP_SUMS + c] = wp.float64(0.0)
+
+
+@wp.func
+def listed_pair(
+    idx: int, max_pairs: int, pair_list: wp.array(dtype=wp.int32), pair_in: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec2d), period: wp.vec2d
+):
+    """Listed pair idx: its slot, bodies i and j, and d = x_j - x_i (j's image nearest to i)."""
+    slot = pair_list[1 + idx]
+    i = slot // max_pairs
+    j = pair_in[slot]
+    return slot, i, j, min_image(x[j] - x[i], period)
+
+
+@wp.func
+def add_triangle_pair(
+    w: int,
+    tri_max: int,
+    max_pairs: int,
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    pair_in: wp.array(dtype=wp.int32),
+    pair_list: wp.array(dtype=wp.int32),
+    pair_sums: wp.array(dtype=wp.float64),
+    period: wp.vec2d,
+):
+    """Work item w = (listed pair, triangle ti, triangle tj) of tri_max^2 per pair: if both bodies are
+    polygons with those triangles, their overlap integrals added to the pair's accumulator."""
+    per_pair = tri_max * tri_max
+    idx = w // per_pair
+    ti = (w - idx * per_pair) // tri_max
+    tj = w - idx * per_pair - ti * tri_max
+    slot, i, j, d = listed_pair(idx, max_pairs, pair_list, pair_in, x, period)
+    si = shape_id[i]
+    sj = shape_id[j]
+    if shapes.kind[si] != SHAPE_DISK and shapes.kind[sj] != SHAPE_DISK:
+        if ti < shapes.tri_count[si] and tj < shapes.tri_count[sj]:
+            o = triangle_pair_overlap(shapes, shapes.tri_start[si] + ti, wp.cos(theta[i]), wp.sin(theta[i]),
+                                      shapes.tri_start[sj] + tj, wp.cos(theta[j]), wp.sin(theta[j]), d,
+                                      shapes.radius[sj])
+            if o.area > wp.float64(0.0):
+                b = idx * OVERLAP_SUMS
+                wp.atomic_add(pair_sums, b, o.area)
+                wp.atomic_add(pair_sums, b + 1, o.s[0])
+                wp.atomic_add(pair_sums, b + 2, o.s[1])
+                wp.atomic_add(pair_sums, b + 3, o.sec[0])
+                wp.atomic_add(pair_sums, b + 4, o.sec[1])
+                wp.atomic_add(pair_sums, b + 5, o.sec[2])
+                wp.atomic_add(pair_sums, b + 6, o.g[0])
+                wp.atomic_add(pair_sums, b + 7, o.g[1])
+                wp.atomic_add(pair_sums, b + 8, o.m)
+                wp.atomic_add(pair_sums, b + 9, o.e)
+
+
+@wp.func
+def finish_listed_pair(
+    idx: int,
+    max_pairs: int,
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    inv_mass: wp.array(dtype=wp.float64),
+    params: ContactParams,
+    h: wp.float64,
+    x: wp.array(dtype=wp.vec2d),
+    theta: wp.array(dtype=wp.float64),
+    v: wp.array(dtype=wp.vec2d),
+    omega: wp.array(dtype=wp.float64),
+    pair_in: wp.array(dtype=wp.int32),
+    ft_in: wp.array(dtype=wp.float64),
+    pair_list: wp.array(dtype=wp.int32),
+    pair_sums: wp.array(dtype=wp.float64),
+    pair_out: wp.array(dtype=wp.int32),
+    ft_out: wp.array(dtype=wp.float64),
+    energy_out: wp.array(dtype=wp.float64),
+    overlap_out: wp.array(dtype=wp.float64),
+    contact_force: wp.array(dtype=wp.vec2d),
+    contact_torque: wp.array(dtype=wp.float64),
+    period: wp.vec2d,
+):
+    """Listed pair idx: a polygon pair's contact from its accumulated overlap integrals, any other pair's
+    from pair_geometry; then its response (respond_to_pair)."""
+    slot, i, j, d = listed_pair(idx, max_pairs, pair_list, pair_in, x, period)
+    si = shape_id[i]
+    sj = shape_id[j]
+    g = ContactGeom()
+    if shapes.kind[si] != SHAPE_DISK and shapes.kind[sj] != SHAPE_DISK:
+        b = idx * OVERLAP_SUMS
+        g = finish_potential(params.kp, wp.vec2d(pair_sums[b + 6], pair_sums[b + 7]), pair_sums[b + 8],
+                             pair_sums[b + 9], pair_sums[b], wp.vec2d(pair_sums[b + 1], pair_sums[b + 2]),
+                             wp.vec3d(pair_sums[b + 3], pair_sums[b + 4], pair_sums[b + 5]), d, params.zeta_poly)
+    else:
+        g = pair_geometry(shapes, si, sj, d, theta[i], theta[j], params)
+    respond_to_pair(slot, i, j, d, g, inv_mass, params, h, v, omega, ft_in, pair_out, ft_out, energy_out,
+                    overlap_out, contact_force, contact_torque)
 
 
 @wp.kernel

@@ -9,9 +9,12 @@ time. ``dem_serial_steps`` runs ``loop[1]`` steps of the same stages as ``DemSol
 thread ``lane`` of ``nt`` takes the rows lane, lane + nt, ... of each stage, with block barriers
 between the stages (a stage reads what the others' rows wrote). With one thread that is every row in
 order, so on the CPU (always one thread) the result is bit for bit the launched one; with more the
-contact sums' atomic adds come in any order, as in the launched pair kernel.
+contact sums' atomic adds come in any order, as in the launched pair kernel. In polygon scenes a
+thread's share of the pair stage would be every triangle pair of its rows' pairs (16 clippings for two
+squares, ~0.5 ms of one GPU thread per step in the 64-square bed); there the stage is split so that each
+thread takes (pair, triangle pair) work items (``tri_max``, kernels/dem_contact.py).
 
-Its parameters are the union of the four stages' (~62 arrays, ~3.6 KB): CUDA's classic limit for a
+Its parameters are the union of the four stages' (~64 arrays, ~3.7 KB): CUDA's classic limit for a
 kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py
 checks the size.
 """
@@ -20,7 +23,8 @@ import warp as wp
 
 from .dem_broadphase import find_pairs_rows
 from .dem_cells import CellGrid
-from .dem_contact import ContactParams, ShapeTable, pair_forces_rows
+from .dem_contact import (ContactParams, ShapeTable, add_triangle_pair, finish_listed_pair, list_pair_rows,
+                          pair_forces_rows)
 from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
 from .linalg import block_barrier
 
@@ -36,6 +40,7 @@ def dem_serial_steps(
     dyn_ids: wp.array(dtype=wp.int32),
     pairs_enabled: int,
     max_pairs: int,
+    tri_max: int,
     skin: wp.float64,
     period: wp.vec2d,
     gravity: wp.vec2d,
@@ -94,10 +99,14 @@ def dem_serial_steps(
     torque: wp.array(dtype=wp.float64),
     flags: wp.array(dtype=wp.int32),
     loop: wp.array(dtype=wp.int32),
+    pair_list: wp.array(dtype=wp.int32),
+    pair_sums: wp.array(dtype=wp.float64),
 ):
     """loop[1] DEM steps of size dt[0] (dem_choose_substeps set both); the pair list rebuilt every
     step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread block
-    (launch_tiled, dim 1)."""
+    (launch_tiled, dim 1). tri_max > 0: the pair stage split over (pair, triangle pair) work items
+    (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
+    pair_list (1 + the pair slots) and pair_sums (OVERLAP_SUMS per slot) its scratch; 0: one row per thread."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
@@ -109,6 +118,8 @@ def dem_serial_steps(
     for _step in range(steps):
         for b in range(lane, n_bodies, nt):
             clear_contact_sums(b, b + 1, contact_force, contact_torque)
+        if lane == 0:
+            pair_list[0] = 0  # (read after this step's listing; the last step's readers are behind barriers)
         for k in range(lane, n_moving, nt):
             drift_bodies(k, k + 1, moving_ids, motion, inv_mass, inv_inertia, presc_index, presc, release, h, time,
                          no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
@@ -120,10 +131,24 @@ def dem_serial_steps(
                                 inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
                                 period)
             block_barrier(bar)
-            for i in range(lane, n_bodies, nt):
-                pair_forces_rows(i, i + 1, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
-                                 new_count, new_pair, new_ft, pair_count, pair_j, pair_ft, pair_energy, pair_overlap,
-                                 contact_force, contact_torque, period)
+            if tri_max == 0:
+                for i in range(lane, n_bodies, nt):
+                    pair_forces_rows(i, i + 1, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
+                                     new_count, new_pair, new_ft, pair_count, pair_j, pair_ft, pair_energy,
+                                     pair_overlap, contact_force, contact_torque, period)
+            else:
+                for i in range(lane, n_bodies, nt):
+                    list_pair_rows(i, max_pairs, new_count, pair_count, pair_list, pair_sums)
+                block_barrier(bar)  # every candidate listed, its sums zeroed
+                n_listed = pair_list[0]
+                for w in range(lane, n_listed * tri_max * tri_max, nt):
+                    add_triangle_pair(w, tri_max, max_pairs, shapes, shape_id, x, theta, new_pair, pair_list,
+                                      pair_sums, period)
+                block_barrier(bar)  # every triangle pair's overlap added to its pair's sums
+                for k in range(lane, n_listed, nt):
+                    finish_listed_pair(k, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
+                                       new_pair, new_ft, pair_list, pair_sums, pair_j, pair_ft, pair_energy,
+                                       pair_overlap, contact_force, contact_torque, period)
             block_barrier(bar)  # every pair's force added to both bodies' sums
         for k in range(lane, n_dyn, nt):
             kick_bodies(k, k + 1, dyn_ids, wp.float64(0.5), shapes, shape_id, mass, inv_mass, inv_inertia, damping,

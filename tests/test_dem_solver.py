@@ -253,6 +253,36 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
     assert launched.flags.numpy().tolist() == serial.flags.numpy().tolist() == [0, 0, 0, 0]
 
 
+def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit():
+    """The pass's pair stage split over (pair, triangle pair) work items (the block's form for polygon scenes),
+    run in one thread: the listed pairs and their triangle pairs come in the order of the launched pair
+    kernel and polygon_polygon, so the trajectories and the history are the launched steps' exactly; the
+    squares' and triangles' contacts with each other (4 and 3 triangles: items past a shape's count) are
+    among those compared."""
+    n = 12
+    launched = _granular(n, seed=4, serial_below=0)
+    split = _granular(n, seed=4, serial_below=n)
+    assert split._tri_max == 4 and not split.split_polygon_pairs  # one thread: off unless asked
+    split.split_polygon_pairs = True
+    push = np.tile([[1.0, -2.0]], (n, 1))
+    dts = [5e-3] * 30 + [1e-4]
+    a, _ = _adaptive_passes(launched, dts, push)
+    polygon_pairs = 0
+    clock = wp.zeros(2, dtype=wp.float64, device=split.device)
+    split.state.fluid_force.assign(push)
+    kinds = [k % 4 in (1, 3) for k in range(n)]  # granular(): shapes cycle disk, square, disk, triangle
+    for ra, dt in zip(a, dts):
+        clock.assign(np.array([0.0, dt]))
+        split.run_adaptive(clock, 1)
+        rb = split.arrays()
+        for k in ra:
+            assert np.array_equal(ra[k], rb[k]), k
+        polygon_pairs = max(polygon_pairs, sum(kinds[i] and kinds[j] for i, j, _ in split.active_contacts()))
+    assert polygon_pairs >= 2, polygon_pairs
+    for name in ("pair_count", "pair_j", "pair_ft", "pair_energy", "pair_overlap", "wall_ft", "time"):
+        assert np.array_equal(getattr(launched.state, name).numpy(), getattr(split.state, name).numpy()), name
+
+
 def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch):
     """The one-kernel pass in a block of several threads (Warp's cooperative CPU blocks stand in for
     CUDA's): each stage's rows split between 5 threads (12 bodies: uneven shares), block barriers between
@@ -298,6 +328,12 @@ def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters
     # the block's threads: one on the CPU whatever is asked (but with Warp's CPU blocks, the test above); a
     # count outside 1..1024 is refused
     assert _granular(4, serial_below=4, pass_threads=64).pass_threads == 1
+    # CUDA's default: a warp per 32 bodies (a DKT pair: the one warp that a one-thread block occupies too), and
+    # for polygons enough threads for the triangle pairs of the pairs in contact
+    from rcfdem_warp.dem.solver import POLYGON_PASS_THREADS, auto_pass_threads
+
+    assert [auto_pass_threads(n, False) for n in (1, 2, 32, 33, 64)] == [32, 32, 32, 64, 64]
+    assert auto_pass_threads(2, True) == auto_pass_threads(64, True) == POLYGON_PASS_THREADS <= 1024
     for bad in (0, 2048, 2.0, True):
         with pytest.raises(ConfigError, match=f"pass_threads = {bad!r} is not allowed"):
             _granular(4, pass_threads=bad)

@@ -46,7 +46,7 @@ from ..ibm.stepper import IBMStepper, boundary_and_body_speed
 from ..launch import loop_flag
 from .settings import CouplingMode, CouplingSettings, Relaxation
 
-__all__ = ["CoupledStepper", "build_coupled_stepper", "COUPLED_MOTIONS", "decode_records"]
+__all__ = ["CoupledStepper", "build_coupled_stepper", "COUPLED_MOTIONS", "coupled_dem_solver", "decode_records"]
 
 log = logging.getLogger("rcfdem_warp.coupling")
 
@@ -92,6 +92,44 @@ def domain_walls(grid: Grid, boundaries, gap: float) -> tuple[Wall, ...]:
                  for s in SIDES if boundaries.side(s).kind in SOLID_SIDES)
 
 
+def coupled_dem_solver(scene, bodies, grid: Grid, device, **dem_kw):
+    """The DEM of a coupled scene: its walls (the scene's, or the domain's solid sides ``wall_gap`` inside:
+    the markers' delta support, a quarter cell and a polygon corner's sink) and its largest step. Returns
+    (solver, the reference speed u_ref, the largest fluid step dt_bound, wall_gap); ``dem_kw`` for DemSolver
+    (a benchmark's pass settings)."""
+    cs = scene.coupling if scene.coupling is not None else CouplingSettings()
+    ibm = scene.ibm if scene.ibm is not None else IBMSettings()
+    dems = scene.dem if scene.dem is not None else DEMSettings()
+    bcs = scene.boundaries
+    h = uniform_region(grid).h
+    rho_f = scene.fluid.density
+    moved = [b for b in bodies if b.motion in MOVED_BY_FLUID]
+    nu = scene.fluid.kinematic_viscosity
+    u_ref = (ibm.reference_velocity
+             or max([boundary_and_body_speed(bcs, bodies)] + [gravitational_velocity(b, rho_f, scene.gravity)
+                                                              for b in moved])
+             or min(nu / (2.0 * b.shape.bounding_radius) for b in moved))  # nothing drives: viscous scale
+    ts = scene.time
+    dt_bound = float(ts.dt or ts.dt_max or ts.cfl * h / u_ref)
+    walls = dems.all_walls()
+    if cs.wall_gap is not None:
+        wall_gap = cs.wall_gap * h
+    else:  # the markers' delta support, a quarter cell, and room for a polygon's corner to sink: a
+        # head-on hit at twice the speed scale (seed 3.5's large squares: 2.0 cm; a body thrown against
+        # the wall by the bed, spinning, sank 1.3 cm at 240 x 240)
+        kp = (dems.wall_contact or dems.contact).kp
+        speed = max([u_ref] + [gravitational_velocity(b, rho_f, scene.gravity) for b in moved])
+        wall_gap = (DELTA_HALF_WIDTH[ibm.delta] + 0.25) * h + corner_sink(bodies, 2.0 * speed, kp)
+    if not walls and cs.domain_walls:
+        walls = domain_walls(grid, bcs, wall_gap)
+    kw = dict(dt=dems.dt, safety=dems.safety, broad_phase=dems.broad_phase,
+              max_initial_overlap=dems.max_initial_overlap)
+    kw.update(dem_kw)
+    dem = DemSolver(bodies, contact=dems.contact, wall_contact=dems.wall_contact, walls=walls,
+                    gravity=scene.gravity, device=device, dt_unlimited=dt_bound, **kw)
+    return dem, u_ref, dt_bound, wall_gap
+
+
 def decode_records(rows: np.ndarray, n: int) -> dict[str, np.ndarray]:
     """The per-step records of kernels/coupling.py record_coupled_step as named arrays (per body: (steps, n[, 2]))."""
     H, P = KC.RECORD_HEAD, KC.RECORD_PER_BODY
@@ -125,32 +163,9 @@ class CoupledStepper(IBMStepper):
         self.coupling = cs
         bcs = scene.boundaries
         grid = Grid(scene.grid, bcs.periodic_x, bcs.periodic_y)
-        h = uniform_region(grid).h
         rho_f = scene.fluid.density
         moved = [b for b in bodies if b.motion in MOVED_BY_FLUID]
-        nu = scene.fluid.kinematic_viscosity
-        u_ref = (ibm.reference_velocity
-                 or max([boundary_and_body_speed(bcs, bodies)] + [gravitational_velocity(b, rho_f, scene.gravity)
-                                                                  for b in moved])
-                 or min(nu / (2.0 * b.shape.bounding_radius) for b in moved))  # nothing drives: viscous scale
-        ts = scene.time
-        self.dt_bound = float(ts.dt or ts.dt_max or ts.cfl * h / u_ref)
-        """The largest fluid step this run takes (fixed dt, dt_max, or the CFL step at the reference speed)."""
-        walls = dems.all_walls()
-        if cs.wall_gap is not None:
-            self.wall_gap = cs.wall_gap * h
-        else:  # the markers' delta support, a quarter cell, and room for a polygon's corner to sink: a
-            # head-on hit at twice the speed scale (seed 3.5's large squares: 2.0 cm; a body thrown against
-            # the wall by the bed, spinning, sank 1.3 cm at 240 x 240)
-            kp = (dems.wall_contact or dems.contact).kp
-            speed = max([u_ref] + [gravitational_velocity(b, rho_f, scene.gravity) for b in moved])
-            self.wall_gap = (DELTA_HALF_WIDTH[ibm.delta] + 0.25) * h + corner_sink(bodies, 2.0 * speed, kp)
-        if not walls and cs.domain_walls:
-            walls = domain_walls(grid, bcs, self.wall_gap)
-        self.dem = DemSolver(bodies, contact=dems.contact, wall_contact=dems.wall_contact, walls=walls,
-                             gravity=scene.gravity, device=device, dt=dems.dt, safety=dems.safety,
-                             broad_phase=dems.broad_phase, max_initial_overlap=dems.max_initial_overlap,
-                             dt_unlimited=self.dt_bound)
+        self.dem, u_ref, self.dt_bound, self.wall_gap = coupled_dem_solver(scene, bodies, grid, device)
         # DEM steps per fluid step: a fixed count, or adaptive (DemSolver.run_adaptive: DEM steps when a
         # contact may begin within the step, else as few as mounts and dashpots allow)
         self.adaptive = cs.substeps is None
@@ -158,7 +173,7 @@ class CoupledStepper(IBMStepper):
         super().__init__(grid=grid, boundaries=bcs, fluid=scene.fluid, numerics=scene.numerics, bodies=bodies,
                          ibm=ibm, gravity=scene.gravity, fluid_gravity=scene.fluid_gravity,
                          body_force=scene.body_force, precision=scene.precision, device=device, t0=0.0,
-                         end_time=ts.end_time, history=history, state=self.dem.state, motions=COUPLED_MOTIONS,
+                         end_time=scene.time.end_time, history=history, state=self.dem.state, motions=COUPLED_MOTIONS,
                          reference_velocity=u_ref, auto_internal_momentum=InternalMomentum.VOLUME_FRACTION)
         self.scene = scene
         if self.internal_momentum == InternalMomentum.RIGID:

@@ -28,7 +28,7 @@ from ..errors import ConfigError, SimulationError
 from ..kernels.dem_broadphase import dem_find_pairs
 from ..kernels.dem_cells import CellGrid, cells_bin, cells_clear
 from ..kernels.dem_contact import ContactParams as DeviceContactParams
-from ..kernels.dem_contact import dem_pair_forces
+from ..kernels.dem_contact import OVERLAP_SUMS, dem_pair_forces
 from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_drift, dem_kick, dem_reach,
                                      dem_set_scalar)
 from ..kernels.dem_serial import dem_serial_steps
@@ -43,16 +43,25 @@ __all__ = ["BroadPhase", "DemSolver"]
 
 log = logging.getLogger("rcfdem_warp.dem")
 F64 = wp.float64
-SERIAL_BODIES_CUDA = 8
+SERIAL_BODIES_CUDA = 64
 """On CUDA, up to this many bodies an adaptive pass runs all its DEM steps in one kernel
-(``kernels/dem_serial.py``): its all-pairs work grows as n^2, a launched step costs four launches."""
+(``kernels/dem_serial.py``): its all-pairs work grows as n^2, a launched step costs four launches (the
+64-disk bed at 480² in contact: 6.36 ms per coupled step against 8.92 launched, H200, docs/benchmarks.md)."""
 SERIAL_BODIES_CPU = 64
 """On the CPU, where a launch's threads run one after the other anyway, the same one-kernel pass for
 every scene without the spatial hash (``BroadPhase.all_pairs_below``): it saves the four launches of each
 DEM step (docs/dem.md)."""
-PASS_THREADS_CUDA = 1
-"""Threads of that kernel's one block on CUDA (1: the measured serial pass; more split each stage's rows
-between them, docs/dem.md)."""
+PASS_THREADS_CUDA = None
+"""Threads of that kernel's one block on CUDA; None: ``auto_pass_threads``."""
+POLYGON_PASS_THREADS = 256
+"""Threads of the block in a scene with polygons, whose pair stage is split over triangle pairs."""
+
+
+def auto_pass_threads(n_bodies: int, polygons: bool) -> int:
+    """The block's threads: a warp per 32 bodies (one row of each stage per thread; a DKT pair gets the one
+    warp that a one-thread block occupies too), ``POLYGON_PASS_THREADS`` with polygons (the triangle pairs of
+    the pairs in contact, 16 for two squares, outnumber the rows)."""
+    return POLYGON_PASS_THREADS if polygons else 32 * max(1, -(-n_bodies // 32))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -172,7 +181,7 @@ class DemSolver:
         runs all the DEM steps of a pass in one kernel of one thread block instead of four launches per
         step (bit for bit the same on the CPU). Default: ``SERIAL_BODIES_CUDA`` on CUDA,
         ``SERIAL_BODIES_CPU`` on the CPU (docs/dem.md).
-    pass_threads: the threads of that block on CUDA (1 to 1024; default ``PASS_THREADS_CUDA``); the CPU
+    pass_threads: the threads of that block on CUDA (1 to 1024; default ``auto_pass_threads``); the CPU
         runs it in one thread (unless ``wp.config.enable_cpu_blocks``: Warp's fibers, for the tests).
     """
 
@@ -301,12 +310,21 @@ class DemSolver:
             raise ConfigError(f"serial_below = {serial_below!r} is not allowed: must be an integer >= 0 (bodies)")
         self.serial = self._all_pairs and n <= serial_below
         """run_adaptive runs its DEM steps in one kernel (``kernels/dem_serial.py``)."""
+        polygons = bool(n) and not m.shape_is_disk_np[m.shape_id_np[:n]].all()
         if pass_threads is None:
-            pass_threads = PASS_THREADS_CUDA
+            pass_threads = PASS_THREADS_CUDA or auto_pass_threads(n, polygons)
         if isinstance(pass_threads, bool) or not isinstance(pass_threads, (int, np.integer)) or not 1 <= pass_threads <= 1024:
             raise ConfigError(f"pass_threads = {pass_threads!r} is not allowed: must be an integer from 1 to 1024")
         self.pass_threads = 1 if d.is_cpu and not wp.config.enable_cpu_blocks else int(pass_threads)
         """Threads of that kernel's block (on the CPU only with Warp's cooperative CPU blocks, as a test)."""
+        self._tri_max = int(m.shapes.tri_count.numpy()[~m.shape_is_disk_np].max()) if self.serial and polygons else 0
+        self.split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
+        """The pass splits its pair stage over (pair, triangle pair) work items, one per thread
+        (kernels/dem_contact.py, list_pair_rows): a polygon pair's triangle pairs are the stage's costly part.
+        One thread has no use for it (the same sums in the same order, bit for bit); a test sets it."""
+        slots = 1 + (max(n, 1) * self.max_pairs if self._tri_max else 0)
+        self._pair_list = wp.zeros(slots, dtype=wp.int32, device=d)  # [count, the listed pair slots]
+        self._pair_sums = wp.zeros(OVERLAP_SUMS * slots, dtype=wp.float64, device=d)  # their overlap integrals
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
@@ -607,7 +625,7 @@ class DemSolver:
             block_dim=self.pass_threads,
             inputs=[
                 m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
-                self.max_pairs, self.broad_phase.skin, self._period, wp.vec2d(*self.gravity), self._dparams,
+                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, self.broad_phase.skin, self._period, wp.vec2d(*self.gravity), self._dparams,
                 self._dwall, m.shapes, m.shape_id, m.bound_radius, m.motion, m.mass, m.inv_mass, m.inv_inertia,
                 m.presc_index, m.presc, m.release, m.damping, m.angular_damping, m.mount_anchor, m.mount_k,
                 m.mount_c, m.wall_count, m.wall_point, m.wall_normal, self._dt_arr, s.fluid_force, s.fluid_torque,
@@ -615,6 +633,7 @@ class DemSolver:
                 s.torque_int, s.pair_count, s.pair_j, s.pair_ft, s.wall_ft, s.x_build, s.held,
                 self._new_count, self._new_pair, self._new_ft, s.pair_energy, s.pair_overlap, s.contact_force,
                 s.contact_torque, s.wall_energy, s.wall_overlap, s.force, s.torque, self.flags, self._loop,
+                self._pair_list, self._pair_sums,
             ],
             device=self.device,
         )

@@ -1,0 +1,138 @@
+"""The DEM of a coupled bed alone, without the fluid: the seed's 64 squares (or disks) of
+``sedimentation-64`` at 480² in the state and under the hydrodynamic forces recorded at one time of a
+coupled run, timed over coupling passes of that run's fluid step, the DEM pass's variants side by side
+(docs/benchmarks.md). Each pass starts from the recorded state, as a coupling iteration does.
+
+    python benchmarks/bench_dem_bed.py --device cuda               # every variant, both recorded beds
+    python benchmarks/bench_dem_bed.py --write-state square DIR/records.npz 5.6   # a bed from a run's records
+
+Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
+thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not; and, to see where a DEM step's time goes, the block without the walls'
+contacts or without the pair stages (drift, kick and the barriers left). Those two change the physics;
+their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
+files on a CPU machine (benchmarks/reference/).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+import warp as wp
+
+wp.config.quiet = True
+HERE = os.path.dirname(os.path.abspath(__file__))
+STATE = os.path.join(HERE, "reference", "bed_{}_480.npz")
+KEYS = ("body_position", "body_angle", "body_velocity", "body_angular_velocity", "body_force", "body_torque")
+
+
+def write_state(shape: str, records: str, at: float) -> str:
+    """The bodies' state and hydrodynamic forces at the first recorded step at or after ``at`` (s), and
+    the fluid step there (the records' time spacing)."""
+    z = np.load(records)
+    t = z["time"]
+    k = int(np.searchsorted(t, at))
+    thin = 1
+    note = os.path.join(os.path.dirname(records), "thinned.txt")
+    if os.path.exists(note):  # "... thinned to every K steps"
+        thin = int(open(note).read().split("every")[1].split()[0])
+    out = STATE.format(shape)
+    np.savez(out, shape=shape, time=float(t[k]), dt=float(t[k + 1] - t[k]) / thin,
+             **{key: z[key][k].astype(np.float64) for key in KEYS})
+    return out
+
+
+def bed_solver(state: dict, device: str, **dem_kw):
+    """The coupled scene's DEM (walls, contact laws, steps: coupling.stepper.coupled_dem_solver) with the
+    bodies placed and moving as recorded, the recorded forces as its fluid force."""
+    from rcfdem_warp.coupling.stepper import coupled_dem_solver
+    from rcfdem_warp.grid import Grid
+    from rcfdem_warp.scenes import make_builtin
+
+    sc = make_builtin("sedimentation-64", shape=str(state["shape"]), vtk_interval=None)
+    x, th, v, w = (state[k] for k in KEYS[:4])
+    bodies = [replace(b, position=tuple(x[k]), angle=float(th[k]), velocity=tuple(v[k]),
+                      angular_velocity=float(w[k])) for k, b in enumerate(sc.bodies)]
+    bcs = sc.boundaries
+    grid = Grid(sc.grid, bcs.periodic_x, bcs.periodic_y)
+    # the recorded poses are float32 (thinned records): allow their contacts' overlaps at the start
+    dem, *_ = coupled_dem_solver(sc, bodies, grid, device, max_initial_overlap=0.05, **dem_kw)
+    dem.state.fluid_force.assign(state["body_force"])
+    dem.state.fluid_torque.assign(state["body_torque"])
+    return dem
+
+
+def time_passes(dem, dt: float, warmup: int, passes: int, attrs: dict) -> tuple[float, float]:
+    """(ms per pass, DEM steps per pass): each pass restored to the starting state, then run_adaptive over dt;
+    ``attrs`` set on the solver (``wall_count`` on its model) once the snapshot is taken."""
+    snap = dem.new_snapshot()
+    dem.save(snap)
+    for name, value in attrs.items():
+        setattr(dem.model if name == "wall_count" else dem, name, value)
+    clock = wp.array(np.array([0.0, dt]), dtype=wp.float64, device=dem.device)
+    t0 = 0.0
+    for k in range(warmup + passes):
+        if k == warmup:
+            wp.synchronize_device(dem.device)
+            t0 = time.perf_counter()
+        dem.restore(snap)
+        dem.run_adaptive(clock, 1)
+    wp.synchronize_device(dem.device)
+    ms = 1e3 * (time.perf_counter() - t0) / passes
+    return ms, dt / float(dem._dt_arr.numpy()[0])
+
+
+def variants(device: str) -> list[tuple[str, dict, dict]]:
+    """(label, DemSolver keywords, attributes set after construction)."""
+    if device == "cpu":  # one thread: the split only reorders nothing (bit for bit), it costs its listing
+        return [("launched steps", {"serial_below": 0}, {}),
+                ("one-kernel pass", {}, {}),
+                ("one-kernel pass, pairs split", {}, {"split_polygon_pairs": True})]
+    rows = [("launched steps", {"serial_below": 0}, {}),
+            ("one thread (the CPU's pass)", {"serial_below": 64, "pass_threads": 1}, {})]
+    for t in (32, 64, 256, 1024):
+        rows.append((f"block of {t}, pairs split", {"serial_below": 64, "pass_threads": t}, {}))
+    rows += [("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
+             ("block of 256, no wall contacts", {"serial_below": 64, "pass_threads": 256}, {"wall_count": 0}),
+             ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False})]
+    return rows
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--shapes", nargs="+", default=["square", "disk"], choices=["square", "disk"])
+    p.add_argument("--warmup", type=int, default=2)
+    p.add_argument("--passes", type=int, default=10)
+    p.add_argument("--write-state", nargs=3, metavar=("SHAPE", "RECORDS", "TIME"))
+    p.add_argument("--markdown")
+    args = p.parse_args(argv)
+    if args.write_state:
+        print("wrote", write_state(args.write_state[0], args.write_state[1], float(args.write_state[2])))
+        return 0
+    head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step |\n"
+            "|---|---:|---|---|---:|---:|---:|---:|\n")
+    lines = []
+    for shape in args.shapes:
+        state = dict(np.load(STATE.format(shape)))
+        for label, kw, attrs in variants(args.device):
+            dem = bed_solver(state, args.device, **kw)
+            ms, steps = time_passes(dem, float(state["dt"]), args.warmup, args.passes, attrs)
+            threads = dem.pass_threads if dem.serial else "-"
+            lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
+                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} |\n")
+            print(lines[-1], end="", flush=True)
+    table = head + "".join(lines)
+    print(table)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
