@@ -8,7 +8,7 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
 thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not; and, to see where a DEM step's time goes, the block without the walls'
-contacts or without the pair stages (drift, kick and the barriers left). Those two change the physics;
+contacts, without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
 their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
 files on a CPU machine (benchmarks/reference/).
 """
@@ -98,7 +98,9 @@ def variants(device: str) -> list[tuple[str, dict, dict]]:
         rows.append((f"block of {t}, pairs split", {"serial_below": 64, "pass_threads": t}, {}))
     rows += [("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
              ("block of 256, no wall contacts", {"serial_below": 64, "pass_threads": 256}, {"wall_count": 0}),
-             ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False})]
+             ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False}),
+             ("block of 256, neither", {"serial_below": 64, "pass_threads": 256},
+              {"wall_count": 0, "_pairs_enabled": False})]
     return rows
 
 
