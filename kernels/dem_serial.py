@@ -11,8 +11,9 @@ between the stages (a stage reads what the others' rows wrote). With one thread 
 order, so on the CPU (always one thread) the result is bit for bit the launched one; with more the
 contact sums' atomic adds come in any order, as in the launched pair kernel. In polygon scenes a
 thread's share of the pair stage would be every triangle pair of its rows' pairs (16 clippings for two
-squares, ~0.5 ms of one GPU thread per step in the 64-square bed); there the stage is split so that each
-thread takes (pair, triangle pair) work items (``tri_max``, kernels/dem_contact.py).
+squares; the 64-square bed at 480² took ~0.3-0.5 ms per DEM step in a 64-thread block on an H200); there the
+stage is split so that each thread takes (pair, triangle pair) work items (``tri_max``,
+kernels/dem_contact.py).
 
 Its parameters are the union of the four stages' (~64 arrays, ~3.7 KB): CUDA's classic limit for a
 kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py

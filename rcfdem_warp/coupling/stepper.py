@@ -165,6 +165,7 @@ class CoupledStepper(IBMStepper):
         grid = Grid(scene.grid, bcs.periodic_x, bcs.periodic_y)
         rho_f = scene.fluid.density
         moved = [b for b in bodies if b.motion in MOVED_BY_FLUID]
+        # dt_bound: the largest fluid step this run takes (fixed dt, dt_max, or the CFL step at u_ref)
         self.dem, u_ref, self.dt_bound, self.wall_gap = coupled_dem_solver(scene, bodies, grid, device)
         # DEM steps per fluid step: a fixed count, or adaptive (DemSolver.run_adaptive: DEM steps when a
         # contact may begin within the step, else as few as mounts and dashpots allow)
