@@ -25,8 +25,8 @@
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side (DEMPASS="--dem-pass 64 64"
 #            to run them with the DEM's pass in a block, as `dempass` found it).
-#   dembed:  issue 12: the 480² beds' DEM alone, its pass's variants (bench_dem_bed.py, ~90 s), then with LIMIT
-#            set both square seeds (DEMPASS).
+#   dembed:  issue 12: the DEM pass's check, then the 480² beds' DEM alone, its pass's variants (bench_dem_bed.py;
+#            ~4-6 minutes in all), then with LIMIT set both square seeds (DEMPASS).
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
@@ -234,9 +234,11 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     two_seeds disk "${LIMIT:-520}" ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, by LIMIT s
     two_seeds square "${LIMIT:-520}" ;;
-  dembed)  # issue 12, ~60-90 s (a DEM compile): the 480² beds' DEM alone (bench_dem_bed.py: the 64 squares at
-           # t = 5.5 s and disks at 5.0 s, the pass's variants, which stage costs what), then `squarepass` by LIMIT
-    timeout -k 15 240 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
+  dembed)  # issue 12, ~4-6 minutes (DEM compiles only): the DEM pass's CUDA check alone (1, 32, 256 threads against
+           # the launched steps), then the 480² beds' DEM alone (bench_dem_bed.py: the 64 squares at t = 5.5 s and
+           # disks at 5.0 s, the pass's variants, which stage costs what), then with LIMIT both square seeds
+    timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1
+    timeout -k 15 300 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
         > "$OUT/log_dembed.txt" 2>&1
     [ -n "${LIMIT:-}" ] && DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "$LIMIT" ;;
   squarepass)  # issue 12 by LIMIT s: the DEM pass's CUDA check alone (1, 32, 256 threads; the blocks split the pair

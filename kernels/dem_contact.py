@@ -559,12 +559,16 @@ def pair_forces_rows(
 def list_pair_rows(
     i: int,
     max_pairs: int,
+    theta: wp.array(dtype=wp.float64),
     count_in: wp.array(dtype=wp.int32),
     count_out: wp.array(dtype=wp.int32),
     pair_list: wp.array(dtype=wp.int32),
     pair_sums: wp.array(dtype=wp.float64),
+    body_rot: wp.array(dtype=wp.vec2d),
 ):
-    """Row i's candidate slots appended to pair_list (entry 0 the count), their accumulators zeroed."""
+    """Row i's candidate slots appended to pair_list (entry 0 the count), their accumulators zeroed; body i's
+    (cos, sin) of its angle into body_rot, for the triangle pairs (a float64 sine is dear on a GPU)."""
+    body_rot[i] = wp.vec2d(wp.cos(theta[i]), wp.sin(theta[i]))
     cnt = count_in[i]
     count_out[i] = cnt
     for k in range(cnt):
@@ -594,14 +598,15 @@ def add_triangle_pair(
     shapes: ShapeTable,
     shape_id: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec2d),
-    theta: wp.array(dtype=wp.float64),
+    body_rot: wp.array(dtype=wp.vec2d),
     pair_in: wp.array(dtype=wp.int32),
     pair_list: wp.array(dtype=wp.int32),
     pair_sums: wp.array(dtype=wp.float64),
     period: wp.vec2d,
 ):
     """Work item w = (listed pair, triangle ti, triangle tj) of tri_max^2 per pair: if both bodies are
-    polygons with those triangles, their overlap integrals added to the pair's accumulator."""
+    polygons with those triangles, their overlap integrals added to the pair's accumulator (body_rot: each
+    body's cos and sin, list_pair_rows)."""
     per_pair = tri_max * tri_max
     idx = w // per_pair
     ti = (w - idx * per_pair) // tri_max
@@ -611,9 +616,10 @@ def add_triangle_pair(
     sj = shape_id[j]
     if shapes.kind[si] != SHAPE_DISK and shapes.kind[sj] != SHAPE_DISK:
         if ti < shapes.tri_count[si] and tj < shapes.tri_count[sj]:
-            o = triangle_pair_overlap(shapes, shapes.tri_start[si] + ti, wp.cos(theta[i]), wp.sin(theta[i]),
-                                      shapes.tri_start[sj] + tj, wp.cos(theta[j]), wp.sin(theta[j]), d,
-                                      shapes.radius[sj])
+            ri = body_rot[i]
+            rj = body_rot[j]
+            o = triangle_pair_overlap(shapes, shapes.tri_start[si] + ti, ri[0], ri[1], shapes.tri_start[sj] + tj,
+                                      rj[0], rj[1], d, shapes.radius[sj])
             if o.area > wp.float64(0.0):
                 b = idx * OVERLAP_SUMS
                 wp.atomic_add(pair_sums, b, o.area)

@@ -15,7 +15,7 @@ squares; the 64-square bed at 480² took ~0.3-0.5 ms per DEM step in a 64-thread
 stage is split so that each thread takes (pair, triangle pair) work items (``tri_max``,
 kernels/dem_contact.py).
 
-Its parameters are the union of the four stages' (~64 arrays, ~3.7 KB): CUDA's classic limit for a
+Its parameters are the union of the four stages' (~65 arrays, ~3.8 KB): CUDA's classic limit for a
 kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py
 checks the size.
 """
@@ -102,12 +102,14 @@ def dem_serial_steps(
     loop: wp.array(dtype=wp.int32),
     pair_list: wp.array(dtype=wp.int32),
     pair_sums: wp.array(dtype=wp.float64),
+    body_rot: wp.array(dtype=wp.vec2d),
 ):
     """loop[1] DEM steps of size dt[0] (dem_choose_substeps set both); the pair list rebuilt every
     step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread block
     (launch_tiled, dim 1). tri_max > 0: the pair stage split over (pair, triangle pair) work items
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
-    pair_list (1 + the pair slots) and pair_sums (OVERLAP_SUMS per slot) its scratch; 0: one row per thread."""
+    pair_list (1 + the pair slots), pair_sums (OVERLAP_SUMS per slot) and body_rot (per body) its scratch;
+    0: one row per thread."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
@@ -139,11 +141,11 @@ def dem_serial_steps(
                                      pair_overlap, contact_force, contact_torque, period)
             else:
                 for i in range(lane, n_bodies, nt):
-                    list_pair_rows(i, max_pairs, new_count, pair_count, pair_list, pair_sums)
+                    list_pair_rows(i, max_pairs, theta, new_count, pair_count, pair_list, pair_sums, body_rot)
                 block_barrier(bar)  # every candidate listed, its sums zeroed
                 n_listed = pair_list[0]
                 for w in range(lane, n_listed * tri_max * tri_max, nt):
-                    add_triangle_pair(w, tri_max, max_pairs, shapes, shape_id, x, theta, new_pair, pair_list,
+                    add_triangle_pair(w, tri_max, max_pairs, shapes, shape_id, x, body_rot, new_pair, pair_list,
                                       pair_sums, period)
                 block_barrier(bar)  # every triangle pair's overlap added to its pair's sums
                 for k in range(lane, n_listed, nt):

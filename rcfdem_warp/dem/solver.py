@@ -325,6 +325,7 @@ class DemSolver:
         slots = 1 + (max(n, 1) * self.max_pairs if self._tri_max else 0)
         self._pair_list = wp.zeros(slots, dtype=wp.int32, device=d)  # [count, the listed pair slots]
         self._pair_sums = wp.zeros(OVERLAP_SUMS * slots, dtype=wp.float64, device=d)  # their overlap integrals
+        self._body_rot = wp.zeros(max(n, 1) if self._tri_max else 1, dtype=wp.vec2d, device=d)  # cos, sin
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
@@ -633,7 +634,7 @@ class DemSolver:
                 s.time, s.x, s.theta, s.v, s.omega, s.force_int, s.torque_int, s.pair_count, s.pair_j, s.pair_ft,
                 s.wall_ft, s.x_build, s.held, self._new_count, self._new_pair, self._new_ft, s.pair_energy,
                 s.pair_overlap, s.contact_force, s.contact_torque, s.wall_energy, s.wall_overlap, s.force, s.torque,
-                self.flags, self._loop, self._pair_list, self._pair_sums,
+                self.flags, self._loop, self._pair_list, self._pair_sums, self._body_rot,
             ],
             device=self.device,
         )
