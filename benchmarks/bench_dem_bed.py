@@ -5,6 +5,7 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
 
     python benchmarks/bench_dem_bed.py --device cuda               # every variant, both recorded beds
     python benchmarks/bench_dem_bed.py --write-state square DIR/records.npz 5.6   # a bed from a run's records
+    python benchmarks/bench_dem_bed.py --safety 0.0125 0.025 0.05 0.1 0.2 0.4 --passes 50   # the DEM step's error
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
 thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not; and, to see where a DEM step's time goes, the block without the walls'
@@ -86,6 +87,40 @@ def time_passes(dem, dt: float, warmup: int, passes: int, attrs: dict) -> tuple[
     return ms, dt / float(dem._dt_arr.numpy()[0])
 
 
+def safety_sweep(state: dict, device: str, factors: list[float], passes: int) -> str:
+    """Speed against error of the DEM step: ``passes`` consecutive fluid steps of the recorded size (the
+    recorded forces held) with the step at each factor of the stable limit, against the smallest factor's
+    end state."""
+    ends, rows = {}, []
+    dt = float(state["dt"])
+    for f in sorted(factors):
+        dem = bed_solver(state, device, safety=f)
+        clock = wp.array(np.array([0.0, dt]), dtype=wp.float64, device=dem.device)
+        dem.run_adaptive(clock, 1)  # (compiles)
+        dem = bed_solver(state, device, safety=f)
+        wp.synchronize_device(dem.device)
+        t0 = time.perf_counter()
+        for _ in range(passes):
+            dem.run_adaptive(clock, 1)
+        wp.synchronize_device(dem.device)
+        ms = 1e3 * (time.perf_counter() - t0) / passes
+        ends[f] = dem.arrays()
+        rows.append((f, dt / float(dem._dt_arr.numpy()[0]), ms))
+    ref = ends[min(factors)]
+    v_ref = float(np.abs(ref["velocity"]).max())
+    f_ref = float(np.abs(ref["contact_force"]).max())
+    out = ("| bed | device | DEM step (x stable limit) | DEM steps/pass | ms/pass | max abs(dx) (m) | "
+           "max abs(dv) / max abs(v) | max abs(dF_contact) / max abs(F_contact) |\n|---|---|---:|---:|---:|---:|---:|---:|\n")
+    for f, steps, ms in rows:
+        e = ends[f]
+        dx = float(np.abs(e["position"] - ref["position"]).max())
+        dv = float(np.abs(e["velocity"] - ref["velocity"]).max()) / v_ref
+        dfc = float(np.abs(e["contact_force"] - ref["contact_force"]).max()) / f_ref
+        out += (f"| 64 {state['shape']}s, t = {float(state['time']):.2f} s | {device} | {f:g} | {steps:.0f} | "
+                f"{ms:.2f} | {dx:.2e} | {dv:.2e} | {dfc:.2e} |\n")
+    return out
+
+
 def variants(device: str) -> list[tuple[str, dict, dict]]:
     """(label, DemSolver keywords, attributes set after construction)."""
     if device == "cpu":  # one thread: the split only reorders nothing (bit for bit), it costs its listing
@@ -111,10 +146,21 @@ def main(argv=None) -> int:
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--passes", type=int, default=10)
     p.add_argument("--write-state", nargs=3, metavar=("SHAPE", "RECORDS", "TIME"))
+    p.add_argument("--safety", nargs="+", type=float,
+                   help="instead of the variants: the DEM step at these factors of the stable limit, speed against "
+                        "the end state's difference from the smallest factor's")
     p.add_argument("--markdown")
     args = p.parse_args(argv)
     if args.write_state:
         print("wrote", write_state(args.write_state[0], args.write_state[1], float(args.write_state[2])))
+        return 0
+    if args.safety:
+        table = "".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
+                        for shape in args.shapes)
+        print(table)
+        if args.markdown:
+            with open(args.markdown, "w") as f:
+                f.write(table)
         return 0
     head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step |\n"
             "|---|---:|---|---|---:|---:|---:|---:|\n")
