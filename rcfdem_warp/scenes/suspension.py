@@ -72,7 +72,7 @@ def layout_64(shape: str, seed: int = 0, h: float = 10.0 / 480) -> list[Body]:
 
 def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, stiffness, friction_angle,
                restitution, end_time, cfl, precision, inner_iterations, outer_iterations, retraction, max_iterations,
-               repulsion, vtk_interval, metadata, unresolved=None) -> Scene:
+               repulsion, vtk_interval, metadata, unresolved=None, dem_safety: float = 0.1) -> Scene:
     h = width / cells_x
     ny = int(round(height / h))
     require(abs(ny * h - height) < 1e-9 * height, "height", height, f"a whole number of cells of {h:g} m")
@@ -89,7 +89,7 @@ def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, s
         precision=precision, bodies=tuple(bodies),
         ibm=IBMSettings(inner_iterations=int(inner_iterations), outer_iterations=int(outer_iterations),
                         retraction=float(retraction)),
-        dem=DEMSettings(contact=contact),
+        dem=DEMSettings(contact=contact, safety=float(dem_safety)),
         coupling=_coupling("strong", "aitken", None, max_iterations, None, None, None, repulsion, 2.0, None,
                            method="resolved" if unresolved is None else "unresolved", unresolved=unresolved),
         outputs=OutputSettings(vtk=Schedule.every_time(vtk_interval) if vtk_interval else None,
@@ -105,10 +105,11 @@ def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_tim
                      outer_iterations: int = COUPLED_FORCING[1], retraction: float = RETRACTION,
                      max_iterations: int = 10, repulsion: bool = False, vtk_interval: float | None = 0.1,
                      coupling: str = "resolved", unresolved_cells: int = SEED_64["unresolved_cells"],
-                     smoothing: float = 2.0) -> Scene:
+                     smoothing: float = 2.0, dem_safety: float = 0.1) -> Scene:
     """The seed's 64 settling bodies (see the module docstring); ``coupling = "unresolved"``: the seed's
     unresolved run on ``unresolved_cells`` (144) cells per side, kernel radius ``smoothing`` D (squares
-    by their equal-area diameter). ``precision`` None: float32 resolved, float64 unresolved."""
+    by their equal-area diameter). ``precision`` None: float32 resolved, float64 unresolved. ``dem_safety``: the DEM
+    step as a fraction of its stable limit (``DEMSettings.safety``; docs/benchmarks.md has its error in the beds)."""
     L = SEED_64["box"]
     um = unresolved_mode(coupling, ((0.0, 0.0), (L, L)), unresolved_cells, smoothing)
     # float32 for the resolved grid; float64 for the unresolved one (small, so it costs nothing, and
@@ -126,7 +127,7 @@ def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_tim
     return _box_scene(name, layout_64(shape, seed, L / cells), L, L, cells, viscosity,
                       SEED_64["fluid_density"], SEED_64["stiffness"], friction_angle, restitution, end_time, cfl,
                       precision, inner_iterations, outer_iterations, retraction, max_iterations, repulsion,
-                      vtk_interval, md, unresolved=um)
+                      vtk_interval, md, unresolved=um, dem_safety=dem_safety)
 
 
 def settling_box(n_bodies: int | None = None, solid_fraction: float | None = None, shape: str = "disk",
