@@ -30,6 +30,7 @@ CASES = [
     (["run", "cavity", "-p", "re=abc"], "re = 'abc' is not allowed for scene 'cavity': a finite number"),
     (["run", "cavity", "-p", "re=nan"], "re = nan is not allowed"),
     (["run", "cavity", "-p", "n=3"], "n = 3 is not allowed: at least 8 cells"),
+    (["run", "sedimentation-64", "-p", "dem_safety=0"], "dem.safety = 0.0 is not allowed: must be in (0, 1]"),
     (["run", "cavity", "-p", "n=2.5"], "n = 2.5 is not allowed for scene 'cavity': an integer"),
     (["run", "cavity", "-p", "n=100000000"], "GiB are free"),
     (["run", "cavity", "-p", "cfl=0"], "cfl = 0 is not allowed"),
