@@ -183,3 +183,20 @@ def test_corner_sink_is_the_depth_a_square_corner_reaches_in_the_dem():
     squares = make_builtin("sedimentation-64", shape="square", cells=240, vtk_interval=None)
     speed = max(gravitational_velocity(b, squares.fluid.density, squares.gravity) for b in squares.bodies)
     assert gaps["square"] - gaps["disk"] == pytest.approx(corner_sink(squares.bodies, 2.0 * speed, kp), rel=1e-9)
+
+
+def test_sedimentation_64_dem_step_by_shape():
+    """The squares take a DEM step of 0.2 of the stable limit, the disks 0.1 (DEM_SAFETY_64: the squares'
+    runs at 480² pass with 0.2, docs/validation.md); a parameter overrides it, and the DEM's step follows."""
+    from rcfdem_warp.scenes.suspension import DEM_SAFETY_64
+    from rcfdem_warp.steppers import build_stepper
+
+    assert DEM_SAFETY_64 == {"disk": 0.1, "square": 0.2}
+    steps = {}
+    for shape, given in (("disk", None), ("square", None), ("square", 0.1)):
+        kw = {} if given is None else {"dem_safety": given}
+        sc = make_builtin("sedimentation-64", shape=shape, cells=120, vtk_interval=None, **kw)
+        assert sc.dem.safety == (DEM_SAFETY_64[shape] if given is None else given)
+        dem = build_stepper(sc, "cpu").dem
+        steps[(shape, given)] = dem.dt_max / dem.stable.dt
+    assert steps[("square", None)] == pytest.approx(2 * steps[("square", 0.1)], rel=1e-12)

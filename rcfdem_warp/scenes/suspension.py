@@ -98,6 +98,14 @@ def _box_scene(name, bodies, width, height, cells_x, viscosity, fluid_density, s
     )
 
 
+DEM_SAFETY_64 = {"disk": 0.1, "square": 0.2}
+"""The DEM step of sedimentation-64 as a fraction of its stable limit. Squares take twice the general 0.1
+(~16 steps per contact oscillation instead of ~31): their step is 3.5x the disks' shorter (Munjiza's
+penalty), and the DEM steps are most of their cost. With 0.2 both layout seeds pass at 480² with
+statistics within the seeds' spread of the 0.1 runs (docs/validation.md); in the bed it moves the contact
+forces by 0.4 % over 50 fluid steps (docs/benchmarks.md). The disks' bed is more sensitive and keeps 0.1."""
+
+
 def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_time: float = SEED_64["end_time"],
                      viscosity: float = 10.0, friction_angle: float = 20.0, restitution: float = 0.1,
                      seed: int = 0, cfl: float = 0.5, precision: str | None = None,
@@ -105,11 +113,11 @@ def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_tim
                      outer_iterations: int = COUPLED_FORCING[1], retraction: float = RETRACTION,
                      max_iterations: int = 10, repulsion: bool = False, vtk_interval: float | None = 0.1,
                      coupling: str = "resolved", unresolved_cells: int = SEED_64["unresolved_cells"],
-                     smoothing: float = 2.0, dem_safety: float = 0.1) -> Scene:
+                     smoothing: float = 2.0, dem_safety: float | None = None) -> Scene:
     """The seed's 64 settling bodies (see the module docstring); ``coupling = "unresolved"``: the seed's
     unresolved run on ``unresolved_cells`` (144) cells per side, kernel radius ``smoothing`` D (squares
     by their equal-area diameter). ``precision`` None: float32 resolved, float64 unresolved. ``dem_safety``: the DEM
-    step as a fraction of its stable limit (``DEMSettings.safety``; docs/benchmarks.md has its error in the beds)."""
+    step as a fraction of its stable limit (``DEMSettings.safety``; None: ``DEM_SAFETY_64`` for the shape)."""
     L = SEED_64["box"]
     um = unresolved_mode(coupling, ((0.0, 0.0), (L, L)), unresolved_cells, smoothing)
     # float32 for the resolved grid; float64 for the unresolved one (small, so it costs nothing, and
@@ -127,7 +135,8 @@ def sedimentation_64(shape: str = "disk", cells: int = SEED_64["cells"], end_tim
     return _box_scene(name, layout_64(shape, seed, L / cells), L, L, cells, viscosity,
                       SEED_64["fluid_density"], SEED_64["stiffness"], friction_angle, restitution, end_time, cfl,
                       precision, inner_iterations, outer_iterations, retraction, max_iterations, repulsion,
-                      vtk_interval, md, unresolved=um, dem_safety=dem_safety)
+                      vtk_interval, md, unresolved=um,
+                      dem_safety=DEM_SAFETY_64.get(shape, 0.1) if dem_safety is None else dem_safety)
 
 
 def settling_box(n_bodies: int | None = None, solid_fraction: float | None = None, shape: str = "disk",
