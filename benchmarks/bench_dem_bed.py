@@ -95,9 +95,11 @@ def safety_sweep(state: dict, device: str, factors: list[float], passes: int) ->
     dt = float(state["dt"])
     for f in sorted(factors):
         dem = bed_solver(state, device, safety=f)
+        snap = dem.new_snapshot()
+        dem.save(snap)
         clock = wp.array(np.array([0.0, dt]), dtype=wp.float64, device=dem.device)
         dem.run_adaptive(clock, 1)  # (compiles)
-        dem = bed_solver(state, device, safety=f)
+        dem.restore(snap)
         wp.synchronize_device(dem.device)
         t0 = time.perf_counter()
         for _ in range(passes):
@@ -123,7 +125,7 @@ def safety_sweep(state: dict, device: str, factors: list[float], passes: int) ->
 
 def variants(device: str) -> list[tuple[str, dict, dict]]:
     """(label, DemSolver keywords, attributes set after construction)."""
-    if device == "cpu":  # one thread: the split only reorders nothing (bit for bit), it costs its listing
+    if device == "cpu":  # one thread: the split gives the same numbers bit for bit, at the cost of its listing
         return [("launched steps", {"serial_below": 0}, {}),
                 ("one-kernel pass", {}, {}),
                 ("one-kernel pass, pairs split", {}, {"split_polygon_pairs": True})]
@@ -155,13 +157,8 @@ def main(argv=None) -> int:
         print("wrote", write_state(args.write_state[0], args.write_state[1], float(args.write_state[2])))
         return 0
     if args.safety:
-        table = "".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
-                        for shape in args.shapes)
-        print(table)
-        if args.markdown:
-            with open(args.markdown, "w") as f:
-                f.write(table)
-        return 0
+        return emit("".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
+                            for shape in args.shapes), args.markdown)
     head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step |\n"
             "|---|---:|---|---|---:|---:|---:|---:|\n")
     lines = []
@@ -174,10 +171,14 @@ def main(argv=None) -> int:
             lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
                          f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} |\n")
             print(lines[-1], end="", flush=True)
-    table = head + "".join(lines)
+    return emit(head + "".join(lines), args.markdown)
+
+
+def emit(table: str, markdown: str | None) -> int:
+    """Print the table and write it to ``markdown`` (if given)."""
     print(table)
-    if args.markdown:
-        with open(args.markdown, "w") as f:
+    if markdown:
+        with open(markdown, "w") as f:
             f.write(table)
     return 0
 

@@ -556,6 +556,12 @@ def pair_forces_rows(
 
 
 @wp.func
+def both_polygons(shapes: ShapeTable, si: int, sj: int) -> bool:
+    """Whether shapes si and sj are both polygons: their contact is the sum over their triangle pairs."""
+    return shapes.kind[si] != SHAPE_DISK and shapes.kind[sj] != SHAPE_DISK
+
+
+@wp.func
 def list_pair_rows(
     i: int,
     max_pairs: int,
@@ -614,7 +620,7 @@ def add_triangle_pair(
     slot, i, j, d = listed_pair(idx, max_pairs, pair_list, pair_in, x, period)
     si = shape_id[i]
     sj = shape_id[j]
-    if shapes.kind[si] != SHAPE_DISK and shapes.kind[sj] != SHAPE_DISK:
+    if both_polygons(shapes, si, sj):
         if ti < shapes.tri_count[si] and tj < shapes.tri_count[sj]:
             ri = body_rot[i]
             rj = body_rot[j]
@@ -665,7 +671,7 @@ def finish_listed_pair(
     si = shape_id[i]
     sj = shape_id[j]
     g = ContactGeom()
-    if shapes.kind[si] != SHAPE_DISK and shapes.kind[sj] != SHAPE_DISK:
+    if both_polygons(shapes, si, sj):
         b = idx * OVERLAP_SUMS
         g = finish_potential(params.kp, wp.vec2d(pair_sums[b + 6], pair_sums[b + 7]), pair_sums[b + 8],
                              pair_sums[b + 9], pair_sums[b], wp.vec2d(pair_sums[b + 1], pair_sums[b + 2]),

@@ -274,7 +274,7 @@ class Simulation:
         self.progress_mode = progress or os.environ.get("RCFDEM_PROGRESS") or None
         check_memory(scene, self.device)
         self.stepper = build_stepper(scene, self.device)  # every check of the scene, before any output
-        self._dt_viscous = self._viscous_step(scene)
+        self._dt_bound = self._step_bound(scene)
         self.probes = None
         self.last_probes: dict = {}  # the latest sample of each probe (the steady-state stop may watch them)
         if scene.outputs.probes:  # checked against the grid before any output
@@ -417,15 +417,17 @@ class Simulation:
                 target = min(target, cb.state.next_time)
         return target
 
-    def _viscous_step(self, scene) -> float | None:
-        """The step at which nu dt / h^2 reaches time.viscous_number (None: no bound)."""
-        sigma = scene.time.viscous_number
-        if sigma is None:
-            return None
-        fluid = getattr(self.stepper, "fluid", None)
-        if fluid is None:
-            raise ConfigError(f"time.viscous_number = {sigma!r} needs a fluid: this scene has none")
-        return sigma * fluid.grid.min_spacing ** 2 / fluid.nu
+    def _step_bound(self, scene) -> float | None:
+        """The largest adaptive step: time.dt_max, and the step at which nu dt / h^2 reaches
+        time.viscous_number (None: neither)."""
+        ts = scene.time
+        bounds = [] if ts.dt_max is None else [ts.dt_max]
+        if ts.viscous_number is not None:
+            fluid = getattr(self.stepper, "fluid", None)
+            if fluid is None:
+                raise ConfigError(f"time.viscous_number = {ts.viscous_number!r} needs a fluid: this scene has none")
+            bounds.append(ts.viscous_number * fluid.grid.min_spacing ** 2 / fluid.nu)
+        return min(bounds) if bounds else None
 
     def _choose_dt(self) -> float:
         ts = self.scene.time
@@ -439,10 +441,8 @@ class Simulation:
                 dt = ts.dt_initial
             if self.dt_prev > 0:
                 dt = min(dt, ts.max_dt_growth * self._dt_nominal)
-            if ts.dt_max is not None:
-                dt = min(dt, ts.dt_max)
-            if self._dt_viscous is not None:
-                dt = min(dt, self._dt_viscous)
+            if self._dt_bound is not None:
+                dt = min(dt, self._dt_bound)
             self._dt_nominal = dt
         else:
             dt = self._dt_nominal
