@@ -30,9 +30,10 @@
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
-#   rows11:  issue 15's 128² step and D/80 cylinder with today's auto, then issue 11, each run alone:
+#   rows11:  issue 11, each run alone:
 #            sedimentation D/48, DKT D/25.6, VIV D/40 and D/80 (validate), then the speed-against-error rows
 #            (bench_coupled) as time allows; rows11b: the 10,000-disk step, then the rows.
+#   prof15:  issue 15's 128² step and D/80 cylinder with today's auto (~240 s).
 #   scale:   issue 12 in a small budget: bench_suspension's 10,000 and 1,000 disks (the CUDA check beside it),
 #            then the seed's 64 disks at 480², seed 0 alone (LIMIT 330 by default).
 #   forms:   issue 15: the exact solves' forms on CUDA (profile_step: the cavity 128²-4096² by FFT and 128² dense,
@@ -277,17 +278,18 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
            # VIV D/80, then the speed-against-error rows (bench_coupled: forcing 10x2 and 5x1, Aitken, the constant
            # factor and the explicit pass), coarsest first, as time allows
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    # issue 15's 128² step with the pair launches (34 launches, 41 before; each twice: the first after a compile)
-    timeout -k 10 90 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:128 cavity:128 \
-        cylinder:20:warm120 cylinder:80:warm200 > "$OUT/log_prof128.txt" 2>&1
-    # issue 15's D/80 cylinder to t = 110 with today's CUDA auto (the lines-form pressure; 48.9 s was the dense form)
-    timeout -k 10 150 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm80" --resolutions 80 \
-        --variants-at 0 --budget 140 > "$OUT/log_ibm80.txt" 2>&1
     timeout -k 10 $(left) $V "sedimentation:resolutions=48" > "$OUT/log_sed.txt" 2>&1
     timeout -k 10 $(left) $V "dkt:resolutions=25.6" > "$OUT/log_dkt.txt" 2>&1
     timeout -k 10 $(left) $V "viv:resolutions=40;end_time=150" > "$OUT/log_viv.txt" 2>&1
     timeout -k 10 $(left) $V "viv:resolutions=80;end_time=150;progress=log" > "$OUT/log_viv80.txt" 2>&1
     rows11_bench ;;
+  prof15)  # issue 15's 128² step with the pair launches (34 launches, 41 before; each twice: the first after a
+           # compile), then its D/80 cylinder to t = 110 with today's CUDA auto (the lines-form pressure; 48.9 s
+           # was the dense form); ~240 s
+    timeout -k 10 90 python3 benchmarks/profile_step.py --device cuda --steps 50 cavity:128 cavity:128 \
+        cylinder:20:warm120 cylinder:80:warm200 > "$OUT/log_prof128.txt" 2>&1
+    timeout -k 10 150 python3 benchmarks/bench_ibm.py --device cuda --out "$OUT/ibm80" --resolutions 80 \
+        --variants-at 0 --budget 140 > "$OUT/log_ibm80.txt" 2>&1 ;;
   rows11b)  # by LIMIT s: issue 12's 10,000-disk step again (the record kernels now one body per thread), then issue
             # 11's speed-against-error rows (after `rows11` ran out of time)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
