@@ -8,7 +8,8 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
     python benchmarks/bench_dem_bed.py --safety 0.0125 0.025 0.05 0.1 0.2 0.4 --passes 50   # the DEM step's error
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
-thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not; and, to see where a DEM step's time goes, the block without the walls'
+thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not,
+with or without the lists of overlapping triangle pairs and wall triangles; and, to see where a DEM step's time goes, the block without the walls'
 contacts, without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
 their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
 files on a CPU machine (benchmarks/reference/).
@@ -131,9 +132,11 @@ def variants(device: str) -> list[tuple[str, dict, dict]]:
                 ("one-kernel pass, pairs split", {}, {"split_polygon_pairs": True})]
     rows = [("launched steps", {"serial_below": 0}, {}),
             ("one thread (the CPU's pass)", {"serial_below": 64, "pass_threads": 1}, {})]
-    for t in (32, 64, 256, 1024):
+    for t in (32, 64, 256, 512):  # (1,024 threads: too many registers for one block, 2026-12-24)
         rows.append((f"block of {t}, pairs split", {"serial_below": 64, "pass_threads": t}, {}))
-    rows += [("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
+    rows += [("block of 256, pairs split, no overlap lists", {"serial_below": 64, "pass_threads": 256},
+              {"overlap_lists": False}),
+             ("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
              ("block of 256, no wall contacts", {"serial_below": 64, "pass_threads": 256}, {"wall_count": 0}),
              ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False}),
              ("block of 256, neither", {"serial_below": 64, "pass_threads": 256},
@@ -151,6 +154,7 @@ def main(argv=None) -> int:
     p.add_argument("--safety", nargs="+", type=float,
                    help="instead of the variants: the DEM step at these factors of the stable limit, speed against "
                         "the end state's difference from the smallest factor's")
+    p.add_argument("--only", nargs="+", help="the variants whose labels contain one of these")
     p.add_argument("--markdown")
     args = p.parse_args(argv)
     if args.write_state:
@@ -165,8 +169,14 @@ def main(argv=None) -> int:
     for shape in args.shapes:
         state = dict(np.load(STATE.format(shape)))
         for label, kw, attrs in variants(args.device):
+            if args.only and not any(o in label for o in args.only):
+                continue
             dem = bed_solver(state, args.device, **kw)
-            ms, steps = time_passes(dem, float(state["dt"]), args.warmup, args.passes, attrs)
+            try:
+                ms, steps = time_passes(dem, float(state["dt"]), args.warmup, args.passes, attrs)
+            except RuntimeError as e:  # a block the device cannot launch: say so, time the others
+                print(f"{label}: {e}", flush=True)
+                continue
             threads = dem.pass_threads if dem.serial else "-"
             lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
                          f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} |\n")

@@ -252,14 +252,14 @@ OVERLAP_SUMS = wp.constant(10)
 
 
 @wp.func
-def triangle_pair_overlap(
+def triangle_pair_may_overlap(
     shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, tj: int, cj: wp.float64, snj: wp.float64,
     d: wp.vec2d, rj: wp.float64
-) -> OverlapSums:
-    """Contact triangle ti of body i against tj of body j (x_j = d), culled by bounding circles; area 0
-    when they do not overlap."""
-    o = OverlapSums()
-    o.area = wp.float64(0.0)
+) -> bool:
+    """The cheap tests of triangle_pair_overlap: contact triangle ti of body i against tj of body j (x_j = d)
+    overlap unless their bounding circles miss (ti's against j's, then against tj's) or an edge of either
+    separates them."""
+    out = bool(False)
     ctr_i = rotate(ci, sni, shapes.tri_center[ti])
     ri = shapes.tri_radius[ti]
     if wp.length(ctr_i - d) <= ri + rj:
@@ -271,23 +271,52 @@ def triangle_pair_overlap(
             aj = d + rotate(cj, snj, shapes.tri_a[tj])
             bj = d + rotate(cj, snj, shapes.tri_b[tj])
             cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
-            n = int(0)
-            px = vec8d()
-            py = vec8d()
-            if not (separated(a, b, c, aj, bj, cj_) or separated(aj, bj, cj_, a, b, c)):
-                px, py, n = triangle_poly(a, b, c)
-                px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
-            if n >= 3:
-                mo = poly_moments(px, py, n)
-                if mo[0] > wp.float64(0.0):
-                    o.area = mo[0]
-                    o.s = wp.vec2d(mo[1], mo[2])
-                    o.sec = poly_second_moments(px, py, n)
-                    pi = potential_integrals(px, py, n, a, b, c)
-                    pj = potential_integrals(px, py, n, aj, bj, cj_)
-                    o.g = wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
-                    o.m = pi[2] - pj[2]
-                    o.e = pi[3] + pj[3]
+            out = not (separated(a, b, c, aj, bj, cj_) or separated(aj, bj, cj_, a, b, c))
+    return out
+
+
+@wp.func
+def triangle_pair_sums(
+    shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, tj: int, cj: wp.float64, snj: wp.float64,
+    d: wp.vec2d
+) -> OverlapSums:
+    """The overlap integrals of contact triangles ti (body i) and tj (body j, x_j = d), for a pair that
+    triangle_pair_may_overlap let through (the clipping and the potential's integrals: the costly part)."""
+    o = OverlapSums()
+    o.area = wp.float64(0.0)
+    a = rotate(ci, sni, shapes.tri_a[ti])
+    b = rotate(ci, sni, shapes.tri_b[ti])
+    c = rotate(ci, sni, shapes.tri_c[ti])
+    aj = d + rotate(cj, snj, shapes.tri_a[tj])
+    bj = d + rotate(cj, snj, shapes.tri_b[tj])
+    cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
+    px, py, n = triangle_poly(a, b, c)
+    px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
+    if n >= 3:
+        mo = poly_moments(px, py, n)
+        if mo[0] > wp.float64(0.0):
+            o.area = mo[0]
+            o.s = wp.vec2d(mo[1], mo[2])
+            o.sec = poly_second_moments(px, py, n)
+            pi = potential_integrals(px, py, n, a, b, c)
+            pj = potential_integrals(px, py, n, aj, bj, cj_)
+            o.g = wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
+            o.m = pi[2] - pj[2]
+            o.e = pi[3] + pj[3]
+    return o
+
+
+@wp.func
+def triangle_pair_overlap(
+    shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, tj: int, cj: wp.float64, snj: wp.float64,
+    d: wp.vec2d, rj: wp.float64
+) -> OverlapSums:
+    """Contact triangle ti of body i against tj of body j (x_j = d), culled by bounding circles; area 0
+    when they do not overlap."""
+    o = OverlapSums()
+    o.area = wp.float64(0.0)
+    if triangle_pair_may_overlap(shapes, ti, ci, sni, tj, cj, snj, d, rj):
+        o = triangle_pair_sums(shapes, ti, ci, sni, tj, cj, snj, d)
     return o
 
 
@@ -329,6 +358,42 @@ def polygon_polygon(
 
 
 @wp.func
+def wall_triangle_crosses(
+    shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, h: wp.float64, nw: wp.vec2d
+) -> bool:
+    """Whether contact triangle ti's bounding circle reaches past the wall (polygon_wall's cull)."""
+    ctr = rotate(ci, sni, shapes.tri_center[ti])
+    return wp.dot(ctr, nw) + h < shapes.tri_radius[ti]
+
+
+@wp.func
+def wall_triangle_sums(
+    shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, h: wp.float64, nw: wp.vec2d
+) -> OverlapSums:
+    """The overlap integrals of contact triangle ti with the wall (polygon_wall's terms; the wall's potential
+    is zero, so only the triangle's own part)."""
+    o = OverlapSums()
+    o.area = wp.float64(0.0)
+    a = rotate(ci, sni, shapes.tri_a[ti])
+    b = rotate(ci, sni, shapes.tri_b[ti])
+    c = rotate(ci, sni, shapes.tri_c[ti])
+    px, py, n = triangle_poly(a, b, c)
+    # keep the part beyond the wall: -nw . r - h >= 0
+    px, py, n = clip_halfplane(px, py, n, -nw[0], -nw[1], -h)
+    if n >= 3:
+        mo = poly_moments(px, py, n)
+        if mo[0] > wp.float64(0.0):
+            o.area = mo[0]
+            o.s = wp.vec2d(mo[1], mo[2])
+            o.sec = poly_second_moments(px, py, n)
+            pi = potential_integrals(px, py, n, a, b, c)
+            o.g = wp.vec2d(pi[0], pi[1])
+            o.m = pi[2]
+            o.e = pi[3]
+    return o
+
+
+@wp.func
 def polygon_wall(
     shapes: ShapeTable, si: int, ci: wp.float64, sni: wp.float64, h: wp.float64, nw: wp.vec2d, p: ContactParams
 ) -> ContactGeom:
@@ -342,25 +407,26 @@ def polygon_wall(
     sec = wp.vec3d()
     ti0 = shapes.tri_start[si]
     for ti in range(ti0, ti0 + shapes.tri_count[si]):
-        ctr = rotate(ci, sni, shapes.tri_center[ti])
-        if wp.dot(ctr, nw) + h < shapes.tri_radius[ti]:
-            a = rotate(ci, sni, shapes.tri_a[ti])
-            b = rotate(ci, sni, shapes.tri_b[ti])
-            c = rotate(ci, sni, shapes.tri_c[ti])
-            px, py, n = triangle_poly(a, b, c)
-            # keep the part beyond the wall: -nw . r - h >= 0
-            px, py, n = clip_halfplane(px, py, n, -nw[0], -nw[1], -h)
-            if n >= 3:
-                mo = poly_moments(px, py, n)
-                if mo[0] > wp.float64(0.0):
-                    area += mo[0]
-                    s += wp.vec2d(mo[1], mo[2])
-                    sec += poly_second_moments(px, py, n)
-                    pi = potential_integrals(px, py, n, a, b, c)
-                    gsum += wp.vec2d(pi[0], pi[1])
-                    msum += pi[2]
-                    esum += pi[3]
+        if wall_triangle_crosses(shapes, ti, ci, sni, h, nw):
+            o = wall_triangle_sums(shapes, ti, ci, sni, h, nw)
+            if o.area > wp.float64(0.0):
+                area += o.area
+                s += o.s
+                sec += o.sec
+                gsum += o.g
+                msum += o.m
+                esum += o.e
     return finish_potential(p.kp, gsum, msum, esum, area, s, sec, wp.vec2d(), p.zeta_poly)
+
+
+@wp.func
+def summed_potential(kp: wp.float64, zeta: wp.float64, sums: wp.array(dtype=wp.float64), idx: int, d: wp.vec2d
+                     ) -> ContactGeom:
+    """finish_potential of the overlap integrals accumulated in entry idx of sums (add_sums)."""
+    b = idx * OVERLAP_SUMS
+    return finish_potential(kp, wp.vec2d(sums[b + 6], sums[b + 7]), sums[b + 8], sums[b + 9], sums[b],
+                            wp.vec2d(sums[b + 1], sums[b + 2]), wp.vec3d(sums[b + 3], sums[b + 4], sums[b + 5]), d,
+                            zeta)
 
 
 @wp.func
@@ -546,13 +612,16 @@ def pair_forces_rows(
                             overlap_out, contact_force, contact_torque)
 
 
-# The pair stage split three ways, for a thread block whose threads outnumber the pairs (kernels/dem_serial.py):
+# The pair stage split four ways, for a thread block whose threads outnumber the pairs (kernels/dem_serial.py):
 # a polygon pair's triangle pairs are its costly part (16 clippings for two squares), and one thread doing
 # them all in turn sets the stage's time. (1) each row's candidate slots go into one list (entry 0 counts
-# them; whoever resets it must do so a stage ahead), (2) each (listed pair, triangle pair) adds its overlap
-# integrals into the pair's accumulator, (3) each listed pair turns them (or its disk geometry) into forces.
-# In one thread the sums come in the order of polygon_polygon and pair_forces_rows, so the result is theirs
-# bit for bit.
+# them; whoever resets it must do so a stage ahead), (2) each (listed pair, triangle pair) takes the cheap
+# tests and lists itself if it may overlap, (3) each listed triangle pair adds its overlap integrals into the
+# pair's accumulator, (4) each listed pair turns them (or its disk geometry) into forces. Stages 2 and 3 are
+# apart because a GPU warp runs its threads' branches one after the other: with most triangle pairs culled, a
+# warp whose threads each held one overlapping pair among culled ones would clip once per such thread; listed
+# together, 32 overlapping pairs clip at once. In one thread the sums come in the order of polygon_polygon
+# and pair_forces_rows, so the result is theirs bit for bit.
 
 
 @wp.func
@@ -597,10 +666,48 @@ def listed_pair(
 
 
 @wp.func
-def add_triangle_pair(
+def triangle_pair_item(w: int, tri_max: int, max_pairs: int, shapes: ShapeTable, shape_id: wp.array(dtype=wp.int32),
+                       x: wp.array(dtype=wp.vec2d), pair_in: wp.array(dtype=wp.int32),
+                       pair_list: wp.array(dtype=wp.int32), period: wp.vec2d):
+    """Work item w = (listed pair, triangle ti, triangle tj) of tri_max^2 per pair: the pair's index in the list,
+    bodies i and j, d = x_j - x_i, the two triangles' indices in the shape table, and whether the item is real
+    (both bodies polygons with those triangles)."""
+    per_pair = tri_max * tri_max
+    idx = w // per_pair
+    ti = (w - idx * per_pair) // tri_max
+    tj = w - idx * per_pair - ti * tri_max
+    slot, i, j, d = listed_pair(idx, max_pairs, pair_list, pair_in, x, period)
+    si = shape_id[i]
+    sj = shape_id[j]
+    real = bool(False)
+    if both_polygons(shapes, si, sj):
+        real = ti < shapes.tri_count[si] and tj < shapes.tri_count[sj]
+    return idx, i, j, d, shapes.tri_start[si] + ti, shapes.tri_start[sj] + tj, real
+
+
+@wp.func
+def add_sums(pair_sums: wp.array(dtype=wp.float64), idx: int, o: OverlapSums):
+    """A triangle pair's overlap integrals added to listed pair idx's accumulator."""
+    b = idx * OVERLAP_SUMS
+    wp.atomic_add(pair_sums, b, o.area)
+    wp.atomic_add(pair_sums, b + 1, o.s[0])
+    wp.atomic_add(pair_sums, b + 2, o.s[1])
+    wp.atomic_add(pair_sums, b + 3, o.sec[0])
+    wp.atomic_add(pair_sums, b + 4, o.sec[1])
+    wp.atomic_add(pair_sums, b + 5, o.sec[2])
+    wp.atomic_add(pair_sums, b + 6, o.g[0])
+    wp.atomic_add(pair_sums, b + 7, o.g[1])
+    wp.atomic_add(pair_sums, b + 8, o.m)
+    wp.atomic_add(pair_sums, b + 9, o.e)
+
+
+@wp.func
+def cull_triangle_pair(
     w: int,
     tri_max: int,
     max_pairs: int,
+    n_slots: int,
+    tri_cap: int,
     shapes: ShapeTable,
     shape_id: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec2d),
@@ -610,34 +717,119 @@ def add_triangle_pair(
     pair_sums: wp.array(dtype=wp.float64),
     period: wp.vec2d,
 ):
-    """Work item w = (listed pair, triangle ti, triangle tj) of tri_max^2 per pair: if both bodies are
-    polygons with those triangles, their overlap integrals added to the pair's accumulator (body_rot: each
-    body's cos and sin, list_pair_rows)."""
-    per_pair = tri_max * tri_max
-    idx = w // per_pair
-    ti = (w - idx * per_pair) // tri_max
-    tj = w - idx * per_pair - ti * tri_max
-    slot, i, j, d = listed_pair(idx, max_pairs, pair_list, pair_in, x, period)
-    si = shape_id[i]
-    sj = shape_id[j]
-    if both_polygons(shapes, si, sj):
-        if ti < shapes.tri_count[si] and tj < shapes.tri_count[sj]:
-            ri = body_rot[i]
-            rj = body_rot[j]
-            o = triangle_pair_overlap(shapes, shapes.tri_start[si] + ti, ri[0], ri[1], shapes.tri_start[sj] + tj,
-                                      rj[0], rj[1], d, shapes.radius[sj])
-            if o.area > wp.float64(0.0):
-                b = idx * OVERLAP_SUMS
-                wp.atomic_add(pair_sums, b, o.area)
-                wp.atomic_add(pair_sums, b + 1, o.s[0])
-                wp.atomic_add(pair_sums, b + 2, o.s[1])
-                wp.atomic_add(pair_sums, b + 3, o.sec[0])
-                wp.atomic_add(pair_sums, b + 4, o.sec[1])
-                wp.atomic_add(pair_sums, b + 5, o.sec[2])
-                wp.atomic_add(pair_sums, b + 6, o.g[0])
-                wp.atomic_add(pair_sums, b + 7, o.g[1])
-                wp.atomic_add(pair_sums, b + 8, o.m)
-                wp.atomic_add(pair_sums, b + 9, o.e)
+    """Work item w (triangle_pair_item): the cheap tests; an item that passes goes into the list of overlapping
+    triangle pairs (pair_list past the listed pairs: its count at 1 + n_slots, then room for tri_cap items),
+    whose clippings add_overlapping_triangles does in a stage of their own, so that a warp's threads take the
+    costly path together instead of one after the other. An item the list has no room for is added here."""
+    idx, i, j, d, ti, tj, real = triangle_pair_item(w, tri_max, max_pairs, shapes, shape_id, x, pair_in, pair_list,
+                                                    period)
+    if real:
+        ri = body_rot[i]
+        rj = body_rot[j]
+        if triangle_pair_may_overlap(shapes, ti, ri[0], ri[1], tj, rj[0], rj[1], d, shapes.radius[shape_id[j]]):
+            e = wp.atomic_add(pair_list, 1 + n_slots, 1)
+            if e < tri_cap:
+                pair_list[2 + n_slots + e] = w
+            else:
+                o = triangle_pair_sums(shapes, ti, ri[0], ri[1], tj, rj[0], rj[1], d)
+                if o.area > wp.float64(0.0):
+                    add_sums(pair_sums, idx, o)
+
+
+@wp.func
+def add_overlapping_triangles(
+    e: int,
+    tri_max: int,
+    max_pairs: int,
+    n_slots: int,
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec2d),
+    body_rot: wp.array(dtype=wp.vec2d),
+    pair_in: wp.array(dtype=wp.int32),
+    pair_list: wp.array(dtype=wp.int32),
+    pair_sums: wp.array(dtype=wp.float64),
+    period: wp.vec2d,
+):
+    """Entry e of the overlapping triangle pairs (cull_triangle_pair): their overlap integrals added to the
+    pair's accumulator."""
+    w = pair_list[2 + n_slots + e]
+    idx, i, j, d, ti, tj, real = triangle_pair_item(w, tri_max, max_pairs, shapes, shape_id, x, pair_in, pair_list,
+                                                    period)
+    ri = body_rot[i]
+    rj = body_rot[j]
+    o = triangle_pair_sums(shapes, ti, ri[0], ri[1], tj, rj[0], rj[1], d)
+    if o.area > wp.float64(0.0):
+        add_sums(pair_sums, idx, o)
+
+
+@wp.func
+def cull_wall_triangles(
+    b: int,
+    tri_max: int,
+    list_at: int,
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    n_walls: int,
+    wall_point: wp.array(dtype=wp.vec2d),
+    wall_normal: wp.array(dtype=wp.vec2d),
+    x: wp.array(dtype=wp.vec2d),
+    body_rot: wp.array(dtype=wp.vec2d),
+    pair_list: wp.array(dtype=wp.int32),
+):
+    """Polygon b's contact triangles that may cross a wall (polygon_wall's culls, as kick_bodies calls it) listed
+    as (b n_walls + wall) tri_max + triangle at pair_list[list_at + 1 + k], the count at list_at: their clippings
+    (add_wall_triangle) then share a stage with the triangle pairs'."""
+    sid = shape_id[b]
+    if shapes.kind[sid] != SHAPE_DISK:
+        rot = body_rot[b]
+        xb = x[b]
+        t0 = shapes.tri_start[sid]
+        for w in range(n_walls):
+            nw = wall_normal[w]
+            h = wp.dot(xb - wall_point[w], nw)
+            if h < shapes.radius[sid]:
+                for t in range(shapes.tri_count[sid]):
+                    if wall_triangle_crosses(shapes, t0 + t, rot[0], rot[1], h, nw):
+                        k = wp.atomic_add(pair_list, list_at, 1)
+                        pair_list[list_at + 1 + k] = (b * n_walls + w) * tri_max + t
+
+
+@wp.func
+def add_wall_triangle(
+    e: int,
+    tri_max: int,
+    list_at: int,
+    sums_at: int,
+    shapes: ShapeTable,
+    shape_id: wp.array(dtype=wp.int32),
+    n_walls: int,
+    wall_point: wp.array(dtype=wp.vec2d),
+    wall_normal: wp.array(dtype=wp.vec2d),
+    x: wp.array(dtype=wp.vec2d),
+    body_rot: wp.array(dtype=wp.vec2d),
+    pair_list: wp.array(dtype=wp.int32),
+    pair_sums: wp.array(dtype=wp.float64),
+):
+    """Entry e of cull_wall_triangles' list: the triangle's overlap with the wall added to accumulator
+    sums_at + b n_walls + wall of pair_sums (kick_bodies turns it into the contact)."""
+    u = pair_list[list_at + 1 + e]
+    bw = u // tri_max
+    b = bw // n_walls
+    w = bw - b * n_walls
+    nw = wall_normal[w]
+    rot = body_rot[b]
+    o = wall_triangle_sums(shapes, shapes.tri_start[shape_id[b]] + u - bw * tri_max, rot[0], rot[1],
+                           wp.dot(x[b] - wall_point[w], nw), nw)
+    if o.area > wp.float64(0.0):
+        add_sums(pair_sums, sums_at + bw, o)
+
+
+@wp.func
+def clear_sums(pair_sums: wp.array(dtype=wp.float64), idx0: int, idx1: int):
+    """Accumulators idx0..idx1-1 of pair_sums zeroed."""
+    for c in range(idx0 * OVERLAP_SUMS, idx1 * OVERLAP_SUMS):
+        pair_sums[c] = wp.float64(0.0)
 
 
 @wp.func
@@ -672,10 +864,7 @@ def finish_listed_pair(
     sj = shape_id[j]
     g = ContactGeom()
     if both_polygons(shapes, si, sj):
-        b = idx * OVERLAP_SUMS
-        g = finish_potential(params.kp, wp.vec2d(pair_sums[b + 6], pair_sums[b + 7]), pair_sums[b + 8],
-                             pair_sums[b + 9], pair_sums[b], wp.vec2d(pair_sums[b + 1], pair_sums[b + 2]),
-                             wp.vec3d(pair_sums[b + 3], pair_sums[b + 4], pair_sums[b + 5]), d, params.zeta_poly)
+        g = summed_potential(params.kp, params.zeta_poly, pair_sums, idx, d)
     else:
         g = pair_geometry(shapes, si, sj, d, theta[i], theta[j], params)
     respond_to_pair(slot, i, j, d, g, inv_mass, params, h, v, omega, ft_in, pair_out, ft_out, energy_out,

@@ -17,7 +17,8 @@ import warp as wp
 
 from .dem_cells import CellGrid, cell_fill, cell_window, window_cell
 from .dem_geometry import min_image
-from .dem_contact import ContactGeom, ContactParams, ShapeTable, SHAPE_DISK, contact_response, disk_wall, polygon_wall
+from .dem_contact import (ContactGeom, ContactParams, ShapeTable, SHAPE_DISK, contact_response, disk_wall, polygon_wall,
+                          summed_potential)
 
 MOTION_FREE = wp.constant(0)
 MOTION_FIXED = wp.constant(1)
@@ -226,8 +227,12 @@ def kick_bodies(
     force_int: wp.array(dtype=wp.vec2d),
     torque_int: wp.array(dtype=wp.float64),
     flags: wp.array(dtype=wp.int32),
+    wall_sums: wp.array(dtype=wp.float64),
+    wall_sums_at: int,
 ):
-    """Step 3 for the free and mounted bodies ids[k0:k1] (module docstring)."""
+    """Step 3 for the free and mounted bodies ids[k0:k1] (module docstring). wall_sums_at >= 0: the polygons'
+    wall overlap integrals are already summed in wall_sums from entry wall_sums_at on (one per body and
+    wall: the block pass's add_wall_triangle); < 0: polygon_wall here."""
     zero2 = wp.vec2d()
     for k in range(k0, k1):
         b = ids[k]
@@ -247,6 +252,9 @@ def kick_bodies(
             if hdist < shapes.radius[sid]:
                 if shapes.kind[sid] == SHAPE_DISK:
                     g = disk_wall(shapes.radius[sid], hdist, nw, wall_params)
+                elif wall_sums_at >= 0:
+                    g = summed_potential(wall_params.kp, wall_params.zeta_poly, wall_sums, wall_sums_at + slot,
+                                         zero2)
                 else:
                     g = polygon_wall(shapes, sid, wp.cos(th), wp.sin(th), hdist, nw, wall_params)
             ft_new = wp.float64(0.0)
@@ -356,7 +364,7 @@ def dem_kick(
                 angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls, wall_point,
                 wall_normal, h, x, theta, fluid_force, fluid_torque, external_force, external_torque, v, omega,
                 contact_force, contact_torque, wall_ft, wall_energy, wall_overlap, force, torque, force_int,
-                torque_int, flags)
+                torque_int, flags, wall_energy, -1)  # (polygon_wall here: no summed walls)
     if tid == 0 and advance_clock != 0:
         time[0] = time[0] + h
 

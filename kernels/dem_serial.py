@@ -24,8 +24,8 @@ import warp as wp
 
 from .dem_broadphase import find_pairs_rows
 from .dem_cells import CellGrid
-from .dem_contact import (ContactParams, ShapeTable, add_triangle_pair, finish_listed_pair, list_pair_rows,
-                          pair_forces_rows)
+from .dem_contact import (ContactParams, ShapeTable, add_overlapping_triangles, add_wall_triangle, clear_sums,
+                          cull_triangle_pair, cull_wall_triangles, finish_listed_pair, list_pair_rows, pair_forces_rows)
 from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
 from .linalg import block_barrier
 
@@ -42,6 +42,7 @@ def dem_serial_steps(
     pairs_enabled: int,
     max_pairs: int,
     tri_max: int,
+    wall_cap: int,
     skin: wp.float64,
     period: wp.vec2d,
     gravity: wp.vec2d,
@@ -108,7 +109,8 @@ def dem_serial_steps(
     step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread block
     (launch_tiled, dim 1). tri_max > 0: the pair stage split over (pair, triangle pair) work items
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
-    pair_list (1 + the pair slots), pair_sums (OVERLAP_SUMS per slot) and body_rot (per body) its scratch;
+    pair_list (2 + the pair slots + room for the overlapping triangle pairs), pair_sums (OVERLAP_SUMS per
+    slot) and body_rot (per body) its scratch;
     0: one row per thread."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
@@ -118,11 +120,25 @@ def dem_serial_steps(
     no_stale_check = wp.float64(-1.0)
     all_pairs = CellGrid()  # inactive: every pair is tested
     all_pairs.active = 0
+    # pair_list: [listed count, the n_slots listed pairs, overlapping count, tri_cap overlapping triangle pairs,
+    # wall count, wall_cap wall triangles]; pair_sums: an accumulator per pair slot, then one per body and wall
+    n_slots = n_bodies * max_pairs
+    tri_cap = pair_list.shape[0] - 3 - n_slots - wall_cap
+    walls_at = 2 + n_slots + tri_cap
+    summed_walls = -1  # kick_bodies' polygon walls: polygon_wall there
+    if wall_cap > 0 and pairs_enabled != 0 and tri_max > 0:  # (the walls' triangles are listed in the pair stage)
+        summed_walls = n_slots
     for _step in range(steps):
         for b in range(lane, n_bodies, nt):
             clear_contact_sums(b, b + 1, contact_force, contact_torque)
-        if lane == 0:
-            pair_list[0] = 0  # (read after this step's listing; the last step's readers are behind barriers)
+            if summed_walls >= 0:
+                clear_sums(pair_sums, n_slots + b * n_walls, n_slots + (b + 1) * n_walls)
+        if lane == 0 and tri_max > 0:
+            # the counts are read after this step's listings; the last step's readers are behind barriers
+            pair_list[0] = 0
+            pair_list[1 + n_slots] = 0
+            if summed_walls >= 0:
+                pair_list[walls_at] = 0
         for k in range(lane, n_moving, nt):
             drift_bodies(k, k + 1, moving_ids, motion, inv_mass, inv_inertia, presc_index, presc, release, h, time,
                          no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
@@ -142,12 +158,28 @@ def dem_serial_steps(
             else:
                 for i in range(lane, n_bodies, nt):
                     list_pair_rows(i, max_pairs, theta, new_count, pair_count, pair_list, pair_sums, body_rot)
-                block_barrier(bar)  # every candidate listed, its sums zeroed
+                block_barrier(bar)  # every candidate listed, its sums zeroed, every body's cos and sin
                 n_listed = pair_list[0]
                 for w in range(lane, n_listed * tri_max * tri_max, nt):
-                    add_triangle_pair(w, tri_max, max_pairs, shapes, shape_id, x, body_rot, new_pair, pair_list,
-                                      pair_sums, period)
-                block_barrier(bar)  # every triangle pair's overlap added to its pair's sums
+                    cull_triangle_pair(w, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
+                                       new_pair, pair_list, pair_sums, period)
+                if summed_walls >= 0:
+                    for k in range(lane, n_dyn, nt):
+                        cull_wall_triangles(dyn_ids[k], tri_max, walls_at, shapes, shape_id, n_walls, wall_point,
+                                            wall_normal, x, body_rot, pair_list)
+                block_barrier(bar)  # every triangle pair that may overlap and every wall triangle listed
+                n_overlapping = wp.min(pair_list[1 + n_slots], tri_cap)
+                n_wall_items = 0
+                if summed_walls >= 0:
+                    n_wall_items = pair_list[walls_at]
+                for e in range(lane, n_overlapping + n_wall_items, nt):
+                    if e < n_overlapping:
+                        add_overlapping_triangles(e, tri_max, max_pairs, n_slots, shapes, shape_id, x, body_rot,
+                                                  new_pair, pair_list, pair_sums, period)
+                    else:
+                        add_wall_triangle(e - n_overlapping, tri_max, walls_at, n_slots, shapes, shape_id, n_walls,
+                                          wall_point, wall_normal, x, body_rot, pair_list, pair_sums)
+                block_barrier(bar)  # every overlap added to its pair's or wall's sums
                 for k in range(lane, n_listed, nt):
                     finish_listed_pair(k, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
                                        new_pair, new_ft, pair_list, pair_sums, pair_j, pair_ft, pair_energy,
@@ -158,7 +190,7 @@ def dem_serial_steps(
                         angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls,
                         wall_point, wall_normal, h, x, theta, fluid_force, fluid_torque, external_force,
                         external_torque, v, omega, contact_force, contact_torque, wall_ft, wall_energy, wall_overlap,
-                        force, torque, force_int, torque_int, flags)
+                        force, torque, force_int, torque_int, flags, pair_sums, summed_walls)
         block_barrier(bar)  # every body kicked before the next step clears its sums
         if lane == 0:
             time[0] = time[0] + h

@@ -253,17 +253,23 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
     assert launched.flags.numpy().tolist() == serial.flags.numpy().tolist() == [0, 0, 0, 0]
 
 
-def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit():
+@pytest.mark.parametrize("overlap_lists", [True, False])
+def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_lists):
     """The pass's pair stage split over (pair, triangle pair) work items (the block's form for polygon scenes),
     run in one thread: the listed pairs and their triangle pairs come in the order of the launched pair
     kernel and polygon_polygon, so the trajectories and the history are the launched steps' exactly; the
     squares' and triangles' contacts with each other (4 and 3 triangles: items past a shape's count) are
-    among those compared."""
+    among those compared. With the overlap lists the clippings of the triangle pairs and of the polygons'
+    wall triangles run in a stage after their tests, listed in the order tested, so the sums are still
+    polygon_polygon's and polygon_wall's; both lists must have held entries."""
     n = 12
     launched = _granular(n, seed=4, serial_below=0)
     split = _granular(n, seed=4, serial_below=n)
     assert split._tri_max == 4 and not split.split_polygon_pairs  # one thread: off unless asked
     split.split_polygon_pairs = True
+    split.overlap_lists = overlap_lists
+    slots = n * split.max_pairs
+    listed = {"pairs": 0, "walls": 0}
     push = np.tile([[1.0, -2.0]], (n, 1))
     dts = [5e-3] * 30 + [1e-4]
     a, _ = _adaptive_passes(launched, dts, push)
@@ -278,7 +284,13 @@ def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit():
         for k in ra:
             assert np.array_equal(ra[k], rb[k]), k
         polygon_pairs = max(polygon_pairs, sum(kinds[i] and kinds[j] for i, j, _ in split.active_contacts()))
+        lists = split._pair_list.numpy()
+        listed["pairs"] = max(listed["pairs"], int(lists[1 + slots]))
+        if overlap_lists:  # the wall count follows the room for the triangle pairs
+            listed["walls"] = max(listed["walls"], int(lists[lists.size - 1 - split._wall_cap]))
     assert polygon_pairs >= 2, polygon_pairs
+    assert (split._wall_cap > 0) == overlap_lists
+    assert listed["pairs"] > 0 and (listed["walls"] > 0) == overlap_lists, listed
     for name in ("pair_count", "pair_j", "pair_ft", "pair_energy", "pair_overlap", "wall_ft", "time"):
         assert np.array_equal(getattr(launched.state, name).numpy(), getattr(split.state, name).numpy()), name
 

@@ -57,6 +57,10 @@ POLYGON_PASS_THREADS = 256
 """Threads of the block in a scene with polygons, whose pair stage is split over triangle pairs."""
 
 
+OVERLAP_ITEMS_MAX = 1 << 20
+"""Room for the overlapping triangle pairs of the pass's pair stage (int32 entries; the squares' bed lists ~100)."""
+
+
 def auto_pass_threads(n_bodies: int, polygons: bool) -> int:
     """The block's threads: a warp per 32 bodies (one row of each stage per thread; a DKT pair gets the one
     warp that a one-thread block occupies too), ``POLYGON_PASS_THREADS`` with polygons (the triangle pairs of
@@ -318,14 +322,10 @@ class DemSolver:
         self.pass_threads = 1 if d.is_cpu and not wp.config.enable_cpu_blocks else int(pass_threads)
         """Threads of that kernel's block (on the CPU only with Warp's cooperative CPU blocks, as a test)."""
         self._tri_max = int(m.shapes.tri_count.numpy()[~m.shape_is_disk_np].max()) if self.serial and polygons else 0
-        self.split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
-        """The pass splits its pair stage over (pair, triangle pair) work items, one per thread
-        (kernels/dem_contact.py, list_pair_rows): a polygon pair's triangle pairs are the stage's costly part.
-        One thread has no use for it (the same sums in the same order, bit for bit); a test sets it."""
-        slots = 1 + (max(n, 1) * self.max_pairs if self._tri_max else 0)
-        self._pair_list = wp.zeros(slots, dtype=wp.int32, device=d)  # [count, the listed pair slots]
-        self._pair_sums = wp.zeros(OVERLAP_SUMS * slots, dtype=wp.float64, device=d)  # their overlap integrals
         self._body_rot = wp.zeros(max(n, 1) if self._tri_max else 1, dtype=wp.vec2d, device=d)  # cos, sin
+        self._split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
+        self._overlap_lists = True
+        self._allocate_pass_scratch()
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
         self.use_graph = bool(use_graph)
@@ -616,6 +616,46 @@ class DemSolver:
             wp.capture_while(self._loop_flag, lambda: self._launch_step(True, count_down=1))
         self._steps_since_rebuild = 1
 
+    @property
+    def split_polygon_pairs(self) -> bool:
+        """The pass splits its pair stage over (pair, triangle pair) work items, one per thread
+        (kernels/dem_contact.py, list_pair_rows): a polygon pair's triangle pairs are the stage's costly part.
+        One thread has no use for it (the same sums in the same order, bit for bit); a test sets it."""
+        return self._split_polygon_pairs
+
+    @split_polygon_pairs.setter
+    def split_polygon_pairs(self, on: bool) -> None:
+        self._split_polygon_pairs = bool(on)
+        self._allocate_pass_scratch()
+
+    @property
+    def overlap_lists(self) -> bool:
+        """The split pair stage lists the triangle pairs and wall triangles that pass the cheap tests and clips
+        them in a stage of their own (kernels/dem_serial.py); off: each is clipped where it is tested (for
+        comparison)."""
+        return self._overlap_lists
+
+    @overlap_lists.setter
+    def overlap_lists(self, on: bool) -> None:
+        self._overlap_lists = bool(on)
+        self._allocate_pass_scratch()
+
+    def _allocate_pass_scratch(self) -> None:
+        """The split pair stage's scratch (kernels/dem_serial.py): the lists ``_pair_list`` and accumulators
+        ``_pair_sums``, and ``_wall_cap``, the lists' room for wall triangles (0: none, polygon_wall in the kick)."""
+        m, d = self.model, self.device
+        n = max(m.body_count, 1)
+        split = self._split_polygon_pairs and bool(self._tri_max)
+        slots = n * self.max_pairs if split else 0
+        lists = split and self._overlap_lists
+        # every triangle pair of every slot (up to OVERLAP_ITEMS_MAX; past it the cull clips the rest itself), and
+        # every triangle of every body at every wall
+        tri_cap = min(slots * self._tri_max ** 2, OVERLAP_ITEMS_MAX) if lists else 0
+        self._wall_cap = n * m.wall_count * self._tri_max if lists and self._pairs_enabled else 0
+        self._pair_list = wp.zeros(3 + slots + tri_cap + self._wall_cap, dtype=wp.int32, device=d)
+        sums = slots + (n * m.wall_count if self._wall_cap else 0)
+        self._pair_sums = wp.zeros(OVERLAP_SUMS * max(sums, 1), dtype=wp.float64, device=d)
+
     def _serial_steps(self) -> None:
         """The steps that dem_choose_substeps set, in one block of ``pass_threads``: the stages of
         ``_launch_step(True)``."""
@@ -626,7 +666,7 @@ class DemSolver:
             block_dim=self.pass_threads,
             inputs=[
                 m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
-                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, self.broad_phase.skin,
+                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, self._wall_cap, self.broad_phase.skin,
                 self._period, wp.vec2d(*self.gravity), self._dparams, self._dwall, m.shapes, m.shape_id,
                 m.bound_radius, m.motion, m.mass, m.inv_mass, m.inv_inertia, m.presc_index, m.presc, m.release,
                 m.damping, m.angular_damping, m.mount_anchor, m.mount_k, m.mount_c, m.wall_count, m.wall_point,
