@@ -163,11 +163,12 @@ def main(argv=None) -> int:
     if args.safety:
         return emit("".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
                             for shape in args.shapes), args.markdown)
-    head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step |\n"
-            "|---|---:|---|---|---:|---:|---:|---:|\n")
+    head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step | max abs(dx) (m) |\n"
+            "|---|---:|---|---|---:|---:|---:|---:|---:|\n")
     lines = []
     for shape in args.shapes:
         state = dict(np.load(STATE.format(shape)))
+        first = None  # the first variant's end poses: the others' (same physics) agree to round-off
         for label, kw, attrs in variants(args.device):
             if args.only and not any(o in label for o in args.only):
                 continue
@@ -178,8 +179,13 @@ def main(argv=None) -> int:
                 print(f"{label}: {e}", flush=True)
                 continue
             threads = dem.pass_threads if dem.serial else "-"
+            x_end = dem.state.x.numpy()
+            same_physics = not ({"wall_count", "_pairs_enabled"} & set(attrs))
+            if first is None and same_physics:
+                first = x_end
+            dx = f"{np.abs(x_end - first).max():.1e}" if same_physics else "(other physics)"
             lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
-                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} |\n")
+                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} | {dx} |\n")
             print(lines[-1], end="", flush=True)
     return emit(head + "".join(lines), args.markdown)
 
