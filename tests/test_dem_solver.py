@@ -295,6 +295,35 @@ def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_
         assert np.array_equal(getattr(launched.state, name).numpy(), getattr(split.state, name).numpy()), name
 
 
+def test_overlap_list_without_room_clips_the_rest_in_the_cull(monkeypatch):
+    """A list of overlapping triangle pairs with room for 2 (OVERLAP_ITEMS_MAX): the items past it are clipped
+    where they are tested, so their sums come before the listed ones' and the trajectories are the launched
+    steps' to the round-off that the pile's collisions amplify (the 1e-6 m of the block test below); a
+    dropped item would move them by the contact's millimetres."""
+    import rcfdem_warp.dem.solver as solver_module
+
+    n = 12
+    launched = _granular(n, seed=4, serial_below=0)
+    monkeypatch.setattr(solver_module, "OVERLAP_ITEMS_MAX", 2)
+    split = _granular(n, seed=4, serial_below=n)
+    split.split_polygon_pairs = True
+    slots = n * split.max_pairs
+    assert split._pair_list.shape[0] == 3 + slots + 2 + split._wall_cap
+    push = np.tile([[1.0, -2.0]], (n, 1))
+    dts = [5e-3] * 30 + [1e-4]
+    a, _ = _adaptive_passes(launched, dts, push)
+    clock = wp.zeros(2, dtype=wp.float64, device=split.device)
+    split.state.fluid_force.assign(push)
+    most, worst = 0, 0.0
+    for ra, dt in zip(a, dts):
+        clock.assign(np.array([0.0, dt]))
+        split.run_adaptive(clock, 1)
+        most = max(most, int(split._pair_list.numpy()[1 + slots]))
+        worst = max(worst, float(np.abs(ra["position"] - split.arrays()["position"]).max()))
+    assert most > 2, most  # the list overflowed
+    assert worst < 1e-6, worst
+
+
 def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch):
     """The one-kernel pass in a block of several threads (Warp's cooperative CPU blocks stand in for
     CUDA's): each stage's rows split between 5 threads (12 bodies: uneven shares), block barriers between
