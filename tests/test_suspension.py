@@ -200,3 +200,30 @@ def test_sedimentation_64_dem_step_by_shape():
         dem = build_stepper(sc, "cpu").dem
         steps[(shape, given)] = dem.dt_max / dem.stable.dt
     assert steps[("square", None)] == pytest.approx(2 * steps[("square", 0.1)], rel=1e-12)
+
+
+def test_polygon_overlap_is_the_depth_of_the_intersection_far_from_the_origin():
+    """validate sedimentation-64's overlap of two polygons: sqrt(12 I_min / A) of their intersection over the
+    smaller body's size (a square's side), the DEM's measure. Exact cases: a face-to-face strip of depth 0.01
+    reads 0.01; a 45-degree corner pressed delta into a face cuts a triangle of height delta, whose variance
+    across the face is delta^2 / 18, so it reads delta sqrt(2 / 3); and a sliver 1e-7 deep at the box's
+    coordinates (~9 m): with the moments about body i's centroid, as in the DEM, the round-off of its second
+    moments leaves ~3e-5 (a hundredth of the check's 1e-2); about the box's origin it read 4.5e-3."""
+    from types import SimpleNamespace
+
+    from rcfdem_warp.shapes import Polygon
+    from rcfdem_warp.validation.suspension import _polygon_overlap
+
+    unit = SimpleNamespace(shape=Polygon([(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]))
+    pair = [unit, unit]
+
+    def overlap(xj, angle_j=0.0):
+        x = np.array([[[9.0, 9.0], [9.0 + xj[0], 9.0 + xj[1]]]])
+        return _polygon_overlap(pair, x, np.array([[0.0, angle_j]]), [0])
+
+    assert abs(overlap((0.99, 0.2)) - 0.01) < 1e-9
+    delta = 0.02
+    corner = overlap((0.0, 0.5 + np.sqrt(0.5) - delta), np.pi / 4)  # j's lowest corner delta below i's top face
+    assert abs(corner - delta * np.sqrt(2.0 / 3.0)) < 1e-9, corner
+    assert overlap((1.0 - 1e-7, 0.2)) < 1e-4
+    assert overlap((1.01, 0.0)) == 0.0

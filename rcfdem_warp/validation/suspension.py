@@ -6,8 +6,9 @@ Checks (VALIDATION.md section 5), per random seed of the layout:
   so this is the walls' reaction), equal the total buoyant weight sum (rho_s - rho_f) A g within 1 %,
   averaged over the last 5 % of the run; the kinetic energy of the bodies has fallen at least 1e4
   below its maximum;
-* no pair of disks overlaps beyond 1 % of the smaller diameter at any recorded step (squares: the
-  DEM's own contact check, not repeated here);
+* no pair overlaps beyond 1 % of the smaller body's size at any of ~400 recorded steps (disks: the
+  diameter; polygons: the square root of the area, a square's side, and the overlap the DEM's measure,
+  sqrt(12 I_min / A) of the intersection: the depth of a thin strip);
 * the fluid stays divergence-free: the largest max |div u| of the run below 1e-3 / s (far below the
   settling rate U / D ~ 4 / s; the projection's tolerance is relative);
 * reported: the mean arrival time of the large and of the small bodies (screening: large first),
@@ -74,15 +75,81 @@ def _metrics(scene, rec, wall_gap: float) -> dict:
     floor, width = wall_gap, SEED_64["box"] - 2 * wall_gap
     centroid = float((area * (y[-1] - floor)).sum() / area.sum())
     out["bed_fraction"] = float(area.sum() / (width * 2 * centroid))
+    samples = range(0, len(t), max(1, len(t) // 400))  # up to ~400 recorded steps
     if all(type(b.shape).__name__ == "Disk" for b in bodies):
         r = np.array([b.shape.radius for b in bodies])
         worst = 0.0
-        for s in range(0, len(t), max(1, len(t) // 400)):  # up to ~400 recorded steps
+        for s in samples:
             d = np.hypot(*(x[s, :, None] - x[s, None]).transpose(2, 0, 1))
             np.fill_diagonal(d, np.inf)
             worst = max(worst, float(((r[:, None] + r[None]) - d).max() / (2 * r.min())))
         out["overlap"] = worst
+    elif all(type(b.shape).__name__ == "Polygon" for b in bodies) and "body_angle" in rec:
+        out["overlap"] = _polygon_overlap(bodies, x, rec["body_angle"], samples)
     return out
+
+
+def _clip_left(poly: list, a, b) -> list:
+    """Sutherland-Hodgman: the part of convex polygon ``poly`` (a list of (x, y)) left of the line a -> b."""
+    out = []
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    n = len(poly)
+    for k in range(n):
+        p, q = poly[k - 1], poly[k]
+        sp = ex * (p[1] - a[1]) - ey * (p[0] - a[0])
+        sq = ex * (q[1] - a[1]) - ey * (q[0] - a[0])
+        if (sq >= 0.0) != (sp >= 0.0):
+            f = sp / (sp - sq)
+            out.append((p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])))
+        if sq >= 0.0:
+            out.append(q)
+    return out
+
+
+def _moments(poly: list) -> np.ndarray:
+    """(area, integral of x, of y, of x^2, of x y, of y^2) of a CCW polygon."""
+    m = np.zeros(6)
+    for k in range(len(poly)):
+        (x0, y0), (x1, y1) = poly[k - 1], poly[k]
+        c = x0 * y1 - x1 * y0
+        m += c * np.array([0.5, (x0 + x1) / 6, (y0 + y1) / 6, (x0 * x0 + x0 * x1 + x1 * x1) / 12,
+                           (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0) / 24, (y0 * y0 + y0 * y1 + y1 * y1) / 12])
+    return m
+
+
+def _polygon_overlap(bodies, x: np.ndarray, angle: np.ndarray, samples) -> float:
+    """The largest overlap of two polygons over the sampled steps, as the DEM measures it (sqrt(12 I_min / A) of
+    their intersection, the depth of a thin strip), over the smaller body's size (sqrt of its area: a square's
+    side). Each body's convex parts clipped against the other's, the parts' moments summed."""
+    parts = [[np.asarray(p, dtype=float) for p in b.shape.convex_parts] for b in bodies]
+    reach = np.array([b.shape.bounding_radius for b in bodies])
+    size = np.sqrt([b.shape.area for b in bodies])
+    worst = 0.0
+    for s in samples:
+        c, sn = np.cos(angle[s]), np.sin(angle[s])
+        # the parts rotated, about each body's centroid; a pair is clipped in a frame centred on x_i, as in the
+        # DEM: in the box's frame (coordinates ~10 m) the moments of a sliver of overlap lose its thickness to
+        # round-off (a 1.6e-7 m sliver read 2.6 mm)
+        turned = [[p @ np.array([[c[k], sn[k]], [-sn[k], c[k]]]) for p in parts[k]] for k in range(len(bodies))]
+        d = np.hypot(*(x[s, :, None] - x[s, None]).transpose(2, 0, 1))
+        for i, j in zip(*np.nonzero(np.triu(d < reach[:, None] + reach[None], 1))):
+            m = np.zeros(6)
+            shift = x[s, j] - x[s, i]
+            for pi in turned[i]:
+                for pj in [q + shift for q in turned[j]]:
+                    poly = [tuple(v) for v in pi]
+                    for k in range(len(pj)):
+                        poly = _clip_left(poly, pj[k - 1], pj[k])
+                        if len(poly) < 3:
+                            break
+                    if len(poly) >= 3:
+                        m += _moments(poly)
+            if m[0] > 0.0:
+                cx, cy = m[1] / m[0], m[2] / m[0]
+                cxx, cxy, cyy = m[3] / m[0] - cx * cx, m[4] / m[0] - cx * cy, m[5] / m[0] - cy * cy
+                lmin = 0.5 * (cxx + cyy) - np.hypot(0.5 * (cxx - cyy), cxy)
+                worst = max(worst, float(np.sqrt(12.0 * max(lmin, 0.0))) / min(size[i], size[j]))
+    return worst
 
 
 def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "disk", cells: int | None = None,
@@ -126,7 +193,8 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
                   note="the bodies come to rest: at least 4 orders of magnitude below the maximum")
         if "overlap" in mt:
             rep.check(f"largest overlap ({key})", mt["overlap"], 0.01, kind="max",
-                      note="of the smaller diameter (4.8e8 Pa springs)")
+                      note=("of the smaller diameter (4.8e8 Pa springs)" if shape == "disk" else
+                            "sqrt(12 I_min / A) of the intersection, of the smaller side (4.8e8 Pa penalty)"))
         rep.check(f"max abs(div u) ({key})", div, 1e-3, kind="max", unit="1/s",
                   note="far below the settling rate U / D ~ 4 / s")
         rep.check(f"screening: large bodies arrive first ({key})", mt["arrive_small"] - mt["arrive_large"], 0.0,
