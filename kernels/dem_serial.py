@@ -13,7 +13,8 @@ contact sums' atomic adds come in any order, as in the launched pair kernel. In 
 thread's share of the pair stage would be every triangle pair of its rows' pairs (16 clippings for two
 squares; the 64-square bed at 480² took ~0.3-0.5 ms per DEM step in a 64-thread block on an H200); there the
 stage is split so that each thread takes (pair, triangle pair) work items (``tri_max``,
-kernels/dem_contact.py).
+kernels/dem_contact.py), and the items that may overlap, with the polygons' wall triangles (``wall_cap``), are
+listed and clipped in a stage of their own, where a warp's threads take the costly path together.
 
 Its parameters are the union of the four stages' (~65 arrays, ~3.8 KB): CUDA's classic limit for a
 kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py
@@ -109,9 +110,9 @@ def dem_serial_steps(
     step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread block
     (launch_tiled, dim 1). tri_max > 0: the pair stage split over (pair, triangle pair) work items
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
-    pair_list (2 + the pair slots + room for the overlapping triangle pairs), pair_sums (OVERLAP_SUMS per
-    slot) and body_rot (per body) its scratch;
-    0: one row per thread."""
+    pair_list (the counts, the listed pair slots, the overlapping triangle pairs and, wall_cap > 0, the wall
+    triangles: the layout below), pair_sums (OVERLAP_SUMS per slot, then per body and wall) and body_rot (per
+    body) its scratch; 0: one row per thread."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
