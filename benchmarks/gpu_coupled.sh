@@ -25,8 +25,9 @@
 #   disks:   `many` without the benchmark: the 64 disks at 480², seeds 0 and 1 side by side.
 #   squares: issue 12: validate sedimentation-64 squares, seeds 0 and 1 side by side (DEMPASS="--dem-pass 64 64"
 #            to run them with the DEM's pass in a block, as `dempass` found it).
-#   dembed:  issue 12: the DEM pass's check, then the 480² beds' DEM alone, its pass's variants (bench_dem_bed.py;
-#            ~4-6 minutes in all), then with LIMIT set both square seeds (DEMPASS).
+#   dembed:  issue 12: the DEM pass's check beside the 480² squares' DEM alone in 256 threads (with and without the
+#            overlap lists, the stage variants; bench_dem_bed.py, ~4 minutes), then every variant of both beds
+#            (~3 minutes), then with LIMIT set both square seeds (DEMPASS).
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
@@ -238,8 +239,13 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
   dembed)  # issue 12, ~4-6 minutes (DEM compiles only): the DEM pass's CUDA check alone (1, 32, 256 threads against
            # the launched steps), then the 480² beds' DEM alone (bench_dem_bed.py: the 64 squares at t = 5.5 s and
            # disks at 5.0 s, the pass's variants, which stage costs what), then with LIMIT both square seeds
-    timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1
-    timeout -k 15 300 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
+    # the check beside the benchmark (each compiles the DEM: ~3 minutes); the benchmark's variants that matter
+    # most first (256 threads with and without the overlap lists, the stage variants), then all of both beds
+    (timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1) &
+    timeout -k 15 220 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256" "one thread" \
+        --markdown "$OUT/bench_dem_bed256.md" > "$OUT/log_dembed256.txt" 2>&1
+    wait
+    timeout -k 15 200 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
         > "$OUT/log_dembed.txt" 2>&1
     [ -n "${LIMIT:-}" ] && DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "$LIMIT" ;;
   squarepass)  # issue 12 by LIMIT s: the DEM pass's CUDA check alone (1, 32, 256 threads; the blocks split the pair
