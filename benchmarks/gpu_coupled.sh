@@ -28,6 +28,8 @@
 #   dembed:  issue 12: the DEM pass's check beside the 480² squares' DEM alone in 256 threads (with and without the
 #            overlap lists, the stage variants; bench_dem_bed.py, ~4 minutes), then every variant of both beds
 #            (~3 minutes), then with LIMIT set both square seeds (DEMPASS).
+#   squareparts: issue 12: `squares` over several calls on one warm machine (LIMIT s a call), resumed from the
+#            checkpoints the last call left in /tmp; each call returns the records so far.
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
@@ -236,6 +238,18 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     two_seeds disk "${LIMIT:-520}" ;;
   squares)  # issue 12: the seed's 64 squares at 480² to t = 45 s, by LIMIT s
     two_seeds square "${LIMIT:-520}" ;;
+  squareparts)  # issue 12: the same over several calls on one warm machine, by LIMIT s a call: each seed's run lives
+                # in /tmp (a held machine keeps files outside $OUT, up to its 30 minutes), is cut by the limit with a
+                # checkpoint and resumes from it in the next call; every call returns the records so far
+    P=/tmp/rcfdem-parts/sed64-square; mkdir -p "$P"
+    for s in 0 1; do
+      (timeout -k 15 "${LIMIT:-520}" $V ${DEMPASS:-} "sedimentation-64:shape=square;seeds=$s;output_dir=$P;progress=log" \
+          > "$OUT/log_square$s.txt" 2>&1) &
+    done
+    wait
+    for d in "$P"/seed*; do  # the records, not the checkpoints (tens of MB)
+      mkdir -p "$OUT/sed64-square/${d##*/}" && cp "$d"/records.npz "$d"/run.json "$OUT/sed64-square/${d##*/}/" 2>/dev/null
+    done ;;
   dembed)  # issue 12, ~4-6 minutes (DEM compiles only): the DEM pass's CUDA check alone (1, 32, 256 threads against
            # the launched steps), then the 480² beds' DEM alone (bench_dem_bed.py: the 64 squares at t = 5.5 s and
            # disks at 5.0 s, the pass's variants, which stage costs what), then with LIMIT both square seeds
