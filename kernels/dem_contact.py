@@ -702,6 +702,16 @@ def add_sums(pair_sums: wp.array(dtype=wp.float64), idx: int, o: OverlapSums):
 
 
 @wp.func
+def add_triangle_pair_sums(shapes: ShapeTable, idx: int, ti: int, rot_i: wp.vec2d, tj: int, rot_j: wp.vec2d,
+                           d: wp.vec2d, pair_sums: wp.array(dtype=wp.float64)):
+    """Triangles ti and tj's overlap integrals (bodies at cos, sin rot_i and rot_j, x_j - x_i = d) added to listed
+    pair idx's accumulator."""
+    o = triangle_pair_sums(shapes, ti, rot_i[0], rot_i[1], tj, rot_j[0], rot_j[1], d)
+    if o.area > wp.float64(0.0):
+        add_sums(pair_sums, idx, o)
+
+
+@wp.func
 def cull_triangle_pair(
     w: int,
     tri_max: int,
@@ -731,9 +741,7 @@ def cull_triangle_pair(
             if e < tri_cap:
                 pair_list[2 + n_slots + e] = w
             else:
-                o = triangle_pair_sums(shapes, ti, ri[0], ri[1], tj, rj[0], rj[1], d)
-                if o.area > wp.float64(0.0):
-                    add_sums(pair_sums, idx, o)
+                add_triangle_pair_sums(shapes, idx, ti, ri, tj, rj, d, pair_sums)
 
 
 @wp.func
@@ -756,11 +764,7 @@ def add_overlapping_triangles(
     w = pair_list[2 + n_slots + e]
     idx, i, j, d, ti, tj, real = triangle_pair_item(w, tri_max, max_pairs, shapes, shape_id, x, pair_in, pair_list,
                                                     period)
-    ri = body_rot[i]
-    rj = body_rot[j]
-    o = triangle_pair_sums(shapes, ti, ri[0], ri[1], tj, rj[0], rj[1], d)
-    if o.area > wp.float64(0.0):
-        add_sums(pair_sums, idx, o)
+    add_triangle_pair_sums(shapes, idx, ti, body_rot[i], tj, body_rot[j], d, pair_sums)
 
 
 @wp.func
