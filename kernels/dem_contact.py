@@ -252,6 +252,45 @@ OVERLAP_SUMS = wp.constant(10)
 
 
 @wp.func
+def no_overlap() -> OverlapSums:
+    """Zero integrals: the start of a sum over triangle pairs."""
+    o = OverlapSums()
+    o.area = wp.float64(0.0)
+    o.s = wp.vec2d()
+    o.sec = wp.vec3d()
+    o.g = wp.vec2d()
+    o.m = wp.float64(0.0)
+    o.e = wp.float64(0.0)
+    return o
+
+
+@wp.func
+def plus_overlap(a: OverlapSums, o: OverlapSums) -> OverlapSums:
+    """The integrals of two overlap regions together."""
+    r = OverlapSums()
+    r.area = a.area + o.area
+    r.s = a.s + o.s
+    r.sec = a.sec + o.sec
+    r.g = a.g + o.g
+    r.m = a.m + o.m
+    r.e = a.e + o.e
+    return r
+
+
+@wp.func
+def clear_sums(pair_sums: wp.array(dtype=wp.float64), idx0: int, idx1: int):
+    """Accumulators idx0..idx1-1 of pair_sums zeroed."""
+    for c in range(idx0 * OVERLAP_SUMS, idx1 * OVERLAP_SUMS):
+        pair_sums[c] = wp.float64(0.0)
+
+
+@wp.func
+def overlap_potential(kp: wp.float64, zeta: wp.float64, o: OverlapSums, d: wp.vec2d) -> ContactGeom:
+    """finish_potential of summed overlap integrals."""
+    return finish_potential(kp, o.g, o.m, o.e, o.area, o.s, o.sec, d, zeta)
+
+
+@wp.func
 def triangle_pair_may_overlap(
     shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, tj: int, cj: wp.float64, snj: wp.float64,
     d: wp.vec2d, rj: wp.float64
@@ -282,8 +321,7 @@ def triangle_pair_sums(
 ) -> OverlapSums:
     """The overlap integrals of contact triangles ti (body i) and tj (body j, x_j = d), for a pair that
     triangle_pair_may_overlap let through (the clipping and the potential's integrals: the costly part)."""
-    o = OverlapSums()
-    o.area = wp.float64(0.0)
+    o = no_overlap()
     a = rotate(ci, sni, shapes.tri_a[ti])
     b = rotate(ci, sni, shapes.tri_b[ti])
     c = rotate(ci, sni, shapes.tri_c[ti])
@@ -313,8 +351,7 @@ def triangle_pair_overlap(
 ) -> OverlapSums:
     """Contact triangle ti of body i against tj of body j (x_j = d), culled by bounding circles; area 0
     when they do not overlap."""
-    o = OverlapSums()
-    o.area = wp.float64(0.0)
+    o = no_overlap()
     if triangle_pair_may_overlap(shapes, ti, ci, sni, tj, cj, snj, d, rj):
         o = triangle_pair_sums(shapes, ti, ci, sni, tj, cj, snj, d)
     return o
@@ -335,12 +372,7 @@ def polygon_polygon(
 ) -> ContactGeom:
     """Munjiza contact of two triangulated bodies (frame centred on x_i, x_j = d): sums over the
     overlaps of every pair of contact triangles, culled by bounding circles."""
-    gsum = wp.vec2d()
-    msum = wp.float64(0.0)
-    esum = wp.float64(0.0)
-    area = wp.float64(0.0)
-    s = wp.vec2d()
-    sec = wp.vec3d()
+    acc = no_overlap()
     ti0 = shapes.tri_start[si]
     tj0 = shapes.tri_start[sj]
     ntj = shapes.tri_count[sj]
@@ -348,13 +380,8 @@ def polygon_polygon(
         for tj in range(tj0, tj0 + ntj):
             o = triangle_pair_overlap(shapes, ti, ci, sni, tj, cj, snj, d, rj)
             if o.area > wp.float64(0.0):
-                area += o.area
-                s += o.s
-                sec += o.sec
-                gsum += o.g
-                msum += o.m
-                esum += o.e
-    return finish_potential(p.kp, gsum, msum, esum, area, s, sec, d, p.zeta_poly)
+                acc = plus_overlap(acc, o)
+    return overlap_potential(p.kp, p.zeta_poly, acc, d)
 
 
 @wp.func
@@ -372,8 +399,7 @@ def wall_triangle_sums(
 ) -> OverlapSums:
     """The overlap integrals of contact triangle ti with the wall (polygon_wall's terms; the wall's potential
     is zero, so only the triangle's own part)."""
-    o = OverlapSums()
-    o.area = wp.float64(0.0)
+    o = no_overlap()
     a = rotate(ci, sni, shapes.tri_a[ti])
     b = rotate(ci, sni, shapes.tri_b[ti])
     c = rotate(ci, sni, shapes.tri_c[ti])
@@ -399,34 +425,29 @@ def polygon_wall(
 ) -> ContactGeom:
     """Polygon i against the wall whose free side is ``(x - x_i) . nw >= -h`` (h = signed distance of
     x_i from the wall line, nw the unit normal into the domain); the wall's potential is zero."""
-    gsum = wp.vec2d()
-    msum = wp.float64(0.0)
-    esum = wp.float64(0.0)
-    area = wp.float64(0.0)
-    s = wp.vec2d()
-    sec = wp.vec3d()
+    acc = no_overlap()
     ti0 = shapes.tri_start[si]
     for ti in range(ti0, ti0 + shapes.tri_count[si]):
         if wall_triangle_crosses(shapes, ti, ci, sni, h, nw):
             o = wall_triangle_sums(shapes, ti, ci, sni, h, nw)
             if o.area > wp.float64(0.0):
-                area += o.area
-                s += o.s
-                sec += o.sec
-                gsum += o.g
-                msum += o.m
-                esum += o.e
-    return finish_potential(p.kp, gsum, msum, esum, area, s, sec, wp.vec2d(), p.zeta_poly)
+                acc = plus_overlap(acc, o)
+    return overlap_potential(p.kp, p.zeta_poly, acc, wp.vec2d())
 
 
 @wp.func
 def summed_potential(kp: wp.float64, zeta: wp.float64, sums: wp.array(dtype=wp.float64), idx: int, d: wp.vec2d
                      ) -> ContactGeom:
-    """finish_potential of the overlap integrals accumulated in entry idx of sums (add_sums)."""
+    """overlap_potential of the overlap integrals accumulated in entry idx of sums (add_sums)."""
     b = idx * OVERLAP_SUMS
-    return finish_potential(kp, wp.vec2d(sums[b + 6], sums[b + 7]), sums[b + 8], sums[b + 9], sums[b],
-                            wp.vec2d(sums[b + 1], sums[b + 2]), wp.vec3d(sums[b + 3], sums[b + 4], sums[b + 5]), d,
-                            zeta)
+    o = no_overlap()
+    o.area = sums[b]
+    o.s = wp.vec2d(sums[b + 1], sums[b + 2])
+    o.sec = wp.vec3d(sums[b + 3], sums[b + 4], sums[b + 5])
+    o.g = wp.vec2d(sums[b + 6], sums[b + 7])
+    o.m = sums[b + 8]
+    o.e = sums[b + 9]
+    return overlap_potential(kp, zeta, o, d)
 
 
 @wp.func
@@ -649,8 +670,7 @@ def list_pair_rows(
     for k in range(cnt):
         idx = wp.atomic_add(pair_list, 0, 1)
         pair_list[1 + idx] = i * max_pairs + k
-        for c in range(OVERLAP_SUMS):
-            pair_sums[idx * OVERLAP_SUMS + c] = wp.float64(0.0)
+        clear_sums(pair_sums, idx, idx + 1)
 
 
 @wp.func
@@ -827,13 +847,6 @@ def add_wall_triangle(
                            wp.dot(x[b] - wall_point[w], nw), nw)
     if o.area > wp.float64(0.0):
         add_sums(pair_sums, sums_at + bw, o)
-
-
-@wp.func
-def clear_sums(pair_sums: wp.array(dtype=wp.float64), idx0: int, idx1: int):
-    """Accumulators idx0..idx1-1 of pair_sums zeroed."""
-    for c in range(idx0 * OVERLAP_SUMS, idx1 * OVERLAP_SUMS):
-        pair_sums[c] = wp.float64(0.0)
 
 
 @wp.func
