@@ -30,6 +30,7 @@
 #            (~3 minutes), then with LIMIT set both square seeds (DEMPASS).
 #   squareparts: issue 12: `squares` over several calls on one warm machine (LIMIT s a call), resumed from the
 #            checkpoints the last call left in /tmp; each call returns the records so far.
+#   listsquares: issue 12: dembed's first part (check, 256-thread variants), then `squareparts` by what is left.
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
@@ -72,6 +73,19 @@ two_seeds() {  # issue 12: validate sedimentation-64 at 480², shape $1, layout 
         > "$OUT/log_$1$s.txt" 2>&1) &
   done
   wait
+}
+square_parts() {  # issue 12: both square seeds at 480² side by side by $1 s, in /tmp/rcfdem-parts (resumed from the
+  # checkpoints a call on the same warm machine left there); the records so far go to $OUT/sed64-square
+  local P=/tmp/rcfdem-parts/sed64-square lists=""; mkdir -p "$P"
+  [ -e /tmp/rcfdem-parts/no-overlap-lists ] && lists=--no-overlap-lists
+  for s in 0 1; do
+    (timeout -k 15 "$1" $V ${DEMPASS:-} $lists "sedimentation-64:shape=square;seeds=$s;output_dir=$P;progress=log" \
+        >> "$OUT/log_square$s.txt" 2>&1) &
+  done
+  wait
+  for d in "$P"/seed*; do  # the records, not the checkpoints (tens of MB)
+    mkdir -p "$OUT/sed64-square/${d##*/}" && cp "$d"/records.npz "$d"/run.json "$OUT/sed64-square/${d##*/}/" 2>/dev/null
+  done
 }
 sweep16() {  # issue 15: one D/20 cylinder to t = 30 alone, then 16 of them (Re 60-210) as one sweep, 16 at a time,
   # in one process with a stream each (--mode streams), then as 16 processes; the Re 100 case against the lone run
@@ -241,15 +255,19 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
   squareparts)  # issue 12: the same over several calls on one warm machine, by LIMIT s a call: each seed's run lives
                 # in /tmp (a held machine keeps files outside $OUT, up to its 30 minutes), is cut by the limit with a
                 # checkpoint and resumes from it in the next call; every call returns the records so far
-    P=/tmp/rcfdem-parts/sed64-square; mkdir -p "$P"
-    for s in 0 1; do
-      (timeout -k 15 "${LIMIT:-520}" $V ${DEMPASS:-} "sedimentation-64:shape=square;seeds=$s;output_dir=$P;progress=log" \
-          > "$OUT/log_square$s.txt" 2>&1) &
-    done
+    square_parts "${LIMIT:-520}" ;;
+  listsquares)  # issue 12 on one warm machine, by LIMIT s: dembed's first part (the DEM pass's CUDA check beside the
+                # 480² squares' bed in 256 threads with and without the overlap lists, ~4 minutes), then
+                # `squareparts` by what is left (without the lists if the check failed: later calls keep that)
+    end=$(( $(date +%s) + ${LIMIT:-520} ))
+    (timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1
+     echo $? > "$OUT/demcheck_rc.txt") &
+    timeout -k 15 220 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256" "one thread" \
+        --markdown "$OUT/bench_dem_bed256.md" > "$OUT/log_dembed256.txt" 2>&1
     wait
-    for d in "$P"/seed*; do  # the records, not the checkpoints (tens of MB)
-      mkdir -p "$OUT/sed64-square/${d##*/}" && cp "$d"/records.npz "$d"/run.json "$OUT/sed64-square/${d##*/}/" 2>/dev/null
-    done ;;
+    mkdir -p /tmp/rcfdem-parts
+    [ "$(cat "$OUT/demcheck_rc.txt")" = 0 ] || touch /tmp/rcfdem-parts/no-overlap-lists
+    square_parts "$(left)" ;;
   dembed)  # issue 12, ~4-6 minutes (DEM compiles only): the DEM pass's CUDA check alone (1, 32, 256 threads against
            # the launched steps), then the 480² beds' DEM alone (bench_dem_bed.py: the 64 squares at t = 5.5 s and
            # disks at 5.0 s, the pass's variants, which stage costs what), then with LIMIT both square seeds

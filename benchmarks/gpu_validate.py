@@ -6,7 +6,8 @@
 A case may carry parameters after a colon (``name:key=value;key=value``, as ``-p`` of ``rcfdem validate``);
 with ``--out`` each report (and, for the coupled cases, the per-step records) goes to OUT/<name>.
 ``--dem-pass BODIES THREADS`` sets the CUDA defaults of the DEM's one-kernel adaptive pass for the run
-(``rcfdem_warp.dem.solver`` ``SERIAL_BODIES_CUDA``, ``PASS_THREADS_CUDA``; docs/dem.md).
+(``rcfdem_warp.dem.solver`` ``SERIAL_BODIES_CUDA``, ``PASS_THREADS_CUDA``; docs/dem.md); ``--no-overlap-lists``
+turns off that pass's overlap lists (``OVERLAP_LISTS``).
 """
 
 import argparse
@@ -39,12 +40,17 @@ def main(argv=None) -> int:
     p.add_argument("--full", action="store_true")
     p.add_argument("--out", help="write each report to OUT/<case>")
     p.add_argument("--dem-pass", nargs=2, type=int, metavar=("BODIES", "THREADS"))
+    p.add_argument("--no-overlap-lists", action="store_true")
     p.add_argument("cases", nargs="+")
     args = p.parse_args(argv)
     if args.dem_pass:
         from rcfdem_warp.dem import solver
 
         solver.SERIAL_BODIES_CUDA, solver.PASS_THREADS_CUDA = args.dem_pass
+    if args.no_overlap_lists:
+        from rcfdem_warp.dem import solver
+
+        solver.OVERLAP_LISTS = False
     ok = True
     for spec in args.cases:
         case, params = _case(spec)

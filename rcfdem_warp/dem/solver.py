@@ -57,6 +57,9 @@ POLYGON_PASS_THREADS = 256
 """Threads of the block in a scene with polygons, whose pair stage is split over triangle pairs."""
 
 
+OVERLAP_LISTS = True
+"""The split pair stage lists the triangle pairs (and polygons' wall triangles) that pass the cheap tests and
+clips them in a stage of their own (``DemSolver.overlap_lists``)."""
 OVERLAP_ITEMS_MAX = 1 << 20
 """Room for the overlapping triangle pairs of the pass's pair stage (int32 entries; the squares' bed lists ~100)."""
 
@@ -324,7 +327,7 @@ class DemSolver:
         self._tri_max = int(m.shapes.tri_count.numpy()[~m.shape_is_disk_np].max()) if self.serial and polygons else 0
         self._body_rot = wp.zeros(max(n, 1) if self._tri_max else 1, dtype=wp.vec2d, device=d)  # cos, sin
         self._split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
-        self._overlap_lists = True
+        self._overlap_lists = OVERLAP_LISTS
         self._allocate_pass_scratch()
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
