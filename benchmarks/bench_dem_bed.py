@@ -9,7 +9,8 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
 thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not,
-with or without the lists of overlapping triangle pairs and wall triangles; and, to see where a DEM step's time goes, the block without the walls'
+with or without the lists of overlapping triangle pairs and wall triangles, their cheap tests in one work item a pair
+or a triangle pair; each pass's split of its GPU cycles between its stages (``DemSolver.profile_stages``); and, to see where a DEM step's time goes, the block without the walls'
 contacts, without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
 their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
 files on a CPU machine (benchmarks/reference/).
@@ -68,9 +69,11 @@ def bed_solver(state: dict, device: str, **dem_kw):
     return dem
 
 
-def time_passes(dem, dt: float, warmup: int, passes: int, attrs: dict) -> tuple[float, float]:
-    """(ms per pass, DEM steps per pass): each pass restored to the starting state, then run_adaptive over dt;
-    ``attrs`` set on the solver (``wall_count`` on its model) once the snapshot is taken."""
+def time_passes(dem, dt: float, warmup: int, passes: int, attrs: dict) -> tuple[float, float, str]:
+    """(ms per pass, DEM steps per pass, the one-kernel pass's stage split): each pass restored to the starting
+    state, then run_adaptive over dt; ``attrs`` set on the solver (``wall_count`` on its model) once the snapshot
+    is taken. The split (each stage's share of the GPU cycles, to its barrier: kernels/dem_serial.py STAGES) comes
+    from as many passes again with the profile on, after the timed ones."""
     snap = dem.new_snapshot()
     dem.save(snap)
     for name, value in attrs.items():
@@ -85,7 +88,17 @@ def time_passes(dem, dt: float, warmup: int, passes: int, attrs: dict) -> tuple[
         dem.run_adaptive(clock, 1)
     wp.synchronize_device(dem.device)
     ms = 1e3 * (time.perf_counter() - t0) / passes
-    return ms, dt / float(dem._dt_arr.numpy()[0])
+    split = "-"
+    if dem.serial and not dem.device.is_cpu:
+        dem.profile_stages()
+        for _ in range(passes):
+            dem.restore(snap)
+            dem.run_adaptive(clock, 1)
+        cycles = dem.stage_cycles()
+        dem.profile_stages(False)
+        total = sum(cycles.values())
+        split = ", ".join(f"{k} {100 * c / total:.0f}" for k, c in cycles.items() if c) if total else "-"
+    return ms, dt / float(dem._dt_arr.numpy()[0]), split
 
 
 def safety_sweep(state: dict, device: str, factors: list[float], passes: int) -> str:
@@ -132,10 +145,12 @@ def variants(device: str) -> list[tuple[str, dict, dict]]:
                 ("one-kernel pass, pairs split", {}, {"split_polygon_pairs": True})]
     rows = [("launched steps", {"serial_below": 0}, {}),
             ("one thread (the CPU's pass)", {"serial_below": 64, "pass_threads": 1}, {})]
-    for t in (32, 64, 256, 512):  # (1,024 threads: too many registers for one block, 2026-12-24)
+    for t in (32, 64, 128, 256):  # (512 and 1,024 threads: too many registers for one block, H200 2026-12-24)
         rows.append((f"block of {t}, pairs split", {"serial_below": 64, "pass_threads": t}, {}))
     rows += [("block of 256, pairs split, no overlap lists", {"serial_below": 64, "pass_threads": 256},
               {"overlap_lists": False}),
+             ("block of 256, pairs split, culled by triangle pair", {"serial_below": 64, "pass_threads": 256},
+              {"cull_per_pair": False}),
              ("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
              ("block of 256, no wall contacts", {"serial_below": 64, "pass_threads": 256}, {"wall_count": 0}),
              ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False}),
@@ -163,8 +178,8 @@ def main(argv=None) -> int:
     if args.safety:
         return emit("".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
                             for shape in args.shapes), args.markdown)
-    head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step | max abs(dx) (m) |\n"
-            "|---|---:|---|---|---:|---:|---:|---:|---:|\n")
+    head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step | max abs(dx) (m) | "
+            "stage split (% of cycles) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---|\n")
     lines = []
     for shape in args.shapes:
         state = dict(np.load(STATE.format(shape)))
@@ -174,7 +189,7 @@ def main(argv=None) -> int:
                 continue
             dem = bed_solver(state, args.device, **kw)
             try:
-                ms, steps = time_passes(dem, float(state["dt"]), args.warmup, args.passes, attrs)
+                ms, steps, split = time_passes(dem, float(state["dt"]), args.warmup, args.passes, attrs)
             except RuntimeError as e:  # a block the device cannot launch: say so, time the others
                 print(f"{label}: {e}", flush=True)
                 continue
@@ -185,7 +200,7 @@ def main(argv=None) -> int:
                 first = x_end
             dx = f"{np.abs(x_end - first).max():.1e}" if same_physics else "(other physics)"
             lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
-                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} | {dx} |\n")
+                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} | {dx} | {split} |\n")
             print(lines[-1], end="", flush=True)
     return emit(head + "".join(lines), args.markdown)
 

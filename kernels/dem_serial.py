@@ -26,11 +26,35 @@ import warp as wp
 from .dem_broadphase import find_pairs_rows
 from .dem_cells import CellGrid
 from .dem_contact import (ContactParams, ShapeTable, add_overlapping_triangles, add_wall_triangle, clear_sums,
-                          cull_triangle_pair, cull_wall_triangles, finish_listed_pair, list_pair_rows, pair_forces_rows)
+                          cull_pair_triangles, cull_triangle_pair, cull_wall_triangles, finish_listed_pair,
+                          list_pair_rows, pair_forces_rows)
 from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
 from .linalg import block_barrier
 
 wp.set_module_options({"enable_backward": False})
+
+STAGES = ("clear and drift", "broad phase", "list pairs", "cull", "clip", "pair forces", "kick", "clock")
+"""The stages whose cycles ``dem_serial_steps`` adds up in ``stage_clock`` (when it has room for them)."""
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return clock64();
+#else
+return 0;
+#endif
+""")
+def device_clock() -> wp.int64:
+    """The SM's cycle counter on CUDA (clock64), 0 on the CPU."""
+    ...
+
+
+@wp.func
+def add_stage_cycles(stage_clock: wp.array(dtype=wp.int64), stage: int, since: wp.int64) -> wp.int64:
+    """Lane 0 after a barrier: the cycles since ``since`` added to ``stage``'s entry; the clock now."""
+    now = device_clock()
+    stage_clock[stage] = stage_clock[stage] + (now - since)
+    return now
 
 
 @wp.kernel
@@ -43,6 +67,7 @@ def dem_serial_steps(
     pairs_enabled: int,
     max_pairs: int,
     tri_max: int,
+    cull_per_pair: int,
     wall_cap: int,
     skin: wp.float64,
     period: wp.vec2d,
@@ -105,6 +130,7 @@ def dem_serial_steps(
     pair_list: wp.array(dtype=wp.int32),
     pair_sums: wp.array(dtype=wp.float64),
     body_rot: wp.array(dtype=wp.vec2d),
+    stage_clock: wp.array(dtype=wp.int64),
 ):
     """loop[1] DEM steps of size dt[0] (dem_choose_substeps set both); the pair list rebuilt every
     step from all pairs; loop = [0, 0] at the end, as the launched loop leaves it. One thread block
@@ -112,7 +138,9 @@ def dem_serial_steps(
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
     pair_list (the counts, the listed pair slots, the overlapping triangle pairs and, wall_cap > 0, the wall
     triangles: the layout below), pair_sums (OVERLAP_SUMS per slot, then per body and wall) and body_rot (per
-    body) its scratch; 0: one row per thread."""
+    body) its scratch; 0: one row per thread. cull_per_pair: the cheap tests in one work item a listed pair
+    (cull_pair_triangles), else one a triangle pair (cull_triangle_pair). stage_clock with len(STAGES) entries:
+    lane 0 adds each stage's cycles (to its barrier) to its entry (a profile; a shorter array: none)."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
@@ -129,6 +157,8 @@ def dem_serial_steps(
     summed_walls = -1  # kick_bodies' polygon walls: polygon_wall there
     if wall_cap > 0 and pairs_enabled != 0 and tri_max > 0:  # (the walls' triangles are listed in the pair stage)
         summed_walls = n_slots
+    clocked = lane == 0 and stage_clock.shape[0] >= 8
+    t = device_clock()
     for _step in range(steps):
         for b in range(lane, n_bodies, nt):
             clear_contact_sums(b, b + 1, contact_force, contact_torque)
@@ -145,12 +175,16 @@ def dem_serial_steps(
                          no_stale_check, force_int, torque_int, fluid_force, fluid_torque, external_force,
                          external_torque, x_build, x, theta, v, omega, held, flags)
         block_barrier(bar)  # every pose drifted and every contact sum cleared
+        if clocked:
+            t = add_stage_cycles(stage_clock, 0, t)
         if pairs_enabled != 0:
             for i in range(lane, n_bodies, nt):
                 find_pairs_rows(i, i + 1, n_bodies, max_pairs, all_pairs, wp.float64(0.0), skin, bound_radius,
                                 inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
                                 period)
             block_barrier(bar)
+            if clocked:
+                t = add_stage_cycles(stage_clock, 1, t)
             if tri_max == 0:
                 for i in range(lane, n_bodies, nt):
                     pair_forces_rows(i, i + 1, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
@@ -160,15 +194,24 @@ def dem_serial_steps(
                 for i in range(lane, n_bodies, nt):
                     list_pair_rows(i, max_pairs, theta, new_count, pair_count, pair_list, pair_sums, body_rot)
                 block_barrier(bar)  # every candidate listed, its sums zeroed, every body's cos and sin
+                if clocked:
+                    t = add_stage_cycles(stage_clock, 2, t)
                 n_listed = pair_list[0]
-                for w in range(lane, n_listed * tri_max * tri_max, nt):
-                    cull_triangle_pair(w, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
-                                       new_pair, pair_list, pair_sums, period)
+                if cull_per_pair != 0:
+                    for k in range(lane, n_listed, nt):
+                        cull_pair_triangles(k, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
+                                            new_pair, pair_list, pair_sums, period)
+                else:
+                    for w in range(lane, n_listed * tri_max * tri_max, nt):
+                        cull_triangle_pair(w, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
+                                           new_pair, pair_list, pair_sums, period)
                 if summed_walls >= 0:
                     for k in range(lane, n_dyn, nt):
                         cull_wall_triangles(dyn_ids[k], tri_max, walls_at, shapes, shape_id, n_walls, wall_point,
                                             wall_normal, x, body_rot, pair_list)
                 block_barrier(bar)  # every triangle pair that may overlap and every wall triangle listed
+                if clocked:
+                    t = add_stage_cycles(stage_clock, 3, t)
                 n_overlapping = wp.min(pair_list[1 + n_slots], tri_cap)
                 n_wall_items = 0
                 if summed_walls >= 0:
@@ -181,11 +224,15 @@ def dem_serial_steps(
                         add_wall_triangle(e - n_overlapping, tri_max, walls_at, n_slots, shapes, shape_id, n_walls,
                                           wall_point, wall_normal, x, body_rot, pair_list, pair_sums)
                 block_barrier(bar)  # every overlap added to its pair's or wall's sums
+                if clocked:
+                    t = add_stage_cycles(stage_clock, 4, t)
                 for k in range(lane, n_listed, nt):
                     finish_listed_pair(k, max_pairs, shapes, shape_id, inv_mass, params, h, x, theta, v, omega,
                                        new_pair, new_ft, pair_list, pair_sums, pair_j, pair_ft, pair_energy,
                                        pair_overlap, contact_force, contact_torque, period)
             block_barrier(bar)  # every pair's force added to both bodies' sums
+            if clocked:
+                t = add_stage_cycles(stage_clock, 5, t)
         for k in range(lane, n_dyn, nt):
             kick_bodies(k, k + 1, dyn_ids, wp.float64(0.5), shapes, shape_id, mass, inv_mass, inv_inertia, damping,
                         angular_damping, mount_anchor, mount_k, mount_c, held, gravity, wall_params, n_walls,
@@ -193,9 +240,13 @@ def dem_serial_steps(
                         external_torque, v, omega, contact_force, contact_torque, wall_ft, wall_energy, wall_overlap,
                         force, torque, force_int, torque_int, flags, pair_sums, summed_walls)
         block_barrier(bar)  # every body kicked before the next step clears its sums
+        if clocked:
+            t = add_stage_cycles(stage_clock, 6, t)
         if lane == 0:
             time[0] = time[0] + h
         block_barrier(bar)
+        if clocked:
+            t = add_stage_cycles(stage_clock, 7, t)
     if lane == 0:
         loop[1] = 0
         loop[0] = 0

@@ -253,21 +253,23 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
     assert launched.flags.numpy().tolist() == serial.flags.numpy().tolist() == [0, 0, 0, 0]
 
 
-@pytest.mark.parametrize("overlap_lists", [True, False])
-def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_lists):
+@pytest.mark.parametrize("overlap_lists, cull_per_pair", [(True, True), (True, False), (False, True)])
+def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_lists, cull_per_pair):
     """The pass's pair stage split over (pair, triangle pair) work items (the block's form for polygon scenes),
     run in one thread: the listed pairs and their triangle pairs come in the order of the launched pair
     kernel and polygon_polygon, so the trajectories and the history are the launched steps' exactly; the
     squares' and triangles' contacts with each other (4 and 3 triangles: items past a shape's count) are
     among those compared. With the overlap lists the clippings of the triangle pairs and of the polygons'
     wall triangles run in a stage after their tests, listed in the order tested, so the sums are still
-    polygon_polygon's and polygon_wall's; both lists must have held entries."""
+    polygon_polygon's and polygon_wall's; both lists must have held entries. The cheap tests in one work item a
+    pair (cull_pair_triangles) or one a triangle pair (cull_triangle_pair) list in the same order."""
     n = 12
     launched = _granular(n, seed=4, serial_below=0)
     split = _granular(n, seed=4, serial_below=n)
     assert split._tri_max == 4 and not split.split_polygon_pairs  # one thread: off unless asked
     split.split_polygon_pairs = True
     split.overlap_lists = overlap_lists
+    split.cull_per_pair = cull_per_pair
     slots = n * split.max_pairs
     listed = {"pairs": 0, "walls": 0}
     push = np.tile([[1.0, -2.0]], (n, 1))
@@ -293,6 +295,33 @@ def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_
     assert listed["pairs"] > 0 and (listed["walls"] > 0) == overlap_lists, listed
     for name in ("pair_count", "pair_j", "pair_ft", "pair_energy", "pair_overlap", "wall_ft", "time"):
         assert np.array_equal(getattr(launched.state, name).numpy(), getattr(split.state, name).numpy()), name
+
+
+def test_split_pair_stage_of_shapes_past_32_triangles_equals_the_launched_steps():
+    """Shapes of more than 32 contact triangles (a 36-gon: cull_pair_triangles' path of one atomic an item, past
+    its 32-bit masks) pressed against squares and each other, in one thread: bit for bit the launched steps."""
+    from rcfdem_warp.dem import Body, DemSolver, box_walls
+    from rcfdem_warp.shapes import regular_polygon
+    from dem_helpers import CP
+
+    def pile(**kw):
+        shapes = [regular_polygon(36, circumradius=0.01), square(0.016)]
+        bodies = [Body(shape=shapes[k % 2], density=1000.0, angle=0.3 * k,
+                       position=(0.015 + 0.0235 * (k % 3), 0.013 + 0.0235 * (k // 3))) for k in range(6)]
+        return DemSolver(bodies, contact=CP, walls=box_walls((0, 0), (0.08, 0.08)), device="cpu", **kw)
+
+    launched, split = pile(serial_below=0), pile(serial_below=6)
+    assert split._tri_max == 36
+    split.split_polygon_pairs = True
+    push = np.tile([[0.5, -2.0]], (6, 1))
+    dts = [5e-3] * 20
+    a, touching = _adaptive_passes(launched, dts, push)
+    b, _ = _adaptive_passes(split, dts, push)
+    assert touching >= 4, touching
+    assert int(split._pair_list.numpy()[1 + 6 * split.max_pairs]) > 0  # triangle pairs were listed
+    for ra, rb in zip(a, b):
+        for k in ra:
+            assert np.array_equal(ra[k], rb[k]), k
 
 
 def test_overlap_list_without_room_clips_the_rest_in_the_cull(monkeypatch):
@@ -351,6 +380,28 @@ def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_step
     assert block._loop.numpy().tolist() == [0, 0] and block.flags.numpy().tolist() == [0, 0, 0, 0]
 
 
+def test_stage_profile_leaves_the_pass_unchanged():
+    """profile_stages: the pass adds up each stage's GPU cycles (0 on the CPU, which has no counter in a kernel
+    there) and the trajectory is the unprofiled one bit for bit; off, stage_cycles is empty."""
+    from rcfdem_warp.kernels.dem_serial import STAGES
+
+    n = 12
+    plain = _granular(n, seed=4, serial_below=n)
+    profiled = _granular(n, seed=4, serial_below=n)
+    assert profiled.stage_cycles() == {}
+    profiled.profile_stages()
+    push = np.tile([[1.0, -2.0]], (n, 1))
+    dts = [5e-3] * 5
+    a, _ = _adaptive_passes(plain, dts, push)
+    b, _ = _adaptive_passes(profiled, dts, push)
+    for ra, rb in zip(a, b):
+        for k in ra:
+            assert np.array_equal(ra[k], rb[k]), k
+    assert profiled.stage_cycles() == dict.fromkeys(STAGES, 0)
+    profiled.profile_stages(False)
+    assert profiled.stage_cycles() == {}
+
+
 def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters():
     """The one-kernel pass on CUDA up to SERIAL_BODIES_CUDA bodies (its pair work grows as n^2), on the CPU
     up to SERIAL_BODIES_CPU, and only without the hash grid. Its parameters must fit CUDA's classic 4 KB
@@ -374,6 +425,10 @@ def test_serial_pass_is_chosen_by_body_count_and_device_and_fits_cuda_parameters
     from rcfdem_warp.dem.solver import POLYGON_PASS_THREADS, auto_pass_threads
 
     assert [auto_pass_threads(n, False) for n in (1, 2, 32, 33, 64)] == [32, 32, 32, 64, 64]
+    # past a block's 1,024 threads the default stays at the most (the pass is not chosen there by default, but the
+    # default is computed for every solver: 10,000 disks once failed to build, asking for 10,016 threads)
+    assert auto_pass_threads(1025, False) == auto_pass_threads(10_000, False) == 1024
+    assert _granular(1100).pass_threads == 1 and not _granular(1100).serial
     assert auto_pass_threads(2, True) == auto_pass_threads(64, True) == POLYGON_PASS_THREADS <= 1024
     for bad in (0, 2048, 2.0, True):
         with pytest.raises(ConfigError, match=f"pass_threads = {bad!r} is not allowed"):

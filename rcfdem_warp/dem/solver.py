@@ -68,7 +68,7 @@ def auto_pass_threads(n_bodies: int, polygons: bool) -> int:
     """The block's threads: a warp per 32 bodies (one row of each stage per thread; a DKT pair gets the one
     warp that a one-thread block occupies too), ``POLYGON_PASS_THREADS`` with polygons (the triangle pairs of
     the pairs in contact, 16 for two squares, outnumber the rows)."""
-    return POLYGON_PASS_THREADS if polygons else 32 * max(1, -(-n_bodies // 32))
+    return POLYGON_PASS_THREADS if polygons else min(1024, 32 * max(1, -(-n_bodies // 32)))  # (a block's most)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -328,6 +328,9 @@ class DemSolver:
         self._body_rot = wp.zeros(max(n, 1) if self._tri_max else 1, dtype=wp.vec2d, device=d)  # cos, sin
         self._split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
         self._overlap_lists = OVERLAP_LISTS
+        self.cull_per_pair = True
+        """The split pair stage's cheap tests in one work item a listed pair (else one a triangle pair)."""
+        self._stage_clock = wp.zeros(1, dtype=wp.int64, device=d)  # (profile_stages: one entry a stage)
         self._allocate_pass_scratch()
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
@@ -643,6 +646,20 @@ class DemSolver:
         self._overlap_lists = bool(on)
         self._allocate_pass_scratch()
 
+    def profile_stages(self, on: bool = True) -> None:
+        """Let the one-kernel pass add up each stage's GPU cycles (``stage_cycles``; zeroed here); off: none."""
+        from ..kernels.dem_serial import STAGES
+
+        self._stage_clock = wp.zeros(len(STAGES) if on else 1, dtype=wp.int64, device=self.device)
+
+    def stage_cycles(self) -> dict:
+        """{stage: GPU cycles} added up by the one-kernel pass since ``profile_stages`` (empty when off; 0 on the
+        CPU, which has no cycle counter there)."""
+        from ..kernels.dem_serial import STAGES
+
+        c = self._stage_clock.numpy()
+        return dict(zip(STAGES, c.tolist())) if len(c) == len(STAGES) else {}
+
     def _allocate_pass_scratch(self) -> None:
         """The split pair stage's scratch (kernels/dem_serial.py): the lists ``_pair_list`` and accumulators
         ``_pair_sums``, and ``_wall_cap``, the lists' room for wall triangles (0: none, polygon_wall in the kick)."""
@@ -669,7 +686,8 @@ class DemSolver:
             block_dim=self.pass_threads,
             inputs=[
                 m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
-                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, self._wall_cap, self.broad_phase.skin,
+                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, int(self.cull_per_pair),
+                self._wall_cap, self.broad_phase.skin,
                 self._period, wp.vec2d(*self.gravity), self._dparams, self._dwall, m.shapes, m.shape_id,
                 m.bound_radius, m.motion, m.mass, m.inv_mass, m.inv_inertia, m.presc_index, m.presc, m.release,
                 m.damping, m.angular_damping, m.mount_anchor, m.mount_k, m.mount_c, m.wall_count, m.wall_point,
@@ -677,7 +695,7 @@ class DemSolver:
                 s.time, s.x, s.theta, s.v, s.omega, s.force_int, s.torque_int, s.pair_count, s.pair_j, s.pair_ft,
                 s.wall_ft, s.x_build, s.held, self._new_count, self._new_pair, self._new_ft, s.pair_energy,
                 s.pair_overlap, s.contact_force, s.contact_torque, s.wall_energy, s.wall_overlap, s.force, s.torque,
-                self.flags, self._loop, self._pair_list, self._pair_sums, self._body_rot,
+                self.flags, self._loop, self._pair_list, self._pair_sums, self._body_rot, self._stage_clock,
             ],
             device=self.device,
         )
