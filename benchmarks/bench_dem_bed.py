@@ -9,8 +9,8 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
 thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not,
-with or without the lists of overlapping triangle pairs and wall triangles, their cheap tests in one work item a pair
-or a triangle pair; each pass's split of its GPU cycles between its stages (``DemSolver.profile_stages``); and, to see where a DEM step's time goes, the block without the walls'
+with or without the lists of overlapping triangle pairs and wall triangles, those lists clipped by all its threads or
+by fewer; each pass's split of its GPU cycles between its stages (``DemSolver.profile_stages``); and, to see where a DEM step's time goes, the block without the walls'
 contacts, without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
 their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
 files on a CPU machine (benchmarks/reference/).
@@ -149,8 +149,8 @@ def variants(device: str) -> list[tuple[str, dict, dict]]:
         rows.append((f"block of {t}, pairs split", {"serial_below": 64, "pass_threads": t}, {}))
     rows += [("block of 256, pairs split, no overlap lists", {"serial_below": 64, "pass_threads": 256},
               {"overlap_lists": False}),
-             ("block of 256, pairs split, culled by triangle pair", {"serial_below": 64, "pass_threads": 256},
-              {"cull_per_pair": False}),
+             *((f"block of 256, pairs split, clipped in {c} threads", {"serial_below": 64, "pass_threads": 256},
+                {"clip_threads": c}) for c in (128, 64, 32)),
              ("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
              ("block of 256, no wall contacts", {"serial_below": 64, "pass_threads": 256}, {"wall_count": 0}),
              ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False}),

@@ -288,7 +288,7 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
            # and issue 11's validations at the seed's resolutions (rows11's first part)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
     (timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1) &
-    timeout -k 15 220 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256" "of 128" \
+    timeout -k 15 330 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256" "of 128" \
         "one thread" --markdown "$OUT/bench_dem_stages.md" > "$OUT/log_dem_stages.txt" 2>&1
     wait
     if grep -q H100 "$OUT/log_gpu.txt"; then

@@ -785,74 +785,6 @@ def cull_triangle_pair(
 
 
 @wp.func
-def pair_triangles_may_overlap(
-    shapes: ShapeTable, ti: int, ri: wp.vec2d, tj0: int, ntj: int, rj: wp.vec2d, d: wp.vec2d, r_j: wp.float64
-) -> int:
-    """Bit b set: contact triangle ti of body i and tj0 + b of body j pass triangle_pair_may_overlap (ntj <= 32;
-    none when ti's bounding circle misses body j's, the first of those tests)."""
-    bits = int(0)
-    if wp.length(rotate(ri[0], ri[1], shapes.tri_center[ti]) - d) <= shapes.tri_radius[ti] + r_j:
-        for b in range(ntj):
-            if triangle_pair_may_overlap(shapes, ti, ri[0], ri[1], tj0 + b, rj[0], rj[1], d, r_j):
-                bits = bits | (1 << b)
-    return bits
-
-
-@wp.func
-def cull_pair_triangles(
-    idx: int,
-    tri_max: int,
-    max_pairs: int,
-    n_slots: int,
-    tri_cap: int,
-    shapes: ShapeTable,
-    shape_id: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec2d),
-    body_rot: wp.array(dtype=wp.vec2d),
-    pair_in: wp.array(dtype=wp.int32),
-    pair_list: wp.array(dtype=wp.int32),
-    pair_sums: wp.array(dtype=wp.float64),
-    period: wp.vec2d,
-):
-    """cull_triangle_pair for every triangle pair of listed pair idx (ti-major, the items' order) in one work item:
-    it reads the pair's bodies once, where an item a triangle pair reads them in each of its tri_max^2 items, and
-    takes its entries in the list with one atomic (each returns only after a round trip): the tests run twice,
-    to count and then to list. Shapes of more than 32 triangles: one atomic an item."""
-    slot, i, j, d = listed_pair(idx, max_pairs, pair_list, pair_in, x, period)
-    si = shape_id[i]
-    sj = shape_id[j]
-    if both_polygons(shapes, si, sj):
-        ri = body_rot[i]
-        rj = body_rot[j]
-        r_j = shapes.radius[sj]
-        ti0 = shapes.tri_start[si]
-        nti = shapes.tri_count[si]
-        tj0 = shapes.tri_start[sj]
-        ntj = shapes.tri_count[sj]
-        if ntj <= 32:
-            n = int(0)
-            for a in range(nti):
-                bits = pair_triangles_may_overlap(shapes, ti0 + a, ri, tj0, ntj, rj, d, r_j)
-                for b in range(ntj):
-                    n += (bits >> b) & 1
-            e = wp.atomic_add(pair_list, 1 + n_slots, n)
-            for a in range(nti):
-                bits = pair_triangles_may_overlap(shapes, ti0 + a, ri, tj0, ntj, rj, d, r_j)
-                for b in range(ntj):
-                    if (bits >> b) & 1 != 0:
-                        list_triangle_pair(e, (idx * tri_max + a) * tri_max + b, idx, ti0 + a, ri, tj0 + b, rj, d,
-                                           n_slots, tri_cap, shapes, pair_list, pair_sums)
-                        e += 1
-        else:
-            for a in range(nti):
-                for b in range(ntj):
-                    if triangle_pair_may_overlap(shapes, ti0 + a, ri[0], ri[1], tj0 + b, rj[0], rj[1], d, r_j):
-                        e = wp.atomic_add(pair_list, 1 + n_slots, 1)
-                        list_triangle_pair(e, (idx * tri_max + a) * tri_max + b, idx, ti0 + a, ri, tj0 + b, rj, d,
-                                           n_slots, tri_cap, shapes, pair_list, pair_sums)
-
-
-@wp.func
 def add_overlapping_triangles(
     e: int,
     tri_max: int,
@@ -897,24 +829,14 @@ def cull_wall_triangles(
         rot = body_rot[b]
         xb = x[b]
         t0 = shapes.tri_start[sid]
-        n = int(0)  # (counted first, then listed: one atomic a body, each returns only after a round trip)
         for w in range(n_walls):
             nw = wall_normal[w]
             h = wp.dot(xb - wall_point[w], nw)
             if h < shapes.radius[sid]:
                 for t in range(shapes.tri_count[sid]):
                     if wall_triangle_crosses(shapes, t0 + t, rot[0], rot[1], h, nw):
-                        n += 1
-        if n > 0:
-            k = wp.atomic_add(pair_list, list_at, n)
-            for w in range(n_walls):
-                nw = wall_normal[w]
-                h = wp.dot(xb - wall_point[w], nw)
-                if h < shapes.radius[sid]:
-                    for t in range(shapes.tri_count[sid]):
-                        if wall_triangle_crosses(shapes, t0 + t, rot[0], rot[1], h, nw):
-                            pair_list[list_at + 1 + k] = (b * n_walls + w) * tri_max + t
-                            k += 1
+                        k = wp.atomic_add(pair_list, list_at, 1)
+                        pair_list[list_at + 1 + k] = (b * n_walls + w) * tri_max + t
 
 
 @wp.func

@@ -26,8 +26,7 @@ import warp as wp
 from .dem_broadphase import find_pairs_rows
 from .dem_cells import CellGrid
 from .dem_contact import (ContactParams, ShapeTable, add_overlapping_triangles, add_wall_triangle, clear_sums,
-                          cull_pair_triangles, cull_triangle_pair, cull_wall_triangles, finish_listed_pair,
-                          list_pair_rows, pair_forces_rows)
+                          cull_triangle_pair, cull_wall_triangles, finish_listed_pair, list_pair_rows, pair_forces_rows)
 from .dem_integrate import Prescribed, clear_contact_sums, drift_bodies, kick_bodies
 from .linalg import block_barrier
 
@@ -67,7 +66,7 @@ def dem_serial_steps(
     pairs_enabled: int,
     max_pairs: int,
     tri_max: int,
-    cull_per_pair: int,
+    clip_threads: int,
     wall_cap: int,
     skin: wp.float64,
     period: wp.vec2d,
@@ -138,8 +137,8 @@ def dem_serial_steps(
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
     pair_list (the counts, the listed pair slots, the overlapping triangle pairs and, wall_cap > 0, the wall
     triangles: the layout below), pair_sums (OVERLAP_SUMS per slot, then per body and wall) and body_rot (per
-    body) its scratch; 0: one row per thread. cull_per_pair: the cheap tests in one work item a listed pair
-    (cull_pair_triangles), else one a triangle pair (cull_triangle_pair). stage_clock with len(STAGES) entries:
+    body) its scratch; 0: one row per thread. clip_threads (0: all): the threads that clip the listed items
+    (fewer threads each with its clipping's local arrays: less of them spilled past the SM's L1). stage_clock with len(STAGES) entries:
     lane 0 adds each stage's cycles (to its barrier) to its entry (a profile; a shorter array: none)."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
@@ -197,14 +196,9 @@ def dem_serial_steps(
                 if clocked:
                     t = add_stage_cycles(stage_clock, 2, t)
                 n_listed = pair_list[0]
-                if cull_per_pair != 0:
-                    for k in range(lane, n_listed, nt):
-                        cull_pair_triangles(k, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
-                                            new_pair, pair_list, pair_sums, period)
-                else:
-                    for w in range(lane, n_listed * tri_max * tri_max, nt):
-                        cull_triangle_pair(w, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
-                                           new_pair, pair_list, pair_sums, period)
+                for w in range(lane, n_listed * tri_max * tri_max, nt):
+                    cull_triangle_pair(w, tri_max, max_pairs, n_slots, tri_cap, shapes, shape_id, x, body_rot,
+                                       new_pair, pair_list, pair_sums, period)
                 if summed_walls >= 0:
                     for k in range(lane, n_dyn, nt):
                         cull_wall_triangles(dyn_ids[k], tri_max, walls_at, shapes, shape_id, n_walls, wall_point,
@@ -216,7 +210,14 @@ def dem_serial_steps(
                 n_wall_items = 0
                 if summed_walls >= 0:
                     n_wall_items = pair_list[walls_at]
-                for e in range(lane, n_overlapping + n_wall_items, nt):
+                n_items = n_overlapping + n_wall_items
+                n_clip = nt
+                if clip_threads > 0:
+                    n_clip = wp.min(clip_threads, nt)
+                first = lane
+                if lane >= n_clip:  # (the lanes past clip_threads wait at the barrier)
+                    first = n_items
+                for e in range(first, n_items, n_clip):
                     if e < n_overlapping:
                         add_overlapping_triangles(e, tri_max, max_pairs, n_slots, shapes, shape_id, x, body_rot,
                                                   new_pair, pair_list, pair_sums, period)

@@ -253,23 +253,21 @@ def test_serial_adaptive_pass_equals_the_launched_steps_bit_for_bit():
     assert launched.flags.numpy().tolist() == serial.flags.numpy().tolist() == [0, 0, 0, 0]
 
 
-@pytest.mark.parametrize("overlap_lists, cull_per_pair", [(True, True), (True, False), (False, True)])
-def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_lists, cull_per_pair):
+@pytest.mark.parametrize("overlap_lists", [True, False])
+def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_lists):
     """The pass's pair stage split over (pair, triangle pair) work items (the block's form for polygon scenes),
     run in one thread: the listed pairs and their triangle pairs come in the order of the launched pair
     kernel and polygon_polygon, so the trajectories and the history are the launched steps' exactly; the
     squares' and triangles' contacts with each other (4 and 3 triangles: items past a shape's count) are
     among those compared. With the overlap lists the clippings of the triangle pairs and of the polygons'
     wall triangles run in a stage after their tests, listed in the order tested, so the sums are still
-    polygon_polygon's and polygon_wall's; both lists must have held entries. The cheap tests in one work item a
-    pair (cull_pair_triangles) or one a triangle pair (cull_triangle_pair) list in the same order."""
+    polygon_polygon's and polygon_wall's; both lists must have held entries."""
     n = 12
     launched = _granular(n, seed=4, serial_below=0)
     split = _granular(n, seed=4, serial_below=n)
     assert split._tri_max == 4 and not split.split_polygon_pairs  # one thread: off unless asked
     split.split_polygon_pairs = True
     split.overlap_lists = overlap_lists
-    split.cull_per_pair = cull_per_pair
     slots = n * split.max_pairs
     listed = {"pairs": 0, "walls": 0}
     push = np.tile([[1.0, -2.0]], (n, 1))
@@ -295,33 +293,6 @@ def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_
     assert listed["pairs"] > 0 and (listed["walls"] > 0) == overlap_lists, listed
     for name in ("pair_count", "pair_j", "pair_ft", "pair_energy", "pair_overlap", "wall_ft", "time"):
         assert np.array_equal(getattr(launched.state, name).numpy(), getattr(split.state, name).numpy()), name
-
-
-def test_split_pair_stage_of_shapes_past_32_triangles_equals_the_launched_steps():
-    """Shapes of more than 32 contact triangles (a 36-gon: cull_pair_triangles' path of one atomic an item, past
-    its 32-bit masks) pressed against squares and each other, in one thread: bit for bit the launched steps."""
-    from rcfdem_warp.dem import Body, DemSolver, box_walls
-    from rcfdem_warp.shapes import regular_polygon
-    from dem_helpers import CP
-
-    def pile(**kw):
-        shapes = [regular_polygon(36, circumradius=0.01), square(0.016)]
-        bodies = [Body(shape=shapes[k % 2], density=1000.0, angle=0.3 * k,
-                       position=(0.015 + 0.0235 * (k % 3), 0.013 + 0.0235 * (k // 3))) for k in range(6)]
-        return DemSolver(bodies, contact=CP, walls=box_walls((0, 0), (0.08, 0.08)), device="cpu", **kw)
-
-    launched, split = pile(serial_below=0), pile(serial_below=6)
-    assert split._tri_max == 36
-    split.split_polygon_pairs = True
-    push = np.tile([[0.5, -2.0]], (6, 1))
-    dts = [5e-3] * 20
-    a, touching = _adaptive_passes(launched, dts, push)
-    b, _ = _adaptive_passes(split, dts, push)
-    assert touching >= 4, touching
-    assert int(split._pair_list.numpy()[1 + 6 * split.max_pairs]) > 0  # triangle pairs were listed
-    for ra, rb in zip(a, b):
-        for k in ra:
-            assert np.array_equal(ra[k], rb[k]), k
 
 
 def test_overlap_list_without_room_clips_the_rest_in_the_cull(monkeypatch):
@@ -353,17 +324,20 @@ def test_overlap_list_without_room_clips_the_rest_in_the_cull(monkeypatch):
     assert worst < 1e-6, worst
 
 
-def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch):
+@pytest.mark.parametrize("clip_threads", [0, 2])
+def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch, clip_threads):
     """The one-kernel pass in a block of several threads (Warp's cooperative CPU blocks stand in for
     CUDA's): each stage's rows split between 5 threads (12 bodies: uneven shares), block barriers between
     the stages. A stage that ran before another thread's rows of the stage it depends on were done would
     read stale poses or sums; the contact sums' atomic adds come in another order than the launched
-    steps', so agreement is to round-off, amplified by the pile's collisions."""
+    steps', so agreement is to round-off, amplified by the pile's collisions. With clip_threads = 2 only two of
+    the five clip the listed triangle pairs (a lane past them that clipped too would add its items twice)."""
     n = 12
     launched = _granular(n, seed=4, serial_below=0)
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
     block = _granular(n, seed=4, serial_below=n, pass_threads=5)
-    assert block.serial and block.pass_threads == 5
+    assert block.serial and block.pass_threads == 5 and block.split_polygon_pairs
+    block.clip_threads = clip_threads
     push = np.tile([[1.0, -2.0]], (n, 1))
     dts = [5e-3] * 30 + [1e-4]
     b, _ = _adaptive_passes(block, dts, push)

@@ -60,6 +60,8 @@ POLYGON_PASS_THREADS = 256
 OVERLAP_LISTS = True
 """The split pair stage lists the triangle pairs (and polygons' wall triangles) that pass the cheap tests and
 clips them in a stage of their own (``DemSolver.overlap_lists``)."""
+CLIP_THREADS = 0
+"""Threads of the block that clip the overlap lists' items, 0: all (``DemSolver.clip_threads``)."""
 OVERLAP_ITEMS_MAX = 1 << 20
 """Room for the overlapping triangle pairs of the pass's pair stage (int32 entries; the squares' bed lists ~100)."""
 
@@ -328,8 +330,8 @@ class DemSolver:
         self._body_rot = wp.zeros(max(n, 1) if self._tri_max else 1, dtype=wp.vec2d, device=d)  # cos, sin
         self._split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
         self._overlap_lists = OVERLAP_LISTS
-        self.cull_per_pair = True
-        """The split pair stage's cheap tests in one work item a listed pair (else one a triangle pair)."""
+        self.clip_threads = CLIP_THREADS
+        """The block's threads that clip the overlap lists' items (0: all of them)."""
         self._stage_clock = wp.zeros(1, dtype=wp.int64, device=d)  # (profile_stages: one entry a stage)
         self._allocate_pass_scratch()
         self._steps_since_rebuild = 0
@@ -686,7 +688,7 @@ class DemSolver:
             block_dim=self.pass_threads,
             inputs=[
                 m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
-                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, int(self.cull_per_pair),
+                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, int(self.clip_threads),
                 self._wall_cap, self.broad_phase.skin,
                 self._period, wp.vec2d(*self.gravity), self._dparams, self._dwall, m.shapes, m.shape_id,
                 m.bound_radius, m.motion, m.mass, m.inv_mass, m.inv_inertia, m.presc_index, m.presc, m.release,
