@@ -76,15 +76,22 @@ two_seeds() {  # issue 12: validate sedimentation-64 at 480², shape $1, layout 
   done
   wait
 }
-square_parts() {  # issue 12: both square seeds at 480² side by side by $1 s, in /tmp/rcfdem-parts (resumed from the
-  # checkpoints a call on the same warm machine left there); the records so far go to $OUT/sed64-square
+square_parts() {  # issue 12: both square seeds at 480² by $1 s in one process, stepped in turn on a CUDA stream each
+  # (validate's `together`, CUDA's default; SEPARATE=1: two processes side by side, as before 2026-12-24), in
+  # /tmp/rcfdem-parts (resumed from the checkpoints a call on the same warm machine left there); the records so far
+  # go to $OUT/sed64-square
   local P=/tmp/rcfdem-parts/sed64-square lists=""; mkdir -p "$P"
   [ -e /tmp/rcfdem-parts/no-overlap-lists ] && lists=--no-overlap-lists
-  for s in 0 1; do
-    (timeout -k 15 "$1" $V ${DEMPASS:-} $lists "sedimentation-64:shape=square;seeds=$s;output_dir=$P;progress=log" \
-        >> "$OUT/log_square$s.txt" 2>&1) &
-  done
-  wait
+  if [ -n "${SEPARATE:-}" ]; then
+    for s in 0 1; do
+      (timeout -k 15 "$1" $V ${DEMPASS:-} $lists "sedimentation-64:shape=square;seeds=$s;output_dir=$P;progress=log" \
+          >> "$OUT/log_square$s.txt" 2>&1) &
+    done
+    wait
+  else
+    timeout -k 15 "$1" $V ${DEMPASS:-} $lists "sedimentation-64:shape=square;seeds=0,1;output_dir=$P;progress=log" \
+        >> "$OUT/log_square.txt" 2>&1
+  fi
   for d in "$P"/seed*; do  # the records, not the checkpoints (tens of MB)
     mkdir -p "$OUT/sed64-square/${d##*/}" && cp "$d"/records.npz "$d"/run.json "$OUT/sed64-square/${d##*/}/" 2>/dev/null
   done

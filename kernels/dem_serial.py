@@ -34,6 +34,7 @@ wp.set_module_options({"enable_backward": False})
 
 STAGES = ("clear and drift", "broad phase", "list pairs", "cull", "clip", "pair forces", "kick", "clock")
 """The stages whose cycles ``dem_serial_steps`` adds up in ``stage_clock`` (when it has room for them)."""
+N_STAGES = wp.constant(len(STAGES))
 
 
 @wp.func_native("""
@@ -137,9 +138,9 @@ def dem_serial_steps(
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
     pair_list (the counts, the listed pair slots, the overlapping triangle pairs and, wall_cap > 0, the wall
     triangles: the layout below), pair_sums (OVERLAP_SUMS per slot, then per body and wall) and body_rot (per
-    body) its scratch; 0: one row per thread. clip_threads (0: all): the threads that clip the listed items
-    (fewer threads each with its clipping's local arrays: less of them spilled past the SM's L1). stage_clock with len(STAGES) entries:
-    lane 0 adds each stage's cycles (to its barrier) to its entry (a profile; a shorter array: none)."""
+    body) its scratch; 0: one row per thread. clip_threads (0: all): the threads that clip the listed items (fewer
+    threads keep fewer copies of the clipping's local arrays in the SM's L1; docs/benchmarks.md). stage_clock with
+    len(STAGES) entries: lane 0 adds each stage's cycles (to its barrier) to its entry (a profile; shorter: none)."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
     bar = wp.tile_zeros(shape=1, dtype=wp.float64, storage="shared")
@@ -156,7 +157,7 @@ def dem_serial_steps(
     summed_walls = -1  # kick_bodies' polygon walls: polygon_wall there
     if wall_cap > 0 and pairs_enabled != 0 and tri_max > 0:  # (the walls' triangles are listed in the pair stage)
         summed_walls = n_slots
-    clocked = lane == 0 and stage_clock.shape[0] >= 8
+    clocked = lane == 0 and stage_clock.shape[0] >= N_STAGES
     t = device_clock()
     for _step in range(steps):
         for b in range(lane, n_bodies, nt):

@@ -303,6 +303,7 @@ class Simulation:
         self.callbacks: list[Callback] = []
         self.stop_requested: str | None = None
         self.interrupted: str | None = None  # the signal's name once SIGINT/SIGTERM arrived
+        self.progress_label: str | None = None  # the progress lines' name of the run (None: the scene's)
         self.source: dict | None = None  # how the command line built the scene (stored in checkpoints)
         self._graphs: dict = {}  # captured steps by the stepper's graph_key
         self._wall0 = time.perf_counter()
@@ -665,7 +666,7 @@ class Simulation:
             self.add_callback(f"probe:{probe.name}", lambda s, n=probe.name: s.sample_probes([n]), probe.every)
         for cb in self.callbacks:
             cb.state = ScheduleState(cb.schedule, self.t, 0.0)
-        progress = (Progress(scene.time.end_time, mode=self.progress_mode, label=scene.name)
+        progress = (Progress(scene.time.end_time, mode=self.progress_mode, label=self.progress_label or scene.name)
                     if self.progress_mode else None)
         if out.checkpoint is not None and self.write_outputs:
             self.add_callback("checkpoint", lambda s: s.write_checkpoint(), out.checkpoint)

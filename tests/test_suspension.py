@@ -106,15 +106,62 @@ def test_too_many_markers_for_the_device_memory_is_refused_with_the_count(monkey
 
 def test_validation_report_rebuilds_from_the_saved_records(tmp_path):
     """``output_dir`` then ``from_dir`` (a GPU run's records, the report made elsewhere) give the same
-    report, and an empty run's checks fail (a short run cannot be at rest)."""
+    report, and an empty run's checks fail (a short run cannot be at rest). Two seeds run together (in turn in
+    one process, CUDA's default) give each seed's records of its run alone bit for bit."""
     from rcfdem_warp.validation.suspension import sedimentation_64
 
-    kw = dict(quick=True, end_time=0.03, seeds="0")
-    ran = sedimentation_64(output_dir=str(tmp_path), **kw)
-    assert (tmp_path / "seed0" / "records.npz").exists()
-    loaded = sedimentation_64(from_dir=str(tmp_path), **kw)
+    kw = dict(quick=True, end_time=0.03, seeds="0,1")
+    ran = sedimentation_64(output_dir=str(tmp_path / "together"), together=True, **kw)
+    alone = sedimentation_64(output_dir=str(tmp_path / "alone"), together=False, **kw)
+    for seed in (0, 1):
+        with np.load(tmp_path / "together" / f"seed{seed}" / "records.npz") as a, \
+                np.load(tmp_path / "alone" / f"seed{seed}" / "records.npz") as b:
+            assert a.files == b.files and a["time"].size >= 3
+            for k in a.files:
+                assert np.array_equal(a[k], b[k]), (seed, k)
+    loaded = sedimentation_64(from_dir=str(tmp_path / "together"), **kw)
     assert ran.to_dict()["tables"] == loaded.to_dict()["tables"]
     assert not ran.passed  # at t = 0.03 s the bodies are falling: no wall reaction yet
+
+
+def test_seeds_run_together_stop_at_a_signal_and_resume_bit_for_bit(tmp_path, monkeypatch):
+    """A SIGTERM while two seeds run together stops both after their step, each with its records and checkpoint
+    (Interrupted names both); the same call again resumes both, and their records are those of the runs in one
+    go bit for bit (a GPU call's limit cuts such a pair; the next call carries on)."""
+    import os
+    import signal
+
+    from rcfdem_warp.errors import Interrupted
+    from rcfdem_warp.schedule import Schedule
+    from rcfdem_warp.validation import coupled
+    from rcfdem_warp.validation.suspension import sedimentation_64
+
+    kw = dict(quick=True, end_time=0.06, seeds="0,1", together=True)
+    sedimentation_64(output_dir=str(tmp_path / "whole"), **kw)
+    built = coupled._CoupledRun.__init__
+
+    def with_signal(self, *a, **k):  # the first run sends the signal after its 3rd step
+        built(self, *a, **k)
+        if not hasattr(coupled, "_signalled"):
+            coupled._signalled = True
+            self.sim.add_callback("signal", lambda s: s.iteration == 3 and os.kill(os.getpid(), signal.SIGTERM),
+                                  Schedule.every_iterations(1))
+
+    monkeypatch.setattr(coupled._CoupledRun, "__init__", with_signal)
+    with pytest.raises(Interrupted, match=r"\(seed0\): interrupted by SIGTERM.*\(seed1\): interrupted by SIGTERM"):
+        sedimentation_64(output_dir=str(tmp_path / "parts"), **kw)
+    monkeypatch.delattr(coupled, "_signalled")
+    monkeypatch.setattr(coupled._CoupledRun, "__init__", built)
+    for seed in (0, 1):
+        assert (tmp_path / "parts" / f"seed{seed}" / "checkpoint.h5").exists()
+    rep = sedimentation_64(output_dir=str(tmp_path / "parts"), **kw)
+    assert any("resumed from checkpoints" in n for n in rep.notes)
+    for seed in (0, 1):
+        with np.load(tmp_path / "whole" / f"seed{seed}" / "records.npz") as a, \
+                np.load(tmp_path / "parts" / f"seed{seed}" / "records.npz") as b:
+            assert a["time"].size >= 5  # (the cut came after the 3rd)
+            for k in a.files:
+                assert np.array_equal(a[k], b[k]), (seed, k)
 
 
 def test_bed_solid_fraction_is_exact_for_a_layer_and_robust_to_a_body_on_top():

@@ -69,50 +69,132 @@ def run_coupled(scene, device: str = "cpu", output_dir: str | None = None, progr
     every CHECKPOINT_WALL seconds and where a signal stops it). Run again with the same folder, a run that
     did not finish (cut by a signal, or killed) continues from its last checkpoint, bit for bit the run
     in one go; its wall time and clock add up across the parts (``resumed``: the times it resumed at)."""
-    before = _unfinished(output_dir) if output_dir is not None else None
-    if output_dir is not None:
-        scene = scene.without_vtk()
-        scene = scene.with_changes(outputs=replace(scene.outputs, checkpoint=Schedule.every_wall(CHECKPOINT_WALL)))
-    sim = Simulation(scene, device=device, out_dir=output_dir, write_outputs=output_dir is not None, overwrite=True,
-                     progress=progress, resume=output_dir if before is not None else None)
-    before = before or {"wall": 0.0, "clock": [], "resumed": []}
-    div = [before["max_divergence"]] if before.get("max_divergence") is not None else []
-    if divergence_every:
-        sim.add_callback("divergence", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
-                         Schedule.every_iterations(int(divergence_every)))
-    # (simulated time, wall time): the time to reach any t of the run (a host-side note, no read)
-    clock = [tuple(c) for c in before["clock"]]
-    t0 = time.perf_counter() - before["wall"]
-    sim.add_callback("clock", lambda s: clock.append((s.t, time.perf_counter() - t0)), Schedule.every_iterations(100))
-    if output_dir is not None:  # what a killed run's next part needs beside the checkpoint (written just before it)
-        sim.add_callback("progress", lambda s: _write_progress(output_dir, s.t, time.perf_counter() - t0, clock, div,
-                                                               before["resumed"]),
-                         Schedule.every_wall(CHECKPOINT_WALL))
-    resumed = list(before["resumed"]) + ([sim.resume_time] if sim.resume_time is not None else [])
-    summary = sim.run()
-    wall = time.perf_counter() - t0
-    st = sim.stepper
-    rec = sim.step_records()
-    it = rec["coupling_iterations"]
-    out = {"rec": rec, "wall": wall, "steps": summary.iterations, "cells": st.grid.cells, "device": summary.device,
-           "grid": f"{st.grid.nx} x {st.grid.ny}", "wall_gap": getattr(st, "wall_gap", 0.0),
-           "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
-           "nonconverged": int(np.sum(rec["coupling_converged"] == 0)),
-           "clock": clock + [(summary.time, wall)], "resumed": resumed}
-    if divergence_every:
-        out["max_divergence"] = float(max(div)) if div else math.nan
-    if hasattr(st, "model"):  # the immersed boundary (the unresolved mode has none)
-        out.update({"markers": st.model.marker_count, "h": st.model.h,
-                    "tolerances": [st.tol_position, st.tol_velocity, st.tol_force],
-                    "mean_inner": float(summary.final.get("ibm_mean_inner_iterations", float("nan"))),
-                    "mean_outer": float(summary.final.get("ibm_mean_outer_iterations", float("nan")))})
-    if summary.status == "interrupted":
-        out["interrupted"] = f"{summary.message} at t = {summary.time:.6g} of {scene.time.end_time:.6g}"
-    if output_dir is not None:
-        save_run(out, output_dir)
-    if summary.status == "interrupted":
-        raise Interrupted(f"{scene.name}: {out['interrupted']}", sim.interrupted or "SIGINT")
+    run = _CoupledRun(scene, device, output_dir, progress, divergence_every)
+    out = run.finish(run.sim.run())
+    if "interrupted" in out:
+        raise Interrupted(f"{scene.name}: {out['interrupted']}", run.sim.interrupted or "SIGINT")
     return out
+
+
+def run_coupled_together(scenes: list, device: str = "cpu", output_dirs: list | None = None,
+                         progress: str | None = None, divergence_every: int | None = None) -> list[dict]:
+    """:func:`run_coupled` of several scenes in one process, stepped in turn (each run's every phase,
+    ``Simulation.run_phases``, before the next run's), each on a CUDA stream of its own: one run's DEM pass,
+    a kernel of one thread block, runs beside the other's fluid kernels, which two processes on one GPU would
+    take in turns. The results are each run's alone bit for bit. A signal ends every run after its step
+    (each saves its records and checkpoint), then :class:`~rcfdem_warp.errors.Interrupted` is raised."""
+    import signal
+    from contextlib import nullcontext
+
+    import warp as wp
+
+    from ..simulation import resolve_device
+
+    dev = resolve_device(device)
+    dirs = output_dirs or [None] * len(scenes)
+    streams = [None if dev.is_cpu else wp.Stream(dev) for _ in scenes]
+    on = (lambda st: nullcontext()) if dev.is_cpu else (lambda st: wp.ScopedStream(st, sync_enter=False))
+    runs = []
+    for sc, d, st in zip(scenes, dirs, streams):
+        with on(st):
+            runs.append(_CoupledRun(sc, device, d, progress, divergence_every))
+    signalled: list[str] = []
+
+    def handler(signum, frame):  # as one run's (Simulation._catch_signals): a second signal stops at once
+        if signalled:
+            raise KeyboardInterrupt
+        signalled.append(signal.Signals(signum).name)
+        for r in runs:
+            r.sim.interrupted, r.sim.stop_requested = signalled[0], f"interrupted by {signalled[0]}"
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    summaries: dict[int, object] = {}
+    failed: list[Exception] = []
+    try:
+        phases = {k: r.sim.run_phases() for k, r in enumerate(runs)}
+        while phases:
+            for k in list(phases):
+                try:
+                    with on(streams[k]):
+                        next(phases[k])
+                except StopIteration as done:
+                    summaries[k] = done.value
+                    del phases[k]
+                except Exception as exc:  # (a SimulationError: that run kept its last good state) the others
+                    failed.append(exc)  # stop after their step, with their records and checkpoints
+                    del phases[k]
+                    for r in runs:
+                        r.sim.stop_requested = r.sim.stop_requested or f"stopped: {exc}"
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+    outs = [r.finish(summaries[k]) if k in summaries else None for k, r in enumerate(runs)]
+    if failed:
+        raise failed[0]
+    cut = [f"{sc.name}{'' if d is None else f' ({os.path.basename(d)})'}: {o['interrupted']}"
+           for sc, d, o in zip(scenes, dirs, outs) if "interrupted" in o]
+    if cut:
+        raise Interrupted("; ".join(cut), signalled[0] if signalled else "SIGINT")
+    return outs
+
+
+class _CoupledRun:
+    """One run of :func:`run_coupled`: the simulation with the validation's callbacks (the divergence, the
+    clock, the progress beside each checkpoint), resumed from an unfinished ``output_dir``; ``finish`` turns
+    its summary into the result (saved with ``output_dir``)."""
+
+    def __init__(self, scene, device, output_dir, progress, divergence_every):
+        self.scene, self.output_dir, self.divergence_every = scene, output_dir, divergence_every
+        before = _unfinished(output_dir) if output_dir is not None else None
+        if output_dir is not None:
+            scene = scene.without_vtk()
+            scene = scene.with_changes(outputs=replace(scene.outputs,
+                                                       checkpoint=Schedule.every_wall(CHECKPOINT_WALL)))
+        sim = self.sim = Simulation(scene, device=device, out_dir=output_dir, write_outputs=output_dir is not None,
+                                    overwrite=True, progress=progress,
+                                    resume=output_dir if before is not None else None)
+        if output_dir is not None:  # (runs stepped together print their lines in turn)
+            sim.progress_label = f"{scene.name} ({os.path.basename(os.path.normpath(output_dir))})"
+        before = before or {"wall": 0.0, "clock": [], "resumed": []}
+        div = self.div = [before["max_divergence"]] if before.get("max_divergence") is not None else []
+        if divergence_every:
+            sim.add_callback("divergence", lambda s: div.append(s.stepper.fluid.stats()["max_divergence"]),
+                             Schedule.every_iterations(int(divergence_every)))
+        # (simulated time, wall time): the time to reach any t of the run (a host-side note, no read)
+        clock = self.clock = [tuple(c) for c in before["clock"]]
+        t0 = self.t0 = time.perf_counter() - before["wall"]
+        sim.add_callback("clock", lambda s: clock.append((s.t, time.perf_counter() - t0)),
+                         Schedule.every_iterations(100))
+        if output_dir is not None:  # what a killed run's next part needs beside the checkpoint (written just before it)
+            sim.add_callback("progress", lambda s: _write_progress(output_dir, s.t, time.perf_counter() - t0, clock,
+                                                                   div, before["resumed"]),
+                             Schedule.every_wall(CHECKPOINT_WALL))
+        self.resumed = list(before["resumed"]) + ([sim.resume_time] if sim.resume_time is not None else [])
+
+    def finish(self, summary) -> dict:
+        """The run's records and cost (``interrupted``: where a signal cut it), saved with ``output_dir``."""
+        sim, scene = self.sim, self.scene
+        wall = time.perf_counter() - self.t0
+        st = sim.stepper
+        rec = sim.step_records()
+        it = rec["coupling_iterations"]
+        out = {"rec": rec, "wall": wall, "steps": summary.iterations, "cells": st.grid.cells, "device": summary.device,
+               "grid": f"{st.grid.nx} x {st.grid.ny}", "wall_gap": getattr(st, "wall_gap", 0.0),
+               "mean_iterations": float(np.mean(it)), "max_iterations": int(np.max(it)),
+               "nonconverged": int(np.sum(rec["coupling_converged"] == 0)),
+               "clock": self.clock + [(summary.time, wall)], "resumed": self.resumed}
+        if self.divergence_every:
+            out["max_divergence"] = float(max(self.div)) if self.div else math.nan
+        if hasattr(st, "model"):  # the immersed boundary (the unresolved mode has none)
+            out.update({"markers": st.model.marker_count, "h": st.model.h,
+                        "tolerances": [st.tol_position, st.tol_velocity, st.tol_force],
+                        "mean_inner": float(summary.final.get("ibm_mean_inner_iterations", float("nan"))),
+                        "mean_outer": float(summary.final.get("ibm_mean_outer_iterations", float("nan")))})
+        if summary.status == "interrupted":
+            out["interrupted"] = f"{summary.message} at t = {summary.time:.6g} of {scene.time.end_time:.6g}"
+        if self.output_dir is not None:
+            save_run(out, self.output_dir)
+        return out
 
 
 def _write_progress(directory: str, t: float, wall: float, clock: list, div: list, resumed: list) -> None:
@@ -179,6 +261,15 @@ def run_or_load(scene, device, output_dir, tag, progress, from_dir, **run_kw):
         return load_run(os.path.join(from_dir, tag))
     return run_coupled(scene, device, None if output_dir is None else os.path.join(output_dir, tag), progress,
                        **run_kw)
+
+
+def run_or_load_all(scenes, device, output_dir, tags, progress, from_dir, together: bool = False, **run_kw) -> list:
+    """:func:`run_or_load` of each scene in turn, or with ``together`` all in one go
+    (:func:`run_coupled_together`)."""
+    if from_dir is not None or not together or len(scenes) < 2:
+        return [run_or_load(sc, device, output_dir, tag, progress, from_dir, **run_kw) for sc, tag in zip(scenes, tags)]
+    dirs = None if output_dir is None else [os.path.join(output_dir, tag) for tag in tags]
+    return run_coupled_together(scenes, device, dirs, progress, **run_kw)
 
 
 def _cost_table(rep: Report, results: dict, label: str = "grid") -> None:

@@ -18,7 +18,9 @@ Checks (VALIDATION.md section 5), per random seed of the layout:
 ``quick``: 120 x 120 cells and one seed (CPU, minutes); the full case: 480 x 480 and seeds 0 and 1.
 ``output_dir`` keeps each seed's per-step records (``DIR/seed<S>``) and ``from_dir`` rebuilds the
 report from them, so that the seeds can run as separate processes (``-p seeds=1``) and the report of
-a GPU run, with its plot, can be made elsewhere.
+a GPU run, with its plot, can be made elsewhere. ``together`` (default: on CUDA) runs the seeds in one
+process, stepped in turn on a CUDA stream each (validation/coupled.py run_coupled_together), each seed's
+results those of its run alone.
 Disks run to t = 35 s, squares to 45 s (REST_TIME: the beds are at rest there); the arrival statistics
 are those of the settling, long before.
 """
@@ -29,7 +31,7 @@ import numpy as np
 
 from ..scenes.suspension import SEED_64, sedimentation_64 as scene_64
 from . import register
-from .coupled import run_or_load
+from .coupled import run_or_load_all
 from .cylinder import _parse_list
 from .report import Report
 
@@ -154,7 +156,8 @@ def _polygon_overlap(bodies, x: np.ndarray, angle: np.ndarray, samples) -> float
 
 def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "disk", cells: int | None = None,
                      end_time: float | None = None, seeds=None, output_dir: str | None = None,
-                     from_dir: str | None = None, progress: str | None = None, **scene_params) -> Report:
+                     from_dir: str | None = None, progress: str | None = None, together: bool | None = None,
+                     **scene_params) -> Report:
     cells = int(cells or (120 if quick else SEED_64["cells"]))
     end = float(end_time or REST_TIME.get(shape, REST_TIME["disk"]))  # a bad shape: the scene says so
     seeds = _parse_list(seeds, int) or ([0] if quick else [0, 1])
@@ -162,9 +165,13 @@ def sedimentation_64(device: str = "cpu", quick: bool = False, shape: str = "dis
                  + (" [quick]" if quick else ""), device=device,
                  parameters={"shape": shape, "cells": cells, "end_time": end, "seeds": seeds, **scene_params})
     rows, stats, runs = [], {}, {}
-    for seed in seeds:
-        sc = scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
-        run = run_or_load(sc, device, output_dir, f"seed{seed}", progress, from_dir, divergence_every=20)
+    scenes = [scene_64(shape=shape, cells=cells, end_time=end, seed=seed, vtk_interval=None, **scene_params)
+              for seed in seeds]
+    if together is None:  # the seeds in one process on CUDA (a stream each), one after the other on the CPU
+        together = not str(device).startswith("cpu")
+    results = run_or_load_all(scenes, device, output_dir, [f"seed{seed}" for seed in seeds], progress, from_dir,
+                              together=bool(together), divergence_every=20)
+    for seed, sc, run in zip(seeds, scenes, results):
         rec, wall, div = run["rec"], run["wall"], run.get("max_divergence", float("nan"))
         mt = _metrics(sc, rec, run["wall_gap"])
         mt["div"] = div
@@ -251,4 +258,5 @@ def _draw(fig, runs: dict, stats: dict, shape: str) -> None:
 
 register("sedimentation-64", "rcfdem_warp.validation.suspension", "sedimentation_64",
          "64 disks or squares settling in a closed box (seed 3.5): -p shape=disk|square; --quick: 120 x 120; "
-         "-p seeds=0,1; -p output_dir=DIR keeps each seed's records, -p from_dir=DIR reports from them")
+         "-p seeds=0,1 (-p together=false: one after the other on CUDA too); -p output_dir=DIR keeps each seed's "
+         "records, -p from_dir=DIR reports from them")
