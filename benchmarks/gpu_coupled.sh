@@ -31,8 +31,9 @@
 #   squareparts: issue 12: `squares` over several calls on one warm machine (LIMIT s a call), resumed from the
 #            checkpoints the last call left in /tmp; each call returns the records so far.
 #   listsquares: issue 12: dembed's first part (check, 256-thread variants), then `squareparts` by what is left.
-#   stages:  issue 12: the DEM check beside the squares' bed with each variant's stage split (~4 minutes); on an
-#            H100 then the 10,000-disk step and issue 11's three validations by LIMIT s.
+#   stages:  issue 12: the DEM check beside the squares' bed in 256 threads (clip_threads variants, no lists) with
+#            each variant's stage split (~2-5 minutes); on an H100 then the 10,000-disk step and issue 11's three
+#            validations by LIMIT s.
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
 #   dempass: issue 12: the DEM's one-kernel pass in a block (CUDA check, the 480² bed's step with and without it),
 #            then the 64 disks at 480², seeds 0 and 1 side by side, with it if it passed the check.
@@ -289,14 +290,14 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 200 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
         > "$OUT/log_dembed.txt" 2>&1
     [ -n "${LIMIT:-}" ] && DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "$LIMIT" ;;
-  stages)  # issue 12 by LIMIT s: the DEM pass's CUDA check beside the 480² squares' bed in 128 and 256 threads (cheap
-           # tests by pair or by triangle pair, without the lists, the stage variants, one thread), each with the split
-           # of its GPU cycles between the stages (~4 minutes); then, on an H100 only, the 10,000 and 1,000 disks' step
-           # and issue 11's validations at the seed's resolutions (rows11's first part)
+  stages)  # issue 12 by LIMIT s: the DEM pass's CUDA check beside the 480² squares' bed in 256 threads (all of them
+           # clipping, or 128 / 64 / 32 of them, without the lists), each with the split of its GPU cycles between the
+           # stages (one compile each, ~2-5 minutes); then, on an H100 only, the 10,000 and 1,000 disks' step and
+           # issue 11's validations at the seed's resolutions (rows11's first part)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
-    (timeout -k 15 200 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1) &
-    timeout -k 15 330 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256" "of 128" \
-        "one thread" --markdown "$OUT/bench_dem_stages.md" > "$OUT/log_dem_stages.txt" 2>&1
+    (timeout -k 15 300 python3 benchmarks/cuda_coupled_check.py --dem-only > "$OUT/log_demcheck.txt" 2>&1) &
+    timeout -k 15 300 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256, pairs split" \
+        --markdown "$OUT/bench_dem_stages.md" > "$OUT/log_dem_stages.txt" 2>&1
     wait
     if grep -q H100 "$OUT/log_gpu.txt"; then
       timeout -k 10 120 python3 benchmarks/bench_suspension.py --device cuda --bodies 10000 1000 \

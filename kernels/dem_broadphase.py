@@ -16,28 +16,38 @@ from .dem_geometry import min_image
 
 
 @wp.func
-def _add_candidate(i: int, j: int, xi: wp.vec2d, ri: wp.float64, static_i: bool, base: int, cnt: int, max_pairs: int,
-                   skin: wp.float64, bound_radius: wp.array(dtype=wp.float64), inv_mass: wp.array(dtype=wp.float64),
-                   x: wp.array(dtype=wp.vec2d), pair_new: wp.array(dtype=wp.int32), period: wp.vec2d) -> int:
-    """Insert j > i into row i (kept sorted by j) if the bounding circles come within skin; the new count."""
+def _is_candidate(i: int, j: int, xi: wp.vec2d, ri: wp.float64, static_i: bool, skin: wp.float64,
+                  bound_radius: wp.array(dtype=wp.float64), inv_mass: wp.array(dtype=wp.float64),
+                  x: wp.array(dtype=wp.vec2d), period: wp.vec2d) -> bool:
+    """Whether j > i belongs in row i: not both static, bounding circles within skin."""
+    out = bool(False)
     if j > i:
         if not (static_i and inv_mass[j] == wp.float64(0.0)):
             dd = min_image(x[j] - xi, period)
             reach = ri + bound_radius[j] + skin
-            if wp.dot(dd, dd) < reach * reach:
-                if cnt < max_pairs:
-                    # insertion sort (no short-circuit in Warp's 'and': test pos first)
-                    pos = cnt
-                    moving = bool(True)
-                    while moving:
-                        moving = False
-                        if pos > 0:
-                            if pair_new[base + pos - 1] > j:
-                                pair_new[base + pos] = pair_new[base + pos - 1]
-                                pos -= 1
-                                moving = True
-                    pair_new[base + pos] = j
-                return cnt + 1
+            out = wp.dot(dd, dd) < reach * reach
+    return out
+
+
+@wp.func
+def _add_candidate(i: int, j: int, xi: wp.vec2d, ri: wp.float64, static_i: bool, base: int, cnt: int, max_pairs: int,
+                   skin: wp.float64, bound_radius: wp.array(dtype=wp.float64), inv_mass: wp.array(dtype=wp.float64),
+                   x: wp.array(dtype=wp.vec2d), pair_new: wp.array(dtype=wp.int32), period: wp.vec2d) -> int:
+    """Insert j > i into row i (kept sorted by j) if the bounding circles come within skin; the new count."""
+    if _is_candidate(i, j, xi, ri, static_i, skin, bound_radius, inv_mass, x, period):
+        if cnt < max_pairs:
+            # insertion sort (no short-circuit in Warp's 'and': test pos first)
+            pos = cnt
+            moving = bool(True)
+            while moving:
+                moving = False
+                if pos > 0:
+                    if pair_new[base + pos - 1] > j:
+                        pair_new[base + pos] = pair_new[base + pos - 1]
+                        pos -= 1
+                        moving = True
+            pair_new[base + pos] = j
+        return cnt + 1
     return cnt
 
 
@@ -144,3 +154,51 @@ def dem_find_pairs(
     i0 = wp.tid() * chunk
     find_pairs_rows(i0, wp.min(i0 + chunk, n_bodies), n_bodies, max_pairs, grid, r_max, skin, bound_radius, inv_mass,
                     x, count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build, flags, period)
+
+
+BROAD_CHUNK = wp.constant(8)
+"""Partners j a work item of the split all-pairs search tests (one 8-bit mask each)."""
+
+
+@wp.func
+def mark_candidates(w: int, n_chunks: int, n_bodies: int, skin: wp.float64, bound_radius: wp.array(dtype=wp.float64),
+                    inv_mass: wp.array(dtype=wp.float64), x: wp.array(dtype=wp.vec2d), marks: wp.array(dtype=wp.int32),
+                    marks_at: int, period: wp.vec2d):
+    """Work item w = (row i, chunk c) of the all-pairs search split over threads: bit b of marks[marks_at + w] set
+    if j = BROAD_CHUNK c + b belongs in row i (_is_candidate). The rows' longest, body 0's n - 1 tests, is what a
+    thread a row waits for; BROAD_CHUNK tests an item are not."""
+    i = w // n_chunks
+    j0 = (w - i * n_chunks) * BROAD_CHUNK
+    bits = int(0)
+    if j0 + BROAD_CHUNK > i + 1:  # (a chunk of partners j <= i only: none)
+        xi = x[i]
+        ri = bound_radius[i]
+        static_i = inv_mass[i] == wp.float64(0.0)
+        for b in range(BROAD_CHUNK):
+            j = j0 + b
+            if j < n_bodies:
+                if _is_candidate(i, j, xi, ri, static_i, skin, bound_radius, inv_mass, x, period):
+                    bits = bits | (1 << b)
+    marks[marks_at + w] = bits
+
+
+@wp.func
+def rows_from_marks(i: int, n_chunks: int, max_pairs: int, marks: wp.array(dtype=wp.int32), marks_at: int,
+                    x: wp.array(dtype=wp.vec2d), count_old: wp.array(dtype=wp.int32), pair_old: wp.array(dtype=wp.int32),
+                    ft_old: wp.array(dtype=wp.float64), count_new: wp.array(dtype=wp.int32),
+                    pair_new: wp.array(dtype=wp.int32), ft_new: wp.array(dtype=wp.float64),
+                    x_build: wp.array(dtype=wp.vec2d), flags: wp.array(dtype=wp.int32)):
+    """Row i from its marks (mark_candidates), j ascending: the row find_pairs_rows builds from all pairs, entry for
+    entry, with its overflow flag and carried history (_finish_row)."""
+    base = i * max_pairs
+    cnt = int(0)
+    for c in range(n_chunks):
+        bits = marks[marks_at + i * n_chunks + c]
+        if bits != 0:
+            for b in range(BROAD_CHUNK):
+                if (bits >> b) & 1 != 0:
+                    if cnt < max_pairs:
+                        pair_new[base + cnt] = c * BROAD_CHUNK + b
+                    cnt += 1
+    _finish_row(i, cnt, base, max_pairs, x[i], count_old, pair_old, ft_old, count_new, pair_new, ft_new, x_build,
+                flags)

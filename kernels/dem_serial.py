@@ -14,7 +14,10 @@ thread's share of the pair stage would be every triangle pair of its rows' pairs
 squares; the 64-square bed at 480² took ~0.3-0.5 ms per DEM step in a 64-thread block on an H200); there the
 stage is split so that each thread takes (pair, triangle pair) work items (``tri_max``,
 kernels/dem_contact.py), and the items that may overlap, with the polygons' wall triangles (``wall_cap``), are
-listed and clipped in a stage of their own, where a warp's threads take the costly path together.
+listed and clipped in a stage of their own, where a warp's threads take the costly path together. Where a
+thread's share of (row, 8 partners) work items tests fewer partners than the longest row (body 0's n - 1), the
+all-pairs search is split too: the items mark their candidates (kernels/dem_broadphase.py mark_candidates) and
+each row is read from its marks in the launched search's order (rows_from_marks).
 
 Its parameters are the union of the four stages' (~65 arrays, ~3.8 KB): CUDA's classic limit for a
 kernel's parameters is 4 KB (32 KB from CUDA 12.1 on Volta and later); tests/test_dem_solver.py
@@ -23,7 +26,7 @@ checks the size.
 
 import warp as wp
 
-from .dem_broadphase import find_pairs_rows
+from .dem_broadphase import BROAD_CHUNK, find_pairs_rows, mark_candidates, rows_from_marks
 from .dem_cells import CellGrid
 from .dem_contact import (ContactParams, ShapeTable, add_overlapping_triangles, add_wall_triangle, clear_sums,
                           cull_triangle_pair, cull_wall_triangles, finish_listed_pair, list_pair_rows, pair_forces_rows)
@@ -151,8 +154,18 @@ def dem_serial_steps(
     all_pairs.active = 0
     # pair_list: [listed count, the n_slots listed pairs, overlapping count, tri_cap overlapping triangle pairs,
     # wall count, wall_cap wall triangles]; pair_sums: an accumulator per pair slot, then one per body and wall
-    n_slots = n_bodies * max_pairs
-    tri_cap = pair_list.shape[0] - 3 - n_slots - wall_cap
+    # ... then, in a block of more than one thread, the all-pairs search's marks (mark_candidates)
+    n_chunks = (n_bodies + BROAD_CHUNK - 1) // BROAD_CHUNK
+    n_marks = 0
+    if nt > 1:
+        n_marks = n_bodies * n_chunks
+    marks_at = pair_list.shape[0] - n_marks
+    # split where a thread's share of the marks tests fewer partners than the longest row (row 0: n - 1)
+    split_search = n_marks > 0 and (n_marks + nt - 1) // nt * BROAD_CHUNK < n_bodies - 1
+    n_slots = 0
+    if tri_max > 0:
+        n_slots = n_bodies * max_pairs
+    tri_cap = pair_list.shape[0] - 3 - n_slots - wall_cap - n_marks
     walls_at = 2 + n_slots + tri_cap
     summed_walls = -1  # kick_bodies' polygon walls: polygon_wall there
     if wall_cap > 0 and pairs_enabled != 0 and tri_max > 0:  # (the walls' triangles are listed in the pair stage)
@@ -178,10 +191,18 @@ def dem_serial_steps(
         if clocked:
             t = add_stage_cycles(stage_clock, 0, t)
         if pairs_enabled != 0:
-            for i in range(lane, n_bodies, nt):
-                find_pairs_rows(i, i + 1, n_bodies, max_pairs, all_pairs, wp.float64(0.0), skin, bound_radius,
-                                inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build, flags,
-                                period)
+            if split_search:  # the rows' tests split over threads (body 0's 63 in turn were the stage's time)
+                for w in range(lane, n_bodies * n_chunks, nt):
+                    mark_candidates(w, n_chunks, n_bodies, skin, bound_radius, inv_mass, x, pair_list, marks_at, period)
+                block_barrier(bar)
+                for i in range(lane, n_bodies, nt):
+                    rows_from_marks(i, n_chunks, max_pairs, pair_list, marks_at, x, pair_count, pair_j, pair_ft,
+                                    new_count, new_pair, new_ft, x_build, flags)
+            else:
+                for i in range(lane, n_bodies, nt):
+                    find_pairs_rows(i, i + 1, n_bodies, max_pairs, all_pairs, wp.float64(0.0), skin, bound_radius,
+                                    inv_mass, x, pair_count, pair_j, pair_ft, new_count, new_pair, new_ft, x_build,
+                                    flags, period)
             block_barrier(bar)
             if clocked:
                 t = add_stage_cycles(stage_clock, 1, t)

@@ -324,19 +324,20 @@ def test_overlap_list_without_room_clips_the_rest_in_the_cull(monkeypatch):
     assert worst < 1e-6, worst
 
 
-@pytest.mark.parametrize("clip_threads", [0, 2])
-def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch, clip_threads):
+@pytest.mark.parametrize("threads, clip_threads", [(5, 0), (32, 2)])
+def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch, threads, clip_threads):
     """The one-kernel pass in a block of several threads (Warp's cooperative CPU blocks stand in for
     CUDA's): each stage's rows split between 5 threads (12 bodies: uneven shares), block barriers between
-    the stages. A stage that ran before another thread's rows of the stage it depends on were done would
+    the stages (32 threads: the all-pairs search split over (row, 8 partners) items, whose marks make the rows). A
+    stage that ran before another thread's rows of the stage it depends on were done would
     read stale poses or sums; the contact sums' atomic adds come in another order than the launched
     steps', so agreement is to round-off, amplified by the pile's collisions. With clip_threads = 2 only two of
     the five clip the listed triangle pairs (a lane past them that clipped too would add its items twice)."""
     n = 12
     launched = _granular(n, seed=4, serial_below=0)
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
-    block = _granular(n, seed=4, serial_below=n, pass_threads=5)
-    assert block.serial and block.pass_threads == 5 and block.split_polygon_pairs
+    block = _granular(n, seed=4, serial_below=n, pass_threads=threads)
+    assert block.serial and block.pass_threads == threads and block.split_polygon_pairs
     block.clip_threads = clip_threads
     push = np.tile([[1.0, -2.0]], (n, 1))
     dts = [5e-3] * 30 + [1e-4]
@@ -349,7 +350,12 @@ def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_step
     # the pair forces 4e-2 m (measured by taking each out): 1e-6 m (as the CUDA check) tells them apart
     worst = max(float(np.abs(ra["position"] - rb["position"]).max()) for ra, rb in zip(a, b))
     assert worst < 1e-6, worst
-    assert np.array_equal(launched.state.pair_count.numpy(), block.state.pair_count.numpy())
+    # the rows, which the block builds from marks over (row, 8 partners) items: the launched search's, entry for entry
+    counts = launched.state.pair_count.numpy()
+    assert np.array_equal(counts, block.state.pair_count.numpy()) and counts.sum() > 6
+    valid = np.arange(launched.max_pairs)[None, :] < counts[:, None]
+    rows_a = launched.state.pair_j.numpy().reshape(n, -1)[valid]
+    assert np.array_equal(rows_a, block.state.pair_j.numpy().reshape(n, -1)[valid])
     assert np.array_equal(launched.state.time.numpy(), block.state.time.numpy())
     assert block._loop.numpy().tolist() == [0, 0] and block.flags.numpy().tolist() == [0, 0, 0, 0]
 

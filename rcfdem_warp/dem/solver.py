@@ -31,6 +31,7 @@ from ..kernels.dem_contact import ContactParams as DeviceContactParams
 from ..kernels.dem_contact import OVERLAP_SUMS, dem_pair_forces
 from ..kernels.dem_integrate import (dem_choose_substeps, dem_contact_horizon, dem_drift, dem_kick, dem_reach,
                                      dem_set_scalar)
+from ..kernels.dem_broadphase import BROAD_CHUNK
 from ..kernels.dem_serial import dem_serial_steps
 from ..launch import loop_flag
 from ..bodies import Body
@@ -663,8 +664,9 @@ class DemSolver:
         return dict(zip(STAGES, c.tolist())) if len(c) == len(STAGES) else {}
 
     def _allocate_pass_scratch(self) -> None:
-        """The split pair stage's scratch (kernels/dem_serial.py): the lists ``_pair_list`` and accumulators
-        ``_pair_sums``, and ``_wall_cap``, the lists' room for wall triangles (0: none, polygon_wall in the kick)."""
+        """The block pass's scratch (kernels/dem_serial.py): the split pair stage's lists ``_pair_list`` and
+        accumulators ``_pair_sums``, ``_wall_cap``, the lists' room for wall triangles (0: none, polygon_wall in the
+        kick), and the split all-pairs search's marks at the end of ``_pair_list``."""
         m, d = self.model, self.device
         n = max(m.body_count, 1)
         split = self._split_polygon_pairs and bool(self._tri_max)
@@ -674,7 +676,9 @@ class DemSolver:
         # every triangle of every body at every wall
         tri_cap = min(slots * self._tri_max ** 2, OVERLAP_ITEMS_MAX) if lists else 0
         self._wall_cap = n * m.wall_count * self._tri_max if lists and self._pairs_enabled else 0
-        self._pair_list = wp.zeros(3 + slots + tri_cap + self._wall_cap, dtype=wp.int32, device=d)
+        # a block of several threads splits the all-pairs search's rows: a mark per (row, chunk of partners)
+        marks = m.body_count * -(-m.body_count // BROAD_CHUNK) if self.serial and self.pass_threads > 1 else 0
+        self._pair_list = wp.zeros(3 + slots + tri_cap + self._wall_cap + marks, dtype=wp.int32, device=d)
         sums = slots + (n * m.wall_count if self._wall_cap else 0)
         self._pair_sums = wp.zeros(OVERLAP_SUMS * max(sums, 1), dtype=wp.float64, device=d)
 
