@@ -164,6 +164,38 @@ def test_seeds_run_together_stop_at_a_signal_and_resume_bit_for_bit(tmp_path, mo
                 assert np.array_equal(a[k], b[k]), (seed, k)
 
 
+def test_a_failing_seed_stops_the_one_beside_it_resumably(tmp_path, monkeypatch):
+    """When one of two seeds run together fails (a SimulationError), the other stops after its step with its
+    records and checkpoint, marked cut (run.json "interrupted", so the next call resumes it), and the error is
+    raised."""
+    import json
+
+    from rcfdem_warp.errors import SimulationError
+    from rcfdem_warp.schedule import Schedule
+    from rcfdem_warp.validation import coupled
+    from rcfdem_warp.validation.suspension import sedimentation_64
+
+    built = coupled._CoupledRun.__init__
+
+    def fail_first(self, *a, **k):
+        built(self, *a, **k)
+        if not hasattr(coupled, "_failing"):
+            coupled._failing = True
+
+            def boom(s):
+                if s.iteration == 2:
+                    raise SimulationError("diverged (test)")
+            self.sim.add_callback("boom", boom, Schedule.every_iterations(1))
+
+    monkeypatch.setattr(coupled._CoupledRun, "__init__", fail_first)
+    with pytest.raises(SimulationError, match="diverged"):
+        sedimentation_64(output_dir=str(tmp_path), quick=True, end_time=0.06, seeds="0,1", together=True)
+    monkeypatch.delattr(coupled, "_failing")
+    run1 = json.loads((tmp_path / "seed1" / "run.json").read_text())
+    assert "stopped with the run beside it" in run1["interrupted"] and run1["steps"] < 5
+    assert (tmp_path / "seed1" / "checkpoint.h5").exists()
+
+
 def test_bed_solid_fraction_is_exact_for_a_layer_and_robust_to_a_body_on_top():
     """The bed's fraction from its solid centroid (H = 2 y_c): a row of equal touching disks on the floor
     is pi/4 of the band it fills, to round-off. Lifting one of 18 into a notch of the row changes it by

@@ -333,7 +333,9 @@ class DemSolver:
         self._overlap_lists = OVERLAP_LISTS
         self.clip_threads = CLIP_THREADS
         """The block's threads that clip the overlap lists' items (0: all of them)."""
-        self._stage_clock = wp.zeros(1, dtype=wp.int64, device=d)  # (profile_stages: one entry a stage)
+        # profile_stages: off (one entry: no profile) and on (one entry a stage); both kept for the solver's life
+        self._stage_clocks = {False: wp.zeros(1, dtype=wp.int64, device=d), True: None}
+        self._stage_clock = self._stage_clocks[False]
         self._allocate_pass_scratch()
         self._steps_since_rebuild = 0
         self._graphs: dict = {}
@@ -650,10 +652,17 @@ class DemSolver:
         self._allocate_pass_scratch()
 
     def profile_stages(self, on: bool = True) -> None:
-        """Let the one-kernel pass add up each stage's GPU cycles (``stage_cycles``; zeroed here); off: none."""
+        """Let the one-kernel pass add up each stage's GPU cycles (``stage_cycles``; zeroed here); off: none. A CUDA
+        graph captured before the call keeps the counters it was captured with (call it before a captured run's
+        first step); both sets live as long as the solver, so such a graph never writes into freed memory."""
         from ..kernels.dem_serial import STAGES
 
-        self._stage_clock = wp.zeros(len(STAGES) if on else 1, dtype=wp.int64, device=self.device)
+        on = bool(on)
+        if on and self._stage_clocks[True] is None:
+            self._stage_clocks[True] = wp.zeros(len(STAGES), dtype=wp.int64, device=self.device)
+        elif on:
+            self._stage_clocks[True].zero_()
+        self._stage_clock = self._stage_clocks[on]
 
     def stage_cycles(self) -> dict:
         """{stage: GPU cycles} added up by the one-kernel pass since ``profile_stages`` (empty when off; 0 on the

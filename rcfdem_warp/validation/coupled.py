@@ -121,10 +121,12 @@ def run_coupled_together(scenes: list, device: str = "cpu", output_dirs: list | 
                     summaries[k] = done.value
                     del phases[k]
                 except Exception as exc:  # (a SimulationError: that run kept its last good state) the others
-                    failed.append(exc)  # stop after their step, with their records and checkpoints
+                    failed.append(exc)  # stop after their step as at a signal: records, checkpoint, resumable
                     del phases[k]
                     for r in runs:
-                        r.sim.stop_requested = r.sim.stop_requested or f"stopped: {exc}"
+                        if not r.sim.interrupted:
+                            r.sim.interrupted = "SIGTERM"
+                            r.sim.stop_requested = f"stopped with the run beside it ({exc})"
     finally:
         for sig, h in previous.items():
             signal.signal(sig, h)
