@@ -9,8 +9,8 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
 thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not,
-with or without the lists of overlapping triangle pairs and wall triangles, those lists clipped by all its threads or
-by fewer; each pass's split of its GPU cycles between its stages (``DemSolver.profile_stages``); and, to see where a DEM step's time goes, the block without the walls'
+with or without the lists of overlapping triangle pairs and wall triangles, the lists' two kinds (triangle pairs,
+wall triangles) clipped by separate warps or in turn; what the lists held at the pass's end; each pass's split of its GPU cycles between its stages (``DemSolver.profile_stages``); and, to see where a DEM step's time goes, the block without the walls'
 contacts, without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
 their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
 files on a CPU machine (benchmarks/reference/).
@@ -149,8 +149,8 @@ def variants(device: str) -> list[tuple[str, dict, dict]]:
         rows.append((f"block of {t}, pairs split", {"serial_below": 64, "pass_threads": t}, {}))
     rows += [("block of 256, pairs split, no overlap lists", {"serial_below": 64, "pass_threads": 256},
               {"overlap_lists": False}),
-             *((f"block of 256, pairs split, clipped in {c} threads", {"serial_below": 64, "pass_threads": 256},
-                {"clip_threads": c}) for c in (128, 64, 32)),
+             ("block of 256, pairs split, both kinds clipped in turn", {"serial_below": 64, "pass_threads": 256},
+              {"clip_by_kind": False}),
              ("block of 64, pairs not split", {"serial_below": 64, "pass_threads": 64}, {"split_polygon_pairs": False}),
              ("block of 256, no wall contacts", {"serial_below": 64, "pass_threads": 256}, {"wall_count": 0}),
              ("block of 256, no pair stages", {"serial_below": 64, "pass_threads": 256}, {"_pairs_enabled": False}),
@@ -179,7 +179,8 @@ def main(argv=None) -> int:
         return emit("".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
                             for shape in args.shapes), args.markdown)
     head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step | max abs(dx) (m) | "
-            "stage split (% of cycles) |\n|---|---:|---|---|---:|---:|---:|---:|---:|---|\n")
+            "listed at the end (pairs, triangle pairs, wall triangles) | stage split (% of cycles) |\n"
+            "|---|---:|---|---|---:|---:|---:|---:|---:|---|---|\n")
     lines = []
     for shape in args.shapes:
         state = dict(np.load(STATE.format(shape)))
@@ -199,8 +200,9 @@ def main(argv=None) -> int:
             if first is None and same_physics:
                 first = x_end
             dx = f"{np.abs(x_end - first).max():.1e}" if same_physics else "(other physics)"
+            listed = ", ".join(str(v) for v in dem.pass_list_counts().values()) or "-"
             lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
-                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} | {dx} | {split} |\n")
+                         f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} | {dx} | {listed} | {split} |\n")
             print(lines[-1], end="", flush=True)
     return emit(head + "".join(lines), args.markdown)
 

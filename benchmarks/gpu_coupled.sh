@@ -31,7 +31,7 @@
 #   squareparts: issue 12: `squares` over several calls on one warm machine (LIMIT s a call), resumed from the
 #            checkpoints the last call left in /tmp; each call returns the records so far.
 #   listsquares: issue 12: dembed's first part (check, 256-thread variants), then `squareparts` by what is left.
-#   stages:  issue 12: the DEM check beside the squares' bed in 256 threads (clip_threads variants, no lists) with
+#   stages:  issue 12: the DEM check beside the squares' bed in 256 threads (clipping by kind or in turn, no lists) with
 #            each variant's stage split (~2-5 minutes); on an H100 then the 10,000-disk step and issue 11's three
 #            validations by LIMIT s.
 #   squarepass: issue 12: the DEM pass's check alone beside both square seeds at 480² (DEMPASS, default 64 256).
@@ -290,8 +290,8 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 200 python3 benchmarks/bench_dem_bed.py --device cuda --markdown "$OUT/bench_dem_bed.md" \
         > "$OUT/log_dembed.txt" 2>&1
     [ -n "${LIMIT:-}" ] && DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "$LIMIT" ;;
-  stages)  # issue 12 by LIMIT s: the DEM pass's CUDA check beside the 480² squares' bed in 256 threads (all of them
-           # clipping, or 128 / 64 / 32 of them, without the lists), each with the split of its GPU cycles between the
+  stages)  # issue 12 by LIMIT s: the DEM pass's CUDA check beside the 480² squares' bed in 256 threads (the lists'
+           # two kinds clipped by separate warps or in turn, without the lists), each with the split of its cycles between the
            # stages (one compile each, ~2-5 minutes); then, on an H100 only, the 10,000 and 1,000 disks' step and
            # issue 11's validations at the seed's resolutions (rows11's first part)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))

@@ -60,6 +60,30 @@ def add_stage_cycles(stage_clock: wp.array(dtype=wp.int64), stage: int, since: w
     return now
 
 
+@wp.func
+def clip_lanes(lane: int, nt: int, n_pairs: int, n_walls: int, by_kind: int):
+    """Lane's first item and stride among the listed triangle pairs, then among the wall triangles. In turn: the
+    items as one sequence, the pairs first, lane k of nt taking k, k + nt, ... (in one thread every item in list
+    order). By kind (by_kind != 0, two warps or more, both kinds listed): the warps split between the two in
+    proportion to their items, so that no warp runs both clippings, one after the other, for its threads."""
+    t0 = lane
+    t_step = nt
+    w0 = ((lane - n_pairs) % nt + nt) % nt  # (Warp's % keeps the sign of lane - n_pairs)
+    w_step = nt
+    n_warps = nt // 32
+    if by_kind != 0 and n_warps >= 2 and n_pairs > 0 and n_walls > 0:
+        pair_warps = wp.clamp((n_warps * n_pairs + (n_pairs + n_walls) // 2) // (n_pairs + n_walls), 1, n_warps - 1)
+        pair_lanes = 32 * pair_warps
+        t_step = pair_lanes
+        w_step = nt - pair_lanes
+        if lane < pair_lanes:
+            w0 = n_walls
+        else:
+            t0 = n_pairs
+            w0 = lane - pair_lanes
+    return t0, t_step, w0, w_step
+
+
 @wp.kernel
 def dem_serial_steps(
     n_bodies: int,
@@ -70,7 +94,7 @@ def dem_serial_steps(
     pairs_enabled: int,
     max_pairs: int,
     tri_max: int,
-    clip_threads: int,
+    clip_by_kind: int,
     wall_cap: int,
     skin: wp.float64,
     period: wp.vec2d,
@@ -141,8 +165,8 @@ def dem_serial_steps(
     (kernels/dem_contact.py, list_pair_rows; tri_max the most contact triangles of a shape), with
     pair_list (the counts, the listed pair slots, the overlapping triangle pairs and, wall_cap > 0, the wall
     triangles: the layout below), pair_sums (OVERLAP_SUMS per slot, then per body and wall) and body_rot (per
-    body) its scratch; 0: one row per thread. clip_threads (0: all): the threads that clip the listed items (fewer
-    threads keep fewer copies of the clipping's local arrays in the SM's L1; docs/benchmarks.md). stage_clock with
+    body) its scratch; 0: one row per thread. clip_by_kind != 0 (and at least two warps): the listed triangle pairs
+    and wall triangles are clipped by separate warps (clip_lanes), else every lane takes the next item. stage_clock with
     len(STAGES) entries: lane 0 adds each stage's cycles (to its barrier) to its entry (a profile; shorter: none)."""
     _blk, lane = wp.tid()
     nt = wp.block_dim()
@@ -232,20 +256,13 @@ def dem_serial_steps(
                 n_wall_items = 0
                 if summed_walls >= 0:
                     n_wall_items = pair_list[walls_at]
-                n_items = n_overlapping + n_wall_items
-                n_clip = nt
-                if clip_threads > 0:
-                    n_clip = wp.min(clip_threads, nt)
-                first = lane
-                if lane >= n_clip:  # (the lanes past clip_threads wait at the barrier)
-                    first = n_items
-                for e in range(first, n_items, n_clip):
-                    if e < n_overlapping:
-                        add_overlapping_triangles(e, tri_max, max_pairs, n_slots, shapes, shape_id, x, body_rot,
-                                                  new_pair, pair_list, pair_sums, period)
-                    else:
-                        add_wall_triangle(e - n_overlapping, tri_max, walls_at, n_slots, shapes, shape_id, n_walls,
-                                          wall_point, wall_normal, x, body_rot, pair_list, pair_sums)
+                t0, t_step, w0, w_step = clip_lanes(lane, nt, n_overlapping, n_wall_items, clip_by_kind)
+                for e in range(t0, n_overlapping, t_step):
+                    add_overlapping_triangles(e, tri_max, max_pairs, n_slots, shapes, shape_id, x, body_rot, new_pair,
+                                              pair_list, pair_sums, period)
+                for e in range(w0, n_wall_items, w_step):
+                    add_wall_triangle(e, tri_max, walls_at, n_slots, shapes, shape_id, n_walls, wall_point,
+                                      wall_normal, x, body_rot, pair_list, pair_sums)
                 block_barrier(bar)  # every overlap added to its pair's or wall's sums
                 if clocked:
                     t = add_stage_cycles(stage_clock, 4, t)

@@ -286,8 +286,13 @@ def test_split_polygon_pair_stage_equals_the_launched_steps_bit_for_bit(overlap_
         polygon_pairs = max(polygon_pairs, sum(kinds[i] and kinds[j] for i, j, _ in split.active_contacts()))
         lists = split._pair_list.numpy()
         listed["pairs"] = max(listed["pairs"], int(lists[1 + slots]))
+        counts = split.pass_list_counts()
+        assert counts["triangle pairs"] == int(lists[1 + slots]) and counts["pairs"] == int(lists[0])
         if overlap_lists:  # the wall count follows the room for the triangle pairs
             listed["walls"] = max(listed["walls"], int(lists[lists.size - 1 - split._wall_cap]))
+            assert counts["wall triangles"] == int(lists[lists.size - 1 - split._wall_cap])
+        else:
+            assert "wall triangles" not in counts
     assert polygon_pairs >= 2, polygon_pairs
     assert (split._wall_cap > 0) == overlap_lists
     assert listed["pairs"] > 0 and (listed["walls"] > 0) == overlap_lists, listed
@@ -324,21 +329,22 @@ def test_overlap_list_without_room_clips_the_rest_in_the_cull(monkeypatch):
     assert worst < 1e-6, worst
 
 
-@pytest.mark.parametrize("threads, clip_threads", [(5, 0), (32, 2)])
-def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch, threads, clip_threads):
+@pytest.mark.parametrize("threads, by_kind", [(5, False), (64, True)])
+def test_block_pass_splits_the_rows_between_threads_and_equals_the_launched_steps(monkeypatch, threads, by_kind):
     """The one-kernel pass in a block of several threads (Warp's cooperative CPU blocks stand in for
     CUDA's): each stage's rows split between 5 threads (12 bodies: uneven shares), block barriers between
-    the stages (32 threads: the all-pairs search split over (row, 8 partners) items, whose marks make the rows). A
-    stage that ran before another thread's rows of the stage it depends on were done would
+    the stages (64 threads: the all-pairs search split over (row, 8 partners) items, whose marks make the rows, and
+    the listed triangle pairs and wall triangles clipped by separate warps). A stage that ran before another
+    thread's rows of the stage it depends on were done would
     read stale poses or sums; the contact sums' atomic adds come in another order than the launched
-    steps', so agreement is to round-off, amplified by the pile's collisions. With clip_threads = 2 only two of
-    the five clip the listed triangle pairs (a lane past them that clipped too would add its items twice)."""
+    steps', so agreement is to round-off, amplified by the pile's collisions; an item clipped twice or not at all
+    would move the bodies by the contact's millimetres."""
     n = 12
     launched = _granular(n, seed=4, serial_below=0)
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
     block = _granular(n, seed=4, serial_below=n, pass_threads=threads)
     assert block.serial and block.pass_threads == threads and block.split_polygon_pairs
-    block.clip_threads = clip_threads
+    block.clip_by_kind = by_kind
     push = np.tile([[1.0, -2.0]], (n, 1))
     dts = [5e-3] * 30 + [1e-4]
     b, _ = _adaptive_passes(block, dts, push)

@@ -61,8 +61,9 @@ POLYGON_PASS_THREADS = 256
 OVERLAP_LISTS = True
 """The split pair stage lists the triangle pairs (and polygons' wall triangles) that pass the cheap tests and
 clips them in a stage of their own (``DemSolver.overlap_lists``)."""
-CLIP_THREADS = 0
-"""Threads of the block that clip the overlap lists' items, 0: all (``DemSolver.clip_threads``)."""
+CLIP_BY_KIND = True
+"""The overlap lists' triangle pairs and wall triangles clipped by separate warps of the block
+(``DemSolver.clip_by_kind``; in a bed of 64 squares ~10 and ~30 of them: a warp with both runs the two in turn)."""
 OVERLAP_ITEMS_MAX = 1 << 20
 """Room for the overlapping triangle pairs of the pass's pair stage (int32 entries; the squares' bed lists ~100)."""
 
@@ -331,8 +332,8 @@ class DemSolver:
         self._body_rot = wp.zeros(max(n, 1) if self._tri_max else 1, dtype=wp.vec2d, device=d)  # cos, sin
         self._split_polygon_pairs = self.pass_threads > 1 and self._tri_max > 0
         self._overlap_lists = OVERLAP_LISTS
-        self.clip_threads = CLIP_THREADS
-        """The block's threads that clip the overlap lists' items (0: all of them)."""
+        self.clip_by_kind = CLIP_BY_KIND
+        """The overlap lists' triangle pairs and wall triangles clipped by separate warps (else in turn)."""
         # profile_stages: off (one entry: no profile) and on (one entry a stage); both kept for the solver's life
         self._stage_clocks = {False: wp.zeros(1, dtype=wp.int64, device=d), True: None}
         self._stage_clock = self._stage_clocks[False]
@@ -672,6 +673,19 @@ class DemSolver:
         c = self._stage_clock.numpy()
         return dict(zip(STAGES, c.tolist())) if len(c) == len(STAGES) else {}
 
+    def pass_list_counts(self) -> dict:
+        """What the split pair stage listed in the last DEM step of a pass (a host read): the candidate pairs, the
+        triangle pairs that passed the cheap tests (all of them, listed or clipped in the cull past the list's
+        room) and the wall triangles; empty without the split."""
+        if self._list_layout is None:
+            return {}
+        slots, tri_cap = self._list_layout
+        c = self._pair_list.numpy()
+        out = {"pairs": int(c[0]), "triangle pairs": int(c[1 + slots])}
+        if self._wall_cap:
+            out["wall triangles"] = int(c[2 + slots + tri_cap])
+        return out
+
     def _allocate_pass_scratch(self) -> None:
         """The block pass's scratch (kernels/dem_serial.py): the split pair stage's lists ``_pair_list`` and
         accumulators ``_pair_sums``, ``_wall_cap``, the lists' room for wall triangles (0: none, polygon_wall in the
@@ -686,6 +700,7 @@ class DemSolver:
         tri_cap = min(slots * self._tri_max ** 2, OVERLAP_ITEMS_MAX) if lists else 0
         self._wall_cap = n * m.wall_count * self._tri_max if lists and self._pairs_enabled else 0
         # a block of several threads splits the all-pairs search's rows: a mark per (row, chunk of partners)
+        self._list_layout = (slots, tri_cap) if split else None
         marks = m.body_count * -(-m.body_count // BROAD_CHUNK) if self.serial and self.pass_threads > 1 else 0
         self._pair_list = wp.zeros(3 + slots + tri_cap + self._wall_cap + marks, dtype=wp.int32, device=d)
         sums = slots + (n * m.wall_count if self._wall_cap else 0)
@@ -701,7 +716,7 @@ class DemSolver:
             block_dim=self.pass_threads,
             inputs=[
                 m.body_count, m.moving_count, m.moving_ids, m.dyn_count, m.dyn_ids, int(self._pairs_enabled),
-                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, int(self.clip_threads),
+                self.max_pairs, self._tri_max if self.split_polygon_pairs else 0, int(self.clip_by_kind),
                 self._wall_cap, self.broad_phase.skin,
                 self._period, wp.vec2d(*self.gravity), self._dparams, self._dwall, m.shapes, m.shape_id,
                 m.bound_radius, m.motion, m.mass, m.inv_mass, m.inv_inertia, m.presc_index, m.presc, m.release,
