@@ -9,11 +9,13 @@ coupled run, timed over coupling passes of that run's fluid step, the DEM pass's
 
 Variants: the launched steps (four launches a DEM step); the pass in one thread (the CPU's form: one GPU
 thread against one CPU core) and in one block of T threads, its pair stage split over triangle pairs or not,
-with or without the lists of overlapping triangle pairs and wall triangles, the lists' two kinds (triangle pairs,
-wall triangles) clipped by separate warps or in turn; what the lists held at the pass's end; each pass's split of its GPU cycles between its stages (``DemSolver.profile_stages``); and, to see where a DEM step's time goes, the block without the walls'
-contacts, without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
-their times only tell the stages' shares. A GPU machine's Warp compiles no CPU kernels: write the state
-files on a CPU machine (benchmarks/reference/).
+with or without the lists of overlapping triangle pairs and wall triangles, the lists' two kinds clipped by
+separate warps or in turn; and, to see where a DEM step's time goes, the block without the walls' contacts,
+without the pair stages, or without both (drift, kick and the barriers left). Those two change the physics;
+their times only tell the stages' shares. Each row also gives what the lists held at the pass's end and the
+split of the pass's GPU cycles between its stages (``DemSolver.profile_stages``). The overlap integrals' form
+(clipped polygon or boundary) is the process's: ``RCFDEM_OVERLAP_FORM`` (kernels/dem_contact.py). A GPU
+machine's Warp compiles no CPU kernels: write the state files on a CPU machine (benchmarks/reference/).
 """
 
 from __future__ import annotations
@@ -178,9 +180,11 @@ def main(argv=None) -> int:
     if args.safety:
         return emit("".join(safety_sweep(dict(np.load(STATE.format(shape))), args.device, args.safety, args.passes)
                             for shape in args.shapes), args.markdown)
-    head = ("| bed | t (s) | device | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step | max abs(dx) (m) | "
-            "listed at the end (pairs, triangle pairs, wall triangles) | stage split (% of cycles) |\n"
-            "|---|---:|---|---|---:|---:|---:|---:|---:|---|---|\n")
+    from rcfdem_warp.kernels.dem_contact import OVERLAP_FORM
+
+    head = ("| bed | t (s) | device | overlap form | DEM pass | threads | DEM steps/pass | ms/pass | us/DEM step | "
+            "max abs(dx) (m) | listed at the end (pairs, triangle pairs, wall triangles) | stage split (% of cycles) |\n"
+            "|---|---:|---|---|---|---:|---:|---:|---:|---:|---|---|\n")
     lines = []
     for shape in args.shapes:
         state = dict(np.load(STATE.format(shape)))
@@ -201,7 +205,7 @@ def main(argv=None) -> int:
                 first = x_end
             dx = f"{np.abs(x_end - first).max():.1e}" if same_physics else "(other physics)"
             listed = ", ".join(str(v) for v in dem.pass_list_counts().values()) or "-"
-            lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {label} | {threads} | "
+            lines.append(f"| 64 {shape}s | {float(state['time']):.2f} | {dem.device} | {OVERLAP_FORM} | {label} | {threads} | "
                          f"{steps:.0f} | {ms:.2f} | {1e3 * ms / steps:.1f} | {dx} | {listed} | {split} |\n")
             print(lines[-1], end="", flush=True)
     return emit(head + "".join(lines), args.markdown)

@@ -291,7 +291,8 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
         > "$OUT/log_dembed.txt" 2>&1
     [ -n "${LIMIT:-}" ] && DEMPASS="${DEMPASS:---dem-pass 64 256}" two_seeds square "$LIMIT" ;;
   stages)  # issue 12 by LIMIT s: the DEM pass's CUDA check beside the 480² squares' bed in 256 threads (the lists'
-           # two kinds clipped by separate warps or in turn, without the lists), each with the split of its cycles between the
+           # two kinds clipped by separate warps or in turn, without the lists; then the same with the overlap integrals
+           # from the overlap's boundary, RCFDEM_OVERLAP_FORM=boundary), each with the split of its cycles between the
            # stages (one compile each, ~2-5 minutes); then, on an H100 only, the 10,000 and 1,000 disks' step and
            # issue 11's validations at the seed's resolutions (rows11's first part)
     LONG=${LIMIT:-520}; end=$(( $(date +%s) + LONG ))
@@ -299,6 +300,9 @@ write_outputs=False).run()" > "$OUT/log_w.txt" 2>&1  # no VTK: the GPU machine h
     timeout -k 15 300 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square --only "of 256, pairs split" \
         --markdown "$OUT/bench_dem_stages.md" > "$OUT/log_dem_stages.txt" 2>&1
     wait
+    # the overlap integrals from the overlap's boundary instead of the clipped polygon (a compile of its own)
+    RCFDEM_OVERLAP_FORM=boundary timeout -k 15 300 python3 benchmarks/bench_dem_bed.py --device cuda --shapes square \
+        --only "of 256, pairs split" --markdown "$OUT/bench_dem_boundary.md" > "$OUT/log_dem_boundary.txt" 2>&1
     if grep -q H100 "$OUT/log_gpu.txt"; then
       timeout -k 10 120 python3 benchmarks/bench_suspension.py --device cuda --bodies 10000 1000 \
           --markdown "$OUT/bench_disks.md" > "$OUT/log_c.txt" 2>&1

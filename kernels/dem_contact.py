@@ -24,6 +24,8 @@ Tangential law (the paper's incremental law): ``ft = ft_prev - kt v_t dt`` (+ op
 is reset to the capped force.
 """
 
+import os
+
 import warp as wp
 
 from .dem_geometry import (
@@ -31,16 +33,29 @@ from .dem_geometry import (
     min_image,
     clip_halfplane,
     cross2,
+    halfplane_overlap_moments,
     perp,
+    piece_integrals,
     poly_moments,
     poly_second_moments,
     potential_integrals,
+    potential_pieces,
     rotate,
     rotate_t,
     separated,
+    triangle_overlap_moments,
     triangle_poly,
     vec8d,
 )
+
+OVERLAP_FORM = os.environ.get("RCFDEM_OVERLAP_FORM", "clip")
+"""How a triangle pair's (and a wall triangle's) overlap integrals are computed: "clip" (the overlap polygon,
+Sutherland-Hodgman, then its moments) or "boundary" (from the overlap's boundary, Green's theorem: no polygon,
+no arrays indexed at run time; an experiment for the GPU, where the clipping is half of a squares DEM step).
+Read once, at import: a process's kernels are of one form (docs/dem.md)."""
+if OVERLAP_FORM not in ("clip", "boundary"):
+    raise ValueError(f"RCFDEM_OVERLAP_FORM = {OVERLAP_FORM!r} is not allowed: 'clip' or 'boundary'")
+BOUNDARY_FORM = wp.constant(OVERLAP_FORM == "boundary")
 
 SHAPE_DISK = wp.constant(0)
 SHAPE_POLYGON = wp.constant(1)
@@ -320,14 +335,55 @@ def triangle_pair_sums(
     d: wp.vec2d
 ) -> OverlapSums:
     """The overlap integrals of contact triangles ti (body i) and tj (body j, x_j = d), for a pair that
-    triangle_pair_may_overlap let through (the clipping and the potential's integrals: the costly part)."""
-    o = no_overlap()
+    triangle_pair_may_overlap let through (the clipping and the potential's integrals: the costly part), in
+    OVERLAP_FORM."""
     a = rotate(ci, sni, shapes.tri_a[ti])
     b = rotate(ci, sni, shapes.tri_b[ti])
     c = rotate(ci, sni, shapes.tri_c[ti])
     aj = d + rotate(cj, snj, shapes.tri_a[tj])
     bj = d + rotate(cj, snj, shapes.tri_b[tj])
     cj_ = d + rotate(cj, snj, shapes.tri_c[tj])
+    o = no_overlap()
+    if wp.static(BOUNDARY_FORM):
+        o = triangle_pair_boundary(a, b, c, aj, bj, cj_)
+    else:
+        o = triangle_pair_clipped(a, b, c, aj, bj, cj_)
+    return o
+
+
+@wp.func
+def triangle_pair_boundary(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, aj: wp.vec2d, bj: wp.vec2d, cj_: wp.vec2d
+                           ) -> OverlapSums:
+    """triangle_pair_clipped's integrals from the overlap's boundary: each triangle's potential is linear on its
+    three pieces (potential_pieces), so the integrals are those of the pieces' overlaps with the other triangle
+    (triangle_overlap_moments), the first triangle's pieces also giving the overlap's own moments."""
+    o = no_overlap()
+    ga, ka, gb, kb, gc, kc, g_i = potential_pieces(a, b, c)
+    m1 = triangle_overlap_moments(b, c, g_i, aj, bj, cj_)
+    m2 = triangle_overlap_moments(c, a, g_i, aj, bj, cj_)
+    m3 = triangle_overlap_moments(a, b, g_i, aj, bj, cj_)
+    m = m1 + m2 + m3
+    if m[0] > wp.float64(0.0):
+        o.area = m[0]
+        o.s = wp.vec2d(m[1], m[2])
+        o.sec = wp.vec3d(m[3], m[4], m[5])
+        pi = piece_integrals(m1, ga, ka) + piece_integrals(m2, gb, kb) + piece_integrals(m3, gc, kc)
+        ha, la, hb, lb, hc, lc, g_j = potential_pieces(aj, bj, cj_)
+        pj = (piece_integrals(triangle_overlap_moments(bj, cj_, g_j, a, b, c), ha, la)
+              + piece_integrals(triangle_overlap_moments(cj_, aj, g_j, a, b, c), hb, lb)
+              + piece_integrals(triangle_overlap_moments(aj, bj, g_j, a, b, c), hc, lc))
+        o.g = wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
+        o.m = pi[2] - pj[2]
+        o.e = pi[3] + pj[3]
+    return o
+
+
+@wp.func
+def triangle_pair_clipped(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, aj: wp.vec2d, bj: wp.vec2d, cj_: wp.vec2d
+                          ) -> OverlapSums:
+    """The overlap integrals of the CCW triangles abc and aj bj cj_ by clipping: the overlap polygon, its
+    moments and each triangle's potential integrals over it."""
+    o = no_overlap()
     px, py, n = triangle_poly(a, b, c)
     px, py, n = clip_by_triangle(px, py, n, aj, bj, cj_)
     if n >= 3:
@@ -398,11 +454,44 @@ def wall_triangle_sums(
     shapes: ShapeTable, ti: int, ci: wp.float64, sni: wp.float64, h: wp.float64, nw: wp.vec2d
 ) -> OverlapSums:
     """The overlap integrals of contact triangle ti with the wall (polygon_wall's terms; the wall's potential
-    is zero, so only the triangle's own part)."""
-    o = no_overlap()
+    is zero, so only the triangle's own part), in OVERLAP_FORM."""
     a = rotate(ci, sni, shapes.tri_a[ti])
     b = rotate(ci, sni, shapes.tri_b[ti])
     c = rotate(ci, sni, shapes.tri_c[ti])
+    o = no_overlap()
+    if wp.static(BOUNDARY_FORM):
+        o = wall_triangle_boundary(a, b, c, h, nw)
+    else:
+        o = wall_triangle_clipped(a, b, c, h, nw)
+    return o
+
+
+@wp.func
+def wall_triangle_boundary(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, h: wp.float64, nw: wp.vec2d) -> OverlapSums:
+    """wall_triangle_clipped's integrals from the boundary of the triangle's part past the wall, piece by piece of
+    its potential (halfplane_overlap_moments)."""
+    o = no_overlap()
+    ga, ka, gb, kb, gc, kc, g_i = potential_pieces(a, b, c)
+    m1 = halfplane_overlap_moments(b, c, g_i, -nw, -h)
+    m2 = halfplane_overlap_moments(c, a, g_i, -nw, -h)
+    m3 = halfplane_overlap_moments(a, b, g_i, -nw, -h)
+    m = m1 + m2 + m3
+    if m[0] > wp.float64(0.0):
+        o.area = m[0]
+        o.s = wp.vec2d(m[1], m[2])
+        o.sec = wp.vec3d(m[3], m[4], m[5])
+        pi = piece_integrals(m1, ga, ka) + piece_integrals(m2, gb, kb) + piece_integrals(m3, gc, kc)
+        o.g = wp.vec2d(pi[0], pi[1])
+        o.m = pi[2]
+        o.e = pi[3]
+    return o
+
+
+@wp.func
+def wall_triangle_clipped(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, h: wp.float64, nw: wp.vec2d) -> OverlapSums:
+    """The part of the CCW triangle abc past the wall (where -nw . x - h >= 0) by clipping: its moments and the
+    triangle's potential integrals over it."""
+    o = no_overlap()
     px, py, n = triangle_poly(a, b, c)
     # keep the part beyond the wall: -nw . r - h >= 0
     px, py, n = clip_halfplane(px, py, n, -nw[0], -nw[1], -h)
