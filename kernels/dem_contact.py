@@ -45,6 +45,7 @@ from .dem_geometry import (
     separated,
     triangle_overlap_moments,
     triangle_poly,
+    vec6d,
     vec8d,
 )
 
@@ -352,29 +353,41 @@ def triangle_pair_sums(
 
 
 @wp.func
-def triangle_pair_boundary(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, aj: wp.vec2d, bj: wp.vec2d, cj_: wp.vec2d
-                           ) -> OverlapSums:
-    """triangle_pair_clipped's integrals from the overlap's boundary: each triangle's potential is linear on its
-    three pieces (potential_pieces), so the integrals are those of the pieces' overlaps with the other triangle
-    (triangle_overlap_moments), the first triangle's pieces also giving the overlap's own moments."""
+def pieces_overlap(m1: vec6d, m2: vec6d, m3: vec6d, ga: wp.vec2d, ka: wp.float64, gb: wp.vec2d, kb: wp.float64,
+                   gc: wp.vec2d, kc: wp.float64) -> OverlapSums:
+    """The sums of a region cut by a triangle's three potential pieces (potential_pieces) into parts of moments
+    m1, m2, m3: its area and moments and that triangle's potential integrals; none if its area is not positive."""
     o = no_overlap()
-    ga, ka, gb, kb, gc, kc, g_i = potential_pieces(a, b, c)
-    m1 = triangle_overlap_moments(b, c, g_i, aj, bj, cj_)
-    m2 = triangle_overlap_moments(c, a, g_i, aj, bj, cj_)
-    m3 = triangle_overlap_moments(a, b, g_i, aj, bj, cj_)
     m = m1 + m2 + m3
     if m[0] > wp.float64(0.0):
         o.area = m[0]
         o.s = wp.vec2d(m[1], m[2])
         o.sec = wp.vec3d(m[3], m[4], m[5])
-        pi = piece_integrals(m1, ga, ka) + piece_integrals(m2, gb, kb) + piece_integrals(m3, gc, kc)
+        p = piece_integrals(m1, ga, ka) + piece_integrals(m2, gb, kb) + piece_integrals(m3, gc, kc)
+        o.g = wp.vec2d(p[0], p[1])
+        o.m = p[2]
+        o.e = p[3]
+    return o
+
+
+@wp.func
+def triangle_pair_boundary(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, aj: wp.vec2d, bj: wp.vec2d, cj_: wp.vec2d
+                           ) -> OverlapSums:
+    """triangle_pair_clipped's integrals from the overlap's boundary: each triangle's potential is linear on its
+    three pieces (potential_pieces), so the integrals are those of the pieces' overlaps with the other triangle
+    (triangle_overlap_moments), the first triangle's pieces also giving the overlap's own moments."""
+    ga, ka, gb, kb, gc, kc, g_i = potential_pieces(a, b, c)
+    o = pieces_overlap(triangle_overlap_moments(b, c, g_i, aj, bj, cj_),
+                       triangle_overlap_moments(c, a, g_i, aj, bj, cj_),
+                       triangle_overlap_moments(a, b, g_i, aj, bj, cj_), ga, ka, gb, kb, gc, kc)
+    if o.area > wp.float64(0.0):  # less the second triangle's potential integrals (its force on the first)
         ha, la, hb, lb, hc, lc, g_j = potential_pieces(aj, bj, cj_)
         pj = (piece_integrals(triangle_overlap_moments(bj, cj_, g_j, a, b, c), ha, la)
               + piece_integrals(triangle_overlap_moments(cj_, aj, g_j, a, b, c), hb, lb)
               + piece_integrals(triangle_overlap_moments(aj, bj, g_j, a, b, c), hc, lc))
-        o.g = wp.vec2d(pi[0] - pj[0], pi[1] - pj[1])
-        o.m = pi[2] - pj[2]
-        o.e = pi[3] + pj[3]
+        o.g = wp.vec2d(o.g[0] - pj[0], o.g[1] - pj[1])
+        o.m = o.m - pj[2]
+        o.e = o.e + pj[3]
     return o
 
 
@@ -470,21 +483,9 @@ def wall_triangle_sums(
 def wall_triangle_boundary(a: wp.vec2d, b: wp.vec2d, c: wp.vec2d, h: wp.float64, nw: wp.vec2d) -> OverlapSums:
     """wall_triangle_clipped's integrals from the boundary of the triangle's part past the wall, piece by piece of
     its potential (halfplane_overlap_moments)."""
-    o = no_overlap()
     ga, ka, gb, kb, gc, kc, g_i = potential_pieces(a, b, c)
-    m1 = halfplane_overlap_moments(b, c, g_i, -nw, -h)
-    m2 = halfplane_overlap_moments(c, a, g_i, -nw, -h)
-    m3 = halfplane_overlap_moments(a, b, g_i, -nw, -h)
-    m = m1 + m2 + m3
-    if m[0] > wp.float64(0.0):
-        o.area = m[0]
-        o.s = wp.vec2d(m[1], m[2])
-        o.sec = wp.vec3d(m[3], m[4], m[5])
-        pi = piece_integrals(m1, ga, ka) + piece_integrals(m2, gb, kb) + piece_integrals(m3, gc, kc)
-        o.g = wp.vec2d(pi[0], pi[1])
-        o.m = pi[2]
-        o.e = pi[3]
-    return o
+    return pieces_overlap(halfplane_overlap_moments(b, c, g_i, -nw, -h), halfplane_overlap_moments(c, a, g_i, -nw, -h),
+                          halfplane_overlap_moments(a, b, g_i, -nw, -h), ga, ka, gb, kb, gc, kc)
 
 
 @wp.func
