@@ -118,6 +118,21 @@ def test_ties_of_a_bed_of_squares_agree():
     assert b[-2, 0] == 0.0 and b[-1, 0] == 0.0  # a shared edge, one on either side
 
 
+def test_near_ties_agree():
+    """The ties above moved by a few units of the last place (random, 1e-15 to 1e-12 of a side): each form changes
+    continuously through them, so both still agree."""
+    rng = np.random.default_rng(11)
+    base = _square_fan(np.array([0.0, 0.0]), 1.0)
+    cases = []
+    for shift in ([1.0, 0.0], [0.5, 0.0], [0.0, 0.0], [0.25, 0.0], [1.0, 1.0], [0.5, 0.5]):
+        other = _square_fan(np.array(shift), 1.0)
+        for _ in range(8):
+            eps = 10.0 ** rng.uniform(-15, -12)
+            cases += [np.vstack([ta, tb + eps * rng.normal(size=(3, 2))]) for ta in base for tb in other]
+    c, b = _run_pairs(cases)
+    _agree(c, b, 1.0)
+
+
 @pytest.mark.parametrize("size", [1.0, 0.01])
 def test_wall_triangles_agree(size):
     """Random triangles against random walls, and the ties: a triangle's edge on the wall line, inside and
