@@ -822,32 +822,6 @@ def add_triangle_pair_sums(shapes: ShapeTable, idx: int, ti: int, rot_i: wp.vec2
 
 
 @wp.func
-def list_triangle_pair(
-    e: int,
-    w: int,
-    idx: int,
-    ti: int,
-    rot_i: wp.vec2d,
-    tj: int,
-    rot_j: wp.vec2d,
-    d: wp.vec2d,
-    n_slots: int,
-    tri_cap: int,
-    shapes: ShapeTable,
-    pair_list: wp.array(dtype=wp.int32),
-    pair_sums: wp.array(dtype=wp.float64),
-):
-    """Work item w (triangles ti and tj of listed pair idx), which passed the cheap tests, as entry e of the list
-    of overlapping triangle pairs (pair_list past the listed pairs: its count at 1 + n_slots, then room for tri_cap
-    items), whose clippings add_overlapping_triangles does in a stage of their own, so that a warp's threads take
-    the costly path together instead of one after the other. An item the list has no room for is added here."""
-    if e < tri_cap:
-        pair_list[2 + n_slots + e] = w
-    else:
-        add_triangle_pair_sums(shapes, idx, ti, rot_i, tj, rot_j, d, pair_sums)
-
-
-@wp.func
 def cull_triangle_pair(
     w: int,
     tri_max: int,
@@ -863,7 +837,10 @@ def cull_triangle_pair(
     pair_sums: wp.array(dtype=wp.float64),
     period: wp.vec2d,
 ):
-    """Work item w (triangle_pair_item): the cheap tests, and list_triangle_pair if it passes them."""
+    """Work item w (triangle_pair_item): the cheap tests; an item that passes goes into the list of overlapping
+    triangle pairs (pair_list past the listed pairs: its count at 1 + n_slots, then room for tri_cap items),
+    whose clippings add_overlapping_triangles does in a stage of their own, so that a warp's threads take the
+    costly path together instead of one after the other. An item the list has no room for is added here."""
     idx, i, j, d, ti, tj, real = triangle_pair_item(w, tri_max, max_pairs, shapes, shape_id, x, pair_in, pair_list,
                                                     period)
     if real:
@@ -871,7 +848,10 @@ def cull_triangle_pair(
         rj = body_rot[j]
         if triangle_pair_may_overlap(shapes, ti, ri[0], ri[1], tj, rj[0], rj[1], d, shapes.radius[shape_id[j]]):
             e = wp.atomic_add(pair_list, 1 + n_slots, 1)
-            list_triangle_pair(e, w, idx, ti, ri, tj, rj, d, n_slots, tri_cap, shapes, pair_list, pair_sums)
+            if e < tri_cap:
+                pair_list[2 + n_slots + e] = w
+            else:
+                add_triangle_pair_sums(shapes, idx, ti, ri, tj, rj, d, pair_sums)
 
 
 @wp.func
@@ -889,7 +869,7 @@ def add_overlapping_triangles(
     pair_sums: wp.array(dtype=wp.float64),
     period: wp.vec2d,
 ):
-    """Entry e of the overlapping triangle pairs (list_triangle_pair): their overlap integrals added to the
+    """Entry e of the overlapping triangle pairs (cull_triangle_pair): their overlap integrals added to the
     pair's accumulator."""
     w = pair_list[2 + n_slots + e]
     idx, i, j, d, ti, tj, real = triangle_pair_item(w, tri_max, max_pairs, shapes, shape_id, x, pair_in, pair_list,
