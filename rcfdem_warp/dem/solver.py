@@ -699,8 +699,8 @@ class DemSolver:
         # every triangle of every body at every wall
         tri_cap = min(slots * self._tri_max ** 2, OVERLAP_ITEMS_MAX) if lists else 0
         self._wall_cap = n * m.wall_count * self._tri_max if lists and self._pairs_enabled else 0
+        self._list_layout = (slots, tri_cap) if split else None  # (pass_list_counts)
         # a block of several threads splits the all-pairs search's rows: a mark per (row, chunk of partners)
-        self._list_layout = (slots, tri_cap) if split else None
         marks = m.body_count * -(-m.body_count // BROAD_CHUNK) if self.serial and self.pass_threads > 1 else 0
         self._pair_list = wp.zeros(3 + slots + tri_cap + self._wall_cap + marks, dtype=wp.int32, device=d)
         sums = slots + (n * m.wall_count if self._wall_cap else 0)
